@@ -1,0 +1,39 @@
+//! Subcommands: one file each, holding its clap arguments and a `run` that calls the library.
+
+use clap::{Parser, Subcommand};
+
+/// Bring still pictures to life: in-between two poses, sway plants like pendulums, steer
+/// motion capture by style, and play it all in real time on a kiosk screen.
+#[derive(Parser, Debug)]
+#[command(name = "inbetween", version, about, long_about = None)]
+pub struct Cli {
+    /// More log output (-v info, -vv debug); `RUST_LOG` overrides.
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    pub verbose: u8,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {}
+
+/// Logs go to stderr, so stdout stays clean for piped output (y4m, CSV).
+pub fn init_logging(verbose: u8) {
+    let default = match verbose {
+        0 => "warn,inbetween=info",
+        1 => "info",
+        _ => "debug",
+    };
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .init();
+}
+
+/// Runs the chosen subcommand.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {}
+}

@@ -1,0 +1,27 @@
+//! `inbetween` brings still pictures to life on screens that never stop.
+//!
+//! Two poses of a comic character become smooth, never-repeating motion; plants and painted
+//! trees sway like pendulums; a motion-capture performance becomes a pose a visitor steers.
+//! Fitting runs offline once; a low-latency runtime then forecasts the motion frame by frame
+//! and warps the pictures on a producer thread feeding a 30 fps display loop.
+//!
+//! The pipeline, stage by stage (each a module with one job):
+//!
+//! - [`raster`]: pixel buffers (premultiplied RGBA8) and picture loading with size guards.
+//! - [`scene`]: the scene file (TOML): loading and validation with errors naming file and key.
+//! - [`shape`]: mattes, sub-pixel contours, anchor sampling, components.
+//! - [`correspond`]: anchor correspondences between two poses (skeleton-driven or automatic).
+//! - [`warp`]: BLOESS grid weights, grid warp rasterizer, compositing. Never sees a thread
+//!   or a clock.
+//! - [`error`]: the error kinds that map to the program's exit codes.
+//!
+//! Offline work (`inbetween fit`, `render`, `eval`) is plain function calls over these
+//! modules; the real-time runtime only reads fitted, immutable data behind an `Arc` and keeps
+//! its own small mutable playback state.
+#![warn(missing_docs)]
+
+pub mod error;
+pub mod motion;
+pub mod raster;
+#[doc(hidden)]
+pub mod testdata;

@@ -1,0 +1,12 @@
+//! Pixel buffers and picture files: the one place pictures enter and leave the program.
+//!
+//! Every picture inside the pipeline is a [`Pixmap`]: premultiplied RGBA8, row-major, so
+//! compositing is one multiply-add per channel and bilinear sampling never bleeds the colour
+//! of transparent pixels. Files are decoded by [`load`] with limits on their declared size,
+//! so a header claiming 50000 x 50000 pixels is an error, not an out-of-memory kill.
+
+mod load;
+mod pixmap;
+
+pub use load::{MAX_PICTURE_PIXELS, MAX_PICTURE_SIDE, load_picture, load_straight_rgba};
+pub use pixmap::Pixmap;
