@@ -13,6 +13,8 @@
 //! - [`correspond`]: anchor correspondences between two poses (skeleton-driven or automatic).
 //! - [`warp`]: BLOESS grid weights, grid warp rasterizer, compositing. Never sees a thread
 //!   or a clock.
+//! - [`style`]: motion capture (BVH) to a style space: features, PCA, a parametric Gaussian
+//!   mixture (EM, BIC) mapping style values such as body height and reach to 3D poses.
 //! - [`error`]: the error kinds that map to the program's exit codes.
 //!
 //! Offline work (`inbetween fit`, `render`, `eval`) is plain function calls over these
@@ -23,5 +25,6 @@
 pub mod error;
 pub mod motion;
 pub mod raster;
+pub mod style;
 #[doc(hidden)]
 pub mod testdata;

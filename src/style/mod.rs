@@ -1,0 +1,15 @@
+//! Style space from motion capture (paper B, DESIGN 4.7): a low-dimensional style value with
+//! a physical meaning (body height, punch reach, stride) steers a full 3D pose.
+//!
+//! Offline stage: a BVH file ([`bvh`]) becomes poses ([`fk`]), feature rows ([`features`]:
+//! exponential maps, heading and horizontal position removed), PCA coordinates ([`pca`]) and
+//! style values ([`values`]); a parametric Gaussian mixture is fitted by EM and BIC.
+//! Synthesis maps a style value back to a pose, allocation-free, for 30 fps playback.
+
+pub mod bvh;
+pub mod features;
+pub mod fk;
+pub mod model;
+pub mod pca;
+pub mod pgmm;
+pub mod values;

@@ -1,0 +1,858 @@
+//! The parametric Gaussian mixture `P(x|theta) = sum_l alpha_l N(x; W_l theta + b_l, Sigma_l)`
+//! (paper B, eq. 1), fitted by EM, with the number of components chosen by BIC.
+//!
+//! Two fits: [`FitKind::Conditional`] maximises the paper's `log P(X | Theta)`;
+//! [`FitKind::Joint`] also gives each component a Gaussian over theta, `N(theta; m_l, C_l)`,
+//! and maximises `log P(X, Theta)`, so that synthesis can blend components by the gate
+//! `p(l | theta)` ([`Synthesis::Gated`]) instead of always using the heaviest component
+//! ([`Synthesis::Paper`]). Matrices in (PCA coordinates and style values), a [`Pgmm`] out;
+//! synthesis allocates nothing.
+
+use nalgebra::{Cholesky, DMatrix, DVector};
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+
+/// Largest number of components a model may have (synthesis keeps gates on the stack).
+pub const MAX_COMPONENTS: usize = 64;
+
+/// Which likelihood EM maximises.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FitKind {
+    /// The paper's conditional likelihood `P(X | Theta)`; only [`Synthesis::Paper`] applies.
+    Conditional,
+    /// The joint likelihood `P(X, Theta)` with a Gaussian over theta per component.
+    Joint,
+}
+
+/// How a pose is synthesised from a style value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Synthesis {
+    /// Paper eq. 15: `x = W_l* theta + b_l*`, `l* = argmax_l alpha_l` (ignores theta when
+    /// choosing the component).
+    Paper,
+    /// `x = sum_l p(l | theta) (W_l theta + b_l)`: smooth along any style curve.
+    Gated,
+}
+
+/// EM settings.
+#[derive(Clone, Copy, Debug)]
+pub struct EmOptions {
+    /// Number of seeded initialisations; each runs [`EmOptions::probe_iterations`] steps and
+    /// the best is run to convergence.
+    pub restarts: usize,
+    /// EM steps given to each restart before the best is chosen.
+    pub probe_iterations: usize,
+    /// Most EM steps of the chosen restart.
+    pub max_iterations: usize,
+    /// Stop when the log-likelihood gains less than this per sample in one step.
+    pub tolerance: f64,
+    /// Covariance floor relative to the smallest per-dimension variance of the data:
+    /// eigenvalues of each covariance are kept at or above it.
+    pub floor: f64,
+    /// Seed of the first restart (restart `r` uses `seed + r`).
+    pub seed: u64,
+}
+
+impl Default for EmOptions {
+    fn default() -> Self {
+        EmOptions {
+            restarts: 4,
+            probe_iterations: 8,
+            max_iterations: 200,
+            tolerance: 1e-5,
+            floor: 1e-3,
+            seed: 1,
+        }
+    }
+}
+
+/// A Gaussian's normalising constant and whitening factor `L^-1` (`cov = L L^T`).
+#[derive(Clone, Debug)]
+struct Gaussian {
+    whiten: DMatrix<f64>,
+    log_norm: f64,
+}
+
+impl Gaussian {
+    /// From a positive definite covariance (it has been floored, so Cholesky succeeds; a
+    /// jitter is added if rounding makes it fail).
+    fn new(cov: DMatrix<f64>) -> Self {
+        let d = cov.nrows();
+        let mut jitter = 0.0;
+        let chol = loop {
+            let c = &cov + DMatrix::identity(d, d) * jitter;
+            if let Some(ch) = Cholesky::new(c) {
+                break ch;
+            }
+            jitter = if jitter == 0.0 {
+                1e-12 * (cov.trace() / d as f64).abs().max(1e-300)
+            } else {
+                jitter * 10.0
+            };
+        };
+        let l = chol.l();
+        let log_det: f64 = 2.0 * l.diagonal().iter().map(|v| v.ln()).sum::<f64>();
+        let whiten = l
+            .solve_lower_triangular(&DMatrix::identity(d, d))
+            .unwrap_or_else(|| DMatrix::identity(d, d));
+        Gaussian {
+            whiten,
+            log_norm: -0.5 * (d as f64 * (2.0 * std::f64::consts::PI).ln() + log_det),
+        }
+    }
+}
+
+/// One mixture component.
+#[derive(Clone, Debug)]
+pub struct Component {
+    /// Mixing weight `alpha_l`.
+    pub alpha: f64,
+    /// `Z_l = [W_l, b_l]`, `d x (s + 1)`.
+    pub z: DMatrix<f64>,
+    /// `Sigma_l`.
+    pub cov: DMatrix<f64>,
+    /// Mean of the Gaussian over theta (joint fits only).
+    pub theta_mean: Option<DVector<f64>>,
+    /// Covariance of the Gaussian over theta (joint fits only).
+    pub theta_cov: Option<DMatrix<f64>>,
+}
+
+/// A fitted mixture, ready to synthesise.
+#[derive(Clone, Debug)]
+pub struct Pgmm {
+    /// What EM maximised.
+    pub kind: FitKind,
+    /// The components.
+    pub components: Vec<Component>,
+    /// Log-likelihood of the training data at the end of EM.
+    pub log_likelihood: f64,
+    /// Number of training samples.
+    pub samples: usize,
+    /// Log-likelihood after each EM step of the chosen restart.
+    pub history: Vec<f64>,
+    pose: Vec<Gaussian>,
+    theta: Vec<Option<Gaussian>>,
+    /// `Z_l` row-major, for synthesis without allocation.
+    z_rows: Vec<Vec<f64>>,
+    heaviest: usize,
+}
+
+impl Pgmm {
+    /// Builds a model from components (as fitted or loaded from a model file).
+    pub fn from_components(
+        kind: FitKind,
+        components: Vec<Component>,
+        log_likelihood: f64,
+        samples: usize,
+    ) -> Self {
+        let pose = components
+            .iter()
+            .map(|c| Gaussian::new(c.cov.clone()))
+            .collect();
+        let theta = components
+            .iter()
+            .map(|c| c.theta_cov.clone().map(Gaussian::new))
+            .collect();
+        let z_rows = components
+            .iter()
+            .map(|c| c.z.transpose().as_slice().to_vec())
+            .collect();
+        let heaviest = components
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.alpha.total_cmp(&b.1.alpha))
+            .map_or(0, |(i, _)| i);
+        Pgmm {
+            kind,
+            components,
+            log_likelihood,
+            samples,
+            history: Vec::new(),
+            pose,
+            theta,
+            z_rows,
+            heaviest,
+        }
+    }
+
+    /// Pose dimensions `d`.
+    pub fn pose_dims(&self) -> usize {
+        self.components[0].z.nrows()
+    }
+
+    /// Style dimensions `s`.
+    pub fn style_dims(&self) -> usize {
+        self.components[0].z.ncols() - 1
+    }
+
+    /// Free parameters (DESIGN 4.7): `M [d (s+1) + d (d+1)/2] + M - 1`, plus
+    /// `M [s + s (s+1)/2]` for a joint fit.
+    pub fn free_parameters(kind: FitKind, m: usize, d: usize, s: usize) -> usize {
+        let mut k = m * (d * (s + 1) + d * (d + 1) / 2) + m - 1;
+        if kind == FitKind::Joint {
+            k += m * (s + s * (s + 1) / 2);
+        }
+        k
+    }
+
+    /// Bayesian information criterion `-2 log L + K ln N` (smaller is better).
+    pub fn bic(&self) -> f64 {
+        let k = Pgmm::free_parameters(
+            self.kind,
+            self.components.len(),
+            self.pose_dims(),
+            self.style_dims(),
+        );
+        -2.0 * self.log_likelihood + k as f64 * (self.samples as f64).ln()
+    }
+
+    /// Whether `mode` can be used with this fit (gating needs Gaussians over theta).
+    pub fn supports(&self, mode: Synthesis) -> bool {
+        mode == Synthesis::Paper || self.kind == FitKind::Joint
+    }
+
+    /// The gate `p(l | theta)` written into `gates` (length `components`).
+    fn gates(&self, theta: &[f64], gates: &mut [f64]) {
+        let mut best = f64::NEG_INFINITY;
+        for (l, g) in gates.iter_mut().enumerate() {
+            let c = &self.components[l];
+            *g = c.alpha.ln()
+                + match (&self.theta[l], &c.theta_mean) {
+                    (Some(gauss), Some(mean)) => log_density_at(gauss, mean.as_slice(), theta),
+                    _ => 0.0,
+                };
+            best = best.max(*g);
+        }
+        let mut sum = 0.0;
+        for g in gates.iter_mut() {
+            *g = (*g - best).exp();
+            sum += *g;
+        }
+        for g in gates.iter_mut() {
+            *g /= sum;
+        }
+    }
+
+    /// The pose coordinates for style value `theta`, written to `x` (length `d`).
+    /// Allocates nothing. [`Synthesis::Gated`] on a conditional fit falls back to the paper's
+    /// rule (check [`Pgmm::supports`] first to avoid that).
+    pub fn synthesise(&self, theta: &[f64], mode: Synthesis, x: &mut [f64]) {
+        let s = self.style_dims();
+        let add = |l: usize, weight: f64, x: &mut [f64]| {
+            for (xi, row) in x.iter_mut().zip(self.z_rows[l].chunks_exact(s + 1)) {
+                let mut v = row[s];
+                for (w, t) in row[..s].iter().zip(theta) {
+                    v += w * t;
+                }
+                *xi += weight * v;
+            }
+        };
+        x.fill(0.0);
+        if mode == Synthesis::Paper || self.kind == FitKind::Conditional {
+            add(self.heaviest, 1.0, x);
+            return;
+        }
+        let mut gates = [0.0; MAX_COMPONENTS];
+        let gates = &mut gates[..self.components.len()];
+        self.gates(theta, gates);
+        for (l, &g) in gates.iter().enumerate() {
+            if g > 1e-12 {
+                add(l, g, x);
+            }
+        }
+    }
+
+    /// `log P(x | theta)`: the mixture with weights `alpha_l` (conditional fit) or
+    /// `p(l | theta)` (joint fit). Used for held-out likelihood.
+    pub fn log_conditional(&self, x: &[f64], theta: &[f64]) -> f64 {
+        let m = self.components.len();
+        let mut weights = [0.0; MAX_COMPONENTS];
+        let weights = &mut weights[..m];
+        if self.kind == FitKind::Joint {
+            self.gates(theta, weights);
+        } else {
+            for (w, c) in weights.iter_mut().zip(&self.components) {
+                *w = c.alpha;
+            }
+        }
+        let mut mean = vec![0.0; self.pose_dims()];
+        let terms: Vec<f64> = (0..m)
+            .map(|l| {
+                mean.fill(0.0);
+                let s = self.style_dims();
+                for (mi, row) in mean.iter_mut().zip(self.z_rows[l].chunks_exact(s + 1)) {
+                    *mi = row[s] + row[..s].iter().zip(theta).map(|(w, t)| w * t).sum::<f64>();
+                }
+                weights[l].ln() + log_density_at(&self.pose[l], &mean, x)
+            })
+            .collect();
+        log_sum_exp(&terms)
+    }
+}
+
+fn log_density_at(g: &Gaussian, mean: &[f64], at: &[f64]) -> f64 {
+    let d = mean.len();
+    let mut quad = 0.0;
+    for i in 0..d {
+        let mut v = 0.0;
+        for j in 0..=i {
+            v += g.whiten[(i, j)] * (at[j] - mean[j]);
+        }
+        quad += v * v;
+    }
+    g.log_norm - 0.5 * quad
+}
+
+fn log_sum_exp(v: &[f64]) -> f64 {
+    let m = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if !m.is_finite() {
+        return m;
+    }
+    m + v.iter().map(|x| (x - m).exp()).sum::<f64>().ln()
+}
+
+/// Training data for EM: pose coordinates `x` (`n x d`) and style values `theta` (`n x s`).
+pub struct Data<'a> {
+    /// Pose coordinates, one row per sample.
+    pub x: &'a DMatrix<f64>,
+    /// Style values, one row per sample.
+    pub theta: &'a DMatrix<f64>,
+}
+
+/// EM working state for one restart.
+struct Em<'a> {
+    data: &'a Data<'a>,
+    kind: FitKind,
+    /// `[theta, 1]`, `n x (s+1)`.
+    omega: DMatrix<f64>,
+    resp: DMatrix<f64>,
+    components: Vec<Component>,
+    /// Residuals `X - Omega Z_l^T` of each component after the last M-step.
+    residuals: Vec<DMatrix<f64>>,
+    floor: f64,
+    theta_floor: f64,
+    history: Vec<f64>,
+}
+
+fn min_column_variance(m: &DMatrix<f64>) -> f64 {
+    let n = m.nrows() as f64;
+    m.column_iter()
+        .map(|c| {
+            let mean = c.sum() / n;
+            c.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n
+        })
+        .fold(f64::INFINITY, f64::min)
+        .max(1e-12)
+}
+
+/// The covariance nearest `s` (in likelihood) whose eigenvalues are all at least `floor`:
+/// the exact maximiser of the M-step under that constraint, so EM stays monotone.
+fn floor_covariance(s: DMatrix<f64>, floor: f64) -> DMatrix<f64> {
+    let d = s.nrows();
+    let s = (&s + s.transpose()) * 0.5;
+    if Cholesky::new(&s - DMatrix::identity(d, d) * floor).is_some() {
+        return s;
+    }
+    let eig = s.symmetric_eigen();
+    let clipped = eig.eigenvalues.map(|v| v.max(floor));
+    &eig.eigenvectors * DMatrix::from_diagonal(&clipped) * eig.eigenvectors.transpose()
+}
+
+impl<'a> Em<'a> {
+    fn new(data: &'a Data<'a>, kind: FitKind, m: usize, options: &EmOptions, seed: u64) -> Self {
+        let n = data.x.nrows();
+        let s = data.theta.ncols();
+        let omega = DMatrix::from_fn(
+            n,
+            s + 1,
+            |i, j| if j < s { data.theta[(i, j)] } else { 1.0 },
+        );
+        let resp = initial_responsibilities(data, m, seed);
+        Em {
+            data,
+            kind,
+            omega,
+            resp,
+            components: Vec::with_capacity(m),
+            residuals: Vec::with_capacity(m),
+            floor: options.floor * min_column_variance(data.x),
+            theta_floor: options.floor * min_column_variance(data.theta),
+            history: Vec::new(),
+        }
+    }
+
+    fn m_step(&mut self) {
+        let n = self.data.x.nrows();
+        let m = self.resp.ncols();
+        let first = self.components.is_empty();
+        for l in 0..m {
+            let r = self.resp.column(l);
+            let nl: f64 = r.sum();
+            if nl < 1e-8 && !first {
+                // An empty component keeps its parameters; only its weight follows.
+                self.components[l].alpha = nl / n as f64;
+                continue;
+            }
+            let nl = nl.max(1e-300);
+            let mut weighted = self.omega.clone();
+            for (mut row, &ri) in weighted.row_iter_mut().zip(r.iter()) {
+                row *= ri;
+            }
+            let a = self.data.x.tr_mul(&weighted);
+            let b = self.omega.tr_mul(&weighted);
+            let z = match b.clone().cholesky() {
+                Some(ch) => ch.solve(&a.transpose()).transpose(),
+                None => {
+                    let k = b.nrows();
+                    let pinv = b
+                        .pseudo_inverse(1e-12)
+                        .unwrap_or_else(|_| DMatrix::zeros(k, k));
+                    a * pinv
+                }
+            };
+            let residual = self.data.x - &self.omega * z.transpose();
+            let mut scaled = residual.clone();
+            for (mut row, &ri) in scaled.row_iter_mut().zip(r.iter()) {
+                row *= ri.sqrt();
+            }
+            let cov = floor_covariance(scaled.tr_mul(&scaled) / nl, self.floor);
+            let (theta_mean, theta_cov) = if self.kind == FitKind::Joint {
+                let t = self.data.theta;
+                let mean = t.tr_mul(&r) / nl;
+                let mut centred = t.clone();
+                for (mut row, &ri) in centred.row_iter_mut().zip(r.iter()) {
+                    row -= mean.transpose();
+                    row *= ri.sqrt();
+                }
+                let c = floor_covariance(centred.tr_mul(&centred) / nl, self.theta_floor);
+                (Some(mean), Some(c))
+            } else {
+                (None, None)
+            };
+            let component = Component {
+                alpha: nl / n as f64,
+                z,
+                cov,
+                theta_mean,
+                theta_cov,
+            };
+            if first {
+                self.components.push(component);
+                self.residuals.push(residual);
+            } else {
+                self.components[l] = component;
+                self.residuals[l] = residual;
+            }
+        }
+    }
+
+    /// Responsibilities from the current parameters; returns the log-likelihood.
+    fn e_step(&mut self) -> f64 {
+        let n = self.data.x.nrows();
+        let m = self.components.len();
+        let mut log_r = DMatrix::zeros(n, m);
+        for l in 0..m {
+            let c = &self.components[l];
+            let g = Gaussian::new(c.cov.clone());
+            let white = &self.residuals[l] * g.whiten.transpose();
+            let base = c.alpha.max(1e-300).ln() + g.log_norm;
+            let theta_terms = match (&c.theta_mean, &c.theta_cov) {
+                (Some(mean), Some(cov)) => {
+                    let tg = Gaussian::new(cov.clone());
+                    let mut centred = self.data.theta.clone();
+                    for mut row in centred.row_iter_mut() {
+                        row -= mean.transpose();
+                    }
+                    let w = centred * tg.whiten.transpose();
+                    Some((tg.log_norm, w))
+                }
+                _ => None,
+            };
+            for i in 0..n {
+                let mut v = base - 0.5 * white.row(i).norm_squared();
+                if let Some((norm, w)) = &theta_terms {
+                    v += norm - 0.5 * w.row(i).norm_squared();
+                }
+                log_r[(i, l)] = v;
+            }
+        }
+        let mut total = 0.0;
+        let mut row = vec![0.0; m];
+        for i in 0..n {
+            for (l, v) in row.iter_mut().enumerate() {
+                *v = log_r[(i, l)];
+            }
+            let lse = log_sum_exp(&row);
+            total += lse;
+            for (l, v) in row.iter().enumerate() {
+                self.resp[(i, l)] = (v - lse).exp();
+            }
+        }
+        self.history.push(total);
+        total
+    }
+
+    /// Runs up to `steps` EM steps; stops early when converged.
+    fn run(&mut self, steps: usize, tolerance: f64) -> f64 {
+        let n = self.data.x.nrows() as f64;
+        let mut last = self.history.last().copied().unwrap_or(f64::NEG_INFINITY);
+        for _ in 0..steps {
+            self.m_step();
+            let ll = self.e_step();
+            let gain = ll - last;
+            last = ll;
+            if gain.abs() < tolerance * n {
+                break;
+            }
+        }
+        last
+    }
+}
+
+/// Hard initial responsibilities: k-means++ seeds in the standardised joint space of
+/// (x, theta), each sample assigned to its nearest seed, refined by a few Lloyd steps.
+fn initial_responsibilities(data: &Data, m: usize, seed: u64) -> DMatrix<f64> {
+    let n = data.x.nrows();
+    let joint = standardised_joint(data);
+    let dims = joint.ncols();
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut centres: Vec<DVector<f64>> = Vec::with_capacity(m);
+    centres.push(joint.row(rng.random_range(0..n)).transpose());
+    let mut nearest = vec![f64::INFINITY; n];
+    while centres.len() < m {
+        let last = centres
+            .last()
+            .cloned()
+            .unwrap_or_else(|| DVector::zeros(dims));
+        for (i, d) in nearest.iter_mut().enumerate() {
+            *d = d.min((joint.row(i).transpose() - &last).norm_squared());
+        }
+        let total: f64 = nearest.iter().sum();
+        let mut pick = rng.random::<f64>() * total;
+        let mut chosen = n - 1;
+        for (i, d) in nearest.iter().enumerate() {
+            pick -= d;
+            if pick <= 0.0 {
+                chosen = i;
+                break;
+            }
+        }
+        centres.push(joint.row(chosen).transpose());
+    }
+    let mut assign = vec![0usize; n];
+    for _ in 0..5 {
+        for (i, a) in assign.iter_mut().enumerate() {
+            let p = joint.row(i).transpose();
+            *a = (0..m)
+                .min_by(|&a, &b| {
+                    (&p - &centres[a])
+                        .norm_squared()
+                        .total_cmp(&(&p - &centres[b]).norm_squared())
+                })
+                .unwrap_or(0);
+        }
+        for (l, c) in centres.iter_mut().enumerate() {
+            let members: Vec<usize> = (0..n).filter(|&i| assign[i] == l).collect();
+            if !members.is_empty() {
+                *c = members
+                    .iter()
+                    .map(|&i| joint.row(i).transpose())
+                    .sum::<DVector<f64>>()
+                    / members.len() as f64;
+            }
+        }
+    }
+    DMatrix::from_fn(n, m, |i, l| if assign[i] == l { 1.0 } else { 0.0 })
+}
+
+fn standardised_joint(data: &Data) -> DMatrix<f64> {
+    let n = data.x.nrows();
+    let (d, s) = (data.x.ncols(), data.theta.ncols());
+    let mut joint = DMatrix::zeros(n, d + s);
+    joint.columns_mut(0, d).copy_from(data.x);
+    joint.columns_mut(d, s).copy_from(data.theta);
+    for mut c in joint.column_iter_mut() {
+        let mean = c.sum() / n as f64;
+        let sd = (c.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
+        let sd = if sd > 1e-12 { sd } else { 1.0 };
+        c.apply(|v| *v = (*v - mean) / sd);
+    }
+    joint
+}
+
+/// Fits an `m`-component mixture by EM with seeded restarts.
+pub fn fit(data: &Data, kind: FitKind, m: usize, options: &EmOptions) -> Pgmm {
+    let m = m.clamp(1, MAX_COMPONENTS.min(data.x.nrows().max(1)));
+    let restarts = if m == 1 { 1 } else { options.restarts.max(1) };
+    let mut best: Option<Em> = None;
+    for r in 0..restarts {
+        let mut em = Em::new(data, kind, m, options, options.seed.wrapping_add(r as u64));
+        let ll = em.run(options.probe_iterations.max(1), options.tolerance);
+        if best
+            .as_ref()
+            .is_none_or(|b| ll > *b.history.last().unwrap_or(&f64::NEG_INFINITY))
+        {
+            best = Some(em);
+        }
+    }
+    let mut em = best.unwrap_or_else(|| Em::new(data, kind, m, options, options.seed));
+    let steps = options.max_iterations.saturating_sub(em.history.len());
+    let ll = em.run(steps, options.tolerance);
+    let mut model = Pgmm::from_components(kind, em.components, ll, data.x.nrows());
+    model.history = em.history;
+    model
+}
+
+/// One row of a BIC sweep.
+#[derive(Clone, Debug)]
+pub struct BicRow {
+    /// Number of components.
+    pub m: usize,
+    /// Training log-likelihood.
+    pub log_likelihood: f64,
+    /// Free parameters.
+    pub parameters: usize,
+    /// BIC (smaller is better).
+    pub bic: f64,
+    /// EM steps taken by the chosen restart.
+    pub iterations: usize,
+}
+
+/// Fits M = 1..=`max_m` (in parallel over the machine's cores) and returns every model with
+/// its BIC row; `progress` is called once per finished M.
+pub fn bic_sweep(
+    data: &Data,
+    kind: FitKind,
+    max_m: usize,
+    options: &EmOptions,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Vec<(Pgmm, BicRow)> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(max_m.max(1));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut results: Vec<(Pgmm, BicRow)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        // Largest M first: the slowest fits start early.
+                        let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        if k >= max_m {
+                            break done;
+                        }
+                        let m = max_m - k;
+                        let model = fit(data, kind, m, options);
+                        progress(m);
+                        let row = BicRow {
+                            m,
+                            log_likelihood: model.log_likelihood,
+                            parameters: Pgmm::free_parameters(
+                                kind,
+                                m,
+                                data.x.ncols(),
+                                data.theta.ncols(),
+                            ),
+                            bic: model.bic(),
+                            iterations: model.history.len(),
+                        };
+                        done.push((model, row));
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().unwrap_or_default())
+            .collect()
+    });
+    results.sort_by_key(|(_, row)| row.m);
+    results
+}
+
+/// The index of the row with the smallest BIC.
+pub fn best_by_bic(rows: &[(Pgmm, BicRow)]) -> usize {
+    rows.iter()
+        .enumerate()
+        .min_by(|a, b| a.1.1.bic.total_cmp(&b.1.1.bic))
+        .map_or(0, |(i, _)| i)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand_distr::{Distribution, StandardNormal};
+
+    struct Truth {
+        alpha: [f64; 3],
+        w: [[f64; 3]; 3],
+        b: [[f64; 3]; 3],
+        theta_mean: [f64; 3],
+        sd: f64,
+    }
+
+    const TRUTH: Truth = Truth {
+        alpha: [0.5, 0.3, 0.2],
+        w: [[1.0, -0.5, 0.0], [0.0, 2.0, 1.0], [-1.0, 0.0, 0.5]],
+        b: [[0.0, 0.0, 0.0], [3.0, 0.0, -1.0], [0.0, 3.0, 2.0]],
+        theta_mean: [-1.5, 0.0, 1.5],
+        sd: 0.1,
+    };
+
+    /// Samples (x, theta) from the known 3-component PGMM (d = 3, s = 1); theta of each
+    /// component is N(theta_mean_l, 0.7^2).
+    fn sample(n: usize, seed: u64) -> (DMatrix<f64>, DMatrix<f64>) {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let mut x = DMatrix::zeros(n, 3);
+        let mut theta = DMatrix::zeros(n, 1);
+        for i in 0..n {
+            let u: f64 = rng.random();
+            let l = if u < TRUTH.alpha[0] {
+                0
+            } else if u < TRUTH.alpha[0] + TRUTH.alpha[1] {
+                1
+            } else {
+                2
+            };
+            let z: f64 = StandardNormal.sample(&mut rng);
+            let t = TRUTH.theta_mean[l] + 0.7 * z;
+            theta[(i, 0)] = t;
+            for k in 0..3 {
+                let e: f64 = StandardNormal.sample(&mut rng);
+                x[(i, k)] = TRUTH.w[l][k] * t + TRUTH.b[l][k] + TRUTH.sd * e;
+            }
+        }
+        (x, theta)
+    }
+
+    fn check_recovery(model: &Pgmm) {
+        for l in 0..3 {
+            // Match by the intercept, which separates the components.
+            let c = model
+                .components
+                .iter()
+                .min_by(|a, b| {
+                    let da: f64 = (0..3).map(|k| (a.z[(k, 1)] - TRUTH.b[l][k]).powi(2)).sum();
+                    let db: f64 = (0..3).map(|k| (b.z[(k, 1)] - TRUTH.b[l][k]).powi(2)).sum();
+                    da.total_cmp(&db)
+                })
+                .unwrap();
+            assert!(
+                (c.alpha - TRUTH.alpha[l]).abs() < 0.04,
+                "alpha {l}: {}",
+                c.alpha
+            );
+            for k in 0..3 {
+                assert!(
+                    (c.z[(k, 0)] - TRUTH.w[l][k]).abs() < 0.05,
+                    "W {l},{k}: {}",
+                    c.z
+                );
+                assert!(
+                    (c.z[(k, 1)] - TRUTH.b[l][k]).abs() < 0.08,
+                    "b {l},{k}: {}",
+                    c.z
+                );
+                let sd = c.cov[(k, k)].sqrt();
+                assert!((sd - TRUTH.sd).abs() < 0.02, "sd {l},{k}: {sd}");
+            }
+            if let Some(m) = &c.theta_mean {
+                assert!(
+                    (m[0] - TRUTH.theta_mean[l]).abs() < 0.15,
+                    "theta mean {l}: {m}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn bic_picks_three_components_and_recovers_them() {
+        let (x, theta) = sample(1500, 7);
+        let data = Data {
+            x: &x,
+            theta: &theta,
+        };
+        for kind in [FitKind::Conditional, FitKind::Joint] {
+            let rows = bic_sweep(&data, kind, 6, &EmOptions::default(), &|_| {});
+            let best = best_by_bic(&rows);
+            let bics: Vec<f64> = rows.iter().map(|r| r.1.bic).collect();
+            assert_eq!(rows[best].1.m, 3, "{kind:?}: BIC {bics:?}");
+            check_recovery(&rows[best].0);
+        }
+    }
+
+    #[test]
+    fn log_likelihood_never_decreases() {
+        let (x, theta) = sample(600, 11);
+        let data = Data {
+            x: &x,
+            theta: &theta,
+        };
+        for kind in [FitKind::Conditional, FitKind::Joint] {
+            for m in [2, 3, 5] {
+                let options = EmOptions {
+                    tolerance: 0.0,
+                    max_iterations: 60,
+                    restarts: 2,
+                    ..EmOptions::default()
+                };
+                let model = fit(&data, kind, m, &options);
+                assert!(
+                    model.history.len() >= 30,
+                    "{kind:?} M={m}: ran {}",
+                    model.history.len()
+                );
+                for w in model.history.windows(2) {
+                    assert!(
+                        w[1] >= w[0] - 1e-9 * w[0].abs(),
+                        "{kind:?} M={m}: {} -> {}",
+                        w[0],
+                        w[1]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn gated_synthesis_follows_the_component_of_the_style_value() {
+        let (x, theta) = sample(1500, 3);
+        let data = Data {
+            x: &x,
+            theta: &theta,
+        };
+        let model = fit(&data, FitKind::Joint, 3, &EmOptions::default());
+        let mut out = [0.0; 3];
+        // theta = -2.5 lies in component 0's range only: x ~ W_0 theta + b_0.
+        model.synthesise(&[-2.5], Synthesis::Gated, &mut out);
+        for k in 0..3 {
+            let want = TRUTH.w[0][k] * -2.5 + TRUTH.b[0][k];
+            assert!((out[k] - want).abs() < 0.1, "{out:?}");
+        }
+        // The paper's rule always uses the heaviest component (0 here).
+        model.synthesise(&[2.5], Synthesis::Paper, &mut out);
+        assert!(
+            (out[0] - (TRUTH.w[0][0] * 2.5 + TRUTH.b[0][0])).abs() < 0.1,
+            "{out:?}"
+        );
+    }
+
+    #[test]
+    fn free_parameters_follow_the_design_formula() {
+        assert_eq!(
+            Pgmm::free_parameters(FitKind::Conditional, 1, 2, 1),
+            2 * 2 + 3
+        );
+        assert_eq!(
+            Pgmm::free_parameters(FitKind::Conditional, 3, 20, 2),
+            3 * (60 + 210) + 2
+        );
+        assert_eq!(
+            Pgmm::free_parameters(FitKind::Joint, 3, 20, 2),
+            3 * (60 + 210) + 2 + 3 * 5
+        );
+    }
+}
