@@ -9,6 +9,8 @@
 //!
 //! - [`raster`]: pixel buffers (premultiplied RGBA8) and picture loading with size guards.
 //! - [`scene`]: the scene file (TOML): loading and validation with errors naming file and key.
+//! - [`matte`]: mattes for pictures without alpha: level-set regions, GrabCut by max-flow,
+//!   soft edges, moving components, skeletons and clean background plates.
 //! - [`shape`]: mattes, sub-pixel contours, anchor sampling, components.
 //! - [`correspond`]: anchor correspondences between two poses (skeleton-driven or automatic).
 //! - [`warp`]: BLOESS grid weights, grid warp rasterizer, compositing. Never sees a thread
@@ -21,6 +23,7 @@
 #![warn(missing_docs)]
 
 pub mod error;
+pub mod matte;
 pub mod motion;
 pub mod raster;
 #[doc(hidden)]
