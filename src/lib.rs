@@ -13,6 +13,8 @@
 //! - [`correspond`]: anchor correspondences between two poses (skeleton-driven or automatic).
 //! - [`warp`]: BLOESS grid weights, grid warp rasterizer, compositing. Never sees a thread
 //!   or a clock.
+//! - [`trajectory`]: BARMA fit and step-wise forecast, the pendulum, motion sources for
+//!   sway and character phase.
 //! - [`error`]: the error kinds that map to the program's exit codes.
 //!
 //! Offline work (`inbetween fit`, `render`, `eval`) is plain function calls over these
@@ -25,3 +27,4 @@ pub mod motion;
 pub mod raster;
 #[doc(hidden)]
 pub mod testdata;
+pub mod trajectory;

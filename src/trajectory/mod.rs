@@ -1,0 +1,30 @@
+//! Trajectories: where motion between and beyond the key poses comes from.
+//!
+//! A time-series model, the paper's Bayesian ARMA (BARMA), is fitted offline to a series (a
+//! pendulum angle, a character's phase along its key-motions) and forecast frame by frame at
+//! run time. Data and state are split: an [`ArmaModel`] is the immutable fitted form, a
+//! [`Forecaster`] the few hundred bytes of playback state that step it without allocating.
+//!
+//! - `pendulum`: the damped, wind-driven simple pendulum (RK4), the physical source of sway.
+//! - `fit`: Hannan-Rissanen (long AR, then regression on lags and lagged innovations).
+//! - `model` / `forecast`: the compact fitted form and the step-wise forecaster with its
+//!   run-time guard.
+//! - `experiment`: the pendulum benchmark (fit one release, forecast fresh ones).
+
+mod blocks;
+mod experiment;
+mod fit;
+mod forecast;
+mod model;
+mod pendulum;
+mod stability;
+
+pub use blocks::{BlockGenerator, Blocked};
+pub use experiment::{PendulumExperiment, ReleaseForecast};
+pub use fit::{ArmaOrders, FitError, LagDesign, fit_linear, ridge_solve};
+pub use forecast::{Forecaster, GUARD_MARGIN, Guard};
+pub use model::{ArmaModel, KernelPlane, MAX_ORDER, PlaneKernel, series_amplitude};
+pub use pendulum::{GRAVITY, Pendulum, PendulumState, SUBSTEPS_PER_FRAME, Wind};
+pub use stability::{
+    ALIVE_FRACTION, ALIVE_WINDOW, CHECK_STEPS, RANGE_MARGIN, StabilityReport, Verdict, check,
+};
