@@ -25,3 +25,4 @@ pub mod motion;
 pub mod raster;
 #[doc(hidden)]
 pub mod testdata;
+pub mod warp;

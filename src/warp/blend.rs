@@ -1,0 +1,531 @@
+//! Where warped pixels go: premultiplied "over" into a canvas, or a weighted sum into an
+//! [`AccumBuffer`] that is later composited over a canvas.
+
+use glam::{Affine2, Vec2};
+
+use super::fill::{SpanSampler, SpanWriter, rasterize};
+use super::source::{CellKind, WarpSource};
+use super::texel::{alpha, over, pack, spread, unweight};
+use crate::raster::Pixmap;
+
+/// A premultiplied sum of weighted warped layers, 16 bits per channel.
+///
+/// The in-between at phase s is `(1 - s) * warp(A, s) + s * warp(B, 1 - s)`: both warps
+/// are accumulated here with their weights, then [`composite_onto`](Self::composite_onto)
+/// lays the sum over the background. Weights are quantised to 1/256 and their running
+/// total is capped at 1, so the sum cannot overflow, and two identical layers with weights
+/// `1 - s` and `s` give back the layer exactly.
+#[derive(Clone, Debug)]
+pub struct AccumBuffer {
+    width: u32,
+    height: u32,
+    data: Vec<u64>,
+    weight_used: u64,
+}
+
+impl AccumBuffer {
+    /// An empty (all zero) buffer of the given size.
+    pub fn new(width: u32, height: u32) -> AccumBuffer {
+        AccumBuffer {
+            width,
+            height,
+            data: vec![0; width as usize * height as usize],
+            weight_used: 0,
+        }
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// Empties the buffer for the next frame, keeping its allocation.
+    pub fn clear(&mut self) {
+        self.data.fill(0);
+        self.weight_used = 0;
+    }
+
+    /// Composites the accumulated sum over `canvas` (same size).
+    ///
+    /// Panics when the sizes differ (a caller bug).
+    pub fn composite_onto(&self, canvas: &mut Pixmap) {
+        assert_eq!(
+            (self.width, self.height),
+            (canvas.width(), canvas.height()),
+            "accumulation buffer and canvas differ in size"
+        );
+        for (acc, px) in self.data.iter().zip(canvas.data_mut().chunks_exact_mut(4)) {
+            let src = unweight(*acc);
+            match alpha(src) {
+                0 => {}
+                255 => px.copy_from_slice(&pack(src).to_le_bytes()),
+                _ => {
+                    let dst = spread(u32::from_le_bytes([px[0], px[1], px[2], px[3]]));
+                    px.copy_from_slice(&pack(over(src, dst)).to_le_bytes());
+                }
+            }
+        }
+    }
+}
+
+/// How a warp combines its pixels with the destination.
+#[derive(Debug)]
+pub enum Blend<'a> {
+    /// Premultiplied "over" onto a canvas (a layer drawn in painter's order).
+    Over(&'a mut Pixmap),
+    /// Adds `weight` (in 0..=1) times the warped layer into an accumulation buffer.
+    Accumulate {
+        /// The buffer summed into.
+        buffer: &'a mut AccumBuffer,
+        /// This layer's share of the sum.
+        weight: f32,
+    },
+}
+
+/// Warps `source` with its grid vertices moved to `dst_vertices` (row-major, one per
+/// vertex of `source.grid()`, in destination pixels, any view transform already applied)
+/// and blends the result into the destination. Allocates nothing.
+///
+/// Panics when `dst_vertices` does not have one position per grid vertex (a caller bug).
+pub fn warp(source: &WarpSource, dst_vertices: &[Vec2], into: Blend) {
+    assert_eq!(
+        dst_vertices.len(),
+        source.grid().vertex_count(),
+        "one destination position per grid vertex"
+    );
+    draw(source, |i| dst_vertices[i], into);
+}
+
+/// Draws `source` moved rigidly by `transform` (source pixels to destination pixels): the
+/// fast path for a background scaled, rotated or shifted into the output, usually built
+/// with [`WarpSource::whole`] so the whole picture is one affine map.
+pub fn warp_affine(source: &WarpSource, transform: Affine2, into: Blend) {
+    let grid = *source.grid();
+    let per_row = grid.vertices_per_row();
+    draw(
+        source,
+        |i| {
+            let (col, row) = ((i % per_row) as u32, (i / per_row) as u32);
+            transform.transform_point2(grid.vertex(col, row))
+        },
+        into,
+    );
+}
+
+/// Composites a premultiplied layer buffer over a canvas of the same size.
+///
+/// Panics when the sizes differ (a caller bug).
+pub fn composite_over(layer: &Pixmap, canvas: &mut Pixmap) {
+    assert_eq!(
+        (layer.width(), layer.height()),
+        (canvas.width(), canvas.height()),
+        "layer and canvas differ in size"
+    );
+    let src_px = layer.data().chunks_exact(4);
+    for (s, d) in src_px.zip(canvas.data_mut().chunks_exact_mut(4)) {
+        match s[3] {
+            0 => {}
+            255 => d.copy_from_slice(s),
+            _ => {
+                let src = spread(u32::from_le_bytes([s[0], s[1], s[2], s[3]]));
+                let dst = spread(u32::from_le_bytes([d[0], d[1], d[2], d[3]]));
+                d.copy_from_slice(&pack(over(src, dst)).to_le_bytes());
+            }
+        }
+    }
+}
+
+fn draw(source: &WarpSource, vertex: impl Fn(usize) -> Vec2, into: Blend) {
+    match into {
+        Blend::Over(canvas) => {
+            let (w, h) = (canvas.width() as usize, canvas.height() as usize);
+            let mut writer = OverWriter {
+                data: canvas.data_mut(),
+                width: w,
+                height: h,
+            };
+            rasterize(source, vertex, &mut writer);
+        }
+        Blend::Accumulate { buffer, weight } => {
+            let wanted = (weight.clamp(0.0, 1.0) * 256.0).round() as u64;
+            let weight = wanted.min(256 - buffer.weight_used);
+            if weight == 0 {
+                return;
+            }
+            buffer.weight_used += weight;
+            let mut writer = AccumWriter {
+                data: &mut buffer.data,
+                width: buffer.width as usize,
+                height: buffer.height as usize,
+                weight,
+            };
+            rasterize(source, vertex, &mut writer);
+        }
+    }
+}
+
+struct OverWriter<'a> {
+    data: &'a mut [u8],
+    width: usize,
+    height: usize,
+}
+
+impl SpanWriter for OverWriter<'_> {
+    fn size(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+
+    #[inline(always)]
+    fn span<const CLAMP: bool>(
+        &mut self,
+        y: usize,
+        x0: usize,
+        x1: usize,
+        s: &mut SpanSampler,
+        kind: CellKind,
+    ) {
+        let row = &mut self.data[(y * self.width + x0) * 4..(y * self.width + x1) * 4];
+        if kind == CellKind::Opaque {
+            for px in row.chunks_exact_mut(4) {
+                px.copy_from_slice(&pack(s.next::<CLAMP>()).to_le_bytes());
+            }
+            return;
+        }
+        for px in row.chunks_exact_mut(4) {
+            let src = s.next::<CLAMP>();
+            match alpha(src) {
+                0 => {}
+                255 => px.copy_from_slice(&pack(src).to_le_bytes()),
+                _ => {
+                    let dst = spread(u32::from_le_bytes([px[0], px[1], px[2], px[3]]));
+                    px.copy_from_slice(&pack(over(src, dst)).to_le_bytes());
+                }
+            }
+        }
+    }
+}
+
+/// The accumulated alpha of an opaque pixel at full weight: 255 * 256.
+const FULL_WEIGHT_ALPHA: u64 = 255 * 256;
+
+struct AccumWriter<'a> {
+    data: &'a mut [u64],
+    width: usize,
+    height: usize,
+    weight: u64,
+}
+
+impl SpanWriter for AccumWriter<'_> {
+    fn size(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+
+    #[inline(always)]
+    fn span<const CLAMP: bool>(
+        &mut self,
+        y: usize,
+        x0: usize,
+        x1: usize,
+        s: &mut SpanSampler,
+        _kind: CellKind,
+    ) {
+        for acc in &mut self.data[y * self.width + x0..y * self.width + x1] {
+            // Premultiplied colour never exceeds alpha, so a sum whose alpha lane fits
+            // fits in every lane. A folded warp may hit a pixel twice; the second hit is
+            // then dropped rather than overflowing.
+            let (sum, carried) = acc.overflowing_add(s.next::<CLAMP>() * self.weight);
+            if !carried && alpha(sum) <= FULL_WEIGHT_ALPHA {
+                *acc = sum;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::warp::{Edges, Grid};
+
+    /// A deterministic premultiplied pattern with transparent, partial and opaque pixels.
+    fn pattern(w: u32, h: u32, opaque: bool) -> Pixmap {
+        let mut data = Vec::with_capacity((w * h * 4) as usize);
+        for y in 0..h {
+            for x in 0..w {
+                let a = if opaque {
+                    255
+                } else {
+                    match (x * 7 + y * 13) % 5 {
+                        0 => 0,
+                        1 | 2 => 255,
+                        _ => ((x * 31 + y * 17) % 256) as u8,
+                    }
+                };
+                let c = |k: u32| ((x * k + y * (k + 3)) % 256) as u8;
+                data.extend_from_slice(&[c(3), c(5), c(11), a]);
+            }
+        }
+        Pixmap::from_straight(w, h, data).unwrap()
+    }
+
+    fn full_grid(p: &Pixmap, cells: u32) -> Grid {
+        let size = Vec2::new(p.width() as f32, p.height() as f32);
+        Grid::new(Vec2::ZERO, size, cells, cells).unwrap()
+    }
+
+    fn moved(grid: &Grid, f: impl Fn(Vec2) -> Vec2) -> Vec<Vec2> {
+        grid.vertices().map(f).collect()
+    }
+
+    #[test]
+    fn the_identity_warp_reproduces_the_source_exactly() {
+        let src = pattern(97, 61, false);
+        let grid = Grid::over_alpha(&src, 50, 50, Grid::DEFAULT_MARGIN).unwrap();
+        let source = WarpSource::new(&src, grid, Edges::Transparent);
+        let mut canvas = Pixmap::new(97, 61);
+        warp(&source, &moved(&grid, |v| v), Blend::Over(&mut canvas));
+        assert_eq!(canvas, src);
+
+        let mut acc = AccumBuffer::new(97, 61);
+        let dst = moved(&grid, |v| v);
+        for weight in [0.3, 0.7] {
+            warp(
+                &source,
+                &dst,
+                Blend::Accumulate {
+                    buffer: &mut acc,
+                    weight,
+                },
+            );
+        }
+        let mut canvas = Pixmap::new(97, 61);
+        acc.composite_onto(&mut canvas);
+        assert_eq!(canvas, src);
+    }
+
+    #[test]
+    fn an_integer_shift_moves_pixels_exactly() {
+        let src = pattern(64, 48, false);
+        let grid = Grid::over_alpha(&src, 7, 5, Grid::DEFAULT_MARGIN).unwrap();
+        let source = WarpSource::new(&src, grid, Edges::Transparent);
+        let mut canvas = Pixmap::new(80, 40);
+        let shift = Vec2::new(9.0, -4.0);
+        warp(
+            &source,
+            &moved(&grid, |v| v + shift),
+            Blend::Over(&mut canvas),
+        );
+        for y in 0..40 {
+            for x in 0..80 {
+                let (sx, sy) = (x as i32 - 9, y as i32 + 4);
+                let want = if (0..64).contains(&sx) && (0..48).contains(&sy) {
+                    src.pixel(sx as u32, sy as u32)
+                } else {
+                    [0; 4]
+                };
+                assert_eq!(canvas.pixel(x, y), want, "pixel ({x}, {y})");
+            }
+        }
+    }
+
+    /// A smooth fold-free swirl about the picture's centre: rotation falls off with radius.
+    fn swirl(centre: Vec2, radius: f32, turn: f32) -> impl Fn(Vec2) -> Vec2 {
+        move |p| {
+            let d = p - centre;
+            let angle = turn * (-d.length_squared() / (radius * radius)).exp();
+            centre + Vec2::from_angle(angle).rotate(d)
+        }
+    }
+
+    fn inside_polygon(p: Vec2, poly: &[Vec2]) -> bool {
+        let mut inside = false;
+        for (i, a) in poly.iter().enumerate() {
+            let b = poly[(i + 1) % poly.len()];
+            if (a.y > p.y) != (b.y > p.y) && p.x < a.x + (p.y - a.y) * (b.x - a.x) / (b.y - a.y) {
+                inside = !inside;
+            }
+        }
+        inside
+    }
+
+    fn distance_to_polygon(p: Vec2, poly: &[Vec2]) -> f32 {
+        (0..poly.len())
+            .map(|i| {
+                let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+                let t = ((p - a).dot(b - a) / (b - a).length_squared()).clamp(0.0, 1.0);
+                p.distance(a + (b - a) * t)
+            })
+            .fold(f32::INFINITY, f32::min)
+    }
+
+    #[test]
+    fn a_smooth_warp_hits_every_pixel_inside_its_hull_exactly_once() {
+        let src = pattern(120, 90, true);
+        let grid = full_grid(&src, 12);
+        // Extended edges keep every sample opaque, so the alpha lane counts hits exactly.
+        let source = WarpSource::new(&src, grid, Edges::Extend);
+        let field = swirl(Vec2::new(70.0, 50.0), 40.0, 0.9);
+        let dst = moved(&grid, |v| field(v) + Vec2::new(5.0, 7.0));
+        // Weight 1/256 adds each sample once: the alpha lane counts hits times 255.
+        let mut acc = AccumBuffer::new(140, 110);
+        warp(
+            &source,
+            &dst,
+            Blend::Accumulate {
+                buffer: &mut acc,
+                weight: 1.0 / 256.0,
+            },
+        );
+        let n = grid.vertices_per_row();
+        let rows = grid.rows() as usize;
+        let mut hull: Vec<Vec2> = (0..n).map(|c| dst[c]).collect();
+        hull.extend((1..=rows).map(|r| dst[r * n + n - 1]));
+        hull.extend((0..n - 1).rev().map(|c| dst[rows * n + c]));
+        hull.extend((1..rows).rev().map(|r| dst[r * n]));
+        let mut checked = 0;
+        for y in 0..110 {
+            for x in 0..140 {
+                let p = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                if distance_to_polygon(p, &hull) < 1e-3 {
+                    continue;
+                }
+                let hits = alpha(acc.data[y * 140 + x]);
+                let want = if inside_polygon(p, &hull) { 255 } else { 0 };
+                assert_eq!(hits, want, "pixel ({x}, {y})");
+                checked += 1;
+            }
+        }
+        assert!(checked > 140 * 110 - 200);
+
+        let mut canvas = Pixmap::new(140, 110);
+        warp(&source, &dst, Blend::Over(&mut canvas));
+        for y in 0..110u32 {
+            for x in 0..140u32 {
+                let p = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                if inside_polygon(p, &hull) && distance_to_polygon(p, &hull) > 1e-3 {
+                    assert_eq!(canvas.alpha(x, y), 255, "hole at ({x}, {y})");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_quarter_turn_of_a_whole_picture_is_a_pixel_exact_rotation() {
+        let src = pattern(30, 20, false);
+        let source = WarpSource::whole(&src, Edges::Transparent);
+        // (x, y) -> (20 - y, x): the picture turned 90 degrees clockwise into a 20 x 30 frame.
+        let turn = Affine2::from_cols(
+            Vec2::new(0.0, 1.0),
+            Vec2::new(-1.0, 0.0),
+            Vec2::new(20.0, 0.0),
+        );
+        let mut canvas = Pixmap::new(20, 30);
+        warp_affine(&source, turn, Blend::Over(&mut canvas));
+        for y in 0..20 {
+            for x in 0..30 {
+                assert_eq!(
+                    canvas.pixel(19 - y, x),
+                    src.pixel(x, y),
+                    "source ({x}, {y})"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_scaled_background_with_extended_edges_stays_opaque_to_the_border() {
+        let src = pattern(40, 30, true);
+        let source = WarpSource::whole(&src, Edges::Extend);
+        let mut canvas = Pixmap::new(103, 77);
+        let scale = Affine2::from_scale(Vec2::new(103.0 / 40.0, 77.0 / 30.0));
+        warp_affine(&source, scale, Blend::Over(&mut canvas));
+        assert!(canvas.data().chunks_exact(4).all(|p| p[3] == 255));
+        // The corners sample only the (extended) corner texels.
+        assert_eq!(canvas.pixel(0, 0), src.pixel(0, 0));
+        assert_eq!(canvas.pixel(102, 76), src.pixel(39, 29));
+    }
+
+    #[test]
+    fn over_and_composite_follow_the_premultiplied_formula() {
+        let layer = pattern(16, 16, false);
+        let background = pattern(16, 16, true);
+        let mut canvas = background.clone();
+        composite_over(&layer, &mut canvas);
+        let mut warped = background.clone();
+        let source = WarpSource::new(&layer, full_grid(&layer, 3), Edges::Transparent);
+        let dst: Vec<Vec2> = source.grid().vertices().collect();
+        warp(&source, &dst, Blend::Over(&mut warped));
+        for ((s, b), (c, w)) in layer
+            .data()
+            .chunks_exact(4)
+            .zip(background.data().chunks_exact(4))
+            .zip(
+                canvas
+                    .data()
+                    .chunks_exact(4)
+                    .zip(warped.data().chunks_exact(4)),
+            )
+        {
+            for k in 0..4 {
+                let want = s[k] as f64 + b[k] as f64 * (255 - s[3]) as f64 / 255.0;
+                assert!(
+                    (c[k] as f64 - want).abs() <= 0.5 + 1e-9,
+                    "{s:?} over {b:?}: {c:?}"
+                );
+            }
+            assert_eq!(c, w, "warping by the identity composites the same");
+        }
+    }
+
+    #[test]
+    fn accumulated_weights_are_capped_at_one() {
+        let src = pattern(8, 8, true);
+        let source = WarpSource::whole(&src, Edges::Transparent);
+        let mut acc = AccumBuffer::new(8, 8);
+        for _ in 0..3 {
+            warp_affine(
+                &source,
+                Affine2::IDENTITY,
+                Blend::Accumulate {
+                    buffer: &mut acc,
+                    weight: 0.6,
+                },
+            );
+        }
+        let mut canvas = Pixmap::new(8, 8);
+        acc.composite_onto(&mut canvas);
+        assert_eq!(canvas, src);
+    }
+
+    #[test]
+    fn wild_vertex_positions_draw_without_panicking() {
+        let src = pattern(20, 20, false);
+        let grid = full_grid(&src, 4);
+        let source = WarpSource::new(&src, grid, Edges::Transparent);
+        let mut canvas = Pixmap::new(32, 32);
+        let mut acc = AccumBuffer::new(32, 32);
+        let wild = [f32::NAN, f32::INFINITY, -1e12, 1e12, 3e-7, 16.0, -5.0];
+        let dst: Vec<Vec2> = (0..grid.vertex_count())
+            .map(|i| Vec2::new(wild[i % 7], wild[(i * 3 + 1) % 7]) + Vec2::splat(i as f32 * 0.37))
+            .collect();
+        warp(&source, &dst, Blend::Over(&mut canvas));
+        warp(
+            &source,
+            &dst,
+            Blend::Accumulate {
+                buffer: &mut acc,
+                weight: 1.0,
+            },
+        );
+        // A sliver: every vertex on one line except one a hair off it.
+        let mut sliver: Vec<Vec2> = (0..grid.vertex_count())
+            .map(|i| Vec2::new(i as f32, i as f32))
+            .collect();
+        sliver[7].x += 1e-4;
+        warp(&source, &sliver, Blend::Over(&mut canvas));
+    }
+}

@@ -1,0 +1,33 @@
+//! The warp stage: moves each layer's source picture to its pose of the frame and
+//! composites the layers. It never sees a thread or a clock: every function here is a pure
+//! computation over caller-owned buffers, called alike by offline rendering and by the
+//! runtime's producer, and the per-frame calls allocate nothing.
+//!
+//! What flows in: a layer's source [`Pixmap`](crate::raster::Pixmap), its [`Grid`], and
+//! the displacement of the layer's contour points for this frame. What flows out: pixels
+//! in a caller-owned canvas. Per layer, once: [`Grid::over_alpha`], [`BloessWeights::build`]
+//! and [`WarpSource::new`]. Per frame: [`BloessWeights::apply`] gives every vertex's
+//! displacement; the caller adds it to the vertex's source position and applies its view
+//! transform; [`warp`] draws the cells.
+//!
+//! - [`Grid`]: the cell lattice over a layer's picture (default 50 x 50).
+//! - [`BloessWeights`]: contour-point displacements to grid-vertex displacements, one short
+//!   dot product per vertex (DESIGN 4.5).
+//! - [`WarpSource`]: a layer's pixels prepared for sampling, with empty and opaque cells
+//!   marked so the rasterizer skips or copies them.
+//! - [`warp`] / [`warp_affine`]: scan conversion of the moved cells (two triangles each,
+//!   top-left fill rule, inverse-mapped bilinear sampling in fixed point), blended by
+//!   [`Blend`]: "over" a canvas, or weighted into an [`AccumBuffer`] for in-betweens.
+//! - [`composite_over`]: a layer buffer over a canvas.
+
+mod blend;
+mod bloess;
+mod fill;
+mod grid;
+mod source;
+mod texel;
+
+pub use blend::{AccumBuffer, Blend, composite_over, warp, warp_affine};
+pub use bloess::{BloessParams, BloessWeights};
+pub use grid::Grid;
+pub use source::{Edges, WarpSource};

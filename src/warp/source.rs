@@ -1,0 +1,149 @@
+use glam::Vec2;
+
+use super::Grid;
+use super::texel::{alpha, spread};
+use crate::raster::Pixmap;
+
+/// What a sample outside the source picture sees.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Edges {
+    /// Transparent pixels: a cut-out layer (a character, a prop) fades out at its border.
+    Transparent,
+    /// The nearest edge pixel: a background stays opaque up to the frame's border when it
+    /// is scaled.
+    Extend,
+}
+
+/// Which shortcut a grid cell allows, from the texels its bilinear taps can reach.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum CellKind {
+    /// Every reachable texel is transparent: nothing to draw.
+    Empty,
+    /// Every reachable texel is opaque: samples replace the destination.
+    Opaque,
+    /// Anything else: samples are blended one by one.
+    Mixed,
+}
+
+/// A layer's source picture prepared for warping, built once per layer.
+///
+/// It holds the [`Grid`], the picture's pixels over the grid's rectangle (plus a border, so
+/// bilinear taps never need a bounds test) spread into 16-bit lanes, and for every cell
+/// whether it is empty, opaque or mixed, so the rasterizer skips transparent cells and
+/// copies opaque ones without blending.
+#[derive(Clone, Debug)]
+pub struct WarpSource {
+    grid: Grid,
+    pub(crate) texels: Vec<u64>,
+    pub(crate) stride: usize,
+    pub(crate) rows: usize,
+    /// Picture coordinates of texel (0, 0)'s top-left corner.
+    pub(crate) origin: Vec2,
+    pub(crate) cells: Vec<CellKind>,
+}
+
+/// Texels of border kept around the grid's rectangle.
+const BORDER: i64 = 3;
+/// How far (source pixels) a sample may stray from its cell through rounding before the
+/// rasterizer clamps it; the cell classification covers this much more.
+pub(crate) const CELL_SLACK: f64 = 1.0;
+
+impl WarpSource {
+    /// Prepares `picture` for warping through `grid` (whose rectangle may reach beyond the
+    /// picture; `edges` says what lies there).
+    pub fn new(picture: &Pixmap, grid: Grid, edges: Edges) -> WarpSource {
+        let x0 = grid.min().x.floor() as i64 - BORDER;
+        let y0 = grid.min().y.floor() as i64 - BORDER;
+        let x1 = grid.max().x.ceil() as i64 + BORDER;
+        let y1 = grid.max().y.ceil() as i64 + BORDER;
+        let (stride, rows) = ((x1 - x0) as usize, (y1 - y0) as usize);
+        let (pw, ph) = (picture.width() as i64, picture.height() as i64);
+        let data = picture.data();
+        let mut texels = vec![0u64; stride * rows];
+        for (ty, row) in texels.chunks_exact_mut(stride).enumerate() {
+            let py = y0 + ty as i64;
+            let py = match edges {
+                Edges::Transparent if py < 0 || py >= ph => continue,
+                _ => py.clamp(0, ph - 1),
+            };
+            for (tx, t) in row.iter_mut().enumerate() {
+                let px = x0 + tx as i64;
+                let px = match edges {
+                    Edges::Transparent if px < 0 || px >= pw => continue,
+                    _ => px.clamp(0, pw - 1),
+                };
+                let i = ((py * pw + px) * 4) as usize;
+                *t = spread(u32::from_le_bytes([
+                    data[i],
+                    data[i + 1],
+                    data[i + 2],
+                    data[i + 3],
+                ]));
+            }
+        }
+        let mut source = WarpSource {
+            grid,
+            texels,
+            stride,
+            rows,
+            origin: Vec2::new(x0 as f32, y0 as f32),
+            cells: Vec::with_capacity((grid.cols() * grid.rows()) as usize),
+        };
+        for row in 0..grid.rows() {
+            for col in 0..grid.cols() {
+                let kind = source.classify(col, row);
+                source.cells.push(kind);
+            }
+        }
+        source
+    }
+
+    /// A whole picture as one cell, for drawing it under a single affine transform (a
+    /// background scaled to the output).
+    pub fn whole(picture: &Pixmap, edges: Edges) -> WarpSource {
+        let size = Vec2::new(picture.width() as f32, picture.height() as f32);
+        let grid = Grid::new(Vec2::ZERO, size.max(Vec2::ONE), 1, 1).expect("a non-empty rectangle");
+        WarpSource::new(picture, grid, edges)
+    }
+
+    /// The grid the source is cut into.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// The clamp box of cell `(col, row)` in texel sample coordinates (where texel `i`'s
+    /// centre is at `i`): the cell's source rectangle grown by [`CELL_SLACK`], kept where
+    /// both bilinear taps exist.
+    pub(crate) fn sample_box(&self, col: u32, row: u32) -> [f64; 4] {
+        let lo = self.grid.vertex(col, row).as_dvec2();
+        let hi = self.grid.vertex(col + 1, row + 1).as_dvec2();
+        let o = self.origin.as_dvec2() + 0.5;
+        let max_x = (self.stride - 1) as f64 - 1.0 / 256.0;
+        let max_y = (self.rows - 1) as f64 - 1.0 / 256.0;
+        [
+            (lo.x - CELL_SLACK - o.x).max(0.0),
+            (lo.y - CELL_SLACK - o.y).max(0.0),
+            (hi.x + CELL_SLACK - o.x).min(max_x),
+            (hi.y + CELL_SLACK - o.y).min(max_y),
+        ]
+    }
+
+    fn classify(&self, col: u32, row: u32) -> CellKind {
+        let [x0, y0, x1, y1] = self.sample_box(col, row);
+        let (x0, y0) = (x0.floor() as usize, y0.floor() as usize);
+        let (x1, y1) = (x1.floor() as usize + 1, y1.floor() as usize + 1);
+        let (mut any_visible, mut all_opaque) = (false, true);
+        for y in y0..=y1 {
+            for t in &self.texels[y * self.stride + x0..=y * self.stride + x1] {
+                let a = alpha(*t);
+                any_visible |= a != 0;
+                all_opaque &= a == 255;
+            }
+        }
+        match (any_visible, all_opaque) {
+            (false, _) => CellKind::Empty,
+            (true, true) => CellKind::Opaque,
+            (true, false) => CellKind::Mixed,
+        }
+    }
+}

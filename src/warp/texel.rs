@@ -1,0 +1,106 @@
+//! Premultiplied RGBA8 pixels as four 16-bit lanes of a `u64` ("spread" texels), so one
+//! integer multiply scales all four channels at once (SWAR).
+//!
+//! A spread pixel holds each channel in the low byte of its lane; products of a channel by
+//! a weight up to 256 fit a lane, which is what bilinear sampling and weighted accumulation
+//! need. Byte order in memory is R, G, B, A, so alpha is the top lane.
+
+/// The low byte of every 16-bit lane.
+pub(crate) const LANE_LOW: u64 = 0x00FF_00FF_00FF_00FF;
+/// Half of 256 in every lane: added before `>> 8` to round to nearest.
+const LANE_HALF: u64 = 0x0080_0080_0080_0080;
+
+/// Spreads an RGBA8 pixel (as a little-endian `u32`) into four 16-bit lanes.
+#[inline(always)]
+pub(crate) fn spread(px: u32) -> u64 {
+    let x = px as u64;
+    let x = (x | (x << 16)) & 0x0000_FFFF_0000_FFFF;
+    (x | (x << 8)) & LANE_LOW
+}
+
+/// Packs four lanes (each at most 255) back into an RGBA8 `u32`.
+#[inline(always)]
+pub(crate) fn pack(x: u64) -> u32 {
+    let x = (x | (x >> 8)) & 0x0000_FFFF_0000_FFFF;
+    (x | (x >> 16)) as u32
+}
+
+/// The alpha lane of a spread pixel.
+#[inline(always)]
+pub(crate) fn alpha(x: u64) -> u64 {
+    x >> 48
+}
+
+/// Bilinear blend of four spread texels with 8-bit fractions `fx`, `fy` in `0..256`.
+///
+/// The four weights are integers summing to exactly 256, so equal texels come back
+/// unchanged and `fx = fy = 0` returns `p00` exactly.
+#[inline(always)]
+pub(crate) fn bilinear(p00: u64, p01: u64, p10: u64, p11: u64, fx: u64, fy: u64) -> u64 {
+    let w11 = (fx * fy) >> 8;
+    let w01 = fx - w11;
+    let w10 = fy - w11;
+    let w00 = 256 + w11 - fx - fy;
+    ((p00 * w00 + p01 * w01 + p10 * w10 + p11 * w11) >> 8) & LANE_LOW
+}
+
+/// Premultiplied "over": `src + dst * (255 - src.a) / 255`, rounded per channel.
+#[inline(always)]
+pub(crate) fn over(src: u64, dst: u64) -> u64 {
+    let t = dst * (255 - alpha(src)) + LANE_HALF;
+    let scaled = ((t + ((t >> 8) & LANE_LOW)) >> 8) & LANE_LOW;
+    src + scaled
+}
+
+/// Turns an accumulated sum of texels times weights summing to at most 256 back into a
+/// spread texel, rounded to nearest.
+#[inline(always)]
+pub(crate) fn unweight(acc: u64) -> u64 {
+    ((acc + LANE_HALF) >> 8) & LANE_LOW
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spread_and_pack_round_trip() {
+        for px in [0u32, 0xFFFF_FFFF, 0x1234_5678, 0x80FF_0001] {
+            assert_eq!(pack(spread(px)), px);
+        }
+        assert_eq!(alpha(spread(u32::from_le_bytes([1, 2, 3, 200]))), 200);
+    }
+
+    #[test]
+    fn bilinear_is_exact_at_texel_centres_and_on_flat_colour() {
+        let (a, b, c, d) = (spread(0x11223344), spread(0x55667788), spread(1), spread(2));
+        assert_eq!(bilinear(a, b, c, d, 0, 0), a);
+        let e = spread(0xFF80_40FF);
+        for (fx, fy) in [(0, 0), (255, 255), (17, 200), (128, 128)] {
+            assert_eq!(bilinear(e, e, e, e, fx, fy), e);
+        }
+        // Halfway between two texels in x.
+        let mid = bilinear(spread(0x0000_0000), spread(0xC8C8_C8C8), 0, 0, 128, 0);
+        assert_eq!(pack(mid), 0x6464_6464);
+    }
+
+    #[test]
+    fn over_matches_the_exact_formula() {
+        for (s, sa, d) in [
+            (100u32, 128u32, 200u32),
+            (0, 0, 77),
+            (255, 255, 9),
+            (30, 40, 255),
+        ] {
+            let src = spread(u32::from_le_bytes([s as u8, 0, 0, sa as u8]));
+            let dst = spread(u32::from_le_bytes([d as u8, 0, 0, 255]));
+            let got = pack(over(src, dst)).to_le_bytes();
+            let want = s as f64 + d as f64 * (255 - sa) as f64 / 255.0;
+            assert!(
+                (got[0] as f64 - want).abs() <= 0.5 + 1e-9,
+                "{s} {sa} {d}: {got:?}"
+            );
+            assert_eq!(got[3] as u32, sa + (255 * (255 - sa) + 127) / 255);
+        }
+    }
+}
