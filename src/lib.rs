@@ -28,3 +28,4 @@ pub mod raster;
 #[doc(hidden)]
 pub mod testdata;
 pub mod trajectory;
+pub mod warp;
