@@ -9,6 +9,9 @@
 //! - `fit`: Hannan-Rissanen (long AR, then regression on lags and lagged innovations).
 //! - `model` / `forecast`: the compact fitted form and the step-wise forecaster with its
 //!   run-time guard.
+//! - `blocks` / `sources`: motion sources whose frame n is a function of (parameters, seed,
+//!   n): the pendulum sway and forecast series, by blocks with cross-fades.
+//! - `stability`: the fit-time million-step check.
 //! - `experiment`: the pendulum benchmark (fit one release, forecast fresh ones).
 
 mod blocks;
@@ -17,6 +20,7 @@ mod fit;
 mod forecast;
 mod model;
 mod pendulum;
+mod sources;
 mod stability;
 
 pub use blocks::{BlockGenerator, Blocked};
@@ -25,6 +29,9 @@ pub use fit::{ArmaOrders, FitError, LagDesign, fit_linear, ridge_solve};
 pub use forecast::{Forecaster, GUARD_MARGIN, Guard};
 pub use model::{ArmaModel, KernelPlane, MAX_ORDER, PlaneKernel, series_amplitude};
 pub use pendulum::{GRAVITY, Pendulum, PendulumState, SUBSTEPS_PER_FRAME, Wind};
+pub use sources::{
+    BLOCK_FRAMES, FADE_FRAMES, ForecastSource, PendulumSway, SwayError, SwaySettings, block_seed,
+};
 pub use stability::{
     ALIVE_FRACTION, ALIVE_WINDOW, CHECK_STEPS, RANGE_MARGIN, StabilityReport, Verdict, check,
 };

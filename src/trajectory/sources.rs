@@ -1,0 +1,364 @@
+//! Motion sources built on trajectories: a pendulum's sway and a forecast series.
+//!
+//! Both are [`MotionSource`]s whose value at frame n is a function of (parameters, seed, n):
+//! they run inside [`Blocked`], so any frame costs at most one warm-up and one block of
+//! steps, and sampling consecutive frames costs one step and allocates nothing.
+
+use std::sync::Arc;
+
+use crate::motion::MotionSource;
+
+use super::blocks::{BlockGenerator, Blocked};
+use super::forecast::Forecaster;
+use super::model::ArmaModel;
+use super::pendulum::{Pendulum, PendulumState, Wind};
+
+/// Block length of every trajectory source: 60 s at 30 fps.
+pub const BLOCK_FRAMES: u64 = 1800;
+
+/// Cross-fade between blocks: one second at 30 fps.
+pub const FADE_FRAMES: u64 = 30;
+
+/// Mixes a seed and a block index into a new seed (SplitMix64 finaliser).
+pub fn block_seed(seed: u64, block: u64) -> u64 {
+    let mut z = seed ^ block.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Why a sway source cannot be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SwayError {
+    /// A parameter is out of its range.
+    #[error("{name} = {value}: {what}")]
+    Parameter {
+        /// The parameter's name (`amplitude_deg`, `length_m`, ...).
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// The allowed range.
+        what: &'static str,
+    },
+}
+
+/// Parameters of a pendulum sway.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwaySettings {
+    /// Peak sway angle in radians (with wind: the peak when gusts line up; without: the
+    /// release angle).
+    pub amplitude_rad: f64,
+    /// Pendulum length in metres (a longer stem sways slower).
+    pub length_m: f64,
+    /// Damping in 1/s (> 0).
+    pub damping_per_s: f64,
+    /// Whether wind drives the sway (on by default: without it a sway dies out).
+    pub wind: bool,
+    /// Frame rate.
+    pub fps: f64,
+    /// Seed of the wind's gusts.
+    pub seed: u64,
+}
+
+impl Default for SwaySettings {
+    fn default() -> Self {
+        SwaySettings {
+            amplitude_rad: 8f64.to_radians(),
+            length_m: 1.0,
+            damping_per_s: 0.3,
+            wind: true,
+            fps: 30.0,
+            seed: 0,
+        }
+    }
+}
+
+impl SwaySettings {
+    fn validate(&self) -> Result<(), SwayError> {
+        let check = |name, value: f64, ok: bool, what| {
+            if ok && value.is_finite() {
+                Ok(())
+            } else {
+                Err(SwayError::Parameter { name, value, what })
+            }
+        };
+        let a = self.amplitude_rad;
+        check(
+            "amplitude",
+            a,
+            (0.0..=1.5).contains(&a),
+            "0 to 1.5 rad (86 degrees)",
+        )?;
+        let l = self.length_m;
+        check("length_m", l, l > 0.01 && l < 1000.0, "0.01 to 1000 m")?;
+        let c = self.damping_per_s;
+        check(
+            "damping",
+            c,
+            c > 0.0 && c < 100.0,
+            "above 0 and below 100 per second",
+        )?;
+        check("fps", self.fps, self.fps >= 1.0, "at least 1")
+    }
+}
+
+/// The pendulum run by one block of a [`PendulumSway`].
+#[derive(Debug)]
+struct SwayGenerator {
+    pendulum: Pendulum,
+    wind: Option<Wind>,
+    fps: f64,
+    release: f64,
+    /// Warm-up frames before each block (wind on): long enough for the damping to forget
+    /// the start from rest to one part in a thousand.
+    warmup: u64,
+    /// Without wind the sway is below 1e-9 rad after this frame and is held there.
+    still_after: u64,
+    state: PendulumState,
+    frame: u64,
+}
+
+impl SwayGenerator {
+    fn advance(&mut self) {
+        let t = self.frame as f64 / self.fps;
+        let force = |t: f64| self.wind.as_ref().map_or(0.0, |w| w.force(t));
+        self.state = self.pendulum.frame_step(self.state, t, self.fps, &force);
+        self.frame += 1;
+    }
+}
+
+impl BlockGenerator for SwayGenerator {
+    fn start(&mut self, _block: u64, first_frame: u64) {
+        let until = if self.wind.is_some() {
+            // The wind is a function of absolute time, so every block's warm-up sees the
+            // same gusts and all blocks agree to within the forgotten start.
+            self.frame = first_frame.saturating_sub(self.warmup);
+            self.state = PendulumState::default();
+            first_frame
+        } else {
+            self.frame = 0;
+            self.state = PendulumState {
+                theta: self.release,
+                omega: 0.0,
+            };
+            first_frame.min(self.still_after)
+        };
+        while self.frame < until {
+            self.advance();
+        }
+        self.frame = first_frame;
+    }
+
+    fn next_value(&mut self) -> f64 {
+        let theta = self.state.theta;
+        if self.wind.is_some() || self.frame < self.still_after {
+            self.advance();
+        } else {
+            self.frame += 1;
+        }
+        theta
+    }
+}
+
+/// A plant's sway angle (radians) from a damped pendulum, wind-driven by default.
+#[derive(Debug)]
+pub struct PendulumSway {
+    blocks: Blocked<SwayGenerator>,
+}
+
+impl PendulumSway {
+    /// A sway source with these settings.
+    pub fn new(settings: SwaySettings) -> Result<PendulumSway, SwayError> {
+        settings.validate()?;
+        let pendulum = Pendulum {
+            length_m: settings.length_m,
+            damping_per_s: settings.damping_per_s,
+        };
+        let c = settings.damping_per_s;
+        let forget_s = (2.0 * 1000f64.ln() / c).clamp(10.0, 120.0);
+        let decay_s = 2.0 * (settings.amplitude_rad.max(1e-9) / 1e-9).ln() / c;
+        let warmup = (forget_s * settings.fps).ceil() as u64;
+        let still_after = if settings.wind {
+            0
+        } else {
+            (decay_s * settings.fps).ceil() as u64
+        };
+        let make = || SwayGenerator {
+            pendulum,
+            wind: settings
+                .wind
+                .then(|| Wind::for_sway(&pendulum, settings.amplitude_rad, settings.seed)),
+            fps: settings.fps,
+            release: settings.amplitude_rad,
+            warmup,
+            still_after,
+            state: PendulumState::default(),
+            frame: 0,
+        };
+        Ok(PendulumSway {
+            blocks: Blocked::new(make, BLOCK_FRAMES, FADE_FRAMES),
+        })
+    }
+}
+
+impl MotionSource for PendulumSway {
+    fn sample(&mut self, n: u64) -> f64 {
+        self.blocks.value(n)
+    }
+}
+
+/// The forecast run by one block of a [`ForecastSource`].
+#[derive(Debug)]
+struct ForecastGenerator {
+    model: Arc<ArmaModel>,
+    /// Series the model was fitted on: each block starts from p of its values.
+    history: Arc<Vec<f64>>,
+    noise_scale: f64,
+    seed: u64,
+    warmup: u64,
+    forecaster: Forecaster,
+}
+
+impl BlockGenerator for ForecastGenerator {
+    fn start(&mut self, block: u64, _first_frame: u64) {
+        let seed = block_seed(self.seed, block);
+        let p = self.model.p();
+        let starts = self.history.len().saturating_sub(p).max(1) as u64;
+        let offset = (seed % starts) as usize;
+        let end = (offset + p).min(self.history.len());
+        self.forecaster = Forecaster::new(
+            &self.model,
+            &self.history[offset..end],
+            self.noise_scale,
+            seed,
+        );
+        for _ in 0..self.warmup {
+            self.forecaster.step(&self.model);
+        }
+    }
+
+    fn next_value(&mut self) -> f64 {
+        self.forecaster.step(&self.model)
+    }
+}
+
+/// A series forecast frame by frame from a fitted (B)ARMA model with innovations: a
+/// character's phase, or a sway fitted to a pendulum. Never repeats exactly, and is still a
+/// function of (model, seed, n).
+#[derive(Debug)]
+pub struct ForecastSource {
+    blocks: Blocked<ForecastGenerator>,
+    clamp: Option<[f64; 2]>,
+}
+
+impl ForecastSource {
+    /// Forecasts `model` (fitted on `history`) with innovations of standard deviation
+    /// `noise_scale`, each block warmed up for `warmup` frames. `clamp`, when given, bounds
+    /// the output (a phase that must stay on its key-motions); `None` lets the forecast
+    /// extrapolate past them.
+    pub fn new(
+        model: Arc<ArmaModel>,
+        history: Arc<Vec<f64>>,
+        noise_scale: f64,
+        seed: u64,
+        warmup: u64,
+        clamp: Option<[f64; 2]>,
+    ) -> ForecastSource {
+        let make = || ForecastGenerator {
+            forecaster: Forecaster::new(&model, &history, noise_scale, seed),
+            model: model.clone(),
+            history: history.clone(),
+            noise_scale,
+            seed,
+            warmup,
+        };
+        ForecastSource {
+            blocks: Blocked::new(make, BLOCK_FRAMES, FADE_FRAMES),
+            clamp,
+        }
+    }
+}
+
+impl MotionSource for ForecastSource {
+    fn sample(&mut self, n: u64) -> f64 {
+        let v = self.blocks.value(n);
+        match self.clamp {
+            Some([lo, hi]) => v.clamp(lo, hi),
+            None => v,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sway_at_frame_1e8_equals_stepping_from_its_block_start() {
+        let settings = SwaySettings::default();
+        let n = 100_000_000u64;
+        let mut direct = PendulumSway::new(settings).unwrap();
+        let value = direct.sample(n);
+        let mut stepped = PendulumSway::new(settings).unwrap();
+        let start = (n / BLOCK_FRAMES) * BLOCK_FRAMES - FADE_FRAMES - 5;
+        let mut last = 0.0;
+        for m in start..=n {
+            last = stepped.sample(m);
+        }
+        assert_eq!(value, last);
+        assert!(value.abs() < 2.0 * settings.amplitude_rad);
+    }
+
+    #[test]
+    fn sway_stays_alive_and_near_its_amplitude() {
+        let settings = SwaySettings {
+            amplitude_rad: 6f64.to_radians(),
+            ..SwaySettings::default()
+        };
+        let mut s = PendulumSway::new(settings).unwrap();
+        let values: Vec<f64> = (0..30 * 600).map(|n| s.sample(n)).collect();
+        for window in values.chunks(30 * 60) {
+            let peak = window.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(
+                peak > 0.3 * settings.amplitude_rad && peak < 1.5 * settings.amplitude_rad,
+                "peak {peak}"
+            );
+        }
+        // Consecutive frames never jump (block fades included): at most the peak angular
+        // speed times a frame.
+        let w = Pendulum {
+            length_m: 1.0,
+            damping_per_s: 0.3,
+        }
+        .natural_frequency();
+        let max_step = values
+            .windows(2)
+            .map(|p| (p[1] - p[0]).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            max_step < 1.5 * w * settings.amplitude_rad / 30.0,
+            "{max_step}"
+        );
+    }
+
+    #[test]
+    fn sway_without_wind_is_a_decaying_release() {
+        let settings = SwaySettings {
+            wind: false,
+            ..SwaySettings::default()
+        };
+        let mut s = PendulumSway::new(settings).unwrap();
+        assert_eq!(s.sample(0), settings.amplitude_rad);
+        assert!(s.sample(30 * 3600).abs() < 1e-8);
+    }
+
+    #[test]
+    fn bad_sway_settings_are_named() {
+        let bad = SwaySettings {
+            damping_per_s: 0.0,
+            ..SwaySettings::default()
+        };
+        let err = PendulumSway::new(bad).unwrap_err().to_string();
+        assert!(err.contains("damping"), "{err}");
+    }
+}
