@@ -416,7 +416,11 @@ impl ModelFile {
         let mut components = Vec::with_capacity(self.components.len());
         for (l, c) in self.components.into_iter().enumerate() {
             let bad = |what: &str| format!("component {l}: {what}");
-            if c.z.len() != d * (s + 1) || c.cov.len() != d * d || c.alpha.is_nan() || c.alpha <= 0.0 {
+            if c.z.len() != d * (s + 1)
+                || c.cov.len() != d * d
+                || c.alpha.is_nan()
+                || c.alpha <= 0.0
+            {
                 return Err(bad("wrong sizes or weight"));
             }
             let theta = match (c.theta_mean, c.theta_cov) {
