@@ -13,6 +13,8 @@
 //! - [`correspond`]: anchor correspondences between two poses (skeleton-driven or automatic).
 //! - [`warp`]: BLOESS grid weights, grid warp rasterizer, compositing. Never sees a thread
 //!   or a clock.
+//! - [`runtime`]: real-time playback: producer thread, frame pool, display loop on absolute
+//!   deadlines, sinks (window, PNG, GIF, y4m), hot reload, metrics. Generic over content.
 //! - [`error`]: the error kinds that map to the program's exit codes.
 //!
 //! Offline work (`inbetween fit`, `render`, `eval`) is plain function calls over these
@@ -23,5 +25,6 @@
 pub mod error;
 pub mod motion;
 pub mod raster;
+pub mod runtime;
 #[doc(hidden)]
 pub mod testdata;

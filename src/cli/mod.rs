@@ -1,5 +1,8 @@
 //! Subcommands: one file each, holding its clap arguments and a `run` that calls the library.
 
+mod bench;
+mod play;
+
 use clap::{Parser, Subcommand};
 
 /// Bring still pictures to life: in-between two poses, sway plants like pendulums, steer
@@ -15,7 +18,13 @@ pub struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
-enum Command {}
+enum Command {
+    /// Play a scene or show in real time (window or headless sink), hot-reloading it.
+    Play(play::PlayArgs),
+    /// Measure the real-time pipeline on two cores: production time, jitter, misses,
+    /// sustained fps and control latency.
+    Bench(bench::BenchArgs),
+}
 
 /// Logs go to stderr, so stdout stays clean for piped output (y4m, CSV).
 pub fn init_logging(verbose: u8) {
@@ -35,5 +44,8 @@ pub fn init_logging(verbose: u8) {
 
 /// Runs the chosen subcommand.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {}
+    match cli.command {
+        Command::Play(args) => play::run(args),
+        Command::Bench(args) => bench::run(args),
+    }
 }

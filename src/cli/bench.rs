@@ -1,0 +1,245 @@
+//! `inbetween bench [FILE] --seconds N [--size WxH] [--json FILE]`: measures the real-time
+//! pipeline on two cores (producer and display loop pinned apart): production time,
+//! presentation jitter, misses, the highest frame rate the producer sustains, and control
+//! latency (a content swap every half second, timed to the first presented frame showing it).
+//! Fails (exit 1) when a budget is missed: any miss, p99 production over 8 ms, or control
+//! latency over two frame periods.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+use clap::Args;
+use serde::Serialize;
+
+use inbetween::error::InputError;
+use inbetween::runtime::metrics::Summary;
+use inbetween::runtime::show::{ShowLoader, is_show_file};
+use inbetween::runtime::test_pattern::TestPatternLoader;
+use inbetween::runtime::{
+    Content, Loader, NullSink, Options, Playback, Rotation, Runtime, Swap, TestPattern,
+};
+
+use super::play::parse_size;
+
+/// Arguments of `inbetween bench`.
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// The scene or show to measure; without one, the built-in test pattern.
+    pub file: Option<PathBuf>,
+    /// Seconds of real-time playback to measure.
+    #[arg(long, default_value_t = 20.0)]
+    pub seconds: f64,
+    /// Output size WxH (default: the content's canvas size).
+    #[arg(long)]
+    pub size: Option<String>,
+    /// Frames per second of the clock.
+    #[arg(long, default_value_t = 30)]
+    pub fps: u32,
+    /// Also write the report as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Report only; do not fail when a budget is missed.
+    #[arg(long)]
+    pub no_assert: bool,
+}
+
+/// Production time budget at the 99th percentile.
+const P99_BUDGET_MS: f64 = 8.0;
+
+#[derive(Serialize)]
+struct Report {
+    content: String,
+    size: (u32, u32),
+    fps: u32,
+    seconds: f64,
+    cores_pinned: bool,
+    frames_presented: u64,
+    misses: u64,
+    frames_skipped: u64,
+    production: Summary,
+    presentation_interval: Summary,
+    presentation_jitter: Summary,
+    control_latency: Summary,
+    control_latency_periods_max: f64,
+    sustained_fps: f64,
+    budgets_met: bool,
+}
+
+/// Runs `inbetween bench`.
+pub fn run(args: BenchArgs) -> anyhow::Result<()> {
+    if !(args.seconds.is_finite() && args.seconds > 0.0) {
+        return Err(InputError::value(
+            "--seconds",
+            format!("{} is not a positive duration", args.seconds),
+        )
+        .into());
+    }
+    if args.fps == 0 || args.fps > 240 {
+        return Err(
+            InputError::value("--fps", format!("{} is out of range 1..=240", args.fps)).into(),
+        );
+    }
+    let size = args
+        .size
+        .as_deref()
+        .map(|s| parse_size("--size", s))
+        .transpose()?;
+    match &args.file {
+        Some(f) if !f.is_file() => Err(InputError::file(f, "file not found").into()),
+        Some(f) if is_show_file(f) => {
+            let mut loader = ShowLoader::new(TestPatternLoader, args.fps);
+            bench(loader.load(f)?, &f.display().to_string(), size, &args)
+        }
+        Some(f) => bench(
+            TestPatternLoader.load(f)?,
+            &f.display().to_string(),
+            size,
+            &args,
+        ),
+        None => bench(TestPattern::default().shared(), "test pattern", size, &args),
+    }
+}
+
+/// Renders back to back on one core for about a second: the producer's ceiling.
+fn sustained_fps<C: Content>(
+    content: &Arc<C>,
+    size: (u32, u32),
+    core: Option<core_affinity::CoreId>,
+) -> f64 {
+    let content = content.clone();
+    std::thread::spawn(move || {
+        if let Some(c) = core {
+            core_affinity::set_for_current(c);
+        }
+        let mut playback = Playback::new(content, 0, size, Rotation::None, 0);
+        let mut out = inbetween::raster::Pixmap::new(size.0, size.1);
+        for n in 0..10 {
+            playback.render(n, &mut out);
+        }
+        let t = Instant::now();
+        let mut n = 10;
+        while t.elapsed() < Duration::from_secs(1) || n < 40 {
+            playback.render(n, &mut out);
+            n += 1;
+        }
+        (n - 10) as f64 / t.elapsed().as_secs_f64()
+    })
+    .join()
+    .unwrap_or(0.0)
+}
+
+fn bench<C: Content>(
+    content: Arc<C>,
+    name: &str,
+    size: Option<(u32, u32)>,
+    args: &BenchArgs,
+) -> anyhow::Result<()> {
+    let cores = core_affinity::get_core_ids().filter(|c| c.len() >= 2);
+    let out_size = size.unwrap_or_else(|| content.canvas_size());
+    let sustained = sustained_fps(&content, out_size, cores.as_ref().map(|c| c[1]));
+    let frames = (args.seconds * args.fps as f64).round().max(1.0) as u64;
+    let runtime = Runtime::new(
+        content.clone(),
+        Options {
+            fps: args.fps,
+            out_size: Some(out_size),
+            frames: Some(frames),
+            pin_cores: cores.is_some(),
+            ..Options::default()
+        },
+    );
+    // Control changes: the same content swapped in every half second (fresh state each
+    // time), timed from the swap to the first presented frame drawn after it.
+    let swaps = runtime.swapper();
+    let stop = runtime.stop_flag();
+    let injector = std::thread::spawn(move || {
+        let mut next = Instant::now() + Duration::from_millis(700);
+        while !stop.load(Ordering::Relaxed) {
+            std::thread::sleep(Duration::from_millis(10));
+            if Instant::now() >= next {
+                next += Duration::from_millis(500);
+                let swap = Swap {
+                    content: content.clone(),
+                    issued: Instant::now(),
+                };
+                if swaps.send(swap).is_err() {
+                    break;
+                }
+            }
+        }
+    });
+    let (_, stats) = runtime.run(&mut NullSink)?;
+    let _ = injector.join();
+    let period_ms = 1e3 / args.fps as f64;
+    let latency_periods = stats.control_latency.max_ms / period_ms;
+    let budgets_met = stats.misses == 0
+        && stats.production.p99_ms < P99_BUDGET_MS
+        && latency_periods <= 2.0
+        && stats.control_latency.count > 0;
+    let report = Report {
+        content: name.to_string(),
+        size: out_size,
+        fps: args.fps,
+        seconds: args.seconds,
+        cores_pinned: cores.is_some(),
+        frames_presented: stats.frames_presented,
+        misses: stats.misses,
+        frames_skipped: stats.frames_skipped,
+        production: stats.production,
+        presentation_interval: stats.presentation_interval,
+        presentation_jitter: stats.presentation_jitter,
+        control_latency: stats.control_latency,
+        control_latency_periods_max: latency_periods,
+        sustained_fps: sustained,
+        budgets_met,
+    };
+    print_table(&report);
+    if let Some(path) = &args.json {
+        write_json(&report, path)?;
+    }
+    if !budgets_met && !args.no_assert {
+        anyhow::bail!(
+            "budget missed: need 0 misses, p99 production < {P99_BUDGET_MS} ms, control latency <= 2 periods"
+        );
+    }
+    Ok(())
+}
+
+fn print_table(r: &Report) {
+    println!(
+        "bench: {} at {}x{}, {} fps, {} s, cores pinned: {}",
+        r.content, r.size.0, r.size.1, r.fps, r.seconds, r.cores_pinned
+    );
+    println!(
+        "{:<24} {:>9} {:>9} {:>9} {:>9}",
+        "ms", "p50", "p99", "max", "count"
+    );
+    for (label, s) in [
+        ("production", &r.production),
+        ("presentation interval", &r.presentation_interval),
+        ("presentation jitter", &r.presentation_jitter),
+        ("control latency", &r.control_latency),
+    ] {
+        println!(
+            "{label:<24} {:>9.3} {:>9.3} {:>9.3} {:>9}",
+            s.p50_ms, s.p99_ms, s.max_ms, s.count
+        );
+    }
+    println!("frames presented        {:>9}", r.frames_presented);
+    println!("misses                  {:>9}", r.misses);
+    println!("producer skips          {:>9}", r.frames_skipped);
+    println!("sustained producer fps  {:>9.1}", r.sustained_fps);
+    println!(
+        "control latency max     {:>9.2} periods",
+        r.control_latency_periods_max
+    );
+    println!("budgets met             {:>9}", r.budgets_met);
+}
+
+fn write_json(r: &Report, path: &Path) -> anyhow::Result<()> {
+    std::fs::write(path, serde_json::to_string_pretty(r)? + "\n")
+        .map_err(|e| InputError::file(path, format!("cannot write: {e}")))?;
+    Ok(())
+}

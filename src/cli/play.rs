@@ -1,0 +1,281 @@
+//! `inbetween play [FILE]`: plays a scene, a show or a test pattern in real time, in a window
+//! or to a headless sink, hot-reloading the file as it changes.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use anyhow::Context as _;
+use clap::Args;
+
+use inbetween::error::InputError;
+use inbetween::runtime::show::{ShowLoader, is_show_file};
+use inbetween::runtime::sink::{
+    DISPLAY_LOST_HOOK, GifSink, PngDirSink, WindowOptions, WindowSink, Y4mSink, screen_size,
+};
+use inbetween::runtime::test_pattern::TestPatternLoader;
+use inbetween::runtime::{
+    Content, Loader, NullSink, Options, Rotation, Runtime, SinkSpec, Stats, TestPattern, http,
+    watcher,
+};
+
+/// Arguments of `inbetween play`.
+#[derive(Args, Debug)]
+pub struct PlayArgs {
+    /// The scene or show file to play (a `[test_pattern]` file works too); without one, the
+    /// built-in test pattern.
+    pub file: Option<PathBuf>,
+    /// Where frames go: window, null, png:DIR, gif:FILE, y4m:- (stdout) or y4m:FILE.
+    /// Default: a window, or null (with a notice) when there is no display.
+    #[arg(long)]
+    pub sink: Option<String>,
+    /// Output size WxH: the content is rendered at this size, scaled to fit and letterboxed.
+    #[arg(long)]
+    pub size: Option<String>,
+    /// Rotate the content clockwise by 0, 90, 180 or 270 degrees (portrait screens).
+    #[arg(long, default_value = "0")]
+    pub rotate: String,
+    /// A borderless window the size of the screen with the cursor hidden.
+    #[arg(long)]
+    pub kiosk: bool,
+    /// Stop after this many seconds of deadlines.
+    #[arg(long, conflicts_with = "frames")]
+    pub seconds: Option<f64>,
+    /// Stop after this many deadlines.
+    #[arg(long)]
+    pub frames: Option<u64>,
+    /// Frames per second.
+    #[arg(long, default_value_t = 30)]
+    pub fps: u32,
+    /// Seed of every random motion.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Cross-fade over this many frames when a reload swaps content in (0: cut).
+    #[arg(long, default_value_t = 0)]
+    pub crossfade_frames: u64,
+    /// Pin frame 0 to this Unix time so synchronised screens show the same frame together;
+    /// reloads then take effect at the next whole second.
+    #[arg(long)]
+    pub epoch: Option<u64>,
+    /// Write the playback statistics as JSON here at exit.
+    #[arg(long)]
+    pub stats: Option<PathBuf>,
+    /// Serve /metrics (Prometheus) and /health (JSON) on this loopback address:port.
+    #[arg(long)]
+    pub metrics: Option<String>,
+    /// Allow --metrics on a non-loopback address (the endpoint has no authentication).
+    #[arg(long)]
+    pub metrics_allow_remote: bool,
+    /// A retarget file applied on top of the content and hot-reloaded on its own.
+    #[arg(long)]
+    pub retarget: Option<PathBuf>,
+    /// Do not watch the file for changes.
+    #[arg(long)]
+    pub no_watch: bool,
+    /// Where the S key saves screenshots.
+    #[arg(long, default_value = ".")]
+    pub screenshot_dir: PathBuf,
+}
+
+/// Parses `WxH` for a flag.
+pub fn parse_size(flag: &str, text: &str) -> Result<(u32, u32), InputError> {
+    let bad = || {
+        InputError::value(
+            flag,
+            format!("`{text}` is not a size; use WIDTHxHEIGHT, e.g. 1920x1080"),
+        )
+    };
+    let (w, h) = text.split_once(['x', 'X']).ok_or_else(bad)?;
+    let (w, h): (u32, u32) = (
+        w.trim().parse().map_err(|_| bad())?,
+        h.trim().parse().map_err(|_| bad())?,
+    );
+    let max = inbetween::raster::MAX_PICTURE_SIDE;
+    if w == 0 || h == 0 || w > max || h > max {
+        return Err(InputError::value(
+            flag,
+            format!("{w}x{h} is out of range: each side must be 1 to {max}"),
+        ));
+    }
+    Ok((w, h))
+}
+
+/// Every command-line value checked before anything starts.
+struct Settings {
+    sink: Option<SinkSpec>,
+    size: Option<(u32, u32)>,
+    rotation: Rotation,
+    frames: Option<u64>,
+    metrics: Option<std::net::TcpListener>,
+}
+
+impl Settings {
+    fn from_args(a: &PlayArgs) -> Result<Self, InputError> {
+        if a.fps == 0 || a.fps > 240 {
+            return Err(InputError::value(
+                "--fps",
+                format!("{} is out of range 1..=240", a.fps),
+            ));
+        }
+        let frames = match a.seconds {
+            Some(s) if !(s.is_finite() && s > 0.0) => {
+                return Err(InputError::value(
+                    "--seconds",
+                    format!("{s} is not a positive duration"),
+                ));
+            }
+            Some(s) => Some((s * a.fps as f64).round().max(1.0) as u64),
+            None => a.frames,
+        };
+        if let Some(f) = &a.file
+            && !f.is_file()
+        {
+            return Err(InputError::file(f, "file not found"));
+        }
+        Ok(Settings {
+            sink: a.sink.as_deref().map(str::parse).transpose()?,
+            size: a
+                .size
+                .as_deref()
+                .map(|s| parse_size("--size", s))
+                .transpose()?,
+            rotation: Rotation::from_degrees(&a.rotate)?,
+            frames,
+            metrics: a
+                .metrics
+                .as_deref()
+                .map(|m| http::bind(m, a.metrics_allow_remote))
+                .transpose()?,
+        })
+    }
+}
+
+/// Runs `inbetween play`.
+pub fn run(args: PlayArgs) -> anyhow::Result<()> {
+    let settings = Settings::from_args(&args)?;
+    match &args.file {
+        Some(file) if is_show_file(file) => play_file(
+            ShowLoader::new(TestPatternLoader, args.fps),
+            file,
+            &args,
+            settings,
+        ),
+        Some(file) => play_file(TestPatternLoader, file, &args, settings),
+        None => play(
+            TestPattern::default().shared(),
+            None::<(TestPatternLoader, &Path)>,
+            &args,
+            settings,
+        ),
+    }
+}
+
+fn play_file<L: Loader>(
+    mut loader: L,
+    file: &Path,
+    args: &PlayArgs,
+    settings: Settings,
+) -> anyhow::Result<()> {
+    let mut content = loader.load(file)?;
+    if let Some(side) = &args.retarget {
+        content = loader.apply_side_file(&content, side)?;
+    }
+    play(content, Some((loader, file)), args, settings)
+}
+
+fn play<C: Content, L: Loader<Content = C>>(
+    content: Arc<C>,
+    watch: Option<(L, &Path)>,
+    args: &PlayArgs,
+    settings: Settings,
+) -> anyhow::Result<()> {
+    let display = screen_size();
+    let sink_spec = match settings.sink.clone() {
+        Some(s) => s,
+        None if display.is_some() => SinkSpec::Window,
+        None => {
+            tracing::warn!(
+                "no display found (DISPLAY unset or X server unreachable): playing headless with --sink null"
+            );
+            SinkSpec::Null
+        }
+    };
+    let out_size = match (settings.size, args.kiosk, display) {
+        (Some(s), _, _) => Some(s),
+        (None, true, Some(screen)) => Some(screen),
+        _ => None,
+    };
+    let options = Options {
+        fps: args.fps,
+        seed: args.seed,
+        out_size,
+        rotation: settings.rotation,
+        crossfade_frames: args.crossfade_frames,
+        frames: settings.frames,
+        epoch: args.epoch,
+        pin_cores: false,
+        lead: None,
+        screenshot_dir: args.screenshot_dir.clone(),
+    };
+    let mut runtime = Runtime::new(content.clone(), options);
+    let metrics = runtime.metrics();
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, runtime.stop_flag())
+            .context("cannot install signal handlers")?;
+    }
+    if let Some(listener) = settings.metrics {
+        tracing::info!("metrics on http://{}/metrics", listener.local_addr()?);
+        http::serve(listener, metrics.clone())?;
+    }
+    let _watcher = match watch {
+        Some((loader, file)) if !args.no_watch => {
+            let spec = watcher::WatchSpec {
+                main: file.to_path_buf(),
+                side: args.retarget.clone(),
+            };
+            let w = watcher::spawn(loader, &spec, content, runtime.swapper(), metrics.clone())?;
+            runtime.set_reload_requests(w.requests());
+            Some(w)
+        }
+        _ => None,
+    };
+    if let Some(path) = args.stats.clone() {
+        let m = metrics.clone();
+        let _ = DISPLAY_LOST_HOOK.set(Box::new(move || write_stats(&m.snapshot(), &path)));
+    }
+    let (w, h) = runtime.out_size();
+    let fps = args.fps;
+    let (_, stats) = match &sink_spec {
+        SinkSpec::Window => {
+            let mut sink = WindowSink::open(
+                &WindowOptions {
+                    title: "inbetween".into(),
+                    size: (w, h),
+                    kiosk: args.kiosk,
+                },
+                fps,
+            )?;
+            runtime.run(&mut sink)?
+        }
+        SinkSpec::Null => runtime.run(&mut NullSink)?,
+        SinkSpec::PngDir(dir) => runtime.run(&mut PngDirSink::create(dir)?)?,
+        SinkSpec::Gif(file) => runtime.run(&mut GifSink::create(file, w, h, fps)?)?,
+        SinkSpec::Y4m(file) => runtime.run(&mut Y4mSink::create(file.as_deref(), w, h, fps)?)?,
+    };
+    tracing::info!(
+        "played {} frames: {} misses, {} reloads applied, {} rejected",
+        stats.frames_presented,
+        stats.misses,
+        stats.reloads_applied,
+        stats.reloads_rejected
+    );
+    if let Some(path) = &args.stats {
+        stats.write_json(path)?;
+    }
+    Ok(())
+}
+
+fn write_stats(stats: &Stats, path: &Path) {
+    if let Err(e) = stats.write_json(path) {
+        tracing::error!("cannot write stats: {e:#}");
+    }
+}

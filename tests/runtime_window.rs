@@ -1,0 +1,119 @@
+//! The window sink for real, under Xvfb: the daemon opens a window, presents frames, a
+//! screenshot of the X screen shows the picture, and it exits cleanly; and when the X
+//! server dies under it, it exits with the documented display-lost code after writing its
+//! stats. Skipped (with a printed reason) where Xvfb is not installed; CI installs it.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+fn have(tool: &str) -> bool {
+    Command::new("sh")
+        .args(["-c", &format!("command -v {tool}")])
+        .stdout(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+fn tools_or_skip(tools: &[&str]) -> bool {
+    let missing: Vec<&&str> = tools.iter().filter(|t| !have(t)).collect();
+    if missing.is_empty() {
+        return true;
+    }
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!(
+            "CI=true but {missing:?} are not installed (.ci/run installs xvfb, xauth, imagemagick)"
+        );
+    }
+    eprintln!("skipping: {missing:?} not installed (apt-get install xvfb xauth imagemagick)");
+    false
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("inbetween-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn stats(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn window_under_xvfb_shows_the_test_pattern_and_exits_cleanly() {
+    if !tools_or_skip(&["xvfb-run", "import"]) {
+        return;
+    }
+    let dir = scratch("window");
+    let (shot, stats_file) = (dir.join("shot.png"), dir.join("stats.json"));
+    let script = format!(
+        "'{bin}' play --frames 150 --stats '{stats}' & pid=$!; sleep 3; \
+         import -window root '{shot}'; wait $pid",
+        bin = env!("CARGO_BIN_EXE_inbetween"),
+        stats = stats_file.display(),
+        shot = shot.display()
+    );
+    let status = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x720x24", "sh", "-c", &script])
+        .status()
+        .unwrap();
+    assert!(status.success(), "play under Xvfb: {status}");
+    let s = stats(&stats_file);
+    assert_eq!(s["frames_presented"], 150, "{s}");
+    println!(
+        "window run: {} misses, production p99 {} ms",
+        s["misses"], s["production"]["p99_ms"]
+    );
+    // The screenshot shows the pattern: its canvas colour fills most of a 640x360 window
+    // and the bar colour is there too.
+    let img = image::open(&shot).unwrap().to_rgb8();
+    let count = |rgb: [u8; 3]| img.pixels().filter(|p| p.0 == rgb).count();
+    let (canvas, bar) = (count([32, 48, 96]), count([240, 200, 64]));
+    println!(
+        "screenshot {}: {canvas} canvas pixels, {bar} bar pixels",
+        shot.display()
+    );
+    assert!(canvas > 640 * 360 / 2, "canvas pixels: {canvas}");
+    assert!(bar > 1000, "bar pixels: {bar}");
+}
+
+#[test]
+fn losing_the_x_server_exits_with_the_display_lost_code() {
+    if !tools_or_skip(&["Xvfb"]) {
+        return;
+    }
+    let dir = scratch("xlost");
+    let stats_file = dir.join("stats.json");
+    let display = format!(":{}", 70 + std::process::id() % 200);
+    let mut xvfb = Command::new("Xvfb")
+        .args([
+            display.as_str(),
+            "-screen",
+            "0",
+            "800x600x24",
+            "-nolisten",
+            "tcp",
+        ])
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(1));
+    let mut play = Command::new(env!("CARGO_BIN_EXE_inbetween"))
+        .args(["play", "--sink", "window", "--stats"])
+        .arg(&stats_file)
+        .env("DISPLAY", &display)
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(2));
+    xvfb.kill().unwrap();
+    xvfb.wait().unwrap();
+    let status = play.wait().unwrap();
+    assert_eq!(
+        status.code(),
+        Some(inbetween::runtime::sink::EXIT_DISPLAY_LOST),
+        "{status}"
+    );
+    let s = stats(&stats_file);
+    assert!(s["frames_presented"].as_u64().unwrap() > 10, "{s}");
+}
