@@ -11,6 +11,8 @@
 //! - [`scene`]: the scene file (TOML): loading and validation with errors naming file and key.
 //! - [`shape`]: mattes, sub-pixel contours, anchor sampling, components.
 //! - [`correspond`]: anchor correspondences between two poses (skeleton-driven or automatic).
+//! - [`regress`]: ERBF kernel regression by RJMCMC: the displacement field between two poses,
+//!   and the generic sampler BARMA reuses.
 //! - [`warp`]: BLOESS grid weights, grid warp rasterizer, compositing. Never sees a thread
 //!   or a clock.
 //! - [`error`]: the error kinds that map to the program's exit codes.
@@ -23,5 +25,6 @@
 pub mod error;
 pub mod motion;
 pub mod raster;
+pub mod regress;
 #[doc(hidden)]
 pub mod testdata;
