@@ -23,5 +23,6 @@
 pub mod error;
 pub mod motion;
 pub mod raster;
+pub mod shape;
 #[doc(hidden)]
 pub mod testdata;
