@@ -13,6 +13,8 @@
 //!   soft edges, moving components, skeletons and clean background plates.
 //! - [`shape`]: mattes, sub-pixel contours, anchor sampling, components.
 //! - [`correspond`]: anchor correspondences between two poses (skeleton-driven or automatic).
+//! - [`regress`]: ERBF kernel regression by RJMCMC: the displacement field between two poses,
+//!   and the generic sampler BARMA reuses.
 //! - [`warp`]: BLOESS grid weights, grid warp rasterizer, compositing. Never sees a thread
 //!   or a clock.
 //! - [`trajectory`]: BARMA fit and step-wise forecast, the pendulum, motion sources for
@@ -28,6 +30,7 @@ pub mod error;
 pub mod matte;
 pub mod motion;
 pub mod raster;
+pub mod regress;
 pub mod shape;
 #[doc(hidden)]
 pub mod testdata;
