@@ -34,6 +34,7 @@ pub mod motion;
 pub mod raster;
 pub mod regress;
 pub mod runtime;
+pub mod shape;
 #[doc(hidden)]
 pub mod testdata;
 pub mod trajectory;
