@@ -2,6 +2,7 @@
 
 mod bench;
 mod play;
+mod style;
 
 use clap::{Parser, Subcommand};
 
@@ -24,6 +25,9 @@ enum Command {
     /// Measure the real-time pipeline on two cores: production time, jitter, misses,
     /// sustained fps and control latency.
     Bench(bench::BenchArgs),
+    /// Style space from motion capture: fit a PGMM to a BVH file, evaluate it, steer a
+    /// figure live by dragging in a style pad.
+    Style(style::StyleArgs),
 }
 
 /// Logs go to stderr, so stdout stays clean for piped output (y4m, CSV).
@@ -47,5 +51,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Play(args) => play::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Style(args) => style::run(args),
     }
 }

@@ -7,9 +7,13 @@
 //! Synthesis maps a style value back to a pose, allocation-free, for 30 fps playback.
 
 pub mod bvh;
+pub mod draw;
+pub mod eval;
 pub mod features;
 pub mod fk;
 pub mod model;
 pub mod pca;
 pub mod pgmm;
+pub mod play;
+pub mod source;
 pub mod values;

@@ -152,12 +152,10 @@ pub struct StyleModel {
 }
 
 impl StyleModel {
-    /// Builds the model of `frames` of a prepared file, using sweep entry `pick`.
-    pub fn new(prep: &Prepared, frames: &[usize], fitted: Fitted, pick: usize) -> Self {
+    /// Builds the model of `frames` of a prepared file from its PCA and a fitted mixture.
+    pub fn new(prep: &Prepared, frames: &[usize], pca: Pca, pgmm: Pgmm, bic: Vec<BicRow>) -> Self {
         let dims = prep.codec.dims();
         let s = prep.kinds.len();
-        let bic = fitted.sweep.iter().map(|(_, r)| r.clone()).collect();
-        let pgmm = fitted.sweep.into_iter().nth(pick).map(|(p, _)| p);
         let mut skeleton = prep.motion.skeleton.clone();
         for j in &mut skeleton.joints {
             j.channels.clear();
@@ -165,9 +163,9 @@ impl StyleModel {
         StyleModel {
             skeleton,
             codec: prep.codec.clone(),
-            pca: fitted.pca,
+            pca,
             kinds: prep.kinds.clone(),
-            pgmm: pgmm.expect("sweep has the picked entry"),
+            pgmm,
             bic,
             training_styles: frames
                 .iter()
@@ -179,6 +177,19 @@ impl StyleModel {
                 .collect(),
             fps: prep.motion.fps(),
         }
+    }
+
+    /// Builds the model BIC chose from a sweep.
+    pub fn from_fit(prep: &Prepared, frames: &[usize], fitted: Fitted) -> Self {
+        let bic = fitted.sweep.iter().map(|(_, r)| r.clone()).collect();
+        let chosen = fitted.chosen;
+        let pgmm = fitted
+            .sweep
+            .into_iter()
+            .nth(chosen)
+            .map(|(p, _)| p)
+            .expect("BIC chose an entry of the sweep");
+        StyleModel::new(prep, frames, fitted.pca, pgmm, bic)
     }
 
     /// Style dimensions.

@@ -1,0 +1,393 @@
+//! `inbetween style fit | eval | play`: learn a style space from a BVH file, measure it, and
+//! steer the figure live with the mouse (or a scripted style curve when headless).
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use anyhow::Context as _;
+use clap::{Args, Subcommand};
+
+use inbetween::error::InputError;
+use inbetween::runtime::sink::{GifSink, PngDirSink, Y4mSink, screen_size};
+use inbetween::runtime::{NullSink, Options, Runtime, SinkSpec, Stats};
+use inbetween::style::bvh;
+use inbetween::style::eval::{self, Holdout, Row};
+use inbetween::style::model::{FitOptions, Prepared, StyleModel, fit_frames};
+use inbetween::style::pgmm::{BicRow, FitKind, Synthesis};
+use inbetween::style::play::{StyleContent, StyleWindowSink, read_style_path};
+use inbetween::style::values::StyleKind;
+
+/// Arguments of `inbetween style`.
+#[derive(Args, Debug)]
+pub struct StyleArgs {
+    #[command(subcommand)]
+    command: StyleCommand,
+}
+
+#[derive(Subcommand, Debug)]
+enum StyleCommand {
+    /// Fit a style model to a BVH file: features, PCA, PGMM by EM for M = 1..max, M by BIC.
+    Fit(FitArgs),
+    /// Score a model on a BVH file of the same skeleton (error, plausibility, smoothness),
+    /// or with --holdout run the held-out-blocks evaluation of M = 1..8 on one file.
+    Eval(EvalArgs),
+    /// Show the figure and a style pad; press and drag in the pad to steer the pose.
+    Play(PlayArgs),
+}
+
+/// Settings shared by fitting and the holdout evaluation.
+#[derive(Args, Debug)]
+struct FitSettings {
+    /// Style dimensions, comma-separated: height, reach, stride, speed.
+    #[arg(long, default_value = "height,reach")]
+    style: String,
+    /// PCA dimensions (default: the smallest keeping 95% of the variance, at most 20).
+    #[arg(long)]
+    dims: Option<usize>,
+    /// Largest number of mixture components BIC considers.
+    #[arg(long, default_value_t = 8)]
+    max_components: usize,
+    /// Seed of the first EM restart.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+#[derive(Args, Debug)]
+struct FitArgs {
+    /// The BVH file to learn from.
+    bvh: PathBuf,
+    #[command(flatten)]
+    settings: FitSettings,
+    /// `joint` also fits a Gaussian over style values per component (needed for gated
+    /// synthesis); `conditional` is the paper's likelihood only.
+    #[arg(long, default_value = "joint")]
+    fit: String,
+    /// Where to write the model (JSON).
+    #[arg(short, long, default_value = "style-model.json")]
+    output: PathBuf,
+}
+
+#[derive(Args, Debug)]
+struct EvalArgs {
+    /// A model file, then a BVH file to score it on; with --holdout, only the BVH file.
+    #[arg(num_args = 1..=2, required = true)]
+    files: Vec<PathBuf>,
+    /// Hold out every 4th one-second block of the BVH file, fit M = 1..max on the rest with
+    /// both fits, and print the table.
+    #[arg(long)]
+    holdout: bool,
+    #[command(flatten)]
+    settings: FitSettings,
+}
+
+#[derive(Args, Debug)]
+struct PlayArgs {
+    /// The model file written by `style fit`.
+    model: PathBuf,
+    /// Play a scripted style curve instead of the mouse: a CSV file with one style value per
+    /// row (columns in the model's style order; a header line is skipped).
+    #[arg(long)]
+    path: Option<PathBuf>,
+    /// Where frames go: window, null, png:DIR, gif:FILE, y4m:- or y4m:FILE. Default: a
+    /// window, or null when there is no display.
+    #[arg(long)]
+    sink: Option<String>,
+    /// Synthesis: gated (smooth blend by p(l | theta)) or paper (heaviest component).
+    #[arg(long, default_value = "gated")]
+    mode: String,
+    /// Window size WxH.
+    #[arg(long, default_value = "960x640")]
+    size: String,
+    /// Stop after this many frames (default: once through --path; never for the mouse).
+    #[arg(long)]
+    frames: Option<u64>,
+    /// Write the playback statistics as JSON here at exit.
+    #[arg(long)]
+    stats: Option<PathBuf>,
+}
+
+/// Runs `inbetween style`.
+pub fn run(args: StyleArgs) -> anyhow::Result<()> {
+    match args.command {
+        StyleCommand::Fit(a) => fit(a),
+        StyleCommand::Eval(a) => evaluate(a),
+        StyleCommand::Play(a) => play(a),
+    }
+}
+
+fn parse_kinds(text: &str) -> Result<Vec<StyleKind>, InputError> {
+    let kinds: Vec<StyleKind> = text
+        .split(',')
+        .map(|name| {
+            StyleKind::parse(name).ok_or_else(|| {
+                InputError::value(
+                    "--style",
+                    format!(
+                        "`{}` is not a style; use height, reach, stride or speed",
+                        name.trim()
+                    ),
+                )
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    if kinds.is_empty() || (1..kinds.len()).any(|i| kinds[..i].contains(&kinds[i])) {
+        return Err(InputError::value("--style", "list each style once"));
+    }
+    Ok(kinds)
+}
+
+fn fit_options(s: &FitSettings) -> Result<FitOptions, InputError> {
+    if !(1..=inbetween::style::pgmm::MAX_COMPONENTS).contains(&s.max_components) {
+        return Err(InputError::value("--max-components", "must be 1 to 64"));
+    }
+    if s.dims == Some(0) {
+        return Err(InputError::value("--dims", "must be at least 1"));
+    }
+    let mut o = FitOptions {
+        dims: s.dims,
+        max_components: s.max_components,
+        ..FitOptions::default()
+    };
+    o.em.seed = s.seed;
+    Ok(o)
+}
+
+fn prepare(path: &Path, kinds: &[StyleKind]) -> anyhow::Result<Prepared> {
+    let motion = bvh::load(path)?;
+    Ok(Prepared::new(motion, kinds).map_err(|e| InputError::file(path, e))?)
+}
+
+fn progress_bar(total: usize, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(total as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} M ({elapsed})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.set_message(what.to_string());
+    bar
+}
+
+fn print_bic(rows: &[BicRow], chosen: usize) {
+    println!(
+        "{:>3} {:>14} {:>7} {:>14} {:>6}",
+        "M", "log L", "K", "BIC", "iters"
+    );
+    for r in rows {
+        let mark = if r.m == chosen { "  <- BIC" } else { "" };
+        println!(
+            "{:>3} {:>14.1} {:>7} {:>14.1} {:>6}{mark}",
+            r.m, r.log_likelihood, r.parameters, r.bic, r.iterations
+        );
+    }
+}
+
+fn fit(a: FitArgs) -> anyhow::Result<()> {
+    let kinds = parse_kinds(&a.settings.style)?;
+    let options = fit_options(&a.settings)?;
+    let kind = match a.fit.as_str() {
+        "joint" => FitKind::Joint,
+        "conditional" => FitKind::Conditional,
+        other => {
+            return Err(InputError::value(
+                "--fit",
+                format!("`{other}` is not a fit; use joint or conditional"),
+            )
+            .into());
+        }
+    };
+    let prep = prepare(&a.bvh, &kinds)?;
+    let frames: Vec<usize> = (0..prep.frames()).collect();
+    let bar = progress_bar(options.max_components, "EM");
+    let started = std::time::Instant::now();
+    let fitted = fit_frames(&prep, &frames, &options, kind, &|_| bar.inc(1));
+    bar.finish_and_clear();
+    let elapsed = started.elapsed();
+    let model = StyleModel::from_fit(&prep, &frames, fitted);
+    println!(
+        "{}: {} frames, {} features -> PCA {} dims ({:.1}% variance); EM over M = 1..{} in {:.2} s",
+        a.bvh.display(),
+        prep.frames(),
+        prep.codec.dims(),
+        model.pca.dims(),
+        100.0 * model.pca.explained,
+        options.max_components,
+        elapsed.as_secs_f64()
+    );
+    print_bic(&model.bic, model.pgmm.components.len());
+    model.save(&a.output)?;
+    println!("model written to {}", a.output.display());
+    Ok(())
+}
+
+fn print_rows(rows: &[Row]) {
+    println!(
+        "{:<24} {:>10} {:>13} {:>10} {:>10} {:>12}",
+        "method", "error", "plausibility", "max jump", "jump/med", "held-out LL"
+    );
+    for r in rows {
+        let s = &r.scores;
+        let ll = s
+            .heldout_log_likelihood
+            .map_or("-".to_string(), |v| format!("{v:.2}"));
+        println!(
+            "{:<24} {:>10.3} {:>13.3} {:>10.3} {:>10.2} {:>12}",
+            r.method, s.error, s.plausibility, s.max_jump, s.jump_ratio, ll
+        );
+    }
+}
+
+fn evaluate(a: EvalArgs) -> anyhow::Result<()> {
+    if a.holdout {
+        let [bvh] = a.files.as_slice() else {
+            return Err(InputError::value("--holdout", "give one BVH file, no model").into());
+        };
+        let kinds = parse_kinds(&a.settings.style)?;
+        let options = fit_options(&a.settings)?;
+        let prep = prepare(bvh, &kinds)?;
+        let bar = progress_bar(2 * options.max_components, "EM (both fits)");
+        let h = eval::holdout(&prep, &options, &|_| bar.inc(1));
+        bar.finish_and_clear();
+        print_holdout(bvh, &kinds, &h);
+        return Ok(());
+    }
+    let [model_path, bvh] = a.files.as_slice() else {
+        return Err(InputError::value("FILES", "give MODEL BVH, or --holdout BVH").into());
+    };
+    let model = StyleModel::load(model_path)?;
+    let prep = prepare(bvh, &model.kinds)?;
+    let names = |sk: &inbetween::style::bvh::Skeleton| -> Vec<String> {
+        sk.joints.iter().map(|j| j.name.clone()).collect()
+    };
+    if names(&prep.motion.skeleton) != names(&model.skeleton) {
+        return Err(InputError::file(
+            bvh,
+            format!(
+                "its skeleton ({} joints) is not the model's ({} joints, same names in order)",
+                prep.motion.skeleton.joints.len(),
+                model.skeleton.joints.len()
+            ),
+        )
+        .into());
+    }
+    let frames: Vec<usize> = (0..prep.frames()).collect();
+    let test = eval::test_set(&prep, &model, &frames);
+    println!(
+        "{} on {} ({} frames), style {}",
+        model_path.display(),
+        bvh.display(),
+        frames.len(),
+        model
+            .kinds
+            .iter()
+            .map(|k| k.name())
+            .collect::<Vec<_>>()
+            .join(",")
+    );
+    print_rows(&eval::evaluate_model(&model, &test));
+    Ok(())
+}
+
+fn print_holdout(bvh: &Path, kinds: &[StyleKind], h: &Holdout) {
+    println!(
+        "{}: style {}, {} training / {} held-out frames (every 4th one-second block), PCA {} dims",
+        bvh.display(),
+        kinds.iter().map(|k| k.name()).collect::<Vec<_>>().join(","),
+        h.split.0,
+        h.split.1,
+        h.dims
+    );
+    println!("{:>3} {:>16} {:>16}", "M", "BIC conditional", "BIC joint");
+    for (m, c, j) in &h.bic {
+        println!("{m:>3} {c:>16.1} {j:>16.1}");
+    }
+    println!(
+        "BIC picks M = {} (conditional fit, paper mode) and M = {} (joint fit, gated mode)",
+        h.bic_conditional, h.bic_joint
+    );
+    print_rows(&h.rows);
+    let find = |name: String| h.rows.iter().find(|r| r.method == name);
+    if let (Some(one), Some(best)) = (
+        find("gated M=1".to_string()),
+        find(format!("gated M={}", h.bic_joint)),
+    ) {
+        let e = best.scores.error / one.scores.error - 1.0;
+        let p = 1.0 - best.scores.plausibility / one.scores.plausibility;
+        println!(
+            "gated M={} vs M=1: error {:+.1}% (target within +10%), plausibility distance {:.1}% lower (target >= 10%)",
+            h.bic_joint,
+            100.0 * e,
+            100.0 * p
+        );
+    }
+}
+
+fn play(a: PlayArgs) -> anyhow::Result<()> {
+    let model = Arc::new(StyleModel::load(&a.model)?);
+    let mode = match a.mode.as_str() {
+        "gated" => Synthesis::Gated,
+        "paper" => Synthesis::Paper,
+        other => {
+            return Err(InputError::value(
+                "--mode",
+                format!("`{other}` is not a mode; use gated or paper"),
+            )
+            .into());
+        }
+    };
+    if !model.pgmm.supports(mode) {
+        return Err(
+            InputError::value("--mode", "gated needs a model fitted with --fit joint").into(),
+        );
+    }
+    let size = super::play::parse_size("--size", &a.size)?;
+    let path = a
+        .path
+        .as_deref()
+        .map(|p| read_style_path(p, model.style_dims()))
+        .transpose()?;
+    let frames = a.frames.or(path
+        .as_ref()
+        .map(|p| p.len() as u64 / model.style_dims() as u64));
+    let content = Arc::new(StyleContent::new(model.clone(), mode, size, path));
+    let options = Options {
+        fps: 30,
+        out_size: Some(size),
+        frames,
+        ..Options::default()
+    };
+    let spec = match a.sink.as_deref() {
+        Some(s) => s.parse::<SinkSpec>()?,
+        None if screen_size().is_some() => SinkSpec::Window,
+        None => {
+            tracing::warn!("no display found: playing headless with --sink null");
+            SinkSpec::Null
+        }
+    };
+    let (steer, pad) = (content.steer(), content.pad());
+    let runtime = Runtime::new(content, options);
+    let (_, stats) = match spec {
+        SinkSpec::Window => {
+            let mut sink = StyleWindowSink::open("inbetween style", size, steer, pad)?;
+            runtime.run(&mut sink)?
+        }
+        SinkSpec::Null => runtime.run(&mut NullSink)?,
+        SinkSpec::PngDir(dir) => runtime.run(&mut PngDirSink::create(&dir)?)?,
+        SinkSpec::Gif(file) => runtime.run(&mut GifSink::create(&file, size.0, size.1, 30)?)?,
+        SinkSpec::Y4m(file) => {
+            runtime.run(&mut Y4mSink::create(file.as_deref(), size.0, size.1, 30)?)?
+        }
+    };
+    report(&stats, a.stats.as_deref())
+}
+
+fn report(stats: &Stats, path: Option<&Path>) -> anyhow::Result<()> {
+    eprintln!(
+        "played {} frames: {} missed, p99 production {:.2} ms",
+        stats.frames_presented, stats.misses, stats.production.p99_ms
+    );
+    if let Some(p) = path {
+        std::fs::write(p, serde_json::to_string_pretty(stats)?)
+            .with_context(|| format!("cannot write {}", p.display()))?;
+    }
+    Ok(())
+}

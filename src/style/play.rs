@@ -1,0 +1,262 @@
+//! Playing a style model through the real-time runtime: [`StyleContent`] is runtime
+//! [`Content`] (the producer synthesises and draws frame n), and [`StyleWindowSink`] is a
+//! window sink that also reads the mouse: pressing and dragging in the style pad sets the
+//! style value the producer synthesises next. Without a display a scripted style curve
+//! (`--path FILE.csv`) drives the same content into any headless sink.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use minifb::{Key, KeyRepeat, MouseButton, MouseMode, Window};
+
+use super::draw::{self, Camera, PadLayout};
+use super::model::{StyleModel, Synthesiser};
+use super::pgmm::Synthesis;
+use crate::error::InputError;
+use crate::raster::Pixmap;
+use crate::runtime::pool::Frame;
+use crate::runtime::{Content, Input, Sink, View};
+
+/// Seconds for one turn of the orbiting camera.
+pub const ORBIT_SECONDS: f64 = 24.0;
+
+/// The style value the mouse last set, shared by the window (writer) and the producer
+/// (reader) without locks.
+#[derive(Debug)]
+pub struct Steer {
+    bits: [AtomicU64; 2],
+}
+
+impl Steer {
+    fn new(theta: [f64; 2]) -> Self {
+        Steer {
+            bits: theta.map(|t| AtomicU64::new(t.to_bits())),
+        }
+    }
+
+    /// Sets the style value (first two dimensions).
+    pub fn set(&self, theta: [f64; 2]) {
+        for (b, t) in self.bits.iter().zip(theta) {
+            b.store(t.to_bits(), Ordering::Relaxed);
+        }
+    }
+
+    /// The current style value (first two dimensions).
+    pub fn get(&self) -> [f64; 2] {
+        [0, 1].map(|k| f64::from_bits(self.bits[k].load(Ordering::Relaxed)))
+    }
+}
+
+/// A style model prepared for playback.
+pub struct StyleContent {
+    model: Arc<StyleModel>,
+    mode: Synthesis,
+    size: (u32, u32),
+    pad: PadLayout,
+    pad_background: Pixmap,
+    /// Scripted style values, frame-major; `None`: the mouse steers.
+    path: Option<Vec<f64>>,
+    steer: Arc<Steer>,
+    mean: Vec<f64>,
+    scale: f64,
+}
+
+impl StyleContent {
+    /// Content drawing at `size`, steered by `path` (frame-major style values) or the mouse.
+    pub fn new(
+        model: Arc<StyleModel>,
+        mode: Synthesis,
+        size: (u32, u32),
+        path: Option<Vec<f64>>,
+    ) -> Self {
+        let s = model.style_dims();
+        let ranges = model.style_ranges();
+        let pad = PadLayout::new(size, &ranges);
+        let pad_background = pad.background(&model.training_styles, s);
+        let frames = model.training_frames().max(1) as f64;
+        let mean: Vec<f64> = (0..s)
+            .map(|k| model.training_styles.iter().skip(k).step_by(s).sum::<f64>() / frames)
+            .collect();
+        // Fit a standing figure (about two legs of root height) into 80% of the height.
+        let stature = 2.4 * model.codec.height_scale;
+        let scale = 0.8 * f64::from(size.1) / stature.max(1e-9);
+        let steer = Arc::new(Steer::new([mean[0], mean.get(1).copied().unwrap_or(0.0)]));
+        StyleContent {
+            model,
+            mode,
+            size,
+            pad,
+            pad_background,
+            path,
+            steer,
+            mean,
+            scale,
+        }
+    }
+
+    /// Where the window sink writes the mouse's style value.
+    pub fn steer(&self) -> Arc<Steer> {
+        self.steer.clone()
+    }
+
+    /// The pad's place on the picture.
+    pub fn pad(&self) -> PadLayout {
+        self.pad
+    }
+
+    /// The style value of frame `n`, written to `theta`.
+    pub fn style_at(&self, n: u64, theta: &mut [f64]) {
+        let s = theta.len();
+        match &self.path {
+            Some(path) if !path.is_empty() => {
+                let rows = (path.len() / s) as u64;
+                let i = (n % rows) as usize;
+                theta.copy_from_slice(&path[i * s..(i + 1) * s]);
+            }
+            _ => {
+                theta.copy_from_slice(&self.mean);
+                let mouse = self.steer.get();
+                for (t, m) in theta.iter_mut().zip(mouse) {
+                    *t = m;
+                }
+            }
+        }
+    }
+}
+
+/// The producer's per-playback state: synthesis buffers and the current style value.
+pub struct StyleState {
+    synth: Synthesiser,
+    theta: Vec<f64>,
+}
+
+impl Content for StyleContent {
+    type State = StyleState;
+
+    fn canvas_size(&self) -> (u32, u32) {
+        self.size
+    }
+
+    fn new_state(&self, _seed: u64, _out_size: (u32, u32)) -> StyleState {
+        StyleState {
+            synth: Synthesiser::new(&self.model),
+            theta: vec![0.0; self.model.style_dims()],
+        }
+    }
+
+    fn render(&self, state: &mut StyleState, n: u64, _view: &View, out: &mut Pixmap) {
+        // Playback sets the output size to the canvas size, so canvas pixels are output
+        // pixels and the pad is hit-tested in the same coordinates the mouse reports.
+        self.style_at(n, &mut state.theta);
+        state.synth.synthesise(&self.model, &state.theta, self.mode);
+        draw::fill(out, draw::BACKGROUND);
+        let camera = Camera {
+            angle: std::f64::consts::TAU * n as f64 / (30.0 * ORBIT_SECONDS),
+            scale: self.scale,
+            origin: (f64::from(out.width()) * 0.58, f64::from(out.height()) * 0.9),
+        };
+        let fig = &state.synth.figure;
+        draw::figure(
+            out,
+            &camera,
+            self.model.skeleton.joints.iter().map(|j| j.parent),
+            &fig.joints,
+            &fig.tips,
+        );
+        self.pad.blit(&self.pad_background, out, &state.theta);
+    }
+}
+
+/// Reads a scripted style curve: one row per frame with `s` numbers separated by commas;
+/// a first line that is not numeric is a header and skipped.
+pub fn read_style_path(path: &Path, s: usize) -> Result<Vec<f64>, InputError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| InputError::file(path, format!("cannot read style path: {e}")))?;
+    let mut values = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() {
+            continue;
+        }
+        let row: Result<Vec<f64>, _> = line.split(',').map(|v| v.trim().parse::<f64>()).collect();
+        match row {
+            Ok(row) if row.len() == s && row.iter().all(|v| v.is_finite()) => values.extend(row),
+            Err(_) if i == 0 => continue,
+            _ => {
+                return Err(InputError::file(
+                    path,
+                    format!("line {}: expected {s} numbers separated by commas", i + 1),
+                ));
+            }
+        }
+    }
+    if values.is_empty() {
+        return Err(InputError::file(path, "no style values"));
+    }
+    Ok(values)
+}
+
+/// A window that shows frames and turns press-and-drag in the style pad into style values.
+pub struct StyleWindowSink {
+    window: Window,
+    buffer: Vec<u32>,
+    size: (usize, usize),
+    steer: Arc<Steer>,
+    pad: PadLayout,
+}
+
+impl StyleWindowSink {
+    /// Opens the window (it must stay on this thread). Fails without panicking when there
+    /// is no display.
+    pub fn open(
+        title: &str,
+        size: (u32, u32),
+        steer: Arc<Steer>,
+        pad: PadLayout,
+    ) -> anyhow::Result<Self> {
+        let (w, h) = (size.0 as usize, size.1 as usize);
+        let window = Window::new(title, w, h, minifb::WindowOptions::default()).map_err(|e| {
+            anyhow::anyhow!("cannot open a window (is DISPLAY set and the X server up?): {e}")
+        })?;
+        Ok(StyleWindowSink {
+            window,
+            buffer: vec![0; w * h],
+            size: (w, h),
+            steer,
+            pad,
+        })
+    }
+}
+
+impl Sink for StyleWindowSink {
+    fn present(&mut self, frame: &Frame, _fresh: bool) -> anyhow::Result<()> {
+        for (px, o) in frame
+            .pixmap
+            .data()
+            .chunks_exact(4)
+            .zip(self.buffer.iter_mut())
+        {
+            *o = u32::from(px[0]) << 16 | u32::from(px[1]) << 8 | u32::from(px[2]);
+        }
+        self.window
+            .update_with_buffer(&self.buffer, self.size.0, self.size.1)
+            .map_err(|e| anyhow::anyhow!("window update failed: {e}"))
+    }
+
+    fn poll_input(&mut self) -> Input {
+        if self.window.get_mouse_down(MouseButton::Left)
+            && let Some((x, y)) = self.window.get_mouse_pos(MouseMode::Discard)
+            && self.pad.contains(x, y)
+        {
+            self.steer.set(self.pad.to_style(x, y));
+        }
+        let pressed = |k| self.window.is_key_pressed(k, KeyRepeat::No);
+        Input {
+            pause: pressed(Key::Space),
+            screenshot: pressed(Key::S),
+            quit: pressed(Key::Q) || pressed(Key::Escape) || !self.window.is_open(),
+            ..Input::default()
+        }
+    }
+}
