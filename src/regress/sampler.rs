@@ -1020,6 +1020,19 @@ impl<'a, F: BasisFamily> Chain<'a, F> {
     }
 }
 
+/// Inner product with eight independent partial sums, so the compiler can keep them in
+/// vector registers (a single running sum serialises on the add latency). The summation
+/// order is fixed, so results stay reproducible.
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let len = a.len().min(b.len());
+    let (chunks_a, tail_a) = a[..len].as_chunks::<8>();
+    let (chunks_b, tail_b) = b[..len].as_chunks::<8>();
+    let mut acc = [0.0f64; 8];
+    for (x, y) in chunks_a.iter().zip(chunks_b) {
+        for i in 0..8 {
+            acc[i] += x[i] * y[i];
+        }
+    }
+    let tail: f64 = tail_a.iter().zip(tail_b).map(|(x, y)| x * y).sum();
+    (acc[0] + acc[4]) + (acc[1] + acc[5]) + (acc[2] + acc[6]) + (acc[3] + acc[7]) + tail
 }
