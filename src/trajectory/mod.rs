@@ -12,6 +12,7 @@
 //! - `blocks` / `sources`: motion sources whose frame n is a function of (parameters, seed,
 //!   n): the pendulum sway and forecast series, by blocks with cross-fades.
 //! - `stability`: the fit-time million-step check.
+//! - `plot`: the spatio-temporal and spatial diagrams (paper A, Figure 8) as a PNG.
 //! - `experiment`: the pendulum benchmark (fit one release, forecast fresh ones).
 
 mod blocks;
@@ -20,6 +21,7 @@ mod fit;
 mod forecast;
 mod model;
 mod pendulum;
+mod plot;
 mod sources;
 mod stability;
 
@@ -29,6 +31,7 @@ pub use fit::{ArmaOrders, FitError, LagDesign, fit_linear, ridge_solve};
 pub use forecast::{Forecaster, GUARD_MARGIN, Guard};
 pub use model::{ArmaModel, KernelPlane, MAX_ORDER, PlaneKernel, series_amplitude};
 pub use pendulum::{GRAVITY, Pendulum, PendulumState, SUBSTEPS_PER_FRAME, Wind};
+pub use plot::{Curve, PlotError, write_trajectory_plot};
 pub use sources::{
     BLOCK_FRAMES, FADE_FRAMES, ForecastSource, PendulumSway, SwayError, SwaySettings, block_seed,
 };
