@@ -305,6 +305,22 @@ impl<K> Posterior<K> {
         &self.kernels
     }
 
+    /// Posterior-mean coefficients of the flat-prior columns for output `output`
+    /// (length m0), so a caller can store the fitted function in its own compact form.
+    pub fn linear_mean(&self, output: usize) -> &[f64] {
+        let m0 = self.linear_dim;
+        &self.linear_mean[output * m0..(output + 1) * m0]
+    }
+
+    /// Posterior-mean coefficient of each kernel of [`kernels`](Self::kernels) for output
+    /// `output` (zero-filled over the iterations a kernel was absent).
+    pub fn kernel_mean(&self, output: usize) -> Vec<f64> {
+        let c = self.outputs;
+        (0..self.kernels.len())
+            .map(|id| self.kernel_mean[id * c + output])
+            .collect()
+    }
+
     /// Posterior mean of the regression function at new points: `inputs` (n* points) for
     /// the kernels, `linear` (n* x m0) the flat-prior columns there. Returns n* x c.
     pub fn mean<F>(

@@ -6,10 +6,12 @@
 //! angles from their first p frames with innovation noise 0 and compares with the exact
 //! (RK4) angle.
 
-use super::fit::{ArmaOrders, FitError, fit_linear};
+use super::barma::BarmaError;
+use super::fit::ArmaOrders;
 use super::forecast::Forecaster;
 use super::model::ArmaModel;
 use super::pendulum::Pendulum;
+use super::settle::{SettleSettings, SettledModel, settle_barma, settle_linear};
 
 /// One fitted benchmark: the pendulum, the frame rate and the two models.
 #[derive(Debug, Clone)]
@@ -18,10 +20,12 @@ pub struct PendulumExperiment {
     pub pendulum: Pendulum,
     /// Frames per second of the series.
     pub fps: f64,
+    /// The training series (radians).
+    pub series: Vec<f64>,
     /// The linear ARMA fitted on the training release.
-    pub linear: ArmaModel,
-    /// The BARMA fitted on the same release (None until fitted).
-    pub barma: Option<ArmaModel>,
+    pub linear: SettledModel,
+    /// The BARMA fitted on the same release (None when only the linear model was fitted).
+    pub barma: Option<SettledModel>,
 }
 
 /// Exact and forecast angles (degrees) of one fresh release.
@@ -50,21 +54,43 @@ impl ReleaseForecast {
 }
 
 impl PendulumExperiment {
-    /// Fits the linear ARMA on the release from `fit_theta0_rad` over `fit_frames` frames.
+    /// Fits (and settles) the linear ARMA on the release from `fit_theta0_rad` over
+    /// `fit_frames` frames.
     pub fn fit_linear(
         pendulum: Pendulum,
         fps: f64,
         fit_theta0_rad: f64,
         fit_frames: usize,
         orders: ArmaOrders,
-    ) -> Result<PendulumExperiment, FitError> {
+    ) -> Result<PendulumExperiment, BarmaError> {
         let series = pendulum.simulate(fit_theta0_rad, fps, fit_frames, None);
+        let linear = settle_linear(&series, orders, super::stability::CHECK_STEPS)?;
         Ok(PendulumExperiment {
             pendulum,
             fps,
-            linear: fit_linear(&series, orders)?,
+            series,
+            linear,
             barma: None,
         })
+    }
+
+    /// Fits both models: the linear ARMA with the orders of `settings`, and BARMA.
+    pub fn fit(
+        pendulum: Pendulum,
+        fps: f64,
+        fit_theta0_rad: f64,
+        fit_frames: usize,
+        settings: &SettleSettings,
+    ) -> Result<PendulumExperiment, BarmaError> {
+        let mut e = Self::fit_linear(
+            pendulum,
+            fps,
+            fit_theta0_rad,
+            fit_frames,
+            settings.barma.orders,
+        )?;
+        e.barma = Some(settle_barma(&e.series, settings)?);
+        Ok(e)
     }
 
     /// Forecasts a fresh release from `theta0_rad` for `frames` frames (noise 0), in degrees.
@@ -78,8 +104,8 @@ impl PendulumExperiment {
             out.into_iter().map(f64::to_degrees).collect::<Vec<_>>()
         };
         ReleaseForecast {
-            linear: run(&self.linear),
-            barma: self.barma.as_ref().map(run),
+            linear: run(&self.linear.model),
+            barma: self.barma.as_ref().map(|b| run(&b.model)),
             exact: exact.into_iter().map(f64::to_degrees).collect(),
         }
     }
@@ -109,6 +135,7 @@ mod tests {
             ArmaOrders::default(),
         )
         .unwrap();
+        assert!(e.linear.stability.is_stable(), "{:?}", e.linear.stability);
         let r = e.forecast(3f64.to_radians(), 300);
         let rms = r.rms(&r.linear);
         eprintln!("linear rms on a 3 degree release: {rms:.5} degrees");
@@ -128,9 +155,38 @@ mod tests {
             ArmaOrders::default(),
         )
         .unwrap();
+        assert!(e.linear.stability.is_stable());
         let r = e.forecast(80f64.to_radians(), 300);
         let rms = r.rms(&r.linear);
         eprintln!("linear rms on an 80 degree release: {rms:.3} degrees");
         assert!(rms > 2.0, "{rms}");
+    }
+
+    #[test]
+    fn barma_follows_the_amplitude_dependent_period() {
+        let e = PendulumExperiment::fit(
+            pendulum(),
+            30.0,
+            85f64.to_radians(),
+            900,
+            &SettleSettings::default(),
+        )
+        .unwrap();
+        let barma = e.barma.as_ref().unwrap();
+        eprintln!("barma: {:#?}", barma.adjustments);
+        eprintln!("linear: {:#?}", e.linear.adjustments);
+        // Every model fitted here ran a million steps with innovations, guard off.
+        assert!(barma.stability.is_stable() && barma.stability.steps == 1_000_000);
+        assert!(e.linear.stability.is_stable() && e.linear.stability.steps == 1_000_000);
+        for deg in [20.0f64, 40.0, 60.0, 80.0] {
+            let r = e.forecast(deg.to_radians(), 300);
+            let b = r.rms(r.barma.as_ref().unwrap());
+            let l = r.rms(&r.linear);
+            eprintln!("{deg}: barma {b:.3} linear {l:.3} ratio {:.1}", l / b);
+            assert!(b <= 0.5, "release {deg}: BARMA RMS {b}");
+            if deg >= 60.0 {
+                assert!(l >= 3.0 * b, "release {deg}: linear {l} vs BARMA {b}");
+            }
+        }
     }
 }

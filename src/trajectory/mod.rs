@@ -7,14 +7,18 @@
 //!
 //! - `pendulum`: the damped, wind-driven simple pendulum (RK4), the physical source of sway.
 //! - `fit`: Hannan-Rissanen (long AR, then regression on lags and lagged innovations).
+//! - `barma`: the same plus ERBF kernels over the lag vector's principal plane, fitted by
+//!   the RJMCMC sampler of [`crate::regress`].
 //! - `model` / `forecast`: the compact fitted form and the step-wise forecaster with its
 //!   run-time guard.
 //! - `blocks` / `sources`: motion sources whose frame n is a function of (parameters, seed,
 //!   n): the pendulum sway and forecast series, by blocks with cross-fades.
-//! - `stability`: the fit-time million-step check.
+//! - `stability` / `settle`: the fit-time million-step check, and the fit-validate-adjust
+//!   loop that picks a model a kiosk can play for weeks.
 //! - `plot`: the spatio-temporal and spatial diagrams (paper A, Figure 8) as a PNG.
 //! - `experiment`: the pendulum benchmark (fit one release, forecast fresh ones).
 
+mod barma;
 mod blocks;
 mod experiment;
 mod fit;
@@ -22,9 +26,11 @@ mod forecast;
 mod model;
 mod pendulum;
 mod plot;
+mod settle;
 mod sources;
 mod stability;
 
+pub use barma::{BarmaError, BarmaFit, BarmaSettings, LINEAR_RANK_TOLERANCE, fit_barma};
 pub use blocks::{BlockGenerator, Blocked};
 pub use experiment::{PendulumExperiment, ReleaseForecast};
 pub use fit::{ArmaOrders, FitError, LagDesign, fit_linear, ridge_solve};
@@ -32,6 +38,10 @@ pub use forecast::{Forecaster, GUARD_MARGIN, Guard};
 pub use model::{ArmaModel, KernelPlane, MAX_ORDER, PlaneKernel, series_amplitude};
 pub use pendulum::{GRAVITY, Pendulum, PendulumState, SUBSTEPS_PER_FRAME, Wind};
 pub use plot::{Curve, PlotError, write_trajectory_plot};
+pub use settle::{
+    SettleSettings, SettledModel, free_run_rms, make_stationary, settle_barma, settle_linear,
+    spectral_radius,
+};
 pub use sources::{
     BLOCK_FRAMES, FADE_FRAMES, ForecastSource, PendulumSway, SwayError, SwaySettings, block_seed,
 };
