@@ -17,8 +17,12 @@
 //!   and the generic sampler BARMA reuses.
 //! - [`warp`]: BLOESS grid weights, grid warp rasterizer, compositing. Never sees a thread
 //!   or a clock.
+//! - [`style`]: motion capture (BVH) to a style space: features, PCA, a parametric Gaussian
+//!   mixture (EM, BIC) mapping style values such as body height and reach to 3D poses.
 //! - [`trajectory`]: BARMA fit and step-wise forecast, the pendulum, motion sources for
 //!   sway and character phase.
+//! - [`runtime`]: real-time playback: producer thread, frame pool, display loop on absolute
+//!   deadlines, sinks (window, PNG, GIF, y4m), hot reload, metrics. Generic over content.
 //! - [`error`]: the error kinds that map to the program's exit codes.
 //!
 //! Offline work (`inbetween fit`, `render`, `eval`) is plain function calls over these
@@ -31,6 +35,9 @@ pub mod matte;
 pub mod motion;
 pub mod raster;
 pub mod regress;
+pub mod runtime;
+pub mod shape;
+pub mod style;
 #[doc(hidden)]
 pub mod testdata;
 pub mod trajectory;
