@@ -2,13 +2,18 @@
 //! anchors displaced by a twist plus 0.5 px noise), the paper's 15000 iterations on one
 //! core (target: under 1 s), and how the time grows with the anchor count n and k_max.
 //!
-//! The contour is synthetic (a wobbly closed curve filling 96 x 128) until the shape module
-//! traces real ones; the anchors' count and spacing match a traced character's.
+//! Two anchor sets: a synthetic one (a wobbly closed curve filling 96 x 128, with a known
+//! twist, for the scaling sweeps) and, when the shared data is present, the traced outer
+//! contour of the toon robot's walk frame 0 against frame 2 (300 anchors each at uniform arc
+//! length, paired by the cyclic shift with the least squared distance: a stand-in for the
+//! correspondence stage, realistic in count, spacing and motion).
 
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use inbetween::raster::load_picture;
 use inbetween::regress::{FieldSettings, SamplerSettings, fit_displacement_field};
+use inbetween::shape::{extract_components, sample_contour};
 use nalgebra::{Point2, Rotation2, Vector2};
 use rand::{SeedableRng, rngs::StdRng};
 use rand_distr::{Distribution, Normal};
@@ -51,6 +56,31 @@ fn settings(k_max: usize) -> FieldSettings {
     }
 }
 
+/// Robot walk frame 0 -> frame 2 anchor pairs, or `None` without the shared data.
+fn robot_pairs(n: usize) -> Option<(Vec<Point2<f64>>, Vec<Point2<f64>>)> {
+    let dir = inbetween::testdata::shared_data()?.join("registry/toon/robot");
+    let anchors_of = |name: &str| -> Vec<Point2<f64>> {
+        let picture = load_picture(&dir.join(name)).expect("robot frame loads");
+        let components = extract_components(&picture, None).expect("robot has a matte");
+        sample_contour(&components[0].contours[0], n, 0)
+            .iter()
+            .map(|a| Point2::new(a.position.x as f64, a.position.y as f64))
+            .collect()
+    };
+    let from = anchors_of("robot_walk0.png");
+    let to = anchors_of("robot_walk2.png");
+    let cost = |shift: usize| -> f64 {
+        (0..n)
+            .map(|i| (to[(i + shift) % n] - from[i]).norm_squared())
+            .sum()
+    };
+    let best = (0..n)
+        .min_by(|&a, &b| cost(a).total_cmp(&cost(b)))
+        .unwrap_or(0);
+    let targets = (0..n).map(|i| to[(i + best) % n]).collect();
+    Some((from, targets))
+}
+
 /// One untimed fit, to print what the chain did (time depends on the posterior's k).
 fn report(label: &str, anchors: &[Point2<f64>], targets: &[Point2<f64>], s: &FieldSettings) {
     let field = fit_displacement_field(anchors, targets, s).expect("fit");
@@ -78,6 +108,19 @@ fn fit_one_character(c: &mut Criterion) {
     group.bench_function("fit_15000_iterations_n300", |b| {
         b.iter(|| fit_displacement_field(black_box(&anchors), &targets, &default).expect("fit"))
     });
+    if let Some((robot, robot_targets)) = robot_pairs(300) {
+        report(
+            "robot walk0 -> walk2, n = 300",
+            &robot,
+            &robot_targets,
+            &default,
+        );
+        group.bench_function("fit_15000_iterations_robot_walk0_walk2", |b| {
+            b.iter(|| {
+                fit_displacement_field(black_box(&robot), &robot_targets, &default).expect("fit")
+            })
+        });
+    }
     for n in [100, 200, 400, 800] {
         let (anchors, targets) = anchor_pairs(n);
         report(
