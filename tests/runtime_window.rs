@@ -76,6 +76,7 @@ fn window_under_xvfb_shows_the_test_pattern_and_exits_cleanly() {
     );
     assert!(canvas > 640 * 360 / 2, "canvas pixels: {canvas}");
     assert!(bar > 1000, "bar pixels: {bar}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -116,4 +117,5 @@ fn losing_the_x_server_exits_with_the_display_lost_code() {
     );
     let s = stats(&stats_file);
     assert!(s["frames_presented"].as_u64().unwrap() > 10, "{s}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }
