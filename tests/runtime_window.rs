@@ -119,3 +119,31 @@ fn losing_the_x_server_exits_with_the_display_lost_code() {
     assert!(s["frames_presented"].as_u64().unwrap() > 10, "{s}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn kiosk_fills_the_screen_rendered_at_its_resolution() {
+    if !tools_or_skip(&["xvfb-run", "import"]) {
+        return;
+    }
+    let dir = scratch("kiosk");
+    let shot = dir.join("shot.png");
+    let script = format!(
+        "'{bin}' play --kiosk --frames 120 & pid=$!; sleep 3; import -window root '{shot}'; wait $pid",
+        bin = env!("CARGO_BIN_EXE_inbetween"),
+        shot = shot.display()
+    );
+    let status = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x720x24", "sh", "-c", &script])
+        .status()
+        .unwrap();
+    assert!(status.success(), "kiosk under Xvfb: {status}");
+    // The 640x360 pattern is drawn at 1280x720 (the screen's own resolution, same aspect):
+    // its canvas colour reaches every corner, and the bar is drawn at twice its size.
+    let img = image::open(&shot).unwrap().to_rgb8();
+    for (x, y) in [(0, 0), (1279, 0), (0, 719), (1279, 719)] {
+        assert_eq!(img.get_pixel(x, y).0, [32, 48, 96], "corner ({x}, {y})");
+    }
+    let bar = img.pixels().filter(|p| p.0 == [240, 200, 64]).count();
+    assert_eq!(bar, 80 * 240, "bar pixels at 2x");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

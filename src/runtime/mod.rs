@@ -66,7 +66,8 @@ pub struct Options {
     pub epoch: Option<u64>,
     /// Pin the display loop and the producer to different cores.
     pub pin_cores: bool,
-    /// How long before its deadline the producer starts a frame; `None`: one period.
+    /// How long before its deadline the producer starts a frame; `None` adapts it to the
+    /// recent production times (shorter lead, lower control latency).
     pub lead: Option<Duration>,
     /// Where the S key saves screenshots.
     pub screenshot_dir: PathBuf,
@@ -184,9 +185,7 @@ impl<C: Content> Runtime<C> {
             controls: self.controls.1.clone(),
             shared: shared.clone(),
             metrics: self.metrics.clone(),
-            pacing: Pacing {
-                lead: o.lead.unwrap_or(clock.period()),
-            },
+            pacing: Pacing { lead: o.lead },
         };
         let producer_core = cores.as_ref().map(|c| c[1]);
         let producer = std::thread::Builder::new()

@@ -3,8 +3,8 @@
 //!
 //! The display loop always keeps one buffer (the frame on screen), the producer draws into
 //! one, and one more can wait in the filled ring. Three buffers are enough: the producer is
-//! paced to start a frame one period before its deadline, so a deeper pool would only let
-//! it render further ahead and delay the response to a control change.
+//! paced to start a frame at most one period before its deadline, so a deeper pool would
+//! only let it render further ahead and delay the response to a control change.
 
 use std::time::Instant;
 

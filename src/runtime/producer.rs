@@ -3,7 +3,8 @@
 //!
 //! Pacing bounds control latency: a control or swap that arrives while the producer waits
 //! shows in the very next frame, one that arrives during a render in the one after, so a
-//! change is on screen within two frame periods. If the producer falls behind the clock it
+//! change is on screen within one period plus the lead (at most two periods; the adaptive
+//! lead keeps it near one). If the producer falls behind the clock it
 //! skips ahead to the first frame whose deadline is still ahead.
 
 use std::sync::Arc;
@@ -57,8 +58,45 @@ pub struct Shared {
 /// How the producer paces itself.
 #[derive(Clone, Copy, Debug)]
 pub struct Pacing {
-    /// How long before its deadline a frame is started (one period by default).
-    pub lead: Duration,
+    /// How long before its deadline a frame is started; `None` adapts it to recent
+    /// production times (see [`AdaptiveLead`]).
+    pub lead: Option<Duration>,
+}
+
+/// Frames of production-time history the adaptive lead looks at.
+const LEAD_HISTORY: usize = 64;
+
+/// A start-ahead time just long enough for recent frames: twice the slowest of the last
+/// [`LEAD_HISTORY`] production times plus 2 ms, at least 4 ms, at most one period. A short
+/// lead means a control change waits less for the next frame to start.
+pub struct AdaptiveLead {
+    recent_ns: [u64; LEAD_HISTORY],
+    at: usize,
+    period: Duration,
+}
+
+impl AdaptiveLead {
+    /// Starts at one period (nothing measured yet).
+    pub fn new(period: Duration) -> Self {
+        AdaptiveLead {
+            recent_ns: [period.as_nanos() as u64; LEAD_HISTORY],
+            at: 0,
+            period,
+        }
+    }
+
+    /// Records one production time.
+    pub fn record(&mut self, ns: u64) {
+        self.recent_ns[self.at] = ns;
+        self.at = (self.at + 1) % LEAD_HISTORY;
+    }
+
+    /// The lead to use now.
+    pub fn lead(&self) -> Duration {
+        let slowest = self.recent_ns.iter().copied().max().unwrap_or(0);
+        let want = Duration::from_nanos(2 * slowest) + Duration::from_millis(2);
+        want.clamp(Duration::from_millis(4).min(self.period), self.period)
+    }
 }
 
 /// The producer's inputs.
@@ -121,12 +159,13 @@ pub fn run_producer<C: Content>(parts: ProducerParts<C>) {
     };
     let mut pending: Option<(Swap<C>, u64)> = None;
     let idle_wait = clock.period() / 4;
+    let mut adaptive = AdaptiveLead::new(clock.period());
     while !shared.stop.load(Ordering::Relaxed) {
         let earliest = clock.next_index_after(Instant::now());
         let deadline = sched.next_deadline.max(earliest);
         let start_at = clock
             .deadline(deadline)
-            .checked_sub(pacing.lead)
+            .checked_sub(pacing.lead.unwrap_or_else(|| adaptive.lead()))
             .unwrap_or_else(Instant::now);
         let idle = sched.paused && sched.steps == 0;
         let wake = if idle {
@@ -177,6 +216,7 @@ pub fn run_producer<C: Content>(parts: ProducerParts<C>) {
         let t = Instant::now();
         playback.render(content_n, &mut frame.pixmap);
         frame.render_ns = t.elapsed().as_nanos() as u64;
+        adaptive.record(frame.render_ns);
         frame.deadline = deadline;
         frame.content_n = content_n;
         frame.control_seq = sched.control_seq;
@@ -223,4 +263,24 @@ fn content_frame(sched: &mut Schedule, deadline: u64) -> u64 {
         };
     }
     deadline - sched.offset.min(deadline)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn adaptive_lead_follows_the_slowest_recent_frame_within_bounds() {
+        let period = Duration::from_nanos(33_333_333);
+        let mut lead = AdaptiveLead::new(period);
+        assert_eq!(lead.lead(), period, "nothing measured: a whole period");
+        for _ in 0..LEAD_HISTORY {
+            lead.record(300_000);
+        }
+        assert_eq!(lead.lead(), Duration::from_millis(4));
+        lead.record(6_000_000);
+        assert_eq!(lead.lead(), Duration::from_millis(14));
+        lead.record(40_000_000);
+        assert_eq!(lead.lead(), period);
+    }
 }
