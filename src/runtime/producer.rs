@@ -3,9 +3,9 @@
 //!
 //! Pacing bounds control latency: a control or swap that arrives while the producer waits
 //! shows in the very next frame, one that arrives during a render in the one after, so a
-//! change is on screen within one period plus the lead (at most two periods; the adaptive
-//! lead keeps it near one). If the producer falls behind the clock it
-//! skips ahead to the first frame whose deadline is still ahead.
+//! change is on screen within one period plus the lead (the adaptive lead is half a period
+//! for fast content, so at most about 1.5 periods). If the producer falls behind the clock
+//! it skips ahead to the first frame whose deadline is still ahead.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -66,9 +66,10 @@ pub struct Pacing {
 /// Frames of production-time history the adaptive lead looks at.
 const LEAD_HISTORY: usize = 64;
 
-/// A start-ahead time just long enough for recent frames: twice the slowest of the last
-/// [`LEAD_HISTORY`] production times plus 2 ms, at least 4 ms, at most one period. A short
-/// lead means a control change waits less for the next frame to start.
+/// A start-ahead time long enough for recent frames: twice the slowest of the last
+/// [`LEAD_HISTORY`] production times plus 2 ms, at least half a period (headroom for a
+/// preempted frame), at most one period. A shorter lead means a control change waits less
+/// for the next frame to start: control latency is at most one period plus the lead.
 pub struct AdaptiveLead {
     recent_ns: [u64; LEAD_HISTORY],
     at: usize,
@@ -95,7 +96,7 @@ impl AdaptiveLead {
     pub fn lead(&self) -> Duration {
         let slowest = self.recent_ns.iter().copied().max().unwrap_or(0);
         let want = Duration::from_nanos(2 * slowest) + Duration::from_millis(2);
-        want.clamp(Duration::from_millis(4).min(self.period), self.period)
+        want.clamp(self.period / 2, self.period)
     }
 }
 
@@ -277,9 +278,9 @@ mod tests {
         for _ in 0..LEAD_HISTORY {
             lead.record(300_000);
         }
-        assert_eq!(lead.lead(), Duration::from_millis(4));
-        lead.record(6_000_000);
-        assert_eq!(lead.lead(), Duration::from_millis(14));
+        assert_eq!(lead.lead(), period / 2);
+        lead.record(9_000_000);
+        assert_eq!(lead.lead(), Duration::from_millis(20));
         lead.record(40_000_000);
         assert_eq!(lead.lead(), period);
     }
