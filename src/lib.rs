@@ -17,6 +17,8 @@
 //!   and the generic sampler BARMA reuses.
 //! - [`warp`]: BLOESS grid weights, grid warp rasterizer, compositing. Never sees a thread
 //!   or a clock.
+//! - [`style`]: motion capture (BVH) to a style space: features, PCA, a parametric Gaussian
+//!   mixture (EM, BIC) mapping style values such as body height and reach to 3D poses.
 //! - [`trajectory`]: BARMA fit and step-wise forecast, the pendulum, motion sources for
 //!   sway and character phase.
 //! - [`runtime`]: real-time playback: producer thread, frame pool, display loop on absolute
@@ -35,6 +37,7 @@ pub mod raster;
 pub mod regress;
 pub mod runtime;
 pub mod shape;
+pub mod style;
 #[doc(hidden)]
 pub mod testdata;
 pub mod trajectory;
