@@ -18,8 +18,11 @@ use nalgebra::{Point2, Rotation2, Vector2};
 use rand::{SeedableRng, rngs::StdRng};
 use rand_distr::{Distribution, Normal};
 
+/// Anchor positions and their positions in the other pose.
+type AnchorPairs = (Vec<Point2<f64>>, Vec<Point2<f64>>);
+
 /// `n` anchors on a closed curve in a 96 x 128 box and their twisted, noisy targets.
-fn anchor_pairs(n: usize) -> (Vec<Point2<f64>>, Vec<Point2<f64>>) {
+fn anchor_pairs(n: usize) -> AnchorPairs {
     let noise = Normal::new(0.0, 0.5).expect("valid normal");
     let mut rng = StdRng::seed_from_u64(1);
     let centre = Point2::new(44.0, 58.0);
@@ -57,7 +60,7 @@ fn settings(k_max: usize) -> FieldSettings {
 }
 
 /// Robot walk frame 0 -> frame 2 anchor pairs, or `None` without the shared data.
-fn robot_pairs(n: usize) -> Option<(Vec<Point2<f64>>, Vec<Point2<f64>>)> {
+fn robot_pairs(n: usize) -> Option<AnchorPairs> {
     let dir = inbetween::testdata::shared_data()?.join("registry/toon/robot");
     let anchors_of = |name: &str| -> Vec<Point2<f64>> {
         let picture = load_picture(&dir.join(name)).expect("robot frame loads");
