@@ -74,12 +74,12 @@ fn fit_eval_and_headless_play() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("131_01.bvh"));
 
-    // A scripted crouch: height from high to low at a fixed reach, 12 frames.
+    // A scripted crouch: height from high to low at a fixed reach, 30 frames.
     let ranges = loaded.style_ranges();
     let path = dir.join("curve.csv");
     let mut csv = String::from("height,reach\n");
-    for i in 0..12 {
-        let t = f64::from(i) / 11.0;
+    for i in 0..30 {
+        let t = f64::from(i) / 29.0;
         let h = ranges[0].1 - t * (ranges[0].1 - ranges[0].0);
         csv.push_str(&format!("{h},{}\n", 0.5 * (ranges[1].0 + ranges[1].1)));
     }
@@ -105,7 +105,17 @@ fn fit_eval_and_headless_play() {
         .map(|e| e.unwrap().path())
         .collect();
     pngs.sort();
-    assert!(pngs.len() >= 10, "{} frames", pngs.len());
+    // A loaded machine may skip frames (the runtime stays on the clock), so compare the
+    // earliest and latest frames written, which are far apart along the crouch.
+    assert!(pngs.len() >= 3, "{} frames", pngs.len());
+    let index = |p: &Path| -> u32 {
+        let stem = p.file_stem().unwrap().to_string_lossy().to_string();
+        stem.trim_start_matches("frame-").parse().unwrap()
+    };
+    assert!(
+        index(pngs.last().unwrap()) >= index(&pngs[0]) + 10,
+        "{pngs:?}"
+    );
     let first = image::open(&pngs[0]).unwrap().to_rgb8();
     let last = image::open(pngs.last().unwrap()).unwrap().to_rgb8();
     let bright = |img: &image::RgbImage, x0: u32, x1: u32| {

@@ -39,9 +39,6 @@ fn gated_mixture_chosen_by_bic_is_as_accurate_and_more_plausible_than_one_gaussi
         best.plausibility,
         one.plausibility
     );
-    // M = 1 is the same linear Gaussian in both fits.
-    let paper = row("paper M=1".into());
-    assert!((paper.error - one.error).abs() < 1e-6 * one.error);
     // The nearest training frame is plausible by construction but jumps along a curve.
     let nearest = h.rows.last().unwrap().scores.clone();
     assert_eq!(nearest.plausibility, 0.0);

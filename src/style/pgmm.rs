@@ -15,6 +15,13 @@ use rand::{RngExt, SeedableRng};
 /// Largest number of components a model may have (synthesis keeps gates on the stack).
 pub const MAX_COMPONENTS: usize = 64;
 
+/// Largest number of style dimensions whose extrapolation gated synthesis limits.
+pub const MAX_STYLE_DIMS: usize = 8;
+
+/// How far (in standard deviations of a component's Gaussian over theta) gated synthesis
+/// lets a component's linear map extrapolate.
+pub const EXTRAPOLATION_LIMIT: f64 = 2.5;
+
 /// Which likelihood EM maximises.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -238,9 +245,15 @@ impl Pgmm {
     /// The pose coordinates for style value `theta`, written to `x` (length `d`).
     /// Allocates nothing. [`Synthesis::Gated`] on a conditional fit falls back to the paper's
     /// rule (check [`Pgmm::supports`] first to avoid that).
+    ///
+    /// Gated synthesis also keeps each component's linear map from extrapolating: the style
+    /// value a component sees is pulled back radially to [`EXTRAPOLATION_LIMIT`] standard
+    /// deviations of its Gaussian over theta (continuous, so curves stay smooth). Far from
+    /// the training data a linear map of exponential maps otherwise twists joints into
+    /// poses no body can make.
     pub fn synthesise(&self, theta: &[f64], mode: Synthesis, x: &mut [f64]) {
         let s = self.style_dims();
-        let add = |l: usize, weight: f64, x: &mut [f64]| {
+        let add = |l: usize, weight: f64, theta: &[f64], x: &mut [f64]| {
             for (xi, row) in x.iter_mut().zip(self.z_rows[l].chunks_exact(s + 1)) {
                 let mut v = row[s];
                 for (w, t) in row[..s].iter().zip(theta) {
@@ -251,15 +264,39 @@ impl Pgmm {
         };
         x.fill(0.0);
         if mode == Synthesis::Paper || self.kind == FitKind::Conditional {
-            add(self.heaviest, 1.0, x);
+            add(self.heaviest, 1.0, theta, x);
             return;
         }
         let mut gates = [0.0; MAX_COMPONENTS];
         let gates = &mut gates[..self.components.len()];
         self.gates(theta, gates);
+        let mut pulled = [0.0; MAX_STYLE_DIMS];
         for (l, &g) in gates.iter().enumerate() {
-            if g > 1e-12 {
-                add(l, g, x);
+            if g <= 1e-12 {
+                continue;
+            }
+            match (&self.theta[l], &self.components[l].theta_mean) {
+                (Some(gauss), Some(mean)) if s <= MAX_STYLE_DIMS => {
+                    let mut r2 = 0.0;
+                    for i in 0..s {
+                        let mut u = 0.0;
+                        for j in 0..=i {
+                            u += gauss.whiten[(i, j)] * (theta[j] - mean[j]);
+                        }
+                        r2 += u * u;
+                    }
+                    let r = r2.sqrt();
+                    let shrink = if r > EXTRAPOLATION_LIMIT {
+                        EXTRAPOLATION_LIMIT / r
+                    } else {
+                        1.0
+                    };
+                    for k in 0..s {
+                        pulled[k] = mean[k] + shrink * (theta[k] - mean[k]);
+                    }
+                    add(l, g, &pulled[..s], x);
+                }
+                _ => add(l, g, theta, x),
             }
         }
     }
