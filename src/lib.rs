@@ -15,6 +15,8 @@
 //! - [`correspond`]: anchor correspondences between two poses (skeleton-driven or automatic).
 //! - [`regress`]: ERBF kernel regression by RJMCMC: the displacement field between two poses,
 //!   and the generic sampler BARMA reuses.
+//! - [`keymotion`]: the ten in-between contours per component (linear or rigid), as closed
+//!   Catmull-Rom splines.
 //! - [`warp`]: BLOESS grid weights, grid warp rasterizer, compositing. Never sees a thread
 //!   or a clock.
 //! - [`style`]: motion capture (BVH) to a style space: features, PCA, a parametric Gaussian
@@ -31,6 +33,7 @@
 #![warn(missing_docs)]
 
 pub mod error;
+pub mod keymotion;
 pub mod matte;
 pub mod motion;
 pub mod raster;
