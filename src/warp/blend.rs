@@ -3,7 +3,7 @@
 
 use glam::{Affine2, Vec2};
 
-use super::fill::{SpanSampler, SpanWriter, rasterize};
+use super::fill::{SpanSampler, SpanWriter, prefetch_bytes, rasterize};
 use super::source::{CellKind, WarpSource};
 use super::texel::{alpha, over, pack, spread, unweight};
 use crate::raster::Pixmap;
@@ -140,7 +140,20 @@ pub fn composite_over(layer: &Pixmap, canvas: &mut Pixmap) {
     }
 }
 
+/// Whether the AVX2 span kernels can run here.
+fn simd_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return super::simd::available();
+    #[cfg(not(target_arch = "x86_64"))]
+    return false;
+}
+
 fn draw(source: &WarpSource, vertex: impl Fn(usize) -> Vec2, into: Blend) {
+    draw_with(source, vertex, into, simd_available());
+}
+
+/// [`draw`] with the vector kernels switched on or off (tests compare both).
+fn draw_with(source: &WarpSource, vertex: impl Fn(usize) -> Vec2, into: Blend, simd: bool) {
     match into {
         Blend::Over(canvas) => {
             let (w, h) = (canvas.width() as usize, canvas.height() as usize);
@@ -148,8 +161,9 @@ fn draw(source: &WarpSource, vertex: impl Fn(usize) -> Vec2, into: Blend) {
                 data: canvas.data_mut(),
                 width: w,
                 height: h,
+                simd,
             };
-            rasterize(source, vertex, &mut writer);
+            run(source, vertex, &mut writer, simd);
         }
         Blend::Accumulate { buffer, weight } => {
             let wanted = (weight.clamp(0.0, 1.0) * 256.0).round() as u64;
@@ -163,16 +177,36 @@ fn draw(source: &WarpSource, vertex: impl Fn(usize) -> Vec2, into: Blend) {
                 width: buffer.width as usize,
                 height: buffer.height as usize,
                 weight,
+                simd,
             };
-            rasterize(source, vertex, &mut writer);
+            run(source, vertex, &mut writer, simd);
         }
     }
+}
+
+/// Scan-converts with the AVX2 build of the rasterizer when `simd` says it may.
+fn run<W: SpanWriter>(
+    source: &WarpSource,
+    vertex: impl Fn(usize) -> Vec2,
+    out: &mut W,
+    simd: bool,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if simd {
+        // SAFETY: `simd` is only true when `simd::available()` said AVX2 runs here.
+        unsafe { super::simd::rasterize_avx2(source, vertex, out) };
+        return;
+    }
+    let _ = simd;
+    rasterize(source, vertex, out);
 }
 
 struct OverWriter<'a> {
     data: &'a mut [u8],
     width: usize,
     height: usize,
+    /// Checked spans go to the AVX2 kernels (only ever true where they exist).
+    simd: bool,
 }
 
 impl SpanWriter for OverWriter<'_> {
@@ -181,30 +215,48 @@ impl SpanWriter for OverWriter<'_> {
     }
 
     #[inline(always)]
-    fn span<const CLAMP: bool>(
-        &mut self,
-        y: usize,
-        x0: usize,
-        x1: usize,
-        s: &mut SpanSampler,
-        kind: CellKind,
-    ) {
+    fn span(&mut self, y: usize, x0: usize, x1: usize, s: &mut SpanSampler, kind: CellKind) {
         let row = &mut self.data[(y * self.width + x0) * 4..(y * self.width + x1) * 4];
-        if kind == CellKind::Opaque {
-            for px in row.chunks_exact_mut(4) {
-                px.copy_from_slice(&pack(s.next::<CLAMP>()).to_le_bytes());
-            }
+        let opaque = kind == CellKind::Opaque;
+        #[cfg(target_arch = "x86_64")]
+        if self.simd {
+            // SAFETY: `simd` is only set when `simd::available()` said AVX2 runs here, and
+            // then spans are drawn from within `rasterize_avx2`.
+            unsafe { super::simd::over_span(row, s, opaque) };
             return;
         }
+        if s.span_inside(x1 - x0) {
+            over_scalar::<false>(row, s, opaque);
+        } else {
+            over_scalar::<true>(row, s, opaque);
+        }
+    }
+
+    #[inline(always)]
+    fn prefetch(&self, y0: usize, y1: usize, x0: usize, x1: usize) {
+        for y in y0..y1 {
+            prefetch_bytes(&self.data[(y * self.width + x0) * 4..(y * self.width + x1) * 4]);
+        }
+    }
+}
+
+/// The portable "over" span: `CLAMP` as in [`SpanSampler::next`].
+#[inline(always)]
+fn over_scalar<const CLAMP: bool>(row: &mut [u8], s: &mut SpanSampler, opaque: bool) {
+    if opaque {
         for px in row.chunks_exact_mut(4) {
-            let src = s.next::<CLAMP>();
-            match alpha(src) {
-                0 => {}
-                255 => px.copy_from_slice(&pack(src).to_le_bytes()),
-                _ => {
-                    let dst = spread(u32::from_le_bytes([px[0], px[1], px[2], px[3]]));
-                    px.copy_from_slice(&pack(over(src, dst)).to_le_bytes());
-                }
+            px.copy_from_slice(&s.next::<CLAMP>().to_le_bytes());
+        }
+        return;
+    }
+    for px in row.chunks_exact_mut(4) {
+        let src = spread(s.next::<CLAMP>());
+        match alpha(src) {
+            0 => {}
+            255 => px.copy_from_slice(&pack(src).to_le_bytes()),
+            _ => {
+                let dst = spread(u32::from_le_bytes([px[0], px[1], px[2], px[3]]));
+                px.copy_from_slice(&pack(over(src, dst)).to_le_bytes());
             }
         }
     }
@@ -218,6 +270,8 @@ struct AccumWriter<'a> {
     width: usize,
     height: usize,
     weight: u64,
+    /// As in [`OverWriter`].
+    simd: bool,
 }
 
 impl SpanWriter for AccumWriter<'_> {
@@ -226,22 +280,39 @@ impl SpanWriter for AccumWriter<'_> {
     }
 
     #[inline(always)]
-    fn span<const CLAMP: bool>(
-        &mut self,
-        y: usize,
-        x0: usize,
-        x1: usize,
-        s: &mut SpanSampler,
-        _kind: CellKind,
-    ) {
-        for acc in &mut self.data[y * self.width + x0..y * self.width + x1] {
-            // Premultiplied colour never exceeds alpha, so a sum whose alpha lane fits
-            // fits in every lane. A folded warp may hit a pixel twice; the second hit is
-            // then dropped rather than overflowing.
-            let (sum, carried) = acc.overflowing_add(s.next::<CLAMP>() * self.weight);
-            if !carried && alpha(sum) <= FULL_WEIGHT_ALPHA {
-                *acc = sum;
-            }
+    fn span(&mut self, y: usize, x0: usize, x1: usize, s: &mut SpanSampler, _kind: CellKind) {
+        let row = &mut self.data[y * self.width + x0..y * self.width + x1];
+        #[cfg(target_arch = "x86_64")]
+        if self.simd {
+            // SAFETY: as in `OverWriter::span`.
+            unsafe { super::simd::accumulate_span(row, s, self.weight) };
+            return;
+        }
+        if s.span_inside(x1 - x0) {
+            accumulate_scalar::<false>(row, s, self.weight);
+        } else {
+            accumulate_scalar::<true>(row, s, self.weight);
+        }
+    }
+
+    #[inline(always)]
+    fn prefetch(&self, y0: usize, y1: usize, x0: usize, x1: usize) {
+        for y in y0..y1 {
+            prefetch_bytes(&self.data[y * self.width + x0..y * self.width + x1]);
+        }
+    }
+}
+
+/// The portable accumulation span: `CLAMP` as in [`SpanSampler::next`].
+#[inline(always)]
+fn accumulate_scalar<const CLAMP: bool>(row: &mut [u64], s: &mut SpanSampler, weight: u64) {
+    for acc in row {
+        // Premultiplied colour never exceeds alpha, so a sum whose alpha lane fits fits in
+        // every lane. A folded warp may hit a pixel twice; the second hit is then dropped
+        // rather than overflowing.
+        let (sum, carried) = acc.overflowing_add(spread(s.next::<CLAMP>()) * weight);
+        if !carried && alpha(sum) <= FULL_WEIGHT_ALPHA {
+            *acc = sum;
         }
     }
 }
@@ -527,5 +598,94 @@ mod tests {
             .collect();
         sliver[7].x += 1e-4;
         warp(&source, &sliver, Blend::Over(&mut canvas));
+    }
+
+    /// Draws with the vector kernels on or off.
+    fn warp_with(source: &WarpSource, dst: &[Vec2], into: Blend, simd: bool) {
+        draw_with(source, |i| dst[i], into, simd);
+    }
+
+    #[test]
+    fn the_scalar_kernels_reproduce_shifts_exactly_too() {
+        let src = pattern(64, 48, false);
+        let grid = Grid::over_alpha(&src, 7, 5, Grid::DEFAULT_MARGIN).unwrap();
+        let source = WarpSource::new(&src, grid, Edges::Transparent);
+        for shift in [Vec2::ZERO, Vec2::new(-3.0, 2.0)] {
+            let dst = moved(&grid, |v| v + shift);
+            let mut canvas = Pixmap::new(64, 48);
+            warp_with(&source, &dst, Blend::Over(&mut canvas), false);
+            let mut acc = AccumBuffer::new(64, 48);
+            for weight in [0.25, 0.75] {
+                warp_with(
+                    &source,
+                    &dst,
+                    Blend::Accumulate {
+                        buffer: &mut acc,
+                        weight,
+                    },
+                    false,
+                );
+            }
+            let mut summed = Pixmap::new(64, 48);
+            acc.composite_onto(&mut summed);
+            for y in 0..48 {
+                for x in 0..64 {
+                    let (sx, sy) = (x as i32 - shift.x as i32, y as i32 - shift.y as i32);
+                    let want = if (0..64).contains(&sx) && (0..48).contains(&sy) {
+                        src.pixel(sx as u32, sy as u32)
+                    } else {
+                        [0; 4]
+                    };
+                    assert_eq!(canvas.pixel(x, y), want, "over, pixel ({x}, {y})");
+                    assert_eq!(summed.pixel(x, y), want, "accumulated, pixel ({x}, {y})");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn vector_and_scalar_kernels_agree_on_a_swirl() {
+        if !simd_available() {
+            eprintln!("skipping: this CPU has no AVX2, so only the scalar kernels run");
+            return;
+        }
+        let src = pattern(150, 110, false);
+        let background = pattern(170, 130, true);
+        let grid = Grid::over_alpha(&src, 9, 7, Grid::DEFAULT_MARGIN).unwrap();
+        let source = WarpSource::new(&src, grid, Edges::Transparent);
+        let field = swirl(Vec2::new(80.0, 60.0), 50.0, 0.7);
+        let dst = moved(&grid, |v| field(v) + Vec2::new(6.3, 4.1));
+        let mut results = Vec::new();
+        for simd in [true, false] {
+            let mut canvas = background.clone();
+            warp_with(&source, &dst, Blend::Over(&mut canvas), simd);
+            let mut acc = AccumBuffer::new(170, 130);
+            warp_with(
+                &source,
+                &dst,
+                Blend::Accumulate {
+                    buffer: &mut acc,
+                    weight: 0.4,
+                },
+                simd,
+            );
+            let mut summed = background.clone();
+            acc.composite_onto(&mut summed);
+            results.push((canvas, summed));
+        }
+        let (vector, scalar) = (&results[0], &results[1]);
+        for (a, b) in [(&vector.0, &scalar.0), (&vector.1, &scalar.1)] {
+            let worst = a
+                .data()
+                .iter()
+                .zip(b.data())
+                .map(|(x, y)| x.abs_diff(*y))
+                .max()
+                .unwrap();
+            // Both step and round identically; only the saturation of folded pixels in
+            // accumulation differs, and this swirl does not fold.
+            assert_eq!(worst, 0, "kernels differ");
+            assert_ne!(a, &background, "the warp drew something");
+        }
     }
 }

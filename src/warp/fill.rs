@@ -12,71 +12,94 @@ use glam::{DVec2, Vec2};
 use super::source::{CellKind, WarpSource};
 use super::texel::bilinear;
 
-/// Fractional bits of the fixed-point source coordinates stepped along a scanline.
-const FRAC_BITS: u32 = 32;
-/// Shift from stepping precision down to the 8-bit bilinear fraction.
-const TO_SUBTEXEL: u32 = FRAC_BITS - 8;
-/// Rounds the stepped coordinate to the nearest 1/256 texel, so maps that are exact up
-/// to float noise (identity, integer shifts) sample texel centres exactly.
-const SUBTEXEL_ROUND: i64 = 1 << (TO_SUBTEXEL - 1);
+/// Fractional bits of the source coordinates stepped along a scanline (16.16 fixed point).
+const STEP_BITS: u32 = 16;
+/// Fractional bits of a sample position: 1/64 texel, the precision of the bilinear
+/// weights (what the vector kernels can multiply in bytes).
+pub(crate) const SUB_BITS: u32 = 6;
+/// Shift from stepping precision down to sample precision.
+pub(crate) const TO_SUB: u32 = STEP_BITS - SUB_BITS;
+/// Rounds the stepped coordinate to the nearest 1/64 texel, so maps that are exact up to
+/// float noise (identity, integer shifts) sample texel centres exactly.
+pub(crate) const SUB_ROUND: i32 = 1 << (TO_SUB - 1);
 
 /// Source coordinates along one span: texel sample position (texel `i`'s centre at `i`)
-/// of the span's first pixel and its step per pixel, in 32.32 fixed point.
+/// of the span's first pixel and its step per pixel, in 16.16 fixed point. The scalar
+/// and vector kernels step and round identically, so they sample identically.
 pub(crate) struct SpanSampler<'a> {
-    texels: &'a [u64],
+    texels: &'a [u32],
     stride: usize,
-    u: i64,
-    v: i64,
-    du: i64,
-    dv: i64,
-    /// Clamp box in 1/256 texels: `[u_min, v_min, u_max, v_max]`.
-    clamp: [i64; 4],
+    u: i32,
+    v: i32,
+    du: i32,
+    dv: i32,
+    /// Clamp box in 1/64 texels: `[u_min, v_min, u_max, v_max]`.
+    clamp: [i32; 4],
 }
 
 impl SpanSampler<'_> {
-    /// The next pixel's bilinear sample (a spread texel). With `CLAMP`, the position is
-    /// first held inside the cell's box; without, the caller has checked the whole span.
+    /// The next pixel's bilinear sample (packed premultiplied RGBA8). With `CLAMP`, the
+    /// position is first held inside the cell's box; without, the caller has checked the
+    /// whole span with [`Self::span_inside`].
     #[inline(always)]
-    pub(crate) fn next<const CLAMP: bool>(&mut self) -> u64 {
+    pub(crate) fn next<const CLAMP: bool>(&mut self) -> u32 {
         // Wrapping: a near-degenerate triangle may step far outside any picture; such
         // spans take the `CLAMP` path, and checked spans never come near overflow.
-        let mut tu = self.u.wrapping_add(SUBTEXEL_ROUND) >> TO_SUBTEXEL;
-        let mut tv = self.v.wrapping_add(SUBTEXEL_ROUND) >> TO_SUBTEXEL;
+        let mut tu = self.u.wrapping_add(SUB_ROUND) >> TO_SUB;
+        let mut tv = self.v.wrapping_add(SUB_ROUND) >> TO_SUB;
         if CLAMP {
             tu = tu.clamp(self.clamp[0], self.clamp[2]);
             tv = tv.clamp(self.clamp[1], self.clamp[3]);
         }
         self.u = self.u.wrapping_add(self.du);
         self.v = self.v.wrapping_add(self.dv);
-        let i = (tv >> 8) as usize * self.stride + (tu >> 8) as usize;
-        let (fx, fy) = ((tu & 255) as u64, (tv & 255) as u64);
+        let i = (tv >> SUB_BITS) as usize * self.stride + (tu >> SUB_BITS) as usize;
+        let frac = (1 << SUB_BITS) - 1;
         let t = self.texels;
+        let (top, bottom) = (&t[i..i + 2], &t[i + self.stride..i + self.stride + 2]);
         bilinear(
-            t[i],
-            t[i + 1],
-            t[i + self.stride],
-            t[i + self.stride + 1],
-            fx,
-            fy,
+            top[0],
+            top[1],
+            bottom[0],
+            bottom[1],
+            (tu & frac) as u32,
+            (tv & frac) as u32,
         )
+    }
+
+    /// The texels sampled from (row-major, `stride` per row).
+    pub(crate) fn texels(&self) -> &[u32] {
+        self.texels
+    }
+
+    /// Texels per texture row.
+    pub(crate) fn stride(&self) -> usize {
+        self.stride
+    }
+
+    /// The clamp box in 1/64 texels: `[u_min, v_min, u_max, v_max]`.
+    pub(crate) fn clamp_box(&self) -> [i32; 4] {
+        self.clamp
+    }
+
+    /// The first pixel's position and the step per pixel, 16.16: `[u, v, du, dv]`.
+    pub(crate) fn steps(&self) -> [i32; 4] {
+        [self.u, self.v, self.du, self.dv]
     }
 
     /// Whether every sample of a span of `n` pixels lies inside the clamp box (the map is
     /// affine, so checking both ends suffices).
-    fn span_inside(&self, n: usize) -> bool {
+    pub(crate) fn span_inside(&self, n: usize) -> bool {
         let last = n as i64 - 1;
-        let end = |start: i64, step: i64| {
-            step.checked_mul(last)
-                .and_then(|d| start.checked_add(d))
-                .and_then(|e| e.checked_add(SUBTEXEL_ROUND))
+        let at = |start: i32, step: i32| {
+            (start as i64 + step as i64 * last + SUB_ROUND as i64) >> TO_SUB
         };
-        let inside = |t: Option<i64>, lo: i64, hi: i64| {
-            t.is_some_and(|t| (lo..=hi).contains(&(t >> TO_SUBTEXEL)))
-        };
-        inside(end(self.u, 0), self.clamp[0], self.clamp[2])
-            && inside(end(self.v, 0), self.clamp[1], self.clamp[3])
-            && inside(end(self.u, self.du), self.clamp[0], self.clamp[2])
-            && inside(end(self.v, self.dv), self.clamp[1], self.clamp[3])
+        let first = |start: i32| (start as i64 + SUB_ROUND as i64) >> TO_SUB;
+        let inside = |t: i64, lo: i32, hi: i32| (lo as i64..=hi as i64).contains(&t);
+        inside(first(self.u), self.clamp[0], self.clamp[2])
+            && inside(first(self.v), self.clamp[1], self.clamp[3])
+            && inside(at(self.u, self.du), self.clamp[0], self.clamp[2])
+            && inside(at(self.v, self.dv), self.clamp[1], self.clamp[3])
     }
 }
 
@@ -84,19 +107,38 @@ impl SpanSampler<'_> {
 pub(crate) trait SpanWriter {
     /// Destination size in pixels.
     fn size(&self) -> (usize, usize);
-    /// Fills pixels `x0..x1` of row `y`, drawing samples from `s` in order; `CLAMP` is
-    /// passed on to [`SpanSampler::next`].
-    fn span<const CLAMP: bool>(
-        &mut self,
-        y: usize,
-        x0: usize,
-        x1: usize,
-        s: &mut SpanSampler,
-        kind: CellKind,
-    );
+    /// Fills pixels `x0..x1` of row `y`, drawing samples from `s` in order.
+    fn span(&mut self, y: usize, x0: usize, x1: usize, s: &mut SpanSampler, kind: CellKind);
+    /// Hints that pixels `x0..x1` of rows `y0..y1` (already clipped) are drawn next.
+    fn prefetch(&self, y0: usize, y1: usize, x0: usize, x1: usize);
+}
+
+/// Asks the cache for the lines holding `bytes`, to be written soon.
+#[inline(always)]
+pub(crate) fn prefetch_bytes<T>(bytes: &[T]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_ET0, _mm_prefetch};
+        let (start, len) = (bytes.as_ptr() as *const i8, std::mem::size_of_val(bytes));
+        let mut offset = 0;
+        while offset < len + 63 {
+            // SAFETY: a prefetch is only a hint; the addresses stay within (or one line
+            // past the end of) the slice and are never dereferenced.
+            unsafe {
+                _mm_prefetch::<_MM_HINT_ET0>(start.wrapping_add(offset.min(len.saturating_sub(1))))
+            };
+            offset += 64;
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = bytes;
 }
 
 /// Draws every non-empty cell of `source` with its vertices moved to `vertex(index)`.
+///
+/// Always inlined, so that [`rasterize_avx2`](super::simd) compiles the whole scan
+/// conversion, span setup included, with the vector kernels inlined into it.
+#[inline(always)]
 pub(crate) fn rasterize<W: SpanWriter>(
     source: &WarpSource,
     vertex: impl Fn(usize) -> Vec2,
@@ -112,16 +154,24 @@ pub(crate) fn rasterize<W: SpanWriter>(
                 continue;
             }
             let i00 = row as usize * per_row + col as usize;
+            if col + 1 < grid.cols() {
+                prefetch_cell(source, col + 1, row);
+                prefetch_destination(
+                    out,
+                    [i00 + 1, i00 + 2, i00 + per_row + 1, i00 + per_row + 2].map(&vertex),
+                );
+            }
             let corners = [i00, i00 + 1, i00 + per_row + 1, i00 + per_row];
             let dst = corners.map(|i| vertex(i).as_dvec2());
             let src = [(0, 0), (1, 0), (1, 1), (0, 1)]
                 .map(|(dc, dr)| grid.vertex(col + dc, row + dr).as_dvec2() - to_texel);
             let [bx0, by0, bx1, by1] = source.sample_box(col, row);
+            let sub = (1 << SUB_BITS) as f64;
             let clamp = [
-                (bx0 * 256.0).ceil() as i64,
-                (by0 * 256.0).ceil() as i64,
-                (bx1 * 256.0).floor() as i64,
-                (by1 * 256.0).floor() as i64,
+                (bx0 * sub).ceil() as i32,
+                (by0 * sub).ceil() as i32,
+                (bx1 * sub).floor() as i32,
+                (by1 * sub).floor() as i32,
             ];
             let cell = Cell {
                 source,
@@ -134,16 +184,63 @@ pub(crate) fn rasterize<W: SpanWriter>(
     }
 }
 
+/// Asks the cache for the texels of cell `(col, row)` while the previous cell is drawn:
+/// the first touch of each texture line would otherwise stall the sampling loop.
+#[inline(always)]
+fn prefetch_cell(source: &WarpSource, col: u32, row: u32) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let [x0, y0, x1, y1] = source.sample_box(col, row);
+        let (x0, x1) = (x0 as usize, x1 as usize + 1);
+        for y in y0 as usize..=y1 as usize + 1 {
+            let line = &source.texels[y * source.stride + x0..=y * source.stride + x1];
+            for chunk in line.chunks(16) {
+                // SAFETY: a prefetch is a hint; the address is inside the texture anyway.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(chunk.as_ptr() as *const i8) };
+            }
+            // The chunks may start mid-line: also touch the line holding the last texel.
+            // SAFETY: as above.
+            unsafe {
+                _mm_prefetch::<_MM_HINT_T0>(&line[line.len() - 1] as *const u32 as *const i8)
+            };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (source, col, row);
+}
+
+/// Hints the writer about the destination box of the cell with corners `corners`.
+#[inline(always)]
+fn prefetch_destination<W: SpanWriter>(out: &W, corners: [Vec2; 4]) {
+    let (w, h) = out.size();
+    let lo = corners.iter().fold(Vec2::INFINITY, |m, c| m.min(*c));
+    let hi = corners.iter().fold(Vec2::NEG_INFINITY, |m, c| m.max(*c));
+    // `as` saturates (NaN gives 0), so wild corners give an empty or clipped box.
+    let (x0, y0) = (
+        (lo.x.max(0.0) as usize).min(w),
+        (lo.y.max(0.0) as usize).min(h),
+    );
+    let (x1, y1) = (
+        (hi.x.max(0.0) as usize).saturating_add(1).min(w),
+        (hi.y.max(0.0) as usize).saturating_add(1).min(h),
+    );
+    if x0 < x1 && y0 < y1 {
+        out.prefetch(y0, y1, x0, x1);
+    }
+}
+
 /// What the two triangles of one cell share.
 struct Cell<'a> {
     source: &'a WarpSource,
     kind: CellKind,
-    clamp: [i64; 4],
+    clamp: [i32; 4],
 }
 
 impl Cell<'_> {
     /// Scan-converts the destination triangle `dst`, sampling the source triangle `src`
     /// (texel sample coordinates) through the affine map between them.
+    #[inline(always)]
     fn triangle<W: SpanWriter>(&self, dst: [DVec2; 3], src: [DVec2; 3], out: &mut W) {
         let (e1, e2) = (dst[1] - dst[0], dst[2] - dst[0]);
         let det = e1.perp_dot(e2);
@@ -156,14 +253,19 @@ impl Cell<'_> {
         let m01 = (f2.x * e1.x - f1.x * e2.x) / det;
         let m10 = (f1.y * e2.y - f2.y * e1.y) / det;
         let m11 = (f2.y * e1.x - f1.y * e2.x) / det;
-        let scale = (1u64 << FRAC_BITS) as f64;
-        let (du, dv) = ((m00 * scale).round() as i64, (m10 * scale).round() as i64);
+        // The sample position of pixel (x, y)'s centre is `u00 + dudx * x + dudy * y`, in
+        // 32.32 fixed point so a span's start costs two integer multiply-adds.
+        let u00 = m00 * (0.5 - dst[0].x) + m01 * (0.5 - dst[0].y) + src[0].x;
+        let v00 = m10 * (0.5 - dst[0].x) + m11 * (0.5 - dst[0].y) + src[0].y;
+        let (u00, dudx, dudy) = (to_32_32(u00), to_32_32(m00), to_32_32(m01));
+        let (v00, dvdx, dvdy) = (to_32_32(v00), to_32_32(m10), to_32_32(m11));
+        let (du, dv) = (to_16_16(dudx), to_16_16(dvdx));
 
         let mut v = dst;
         v.sort_by(|a, b| a.y.total_cmp(&b.y));
         let (w, h) = out.size();
-        let y_start = (v[0].y - 0.5).ceil().max(0.0) as usize;
-        let y_end = ((v[2].y - 0.5).ceil().min(h as f64)).max(0.0) as usize;
+        let y_start = ceil_to_int(v[0].y - 0.5).max(0) as usize;
+        let y_end = ceil_to_int(v[2].y - 0.5).clamp(0, h as i64) as usize;
         let long = Edge::new(v[0], v[2]);
         let (upper, lower) = (Edge::new(v[0], v[1]), Edge::new(v[1], v[2]));
         for y in y_start..y_end {
@@ -174,30 +276,49 @@ impl Cell<'_> {
             } else {
                 lower.x_at(yc)
             };
-            let x0 = (xa.min(xb) - 0.5).ceil().max(0.0) as usize;
-            let x1 = ((xa.max(xb) - 0.5).ceil().min(w as f64)).max(0.0) as usize;
+            let x0 = ceil_to_int(xa.min(xb) - 0.5).max(0) as usize;
+            let x1 = ceil_to_int(xa.max(xb) - 0.5).clamp(0, w as i64) as usize;
             if x0 >= x1 {
                 continue;
             }
-            let p = DVec2::new(x0 as f64 + 0.5, yc) - dst[0];
-            let u = m00 * p.x + m01 * p.y + src[0].x;
-            let v = m10 * p.x + m11 * p.y + src[0].y;
+            let (x, yi) = (x0 as i64, y as i64);
             let mut s = SpanSampler {
                 texels: &self.source.texels,
                 stride: self.source.stride,
-                u: (u * scale).round() as i64,
-                v: (v * scale).round() as i64,
+                u: to_16_16(
+                    u00.wrapping_add(dudx.wrapping_mul(x))
+                        .wrapping_add(dudy.wrapping_mul(yi)),
+                ),
+                v: to_16_16(
+                    v00.wrapping_add(dvdx.wrapping_mul(x))
+                        .wrapping_add(dvdy.wrapping_mul(yi)),
+                ),
                 du,
                 dv,
                 clamp: self.clamp,
             };
-            if s.span_inside(x1 - x0) {
-                out.span::<false>(y, x0, x1, &mut s, self.kind);
-            } else {
-                out.span::<true>(y, x0, x1, &mut s, self.kind);
-            }
+            out.span(y, x0, x1, &mut s, self.kind);
         }
     }
+}
+
+/// `ceil(x)` as an integer without a libm call (the baseline x86-64 target has no
+/// rounding instruction); saturating, NaN gives 0.
+fn ceil_to_int(x: f64) -> i64 {
+    let t = x as i64;
+    t + ((t as f64) < x) as i64
+}
+
+/// `x` in 32.32 fixed point, rounded; saturating.
+fn to_32_32(x: f64) -> i64 {
+    let t = x * (1u64 << 32) as f64 + 0.5;
+    let i = t as i64;
+    i - ((i as f64) > t) as i64
+}
+
+/// 32.32 to 16.16 fixed point, rounded; saturating (such values only reach clamped spans).
+fn to_16_16(x: i64) -> i32 {
+    (x.saturating_add(1 << 15) >> 16).clamp(i32::MIN as i64, i32::MAX as i64) as i32
 }
 
 /// A triangle edge with its endpoints ordered by y, so both triangles sharing it compute

@@ -24,6 +24,8 @@ mod blend;
 mod bloess;
 mod fill;
 mod grid;
+#[cfg(target_arch = "x86_64")]
+mod simd;
 mod source;
 mod texel;
 

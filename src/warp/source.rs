@@ -1,7 +1,6 @@
 use glam::Vec2;
 
 use super::Grid;
-use super::texel::{alpha, spread};
 use crate::raster::Pixmap;
 
 /// What a sample outside the source picture sees.
@@ -28,13 +27,14 @@ pub(crate) enum CellKind {
 /// A layer's source picture prepared for warping, built once per layer.
 ///
 /// It holds the [`Grid`], the picture's pixels over the grid's rectangle (plus a border, so
-/// bilinear taps never need a bounds test) spread into 16-bit lanes, and for every cell
+/// bilinear taps never need a bounds test) as packed RGBA8 words, and for every cell
 /// whether it is empty, opaque or mixed, so the rasterizer skips transparent cells and
 /// copies opaque ones without blending.
 #[derive(Clone, Debug)]
 pub struct WarpSource {
     grid: Grid,
-    pub(crate) texels: Vec<u64>,
+    /// Premultiplied RGBA8 texels, each a little-endian `u32` (alpha in the top byte).
+    pub(crate) texels: Vec<u32>,
     pub(crate) stride: usize,
     pub(crate) rows: usize,
     /// Picture coordinates of texel (0, 0)'s top-left corner.
@@ -59,7 +59,7 @@ impl WarpSource {
         let (stride, rows) = ((x1 - x0) as usize, (y1 - y0) as usize);
         let (pw, ph) = (picture.width() as i64, picture.height() as i64);
         let data = picture.data();
-        let mut texels = vec![0u64; stride * rows];
+        let mut texels = vec![0u32; stride * rows];
         for (ty, row) in texels.chunks_exact_mut(stride).enumerate() {
             let py = y0 + ty as i64;
             let py = match edges {
@@ -73,12 +73,7 @@ impl WarpSource {
                     _ => px.clamp(0, pw - 1),
                 };
                 let i = ((py * pw + px) * 4) as usize;
-                *t = spread(u32::from_le_bytes([
-                    data[i],
-                    data[i + 1],
-                    data[i + 2],
-                    data[i + 3],
-                ]));
+                *t = u32::from_le_bytes([data[i], data[i + 1], data[i + 2], data[i + 3]]);
             }
         }
         let mut source = WarpSource {
@@ -118,8 +113,8 @@ impl WarpSource {
         let lo = self.grid.vertex(col, row).as_dvec2();
         let hi = self.grid.vertex(col + 1, row + 1).as_dvec2();
         let o = self.origin.as_dvec2() + 0.5;
-        let max_x = (self.stride - 1) as f64 - 1.0 / 256.0;
-        let max_y = (self.rows - 1) as f64 - 1.0 / 256.0;
+        let max_x = (self.stride - 1) as f64 - 1.0 / 64.0;
+        let max_y = (self.rows - 1) as f64 - 1.0 / 64.0;
         [
             (lo.x - CELL_SLACK - o.x).max(0.0),
             (lo.y - CELL_SLACK - o.y).max(0.0),
@@ -135,7 +130,7 @@ impl WarpSource {
         let (mut any_visible, mut all_opaque) = (false, true);
         for y in y0..=y1 {
             for t in &self.texels[y * self.stride + x0..=y * self.stride + x1] {
-                let a = alpha(*t);
+                let a = *t >> 24;
                 any_visible |= a != 0;
                 all_opaque &= a == 255;
             }

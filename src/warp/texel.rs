@@ -31,17 +31,25 @@ pub(crate) fn alpha(x: u64) -> u64 {
     x >> 48
 }
 
-/// Bilinear blend of four spread texels with 8-bit fractions `fx`, `fy` in `0..256`.
+/// Bilinear blend of four packed RGBA8 texels with 6-bit fractions `fx`, `fy` in `0..64`.
 ///
-/// The four weights are integers summing to exactly 256, so equal texels come back
+/// Horizontal first (`p00 * (64 - fx) + p01 * fx`, exact), then vertical as
+/// `top + round((bottom - top) * fy / 64)`, then rounded back to 8 bits: the same integer
+/// steps as the vector kernels, so both give the same bytes. Equal texels come back
 /// unchanged and `fx = fy = 0` returns `p00` exactly.
 #[inline(always)]
-pub(crate) fn bilinear(p00: u64, p01: u64, p10: u64, p11: u64, fx: u64, fy: u64) -> u64 {
-    let w11 = (fx * fy) >> 8;
-    let w01 = fx - w11;
-    let w10 = fy - w11;
-    let w00 = 256 + w11 - fx - fy;
-    ((p00 * w00 + p01 * w01 + p10 * w10 + p11 * w11) >> 8) & LANE_LOW
+pub(crate) fn bilinear(p00: u32, p01: u32, p10: u32, p11: u32, fx: u32, fy: u32) -> u32 {
+    let (a, b) = (p00.to_le_bytes(), p01.to_le_bytes());
+    let (c, d) = (p10.to_le_bytes(), p11.to_le_bytes());
+    let (wx, wy) = (fx as i32, (fy << 9) as i32);
+    let mut out = [0u8; 4];
+    for k in 0..4 {
+        let top = a[k] as i32 * (64 - wx) + b[k] as i32 * wx;
+        let bottom = c[k] as i32 * (64 - wx) + d[k] as i32 * wx;
+        let v = top + (((bottom - top) * wy + (1 << 14)) >> 15);
+        out[k] = ((v + 32) >> 6) as u8;
+    }
+    u32::from_le_bytes(out)
 }
 
 /// Premultiplied "over": `src + dst * (255 - src.a) / 255`, rounded per channel.
@@ -73,15 +81,15 @@ mod tests {
 
     #[test]
     fn bilinear_is_exact_at_texel_centres_and_on_flat_colour() {
-        let (a, b, c, d) = (spread(0x11223344), spread(0x55667788), spread(1), spread(2));
+        let (a, b, c, d) = (0x11223344, 0x55667788, 1, 2);
         assert_eq!(bilinear(a, b, c, d, 0, 0), a);
-        let e = spread(0xFF80_40FF);
-        for (fx, fy) in [(0, 0), (255, 255), (17, 200), (128, 128)] {
+        let e = 0xFF80_40FF;
+        for (fx, fy) in [(0, 0), (63, 63), (17, 50), (32, 32)] {
             assert_eq!(bilinear(e, e, e, e, fx, fy), e);
         }
-        // Halfway between two texels in x.
-        let mid = bilinear(spread(0x0000_0000), spread(0xC8C8_C8C8), 0, 0, 128, 0);
-        assert_eq!(pack(mid), 0x6464_6464);
+        // Halfway between two texels in x, and a quarter of the way down in y.
+        assert_eq!(bilinear(0, 0xC8C8_C8C8, 0, 0xC8C8_C8C8, 32, 0), 0x6464_6464);
+        assert_eq!(bilinear(0, 0, 0xC8C8_C8C8, 0xC8C8_C8C8, 0, 16), 0x3232_3232);
     }
 
     #[test]
