@@ -64,9 +64,16 @@ impl TestPattern {
     }
 }
 
-fn fill_rect(out: &mut Pixmap, x0: u32, y0: u32, x1: u32, y1: u32, rgb: [u8; 3]) {
+fn opaque(rgb: [u8; 3]) -> [u8; 4] {
+    [rgb[0], rgb[1], rgb[2], 255]
+}
+
+/// Fills a rectangle with one premultiplied pixel value.
+fn fill_rect(out: &mut Pixmap, x0: u32, y0: u32, x1: u32, y1: u32, px: [u8; 4]) {
+    if x1 <= x0 {
+        return;
+    }
     let w = out.width() as usize;
-    let px = [rgb[0], rgb[1], rgb[2], 255];
     let data = out.data_mut();
     for y in y0 as usize..y1 as usize {
         let row = &mut data[(y * w + x0 as usize) * 4..(y * w + x1 as usize) * 4];
@@ -116,13 +123,18 @@ impl Content for TestPattern {
     }
 
     fn render(&self, state: &mut TestPatternState, n: u64, view: &View, out: &mut Pixmap) {
-        out.clear();
+        // One pass: letterbox bars transparent black, the canvas in its colour, then the bar.
+        let (w, h) = (out.width(), out.height());
         let (x0, y0, x1, y1) = view.canvas_bounds();
-        fill_rect(out, x0, y0, x1, y1, self.background);
+        fill_rect(out, 0, 0, w, y0, [0; 4]);
+        fill_rect(out, 0, y1, w, h, [0; 4]);
+        fill_rect(out, 0, y0, x0, y1, [0; 4]);
+        fill_rect(out, x1, y0, w, y1, [0; 4]);
+        fill_rect(out, x0, y0, x1, y1, opaque(self.background));
         let origin = self.bar_origin(n, state.sway.sample(n));
         let size = Vec2::new(self.bar_size.0, self.bar_size.1);
         let (x0, y0, x1, y1) = rect_bounds(view, origin, origin + size);
-        fill_rect(out, x0, y0, x1, y1, self.bar);
+        fill_rect(out, x0, y0, x1, y1, opaque(self.bar));
     }
 }
 
