@@ -188,13 +188,21 @@ impl<C: Content> Runtime<C> {
             pacing: Pacing { lead: o.lead },
         };
         let producer_core = cores.as_ref().map(|c| c[1]);
+        let stop_on_panic = self.stop.clone();
         let producer = std::thread::Builder::new()
             .name("producer".into())
             .spawn(move || {
                 if let Some(core) = producer_core {
                     core_affinity::set_for_current(core);
                 }
-                producer::run_producer(parts);
+                // A panicking producer must not leave the display showing a frozen frame
+                // (with the watchdog still fed): stop playback so the process exits.
+                let run = std::panic::AssertUnwindSafe(|| producer::run_producer(parts));
+                let result = std::panic::catch_unwind(run);
+                if result.is_err() {
+                    stop_on_panic.store(true, Ordering::Relaxed);
+                }
+                result
             })?;
         if let Some(c) = &cores {
             core_affinity::set_for_current(c[0]);
@@ -213,10 +221,66 @@ impl<C: Content> Runtime<C> {
         };
         let result = display::run_display(sink, display);
         shared.stop.store(true, Ordering::Relaxed);
-        producer
-            .join()
-            .map_err(|_| anyhow::anyhow!("the producer thread panicked"))?;
+        if !matches!(producer.join(), Ok(Ok(()))) {
+            anyhow::bail!("the producer thread panicked while drawing a frame");
+        }
         let reason = result?;
         Ok((reason, self.metrics.snapshot()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::raster::Pixmap;
+
+    /// The test pattern until frame 20, then a bug.
+    struct BreaksAt20(TestPattern);
+
+    impl Content for BreaksAt20 {
+        type State = <TestPattern as Content>::State;
+        fn canvas_size(&self) -> (u32, u32) {
+            self.0.canvas_size()
+        }
+        fn new_state(&self, seed: u64, out: (u32, u32)) -> Self::State {
+            self.0.new_state(seed, out)
+        }
+        fn render(&self, state: &mut Self::State, n: u64, view: &View, out: &mut Pixmap) {
+            assert!(n < 20, "a renderer bug at frame {n}");
+            self.0.render(state, n, view, out);
+        }
+    }
+
+    #[test]
+    fn a_panicking_producer_ends_playback_with_an_error() {
+        let runtime = Runtime::new(
+            Arc::new(BreaksAt20(TestPattern::default())),
+            Options {
+                out_size: Some((64, 36)),
+                frames: Some(300),
+                ..Options::default()
+            },
+        );
+        let err = runtime.run(&mut NullSink).unwrap_err().to_string();
+        assert!(err.contains("producer thread panicked"), "{err}");
+    }
+
+    #[test]
+    fn limited_playback_presents_every_deadline_then_stops() {
+        let runtime = Runtime::new(
+            TestPattern::default().shared(),
+            Options {
+                out_size: Some((64, 36)),
+                frames: Some(45),
+                ..Options::default()
+            },
+        );
+        let (reason, stats) = runtime.run(&mut NullSink).unwrap();
+        assert_eq!(reason, StopReason::Limit);
+        assert_eq!(stats.frames_presented, 45);
+        assert_eq!(stats.frames_fresh + stats.misses, 45);
+        assert!(
+            stats.presentation_interval.p50_ms > 30.0 && stats.presentation_interval.p50_ms < 37.0
+        );
     }
 }
