@@ -21,7 +21,8 @@ use super::maxflow::Graph;
 pub struct GrabCutParams {
     /// Gaussians per colour model.
     pub components: usize,
-    /// Weight `gamma` of the contrast-sensitive smoothness term.
+    /// Weight `gamma` of the contrast-sensitive smoothness term. Rother et al. use 50; on
+    /// small cartoon sprites 25 keeps thin limbs and scored better (tests/matte_accuracy.rs).
     pub smoothness: f32,
     /// Largest number of iterations.
     pub max_iterations: usize,
@@ -36,7 +37,7 @@ impl Default for GrabCutParams {
     fn default() -> Self {
         GrabCutParams {
             components: 5,
-            smoothness: 50.0,
+            smoothness: 25.0,
             max_iterations: 12,
             tolerance: 0.0005,
             max_outside_samples: 150_000,
@@ -133,12 +134,15 @@ fn pairwise(img: &ColorImage, rect: Rect, gamma: f32) -> Pairwise {
 }
 
 /// Runs GrabCut on `rect` of `img` from `initial` (rectangle-local foreground guess).
+/// `fg_bias` (rectangle-local, in nats; optional) is prior evidence added to the colour
+/// models' on every iteration: positive favours foreground, negative background.
 /// Returns `None` if either initial set is empty (no foreground guess, or a rectangle that
 /// covers the whole picture with nothing marked background).
 pub fn grabcut(
     img: &ColorImage,
     rect: Rect,
     initial: &[bool],
+    fg_bias: Option<&[f32]>,
     params: &GrabCutParams,
 ) -> Option<GrabCutResult> {
     let (rx, ry, rw, rh) = rect.as_usize();
@@ -197,6 +201,15 @@ pub fn grabcut(
         for (i, z) in inside.iter().enumerate() {
             d_fg[i] = fg_gmm.neg_log_likelihood(*z);
             d_bg[i] = bg_gmm.neg_log_likelihood(*z);
+        }
+        if let Some(bias) = fg_bias {
+            for ((f, b), &v) in d_fg.iter_mut().zip(d_bg.iter_mut()).zip(bias) {
+                if v > 0.0 {
+                    *b += v;
+                } else {
+                    *f -= v;
+                }
+            }
         }
         let labels = min_cut(rw, rh, &d_fg, &d_bg, &pair);
         let changed = labels.iter().zip(&fg_label).filter(|(a, b)| a != b).count();
@@ -284,6 +297,7 @@ mod tests {
             &img,
             rect,
             &vec![true; rect.area()],
+            None,
             &GrabCutParams::default(),
         )
         .expect("both models have samples");

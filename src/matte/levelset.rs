@@ -54,7 +54,7 @@ impl Default for LevelSetParams {
             depth: 3,
             iterations: 120,
             tolerance: 2e-3,
-            length_weight: 0.1,
+            length_weight: 0.3,
             edge_contrast: 0.1,
             min_region_fraction: 0.002,
             min_split_variance: 0.002,

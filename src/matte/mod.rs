@@ -10,22 +10,33 @@
 //! - [`grabcut`]: colour mixture models ([`gmm`]) and iterated minimum cuts ([`maxflow`],
 //!   Boykov-Kolmogorov) on the 8-connected pixel grid, seeded by the level set's regions.
 //! - [`soft_edge`]: alpha from local colour lines in a thin band around the cut.
+//! - [`components`]: moving components, the level-set regions inside the matte.
+//! - [`thinning`] and [`skeleton`]: morphological skeletons and the alignment of a
+//!   predefined skeleton (biped, quadruped, stem) to them, written as TOML.
+//! - [`inpaint`]: the clean background plate behind the moving layers.
 //!
 //! [`extract_matte`] runs them in order and reports the time of each stage. Nothing here
 //! sees a thread or a clock beyond that stage timing.
 
+pub mod components;
 pub mod gmm;
 pub mod grabcut;
 pub mod image;
+pub mod inpaint;
 pub mod levelset;
 pub mod maxflow;
+pub mod skeleton;
 pub mod soft_edge;
+pub mod thinning;
 
 use std::time::Instant;
 
+pub use components::{Component, Components, NO_COMPONENT};
 pub use grabcut::{GrabCutParams, GrabCutResult};
 pub use image::{ColorImage, Rect};
+pub use inpaint::clean_plate;
 pub use levelset::{LevelSetParams, Partition, Region};
+pub use skeleton::{FittedSkeleton, Template};
 
 use crate::error::InputError;
 use crate::raster::Pixmap;
@@ -50,6 +61,15 @@ pub struct MatteParams {
     pub level_set: LevelSetParams,
     /// GrabCut settings.
     pub grabcut: GrabCutParams,
+    /// Prior evidence (nats) for background that GrabCut adds to the colour terms of
+    /// pixels in level-set regions touching the rectangle's border (`LevelSetGrabCut`).
+    ///
+    /// Measured on the composited walk frames (tests/matte_accuracy.rs): this soft prior
+    /// beats starting GrabCut's labels from the level set's interior (a region that the
+    /// level set merged with the background, such as dark hair against dark foliage, then
+    /// never comes back) and beats a foreground prior on interior regions (fragments of a
+    /// textured background are interior too).
+    pub level_set_prior: f32,
     /// Width in pixels of the soft edge on each side of the cut (0 for a hard matte).
     pub soft_band: usize,
 }
@@ -61,6 +81,7 @@ impl Default for MatteParams {
             level_set: LevelSetParams::default(),
             grabcut: GrabCutParams::default(),
             soft_band: 2,
+            level_set_prior: 3.0,
         }
     }
 }
@@ -207,17 +228,21 @@ pub fn extract_matte(
         (Method::LevelSet, Some(p)) => (p.interior_mask(), None),
         _ => {
             let t = Instant::now();
-            let initial = match &partition {
-                Some(p) if p.interior_mask().contains(&true) => p.interior_mask(),
-                _ => vec![true; rect.area()],
-            };
-            let res = grabcut::grabcut(img, rect, &initial, &params.grabcut).ok_or_else(|| {
-                InputError::value(
-                    "--rect",
-                    "the rectangle leaves no background to learn from; draw it inside the \
+            let initial = vec![true; rect.area()];
+            let bias: Option<Vec<f32>> = partition.as_ref().map(|p| {
+                p.interior_mask()
+                    .iter()
+                    .map(|&inside| if inside { 0.0 } else { -params.level_set_prior })
+                    .collect()
+            });
+            let res = grabcut::grabcut(img, rect, &initial, bias.as_deref(), &params.grabcut)
+                .ok_or_else(|| {
+                    InputError::value(
+                        "--rect",
+                        "the rectangle leaves no background to learn from; draw it inside the \
                      picture around the subject",
-                )
-            })?;
+                    )
+                })?;
             record(
                 "grabcut",
                 t,
