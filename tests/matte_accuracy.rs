@@ -127,7 +127,13 @@ fn matte_iou_on_composited_walk_frames() {
             }
         }
     }
+    // Floors a little below what the combination measured (0.959 harvesters, 0.929
+    // chelsea); the target of 0.96 on both is not reached yet.
     for (name, mean) in combined {
-        assert!(mean >= 0.90, "{name}: mean IoU {mean:.4} below the floor");
+        let floor = if *name == "harvesters" { 0.95 } else { 0.92 };
+        assert!(
+            mean >= floor,
+            "{name}: mean IoU {mean:.4} below the floor {floor}"
+        );
     }
 }

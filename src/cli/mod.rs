@@ -1,6 +1,7 @@
 //! Subcommands: one file each, holding its clap arguments and a `run` that calls the library.
 
 mod bench;
+mod matte;
 mod play;
 
 use clap::{Parser, Subcommand};
@@ -24,6 +25,9 @@ enum Command {
     /// Measure the real-time pipeline on two cores: production time, jitter, misses,
     /// sustained fps and control latency.
     Bench(bench::BenchArgs),
+    /// Cut the subject out of a picture without alpha (level set + GrabCut), and optionally
+    /// write its moving components, a fitted skeleton and a clean background plate.
+    Matte(matte::MatteArgs),
 }
 
 /// Logs go to stderr, so stdout stays clean for piped output (y4m, CSV).
@@ -47,5 +51,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Play(args) => play::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Matte(args) => matte::run(args),
     }
 }

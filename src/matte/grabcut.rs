@@ -14,6 +14,7 @@
 
 use super::gmm::Gmm;
 use super::image::{ColorImage, Rect};
+use super::inpaint::dilate;
 use super::maxflow::Graph;
 
 /// Settings of GrabCut.
@@ -28,6 +29,11 @@ pub struct GrabCutParams {
     pub max_iterations: usize,
     /// Converged when at most this fraction of the rectangle's pixels changed label.
     pub tolerance: f32,
+    /// Rectangles above twice this many pixels run coarse to fine, the coarse level at
+    /// about this many pixels (0: always full resolution).
+    pub coarse_pixels: usize,
+    /// Full-resolution iterations on the boundary band after the coarse level converged.
+    pub refine_iterations: usize,
     /// At most this many pixels outside the rectangle train the background model (an even
     /// stride over them), so a small subject in a large picture stays fast.
     pub max_outside_samples: usize,
@@ -41,6 +47,8 @@ impl Default for GrabCutParams {
             max_iterations: 12,
             tolerance: 0.0005,
             max_outside_samples: 150_000,
+            coarse_pixels: 40_000,
+            refine_iterations: 2,
         }
     }
 }
@@ -52,8 +60,11 @@ pub struct GrabCutResult {
     pub foreground: Vec<bool>,
     /// Iterations run.
     pub iterations: usize,
-    /// Pixels that changed label in each iteration (the convergence record).
+    /// Pixels that changed label in each iteration (the convergence record; coarse
+    /// iterations first when it ran coarse to fine).
     pub changes: Vec<usize>,
+    /// The coarse level's reduction factor (1 when it ran at full resolution only).
+    pub coarse_factor: usize,
 }
 
 /// The 8-neighbourhood as four forward offsets (right, down, down-right, down-left) with
@@ -138,11 +149,119 @@ fn pairwise(img: &ColorImage, rect: Rect, gamma: f32) -> Pairwise {
 /// models' on every iteration: positive favours foreground, negative background.
 /// Returns `None` if either initial set is empty (no foreground guess, or a rectangle that
 /// covers the whole picture with nothing marked background).
+///
+/// A rectangle larger than `2 * coarse_pixels` runs coarse to fine: GrabCut converges on a
+/// box-filtered copy of about `coarse_pixels` pixels, then `refine_iterations` full-resolution
+/// iterations re-cut only a band around the upsampled boundary (Lombaert et al.'s banded
+/// graph cut), the rest keeping its coarse label.
 pub fn grabcut(
     img: &ColorImage,
     rect: Rect,
     initial: &[bool],
     fg_bias: Option<&[f32]>,
+    params: &GrabCutParams,
+) -> Option<GrabCutResult> {
+    let area = rect.area();
+    if params.coarse_pixels == 0 || area <= 2 * params.coarse_pixels {
+        return grabcut_level(
+            img,
+            rect,
+            initial,
+            fg_bias,
+            None,
+            params.max_iterations,
+            params,
+        );
+    }
+    let f = ((area as f64 / params.coarse_pixels as f64).sqrt().ceil() as usize).max(2);
+    let (rx, ry, rw, rh) = rect.as_usize();
+    let small = img.downsample(Rect::whole(img.width(), img.height()), f);
+    let (sx0, sy0) = (rx / f, ry / f);
+    let (sx1, sy1) = ((rx + rw).div_ceil(f), (ry + rh).div_ceil(f));
+    let small_rect = Rect {
+        x: sx0 as u32,
+        y: sy0 as u32,
+        w: (sx1 - sx0) as u32,
+        h: (sy1 - sy0) as u32,
+    };
+    let (sw, sh) = (sx1 - sx0, sy1 - sy0);
+    // Each coarse pixel takes the guess of the full-resolution pixel at its block's centre.
+    let centre = |sx: usize, sy: usize| -> usize {
+        let x = ((sx0 + sx) * f + f / 2).clamp(rx, rx + rw - 1) - rx;
+        let y = ((sy0 + sy) * f + f / 2).clamp(ry, ry + rh - 1) - ry;
+        y * rw + x
+    };
+    let s_initial: Vec<bool> = (0..sw * sh)
+        .map(|i| initial[centre(i % sw, i / sw)])
+        .collect();
+    let s_bias: Option<Vec<f32>> =
+        fg_bias.map(|b| (0..sw * sh).map(|i| b[centre(i % sw, i / sw)]).collect());
+    let coarse = grabcut_level(
+        &small,
+        small_rect,
+        &s_initial,
+        s_bias.as_deref(),
+        None,
+        params.max_iterations,
+        params,
+    )?;
+    let up: Vec<bool> = (0..rw * rh)
+        .map(|i| {
+            let (sx, sy) = ((rx + i % rw) / f - sx0, (ry + i / rw) / f - sy0);
+            coarse.foreground[sy * sw + sx]
+        })
+        .collect();
+    // Free only a band around the upsampled boundary.
+    let edge: Vec<bool> = (0..rw * rh)
+        .map(|i| {
+            let (x, y) = (i % rw, i / rw);
+            (x + 1 < rw && up[i + 1] != up[i]) || (y + 1 < rh && up[i + rw] != up[i])
+        })
+        .collect();
+    let band = dilate(&edge, rw, rh, f + 2);
+    let fixed: Vec<Fixed> = up
+        .iter()
+        .zip(&band)
+        .map(|(&fg, &free)| match (free, fg) {
+            (true, _) => Fixed::Free,
+            (false, true) => Fixed::Foreground,
+            (false, false) => Fixed::Background,
+        })
+        .collect();
+    let mut fine = grabcut_level(
+        img,
+        rect,
+        &up,
+        fg_bias,
+        Some(&fixed),
+        params.refine_iterations,
+        params,
+    )?;
+    let mut changes = coarse.changes;
+    changes.append(&mut fine.changes);
+    fine.iterations = changes.len();
+    fine.changes = changes;
+    fine.coarse_factor = f;
+    Some(fine)
+}
+
+/// Whether a pixel takes part in a cut or keeps a label decided earlier.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Fixed {
+    Free,
+    Foreground,
+    Background,
+}
+
+/// GrabCut at one resolution; `fixed` pixels keep their label (and only the free ones are
+/// graph nodes).
+fn grabcut_level(
+    img: &ColorImage,
+    rect: Rect,
+    initial: &[bool],
+    fg_bias: Option<&[f32]>,
+    fixed: Option<&[Fixed]>,
+    max_iterations: usize,
     params: &GrabCutParams,
 ) -> Option<GrabCutResult> {
     let (rx, ry, rw, rh) = rect.as_usize();
@@ -171,7 +290,7 @@ pub fn grabcut(
     let mut comp_outside = vec![0u8; outside.len()];
     let mut d_fg = vec![0.0f32; n];
     let mut d_bg = vec![0.0f32; n];
-    for _ in 0..params.max_iterations {
+    for _ in 0..max_iterations {
         // Assign components, then re-learn both models.
         for ((c, z), &l) in comp_inside.iter_mut().zip(&inside).zip(&fg_label) {
             *c = if l { &fg_gmm } else { &bg_gmm }.best_component(*z);
@@ -211,7 +330,7 @@ pub fn grabcut(
                 }
             }
         }
-        let labels = min_cut(rw, rh, &d_fg, &d_bg, &pair);
+        let labels = min_cut(rw, rh, &d_fg, &d_bg, &pair, fixed, &fg_label);
         let changed = labels.iter().zip(&fg_label).filter(|(a, b)| a != b).count();
         fg_label = labels;
         changes.push(changed);
@@ -223,6 +342,7 @@ pub fn grabcut(
         foreground: fg_label,
         iterations: changes.len(),
         changes,
+        coarse_factor: 1,
     })
 }
 
@@ -241,28 +361,79 @@ fn outside_samples(img: &ColorImage, rect: Rect, max: usize) -> Vec<[f32; 3]> {
 }
 
 /// One minimum cut: source = foreground. Unaries are `-ln p`; a pixel's arcs to background
-/// pixels outside the rectangle add to its cost of being foreground.
-fn min_cut(rw: usize, rh: usize, d_fg: &[f32], d_bg: &[f32], pair: &Pairwise) -> Vec<bool> {
+/// pixels outside the rectangle add to its cost of being foreground, and arcs to `fixed`
+/// pixels to the cost of differing from their label. Fixed pixels keep `current`'s label.
+fn min_cut(
+    rw: usize,
+    rh: usize,
+    d_fg: &[f32],
+    d_bg: &[f32],
+    pair: &Pairwise,
+    fixed: Option<&[Fixed]>,
+    current: &[bool],
+) -> Vec<bool> {
     let n = rw * rh;
-    let mut g = Graph::with_capacity(n, 4 * n);
-    g.add_nodes(n);
-    for i in 0..n {
-        g.add_terminal(i, d_bg[i], d_fg[i] + pair.to_outside[i]);
+    let is_free = |i: usize| fixed.is_none_or(|f| f[i] == Fixed::Free);
+    let mut node = vec![u32::MAX; n];
+    let mut count = 0usize;
+    for (i, slot) in node.iter_mut().enumerate() {
+        if is_free(i) {
+            *slot = count as u32;
+            count += 1;
+        }
     }
+    let mut source = vec![0.0f32; count];
+    let mut sink = vec![0.0f32; count];
+    for i in 0..n {
+        if node[i] != u32::MAX {
+            let u = node[i] as usize;
+            source[u] += d_bg[i];
+            sink[u] += d_fg[i] + pair.to_outside[i];
+        }
+    }
+    let mut g = Graph::with_capacity(count, 4 * count);
+    g.add_nodes(count);
     for y in 0..rh {
         for x in 0..rw {
             let i = y * rw + x;
             for (k, &(dx, dy, _)) in FORWARD.iter().enumerate() {
                 let wgt = pair.forward[k][i];
-                if wgt > 0.0 {
-                    let j = (y as isize + dy) as usize * rw + (x as isize + dx) as usize;
-                    g.add_edge(i, j, wgt, wgt);
+                if wgt <= 0.0 {
+                    continue;
+                }
+                let j = (y as isize + dy) as usize * rw + (x as isize + dx) as usize;
+                match (node[i], node[j]) {
+                    (u32::MAX, u32::MAX) => {}
+                    (u32::MAX, v) => {
+                        // i is fixed: j pays for differing from it.
+                        if current[i] {
+                            source[v as usize] += wgt;
+                        } else {
+                            sink[v as usize] += wgt;
+                        }
+                    }
+                    (u, u32::MAX) => {
+                        if current[j] {
+                            source[u as usize] += wgt;
+                        } else {
+                            sink[u as usize] += wgt;
+                        }
+                    }
+                    (u, v) => g.add_edge(u as usize, v as usize, wgt, wgt),
                 }
             }
         }
     }
+    for u in 0..count {
+        g.add_terminal(u, source[u], sink[u]);
+    }
     g.maxflow();
-    (0..n).map(|i| g.is_source_side(i)).collect()
+    (0..n)
+        .map(|i| match node[i] {
+            u32::MAX => current[i],
+            u => g.is_source_side(u as usize),
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -14,6 +14,7 @@
 //! - [`thinning`] and [`skeleton`]: morphological skeletons and the alignment of a
 //!   predefined skeleton (biped, quadruped, stem) to them, written as TOML.
 //! - [`inpaint`]: the clean background plate behind the moving layers.
+//! - [`overlay`]: a debug picture of all of the above.
 //!
 //! [`extract_matte`] runs them in order and reports the time of each stage. Nothing here
 //! sees a thread or a clock beyond that stage timing.
@@ -25,6 +26,7 @@ pub mod image;
 pub mod inpaint;
 pub mod levelset;
 pub mod maxflow;
+pub mod overlay;
 pub mod skeleton;
 pub mod soft_edge;
 pub mod thinning;
@@ -235,18 +237,39 @@ pub fn extract_matte(
                     .map(|&inside| if inside { 0.0 } else { -params.level_set_prior })
                     .collect()
             });
-            let res = grabcut::grabcut(img, rect, &initial, bias.as_deref(), &params.grabcut)
-                .ok_or_else(|| {
-                    InputError::value(
-                        "--rect",
-                        "the rectangle leaves no background to learn from; draw it inside the \
-                     picture around the subject",
-                    )
-                })?;
+            // The border prior assumes the rectangle encloses the subject; when the subject
+            // runs off the rectangle (a tree crown cut by it) the prior can empty the
+            // foreground, and plain GrabCut decides instead.
+            let with_prior =
+                grabcut::grabcut(img, rect, &initial, bias.as_deref(), &params.grabcut)
+                    .filter(|r| r.foreground.contains(&true));
+            let prior_used = with_prior.is_some() && bias.is_some();
+            let res = match with_prior {
+                Some(r) => r,
+                None => grabcut::grabcut(img, rect, &initial, None, &params.grabcut).ok_or_else(
+                    || {
+                        InputError::value(
+                            "--rect",
+                            "the rectangle leaves no background to learn from; draw it inside \
+                             the picture around the subject",
+                        )
+                    },
+                )?,
+            };
             record(
                 "grabcut",
                 t,
-                format!("{} iterations, changes {:?}", res.iterations, res.changes),
+                format!(
+                    "{} iterations (coarse factor {}), changes {:?}{}",
+                    res.iterations,
+                    res.coarse_factor,
+                    res.changes,
+                    if partition.is_some() && !prior_used {
+                        ", level-set prior dropped"
+                    } else {
+                        ""
+                    }
+                ),
             );
             (res.foreground.clone(), Some(res))
         }
