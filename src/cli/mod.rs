@@ -2,6 +2,7 @@
 
 mod bench;
 mod play;
+mod trajectory;
 
 use clap::{Parser, Subcommand};
 
@@ -24,6 +25,8 @@ enum Command {
     /// Measure the real-time pipeline on two cores: production time, jitter, misses,
     /// sustained fps and control latency.
     Bench(bench::BenchArgs),
+    /// Fit and forecast trajectories: BARMA versus linear ARMA on pendulum releases.
+    Trajectory(trajectory::TrajectoryArgs),
 }
 
 /// Logs go to stderr, so stdout stays clean for piped output (y4m, CSV).
@@ -47,5 +50,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Play(args) => play::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Trajectory(args) => trajectory::run(args),
     }
 }

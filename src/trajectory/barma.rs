@@ -124,7 +124,7 @@ pub fn fit_barma(series: &[f64], settings: &BarmaSettings) -> Result<BarmaFit, B
     let mut sampler = settings.sampler.clone();
     let variance = design.target.variance().max(f64::MIN_POSITIVE);
     sampler.noise_prior.rate *= variance;
-    let mut rng = StdRng::seed_from_u64(sampler.seed ^ 0xBA_12AA);
+    let mut rng = StdRng::seed_from_u64(sampler.seed ^ 0x00BA_12AA);
     let initial = kmeans_kernels(&inputs, settings.initial_kernels, &family, &mut rng);
     let posterior = sample(&family, &data, &initial, &sampler)?;
 

@@ -13,6 +13,8 @@
 //!   run-time guard.
 //! - `blocks` / `sources`: motion sources whose frame n is a function of (parameters, seed,
 //!   n): the pendulum sway and forecast series, by blocks with cross-fades.
+//! - `phase`: a character's phase along its key-motions, fitted on eased base-timing
+//!   cycles and forecast with innovations.
 //! - `stability` / `settle`: the fit-time million-step check, and the fit-validate-adjust
 //!   loop that picks a model a kiosk can play for weeks.
 //! - `plot`: the spatio-temporal and spatial diagrams (paper A, Figure 8) as a PNG.
@@ -25,6 +27,7 @@ mod fit;
 mod forecast;
 mod model;
 mod pendulum;
+mod phase;
 mod plot;
 mod settle;
 mod sources;
@@ -37,6 +40,7 @@ pub use fit::{ArmaOrders, FitError, LagDesign, fit_linear, ridge_solve};
 pub use forecast::{Forecaster, GUARD_MARGIN, Guard};
 pub use model::{ArmaModel, KernelPlane, MAX_ORDER, PlaneKernel, series_amplitude};
 pub use pendulum::{GRAVITY, Pendulum, PendulumState, SUBSTEPS_PER_FRAME, Wind};
+pub use phase::{CharacterPhase, PhaseSettings, base_timing_series};
 pub use plot::{Curve, PlotError, write_trajectory_plot};
 pub use settle::{
     SettleSettings, SettledModel, free_run_rms, make_stationary, settle_barma, settle_linear,

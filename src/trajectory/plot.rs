@@ -92,21 +92,25 @@ pub fn write_trajectory_plot(
             .label_style((FAMILY, 14))
             .draw()
             .map_err(draw_err)?;
-        for c in curves {
+        for (i, c) in curves.iter().enumerate() {
             let colour = RGBColor(c.rgb.0, c.rgb.1, c.rgb.2);
+            // The first curve (the reference) is drawn wider, so a forecast on top of it
+            // leaves it visible.
+            let width = if i == 0 { 5 } else { 2 };
             let points = c
                 .degrees
                 .iter()
                 .enumerate()
                 .map(|(n, &d)| (n as f64 / fps, x_of(d)));
             temporal
-                .draw_series(LineSeries::new(points, colour.stroke_width(2)))
+                .draw_series(LineSeries::new(points, colour.stroke_width(width)))
                 .map_err(draw_err)?
                 .label(c.name)
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour));
         }
         temporal
             .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
             .label_font((FAMILY, 14))
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
