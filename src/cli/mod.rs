@@ -3,6 +3,7 @@
 mod bench;
 mod matte;
 mod play;
+mod trajectory;
 
 use clap::{Parser, Subcommand};
 
@@ -28,6 +29,8 @@ enum Command {
     /// Cut the subject out of a picture without alpha (level set + GrabCut), and optionally
     /// write its moving components, a fitted skeleton and a clean background plate.
     Matte(matte::MatteArgs),
+    /// Fit and forecast trajectories: BARMA versus linear ARMA on pendulum releases.
+    Trajectory(trajectory::TrajectoryArgs),
 }
 
 /// Logs go to stderr, so stdout stays clean for piped output (y4m, CSV).
@@ -52,5 +55,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Play(args) => play::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Matte(args) => matte::run(args),
+        Command::Trajectory(args) => trajectory::run(args),
     }
 }
