@@ -26,6 +26,7 @@
 //! its own small mutable playback state.
 #![warn(missing_docs)]
 
+pub mod correspond;
 pub mod error;
 pub mod matte;
 pub mod motion;
