@@ -32,6 +32,7 @@
 //! its own small mutable playback state.
 #![warn(missing_docs)]
 
+pub mod correspond;
 pub mod error;
 pub mod keymotion;
 pub mod matte;
