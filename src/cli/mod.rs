@@ -1,8 +1,10 @@
 //! Subcommands: one file each, holding its clap arguments and a `run` that calls the library.
 
 mod bench;
+mod matte;
 mod play;
 mod style;
+mod trajectory;
 
 use clap::{Parser, Subcommand};
 
@@ -28,6 +30,11 @@ enum Command {
     /// Style space from motion capture: fit a PGMM to a BVH file, evaluate it, steer a
     /// figure live by dragging in a style pad.
     Style(style::StyleArgs),
+    /// Cut the subject out of a picture without alpha (level set + GrabCut), and optionally
+    /// write its moving components, a fitted skeleton and a clean background plate.
+    Matte(matte::MatteArgs),
+    /// Fit and forecast trajectories: BARMA versus linear ARMA on pendulum releases.
+    Trajectory(trajectory::TrajectoryArgs),
 }
 
 /// Logs go to stderr, so stdout stays clean for piped output (y4m, CSV).
@@ -52,5 +59,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Play(args) => play::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Style(args) => style::run(args),
+        Command::Matte(args) => matte::run(args),
+        Command::Trajectory(args) => trajectory::run(args),
     }
 }
