@@ -17,7 +17,9 @@ use super::geometry::nearest_on_contours;
 ///
 /// The result is ordered along A and names every anchor at least once. Where B has outline
 /// that A lacks, an anchor repeats with successive points of B; where A has outline that B
-/// lacks, successive anchors share the point of B where the match resumes.
+/// lacks, successive anchors share the point of B where the match resumes. A piece with
+/// more than [`MAX_ALIGN_SAMPLES`] anchors is aligned on that many samples and each anchor
+/// carried along by arc length (exactly one pair per anchor then), so cost stays bounded.
 pub fn auto_correspond(
     anchors: &[Anchor],
     a: &Component,
@@ -36,7 +38,7 @@ pub fn auto_correspond(
                 .count();
         let run = &anchors[start..end];
         match partners.get(piece).copied().flatten() {
-            Some(pb) => {
+            Some(pb) if run.len() <= MAX_ALIGN_SAMPLES => {
                 let contour = &b.contours[pb];
                 let walker = contour.arc_walker();
                 let step = walker.length() / run.len() as f32;
@@ -50,6 +52,13 @@ pub fn auto_correspond(
                     });
                 }
             }
+            Some(pb) => out.extend(align_subsampled(
+                run,
+                start,
+                &a.contours[piece],
+                &b.contours[pb],
+                opts,
+            )),
             None => out.extend(run.iter().enumerate().map(|(k, x)| AnchorPair {
                 anchor: start + k,
                 a: x.position,
@@ -59,6 +68,60 @@ pub fn auto_correspond(
         start = end;
     }
     out
+}
+
+/// The most samples per piece the alignment works on: its time and memory grow with the
+/// square of the count (400 samples: 160 k cells, a few milliseconds per start offset).
+pub const MAX_ALIGN_SAMPLES: usize = 400;
+
+/// Aligns a densely anchored piece on [`MAX_ALIGN_SAMPLES`] uniform samples of each outline
+/// and carries every anchor along by its arc length: one pair per anchor.
+fn align_subsampled(
+    run: &[Anchor],
+    start: usize,
+    a: &Contour,
+    b: &Contour,
+    opts: &AlignOptions,
+) -> Vec<AnchorPair> {
+    let m = MAX_ALIGN_SAMPLES;
+    let (a_step, b_walker) = (a.perimeter() / m as f32, b.arc_walker());
+    let b_step = b_walker.length() / m as f32;
+    // B's position (in samples, unwrapped so it only grows) matched to each sample of A.
+    let mut sum = vec![0.0f32; m];
+    let mut count = vec![0u32; m];
+    let mut last: Option<f32> = None;
+    for hit in align_closed(&a.resample(m), &b.resample(m), opts) {
+        let mut pos = hit.b;
+        if let Some(prev) = last {
+            pos += ((prev - pos) / m as f32).round().max(0.0) * m as f32;
+        }
+        last = Some(pos);
+        sum[hit.a] += pos;
+        count[hit.a] += 1;
+    }
+    let at: Vec<f32> = sum
+        .iter()
+        .zip(&count)
+        .map(|(s, &c)| s / c.max(1) as f32)
+        .collect();
+    run.iter()
+        .enumerate()
+        .map(|(k, anchor)| {
+            let x = anchor.arc / a_step;
+            let i = (x.floor() as usize).min(m - 1);
+            let next = if i + 1 < m {
+                at[i + 1]
+            } else {
+                at[0] + m as f32
+            };
+            let pos = at[i] + (x - i as f32).clamp(0.0, 1.0) * (next - at[i]);
+            AnchorPair {
+                anchor: start + k,
+                a: anchor.position,
+                b: b_walker.point_at(pos * b_step),
+            }
+        })
+        .collect()
 }
 
 /// For each piece of A, the piece of B it is aligned with (`None`: no partner left).

@@ -27,7 +27,7 @@ mod tests;
 use glam::Vec2;
 
 pub use align::AlignOptions;
-pub use auto::auto_correspond;
+pub use auto::{MAX_ALIGN_SAMPLES, auto_correspond};
 pub use skeleton::{Bone, BoneSpec, Joint, Pose, Skeleton2d, SkeletonError, skeleton_correspond};
 
 /// One correspondence: anchor `anchor` of pose A, at `a`, moves to `b` in pose B.

@@ -265,3 +265,24 @@ fn skeleton_validation_names_the_problem() {
         Err(SkeletonError::DuplicateJoint("hip".into()))
     );
 }
+
+#[test]
+fn densely_anchored_piece_is_aligned_on_fewer_samples() {
+    let a = component(blob(1440, 0.0, None));
+    let shift = Vec2::new(-20.0, 7.0);
+    let b = component(
+        blob(1440, 1.3, None)
+            .into_iter()
+            .map(|p| p + shift)
+            .collect(),
+    );
+    let n = 3 * MAX_ALIGN_SAMPLES;
+    let anchors = sample_contour(&a.contours[0], n, 0);
+    let pairs = auto_correspond(&anchors, &a, &b, &AlignOptions::default());
+    assert_eq!(pairs.len(), n, "one pair per anchor when subsampled");
+    let worst = pairs
+        .iter()
+        .map(|p| p.b.distance(p.a + shift))
+        .fold(0.0f32, f32::max);
+    assert!(worst < 0.3, "worst point error {worst} px");
+}
