@@ -36,6 +36,14 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
+/// A test-pattern file (640x360 canvas, default colours) in `dir`, so the picture is known
+/// whatever a bare `play` shows by default.
+fn pattern_file(dir: &Path) -> PathBuf {
+    let file = dir.join("pattern.toml");
+    std::fs::write(&file, "[test_pattern]\ncanvas = [640, 360]\n").unwrap();
+    file
+}
+
 fn stats(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -48,9 +56,10 @@ fn window_under_xvfb_shows_the_test_pattern_and_exits_cleanly() {
     let dir = scratch("window");
     let (shot, stats_file) = (dir.join("shot.png"), dir.join("stats.json"));
     let script = format!(
-        "'{bin}' play --frames 150 --stats '{stats}' & pid=$!; sleep 3; \
+        "'{bin}' play '{pattern}' --frames 150 --stats '{stats}' & pid=$!; sleep 3; \
          import -window root '{shot}'; wait $pid",
         bin = env!("CARGO_BIN_EXE_inbetween"),
+        pattern = pattern_file(&dir).display(),
         stats = stats_file.display(),
         shot = shot.display()
     );
@@ -101,7 +110,9 @@ fn losing_the_x_server_exits_with_the_display_lost_code() {
         .unwrap();
     std::thread::sleep(Duration::from_secs(1));
     let mut play = Command::new(env!("CARGO_BIN_EXE_inbetween"))
-        .args(["play", "--sink", "window", "--stats"])
+        .arg("play")
+        .arg(pattern_file(&dir))
+        .args(["--sink", "window", "--stats"])
         .arg(&stats_file)
         .env("DISPLAY", &display)
         .spawn()
@@ -128,8 +139,10 @@ fn kiosk_fills_the_screen_rendered_at_its_resolution() {
     let dir = scratch("kiosk");
     let shot = dir.join("shot.png");
     let script = format!(
-        "'{bin}' play --kiosk --frames 120 & pid=$!; sleep 3; import -window root '{shot}'; wait $pid",
+        "'{bin}' play '{pattern}' --kiosk --frames 120 & pid=$!; sleep 3; \
+         import -window root '{shot}'; wait $pid",
         bin = env!("CARGO_BIN_EXE_inbetween"),
+        pattern = pattern_file(&dir).display(),
         shot = shot.display()
     );
     let status = Command::new("xvfb-run")
@@ -143,7 +156,24 @@ fn kiosk_fills_the_screen_rendered_at_its_resolution() {
     for (x, y) in [(0, 0), (1279, 0), (0, 719), (1279, 719)] {
         assert_eq!(img.get_pixel(x, y).0, [32, 48, 96], "corner ({x}, {y})");
     }
+    // A 40x120 bar at 2x is 80x240 pixels; a screenshot taken while the window updates
+    // may catch part of the bar at two positions, so allow up to twice that.
     let bar = img.pixels().filter(|p| p.0 == [240, 200, 64]).count();
-    assert_eq!(bar, 80 * 240, "bar pixels at 2x");
+    assert!(
+        (80 * 240..=2 * 80 * 240).contains(&bar),
+        "bar pixels at 2x: {bar}"
+    );
+    let tallest = (0..1280)
+        .map(|x| {
+            (0..720)
+                .filter(|&y| img.get_pixel(x, y).0 == [240, 200, 64])
+                .count()
+        })
+        .max()
+        .unwrap();
+    assert!(
+        tallest > 120,
+        "the bar is drawn taller than at 1x: {tallest}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
