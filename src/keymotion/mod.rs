@@ -10,9 +10,14 @@
 //!   translation, least squares over the contour) interpolated along its angle and log-scale,
 //!   plus `s` times the residual field. Keeps rotating parts their length.
 //!
+//! [`fit::fit_components`] runs regression and key-motions for every component of a
+//! character (in parallel); [`file`] is the versioned model file that stores the result.
+//!
 //! Per-bone rotations (when a skeleton is given) and stitching at shared joints need the
 //! skeleton from the scene stage; they are not here yet.
 
+pub mod file;
+pub mod fit;
 mod spline;
 
 use glam::Vec2;
