@@ -18,6 +18,8 @@
 //! - `stability` / `settle`: the fit-time million-step check, and the fit-validate-adjust
 //!   loop that picks a model a kiosk can play for weeks.
 //! - `plot`: the spatio-temporal and spatial diagrams (paper A, Figure 8) as a PNG.
+//! - `retarget`: `retarget.toml` (which source sways which component about which pivot)
+//!   and the sway as grid-vertex displacements for the warp stage.
 //! - `experiment`: the pendulum benchmark (fit one release, forecast fresh ones).
 
 mod barma;
@@ -29,6 +31,7 @@ mod model;
 mod pendulum;
 mod phase;
 mod plot;
+mod retarget;
 mod settle;
 mod sources;
 mod stability;
@@ -42,6 +45,7 @@ pub use model::{ArmaModel, KernelPlane, MAX_ORDER, PlaneKernel, series_amplitude
 pub use pendulum::{GRAVITY, Pendulum, PendulumState, SUBSTEPS_PER_FRAME, Wind};
 pub use phase::{CharacterPhase, PhaseSettings, base_timing_series};
 pub use plot::{Curve, PlotError, write_trajectory_plot};
+pub use retarget::{Retarget, RetargetSource, load_retargets, parse_retargets, sway_displacements};
 pub use settle::{
     SettleSettings, SettledModel, free_run_rms, make_stationary, settle_barma, settle_linear,
     spectral_radius,

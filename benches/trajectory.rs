@@ -1,0 +1,45 @@
+//! Forecast step time: one frame of a BARMA trajectory (kernels over the lag vector's plane)
+//! and of the linear ARMA(10, 10), with innovations, as the producer thread runs it; plus a
+//! pendulum sway frame (8 RK4 substeps with wind, through the block wrapper). Target: a
+//! forecast step well under a microsecond.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use inbetween::motion::MotionSource;
+use inbetween::trajectory::{
+    ArmaOrders, Forecaster, Pendulum, PendulumSway, SettleSettings, SwaySettings, settle_barma,
+    settle_linear,
+};
+
+fn forecast_step(c: &mut Criterion) {
+    let pendulum = Pendulum {
+        length_m: 1.0,
+        damping_per_s: 0.15,
+    };
+    let series = pendulum.simulate(85f64.to_radians(), 30.0, 900, None);
+    let barma = settle_barma(&series, &SettleSettings::default())
+        .expect("BARMA fit")
+        .model;
+    let linear = settle_linear(&series, ArmaOrders::default(), 1_000_000)
+        .expect("linear fit")
+        .model;
+    let mut group = c.benchmark_group("trajectory");
+    for (name, model) in [("barma_step", &barma), ("linear_step", &linear)] {
+        let mut f = Forecaster::new(model, &series[..10], model.innovation_scale, 1);
+        group.bench_function(name, |b| b.iter(|| black_box(f.step(black_box(model)))));
+    }
+    let mut sway = PendulumSway::new(SwaySettings::default()).expect("sway");
+    let mut n = 0u64;
+    group.bench_function("pendulum_sway_frame", |b| {
+        b.iter(|| {
+            n += 1;
+            black_box(sway.sample(n))
+        })
+    });
+    group.finish();
+    eprintln!("BARMA model: {} kernels", barma.kernels.len());
+}
+
+criterion_group!(benches, forecast_step);
+criterion_main!(benches);
