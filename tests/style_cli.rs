@@ -165,3 +165,47 @@ fn bad_style_names_and_paths_are_input_errors() {
     assert!(err.contains("bad.bvh") && err.contains("line"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn boxer_height_becomes_a_sway_angle_csv() {
+    let Some(data) = inbetween::testdata::shared_data() else {
+        return;
+    };
+    let dir = scratch("trajectory");
+    let csv = dir.join("height.csv");
+    let out = bin()
+        .args(["style", "trajectory"])
+        .arg(data.join("public/mocap/Boxing_Toes.bvh"))
+        .args([
+            "--style",
+            "height",
+            "--fps",
+            "30",
+            "--amplitude-deg",
+            "8",
+            "-o",
+        ])
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let angles: Vec<f64> = text.lines().skip(1).map(|l| l.parse().unwrap()).collect();
+    // 3069 frames at 100 fps, forward and back, at 30 fps: about 1841 angles.
+    assert!((1835..1848).contains(&angles.len()), "{}", angles.len());
+    let (lo, hi) = angles
+        .iter()
+        .fold((f64::MAX, f64::MIN), |a, &v| (a.0.min(v), a.1.max(v)));
+    assert!(
+        (lo + 8.0).abs() < 0.05 && (hi - 8.0).abs() < 0.05,
+        "{lo}..{hi}"
+    );
+    // Forward then back: the period ends where it started, with no jump.
+    assert!((angles[0] - angles[angles.len() - 1]).abs() < 0.5);
+    assert!(angles.windows(2).all(|w| (w[1] - w[0]).abs() < 3.0));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -33,6 +33,27 @@ enum StyleCommand {
     Eval(EvalArgs),
     /// Show the figure and a style pad; press and drag in the pad to steer the pose.
     Play(PlayArgs),
+    /// Write one style value of a performance over time as a sway-angle CSV that a retarget
+    /// file can name as its source (`source = "height.csv"`).
+    Trajectory(TrajectoryArgs),
+}
+
+#[derive(Args, Debug)]
+struct TrajectoryArgs {
+    /// The BVH file.
+    bvh: PathBuf,
+    /// The style value: height, reach, stride or speed.
+    #[arg(long, default_value = "height")]
+    style: String,
+    /// Output frames per second.
+    #[arg(long, default_value_t = 30.0)]
+    fps: f64,
+    /// The normalised value 0..1 becomes -A..A degrees.
+    #[arg(long, default_value_t = 10.0)]
+    amplitude_deg: f64,
+    /// Where to write the CSV (one angle per output frame, one forward-and-back period).
+    #[arg(short, long)]
+    output: PathBuf,
 }
 
 /// Settings shared by fitting and the holdout evaluation.
@@ -112,6 +133,7 @@ pub fn run(args: StyleArgs) -> anyhow::Result<()> {
         StyleCommand::Fit(a) => fit(a),
         StyleCommand::Eval(a) => evaluate(a),
         StyleCommand::Play(a) => play(a),
+        StyleCommand::Trajectory(a) => trajectory(a),
     }
 }
 
@@ -389,5 +411,38 @@ fn report(stats: &Stats, path: Option<&Path>) -> anyhow::Result<()> {
         std::fs::write(p, serde_json::to_string_pretty(stats)?)
             .with_context(|| format!("cannot write {}", p.display()))?;
     }
+    Ok(())
+}
+
+fn trajectory(a: TrajectoryArgs) -> anyhow::Result<()> {
+    use inbetween::motion::MotionSource as _;
+    let [kind] = parse_kinds(&a.style)?[..] else {
+        return Err(InputError::value("--style", "give exactly one style value").into());
+    };
+    if !(a.amplitude_deg.is_finite() && a.amplitude_deg > 0.0) {
+        return Err(InputError::value("--amplitude-deg", "must be a positive number").into());
+    }
+    let motion = bvh::load(&a.bvh)?;
+    let mut source = inbetween::style::source::StyleTrajectory::new(&motion, kind, a.fps)
+        .map_err(|e| InputError::file(&a.bvh, e))?;
+    let frames = source.period_frames();
+    let mut csv = format!("{}_deg\n", kind.name());
+    for n in 0..frames {
+        csv.push_str(&format!(
+            "{:.4}\n",
+            a.amplitude_deg * (2.0 * source.sample(n) - 1.0)
+        ));
+    }
+    std::fs::write(&a.output, csv)
+        .with_context(|| format!("cannot write {}", a.output.display()))?;
+    println!(
+        "{}: {} of {} frames at {} fps -> {} ({frames} angles, +-{} degrees)",
+        a.bvh.display(),
+        kind.name(),
+        motion.frame_count(),
+        a.fps,
+        a.output.display(),
+        a.amplitude_deg
+    );
     Ok(())
 }

@@ -64,6 +64,13 @@ impl StyleTrajectory {
         StyleTrajectory::new(&motion, kind, fps).map_err(|e| InputError::file(&path, e))
     }
 
+    /// Output frames in one forward-and-back period.
+    pub fn period_frames(&self) -> u64 {
+        ((2 * self.values.len().saturating_sub(1)) as f64 / self.step)
+            .round()
+            .max(1.0) as u64
+    }
+
     /// The normalised value at capture frame position `f` (fractional), ping-ponged.
     fn at(&self, f: f64) -> f64 {
         let last = (self.values.len() - 1) as f64;
