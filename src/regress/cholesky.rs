@@ -344,6 +344,45 @@ mod tests {
         }
     }
 
+    proptest::proptest! {
+        /// Any sequence of appends and removals leaves the same factor (and z) as a fresh
+        /// factorisation of the surviving columns.
+        #[test]
+        fn update_sequences_equal_fresh_factorisations(
+            ops in proptest::collection::vec((proptest::bool::ANY, 0usize..100), 1..40)
+        ) {
+            let (pool, y) = problem(12, 30);
+            let ridge = 0.3;
+            let mut chol = GrowingCholesky::new(14, 2);
+            let mut columns: Vec<usize> = Vec::new();
+            for (append, pick) in ops {
+                if append && columns.len() < 12 {
+                    let new = pool.column(pick % 12);
+                    let mut gram_col: Vec<f64> =
+                        columns.iter().map(|&c| pool.column(c).dot(&new)).collect();
+                    gram_col.push(new.dot(&new));
+                    let mut row = vec![0.0; columns.len()];
+                    // A repeated column is dependent only without the ridge; with it the
+                    // factor stays positive definite.
+                    let d = chol.border(&gram_col, ridge, &mut row).unwrap();
+                    let z_new: Vec<f64> = (0..2)
+                        .map(|c| chol.border_z(c, &row, d, new.dot(&y.column(c))))
+                        .collect();
+                    chol.push(&row, d, &z_new);
+                    columns.push(pick % 12);
+                } else if !columns.is_empty() {
+                    let j = pick % columns.len();
+                    chol.remove(j);
+                    columns.remove(j);
+                }
+            }
+            if !columns.is_empty() {
+                let phi = nalgebra::DMatrix::from_fn(30, columns.len(), |i, j| pool[(i, columns[j])]);
+                assert_same(&chol, &fresh(&phi, &y, ridge));
+            }
+        }
+    }
+
     #[test]
     fn dependent_column_is_refused() {
         let (phi, y) = problem(3, 10);
