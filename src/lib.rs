@@ -13,6 +13,11 @@
 //! - [`correspond`]: anchor correspondences between two poses (skeleton-driven or automatic).
 //! - [`warp`]: BLOESS grid weights, grid warp rasterizer, compositing. Never sees a thread
 //!   or a clock.
+//! - [`render`]: prepares a scene once (pictures, layers, correspondences, grids) and draws
+//!   frames of it for given poses through a view (scale to fit, letterbox, rotation).
+//! - [`eval`]: in-between quality against real drawn frames (IoU, Chamfer, PSNR) and the
+//!   baselines to beat.
+//! - [`motion`]: the motion-source interface (one scalar per frame) and the base timing.
 //! - [`error`]: the error kinds that map to the program's exit codes.
 //!
 //! Offline work (`inbetween fit`, `render`, `eval`) is plain function calls over these
@@ -21,7 +26,10 @@
 #![warn(missing_docs)]
 
 pub mod error;
+pub mod eval;
 pub mod motion;
 pub mod raster;
+pub mod render;
+pub mod scene;
 #[doc(hidden)]
 pub mod testdata;

@@ -1,5 +1,9 @@
 //! Subcommands: one file each, holding its clap arguments and a `run` that calls the library.
 
+mod check;
+mod eval;
+mod render;
+
 use clap::{Parser, Subcommand};
 
 /// Bring still pictures to life: in-between two poses, sway plants like pendulums, steer
@@ -15,7 +19,14 @@ pub struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
-enum Command {}
+enum Command {
+    /// Validate a scene file and its pictures, and print what it holds.
+    Check(check::Args),
+    /// Render in-between frames of a scene or of two pictures (PNG, PNG folder, GIF).
+    Render(render::Args),
+    /// Score in-betweens of a real drawn sequence against its real middle frames.
+    Eval(eval::Args),
+}
 
 /// Logs go to stderr, so stdout stays clean for piped output (y4m, CSV).
 pub fn init_logging(verbose: u8) {
@@ -35,5 +46,9 @@ pub fn init_logging(verbose: u8) {
 
 /// Runs the chosen subcommand.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {}
+    match cli.command {
+        Command::Check(args) => check::run(args),
+        Command::Render(args) => render::run(args),
+        Command::Eval(args) => eval::run(args),
+    }
 }

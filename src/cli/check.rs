@@ -1,0 +1,52 @@
+//! `inbetween check SCENE`: validate a scene file and its pictures, print a summary.
+
+use std::path::PathBuf;
+
+use inbetween::render::PreparedScene;
+use inbetween::scene::{self, ActorKind};
+
+/// Arguments of `check`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The scene file (TOML) to validate.
+    pub scene: PathBuf,
+}
+
+/// Loads and prepares the scene (every picture is read, traced and corresponded), then
+/// prints what it holds. Any problem is an error naming the file and key.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let scene = scene::load(&args.scene)?;
+    let prepared = PreparedScene::prepare(&scene, &Default::default())?;
+    println!(
+        "{}: canvas {} x {} at {} fps, seed {}, {} actor(s){}",
+        args.scene.display(),
+        scene.size[0],
+        scene.size[1],
+        scene.fps,
+        scene.seed,
+        scene.actors.len(),
+        if scene.background.is_some() {
+            ", background picture"
+        } else {
+            ""
+        }
+    );
+    for (actor, summary) in scene.actors.iter().zip(prepared.actor_summaries()) {
+        let kind = match &actor.kind {
+            ActorKind::Character(c) => format!(
+                "character, {} component(s) in {} layer(s), {:?} correspondences, period {} s",
+                c.components.len().max(1),
+                c.layers.len(),
+                c.correspondence,
+                c.period
+            ),
+            ActorKind::Prop(p) => match &p.sway {
+                Some(s) => format!("prop, sways {} deg about {}", s.amplitude_deg, s.pivot),
+                None => "prop".to_string(),
+            },
+        };
+        println!("  {}: {kind}; {summary}", actor.name);
+    }
+    println!("ok");
+    Ok(())
+}

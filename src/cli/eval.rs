@@ -1,0 +1,64 @@
+//! `inbetween eval DIR`: how good are the in-betweens of a real drawn sequence?
+
+use std::path::PathBuf;
+
+use inbetween::error::InputError;
+use inbetween::eval::{self, FloatFrame};
+use inbetween::raster::Pixmap;
+use inbetween::render::{PrepareSettings, PreparedScene, Renderer, View};
+
+/// Arguments of `eval`.
+#[derive(clap::Args, Debug)]
+#[command(after_help = "For every triplet of frames (i, i+2) -> i+1 (sorted by name, no \
+    wrap-around) the in-between at phase 0.5 of frames i and i+2 is compared with the real \
+    frame i+1: silhouette IoU (alpha >= 128), symmetric Chamfer distance between silhouette \
+    boundaries (px), and PSNR of RGB where both are opaque (99 dB when identical). Two \
+    baselines are scored the same way: a cross-dissolve of i and i+2, and copying frame i.\n\n\
+    Example:\n  inbetween eval ../shared/data/registry/toon/robot --glob '*walk*'")]
+pub struct Args {
+    /// Folder holding the frames of one sequence.
+    pub dir: PathBuf,
+    /// Which files are frames (`*` and `?` wildcards), sorted by name.
+    #[arg(long, default_value = "*.png")]
+    pub glob: String,
+    /// Also write every triplet's scores as JSON.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+}
+
+/// Runs the evaluation and prints the table of means.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let seq = eval::load_sequence(&args.dir, &args.glob)?;
+    let settings = PrepareSettings::default();
+    let inbetween = |a: &Pixmap, b: &Pixmap| -> anyhow::Result<FloatFrame> {
+        let scene = PreparedScene::from_two_pictures(
+            (&args.dir, a.clone()),
+            (&args.dir, b.clone()),
+            &settings,
+        )?;
+        let mut out = Pixmap::new(scene.size[0], scene.size[1]);
+        Renderer::new().render(&scene, &[0.5], &View::identity(scene.size), [0; 4], &mut out);
+        Ok(FloatFrame::from_pixmap(&out))
+    };
+    let report = eval::evaluate(&seq, &[("inbetween", &inbetween)], |i, n| {
+        if i < n {
+            eprint!("\rtriplet {}/{n}", i + 1);
+        } else {
+            eprintln!("\r{n} triplets done   ");
+        }
+    })?;
+    println!(
+        "{} ({} frames matching `{}`, {} triplets)",
+        args.dir.display(),
+        seq.frames.len(),
+        args.glob,
+        report.triplets.len()
+    );
+    print!("{}", report.table());
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report)?;
+        std::fs::write(path, text)
+            .map_err(|e| InputError::file(path, format!("cannot write: {e}")))?;
+    }
+    Ok(())
+}

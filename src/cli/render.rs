@@ -1,0 +1,142 @@
+//! `inbetween render`: in-between frames of a scene or of two pictures, to PNG or GIF.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use inbetween::error::InputError;
+use inbetween::raster::{Pixmap, load_picture};
+use inbetween::render::{Blend, Overlay, PrepareSettings, PreparedActor, PreparedScene, Renderer, View};
+use inbetween::scene;
+
+/// Arguments of `render`.
+#[derive(clap::Args, Debug)]
+#[command(after_help = "Examples:\n  \
+    inbetween render scenes/robot/scene.toml --phase 0.5 -o mid.png\n  \
+    inbetween render walk0.png walk2.png --phase 0.5 -o mid.png\n  \
+    inbetween render walk0.png walk2.png --frames 12 -o frames/\n  \
+    inbetween render scenes/robot/scene.toml --frames 24 --gif walk.gif")]
+pub struct Args {
+    /// A scene file (.toml), or two pictures: pose A and pose B.
+    #[arg(required = true, num_args = 1..=2, value_name = "SCENE | A.png B.png")]
+    pub inputs: Vec<PathBuf>,
+    /// Phase of the in-between: 0 is pose A, 1 is pose B.
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
+    pub phase: f64,
+    /// Write N frames from pose A to pose B (phases 0, 1/(N-1), ..., 1) instead of one.
+    #[arg(long, value_name = "N")]
+    pub frames: Option<u32>,
+    /// Output: a PNG file, or a folder (with --frames) that receives frame_0000.png, ...
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Also (or instead) write the frames as an animated GIF (A -> B -> A, looping).
+    #[arg(long, value_name = "FILE")]
+    pub gif: Option<PathBuf>,
+    /// Overlay contours, correspondences and the warped grid.
+    #[arg(long)]
+    pub debug: bool,
+    /// Warp pose A alone instead of blending A and B.
+    #[arg(long)]
+    pub single_source: bool,
+}
+
+/// Renders what was asked and writes it.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.output.is_none() && args.gif.is_none() {
+        return Err(InputError::value("-o/--output", "give an output file or folder (or --gif FILE)").into());
+    }
+    if !args.phase.is_finite() {
+        return Err(InputError::value("--phase", "must be a number").into());
+    }
+    if args.frames == Some(0) || args.frames == Some(1) {
+        return Err(InputError::value("--frames", "needs at least 2 frames").into());
+    }
+    let settings = PrepareSettings {
+        blend: if args.single_source {
+            Blend::SingleSource
+        } else {
+            Blend::TwoSource
+        },
+        ..PrepareSettings::default()
+    };
+    let prepared = prepare(&args.inputs, &settings)?;
+    let phases: Vec<f64> = match args.frames {
+        Some(n) => (0..n).map(|i| i as f64 / (n - 1) as f64).collect(),
+        None => vec![args.phase],
+    };
+    let view = View::identity(prepared.size);
+    let mut renderer = Renderer::new();
+    let overlay = Overlay {
+        grid: args.debug,
+        contours: args.debug,
+    };
+    let frames: Vec<Pixmap> = phases
+        .iter()
+        .map(|&s| {
+            let poses: Vec<f64> = prepared
+                .actors
+                .iter()
+                .map(|a| match a {
+                    PreparedActor::Character(_) => s,
+                    PreparedActor::Prop(_) => 0.0,
+                })
+                .collect();
+            let mut out = Pixmap::new(prepared.size[0], prepared.size[1]);
+            renderer.render(&prepared, &poses, &view, [0; 4], &mut out);
+            renderer.draw_overlay(&prepared, &poses, &view, overlay, &mut out);
+            out
+        })
+        .collect();
+    if let Some(out) = &args.output {
+        if args.frames.is_some() {
+            std::fs::create_dir_all(out)
+                .map_err(|e| InputError::file(out, format!("cannot create folder: {e}")))?;
+            for (i, f) in frames.iter().enumerate() {
+                f.save_png(&out.join(format!("frame_{i:04}.png")))?;
+            }
+            eprintln!("wrote {} frames to {}", frames.len(), out.display());
+        } else {
+            frames[0].save_png(out)?;
+            eprintln!("wrote {}", out.display());
+        }
+    }
+    if let Some(gif) = &args.gif {
+        // A -> B -> A so the loop has no jump.
+        let mut order: Vec<&Pixmap> = frames.iter().collect();
+        order.extend(frames.iter().rev().skip(1).take(frames.len().saturating_sub(2)));
+        let delay_cs = 100 / 12;
+        inbetween::raster::write_gif(gif, &order, delay_cs)
+            .with_context(|| format!("writing {}", gif.display()))?;
+        eprintln!("wrote {}", gif.display());
+    }
+    Ok(())
+}
+
+/// A scene file, or two pictures as a one-character scene.
+fn prepare(inputs: &[PathBuf], settings: &PrepareSettings) -> anyhow::Result<PreparedScene> {
+    match inputs {
+        [scene_path] => {
+            if is_picture(scene_path) {
+                return Err(InputError::value(
+                    "inputs",
+                    "one picture is not enough: give a scene file or two pictures (A.png B.png)",
+                )
+                .into());
+            }
+            let scene = scene::load(scene_path)?;
+            Ok(PreparedScene::prepare(&scene, settings)?)
+        }
+        [a, b] => {
+            let pa = load_picture(a)?;
+            let pb = load_picture(b)?;
+            Ok(PreparedScene::from_two_pictures((a, pa), (b, pb), settings)?)
+        }
+        _ => unreachable!("clap allows one or two inputs"),
+    }
+}
+
+fn is_picture(p: &Path) -> bool {
+    matches!(
+        p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref(),
+        Some("png" | "jpg" | "jpeg")
+    )
+}

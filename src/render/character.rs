@@ -1,0 +1,121 @@
+//! A character between its two poses: per layer, pose A warped forward by s and pose B
+//! warped backward by 1 - s, blended by s (or pose A alone, single-source).
+
+use glam::Vec2;
+
+use crate::raster::Pixmap;
+use crate::warp::{self, BloessWeights, Grid};
+
+use super::{Renderer, View};
+
+/// How the two warped poses make one in-between.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Blend {
+    /// Warp A forward by s and B backward by 1 - s, blend by s (the default: each pose's
+    /// own texture dominates near its own end).
+    #[default]
+    TwoSource,
+    /// Warp pose A alone: no ghosting, but B's texture is never seen.
+    SingleSource,
+}
+
+/// One side (pose A or pose B) of a layer, ready to warp.
+#[derive(Clone, Debug)]
+pub struct PoseSide {
+    /// The layer's pixels in this pose (premultiplied, picture coordinates).
+    pub texture: Pixmap,
+    /// The grid over the texture's opaque area.
+    pub grid: Grid,
+    /// BLOESS coefficients from contour points to grid vertices.
+    pub weights: BloessWeights,
+    /// Contour points of this pose (picture coordinates), where correspondences sit.
+    pub points: Vec<Vec2>,
+    /// Full displacement of each point toward the other pose, in actor coordinates.
+    pub disp: Vec<Vec2>,
+    /// Where this pose's picture origin sits in actor coordinates (pose A's picture frame).
+    pub origin: Vec2,
+}
+
+/// A group of components drawn together, in painter's order within its character.
+#[derive(Clone, Debug)]
+pub struct PreparedLayer {
+    /// Names of the components in this layer (for summaries and debugging).
+    pub components: Vec<String>,
+    /// Pose A (index 0) and pose B (index 1).
+    pub sides: [PoseSide; 2],
+}
+
+/// A character ready to draw at any phase.
+#[derive(Clone, Debug)]
+pub struct PreparedCharacter {
+    /// Canvas position of pose A's picture origin.
+    pub at: Vec2,
+    /// Canvas pixels per picture pixel.
+    pub scale: f32,
+    /// Layers in painter's order.
+    pub layers: Vec<PreparedLayer>,
+    /// Seconds per A -> B -> A cycle.
+    pub period: f64,
+    /// How the two poses are blended.
+    pub blend: Blend,
+}
+
+impl Renderer {
+    /// Draws `c` at phase `s` (0 is pose A, 1 is pose B; values outside extrapolate).
+    pub(super) fn draw_character(
+        &mut self,
+        c: &PreparedCharacter,
+        s: f32,
+        view: &View,
+        out: &mut Pixmap,
+    ) {
+        for layer in &c.layers {
+            let [a, b] = &layer.sides;
+            let single = c.blend == Blend::SingleSource;
+            if single || s <= 0.0 {
+                self.draw_side(a, s, c, view, out, warp::Blend::Over);
+            } else if s >= 1.0 {
+                self.draw_side(b, s - 1.0, c, view, out, warp::Blend::Over);
+            } else {
+                let mut layer_buf = self.take_layer_buffer(out.width(), out.height());
+                layer_buf.clear();
+                self.draw_side(a, s, c, view, &mut layer_buf, warp::Blend::Add(1.0 - s));
+                self.draw_side(b, 1.0 - s, c, view, &mut layer_buf, warp::Blend::Add(s));
+                warp::composite_over(&layer_buf, out);
+                self.layer = Some(layer_buf);
+            }
+        }
+    }
+
+    /// Warps one pose by `amount` of its full displacement toward the other pose (negative
+    /// amounts move away from it).
+    fn draw_side(
+        &mut self,
+        side: &PoseSide,
+        amount: f32,
+        c: &PreparedCharacter,
+        view: &View,
+        out: &mut Pixmap,
+        blend: warp::Blend,
+    ) {
+        self.point_disp.clear();
+        self.point_disp.extend(side.disp.iter().map(|d| *d * amount));
+        self.vertex_disp.resize(side.grid.vertex_count(), Vec2::ZERO);
+        side.weights.apply(&self.point_disp, &mut self.vertex_disp);
+        self.vertices.clear();
+        self.vertices.extend(
+            side.grid
+                .vertices()
+                .zip(&self.vertex_disp)
+                .map(|(v, d)| view.apply(c.at + (side.origin + v + *d) * c.scale)),
+        );
+        warp::draw_mesh(&side.texture, &side.grid, &self.vertices, out, blend);
+    }
+
+    fn take_layer_buffer(&mut self, w: u32, h: u32) -> Pixmap {
+        match self.layer.take() {
+            Some(p) if p.width() == w && p.height() == h => p,
+            _ => Pixmap::new(w, h),
+        }
+    }
+}

@@ -1,0 +1,142 @@
+//! Rendering: a prepared scene plus one pose value per actor becomes one frame.
+//!
+//! [`PreparedScene::prepare`] does everything that depends only on the pictures, once:
+//! reads them, traces contours, finds correspondences between the two poses of each
+//! character, and builds each layer's warp grid and BLOESS coefficients. [`Renderer`] then
+//! draws a frame for given poses (a character's phase s in [0, 1] along A -> B, a prop's
+//! sway angle) into a caller-owned pixmap through a [`View`]; it reuses its scratch buffers,
+//! so steady-state rendering allocates nothing. Neither sees a thread or a clock: the
+//! runtime decides which poses to draw when.
+
+mod character;
+mod overlay;
+mod prepare;
+mod sway;
+mod view;
+
+pub use character::{Blend, PreparedCharacter, PreparedLayer};
+pub use prepare::{PrepareSettings, PreparedActor, PreparedProp, PreparedScene};
+pub use sway::{BEND_EXPONENT, reach, sway_vertices};
+pub use view::{Rotation, View};
+
+use glam::Vec2;
+
+use crate::raster::Pixmap;
+use crate::warp::{self, Grid};
+
+/// Reusable buffers for drawing frames: sized on first use, then reused.
+#[derive(Debug, Default)]
+pub struct Renderer {
+    point_disp: Vec<Vec2>,
+    vertex_disp: Vec<Vec2>,
+    vertices: Vec<Vec2>,
+    layer: Option<Pixmap>,
+}
+
+/// Debug overlays drawn on top of a frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Overlay {
+    /// Draw each layer's warped grid.
+    pub grid: bool,
+    /// Draw contours and correspondence lines.
+    pub contours: bool,
+}
+
+impl Renderer {
+    /// A renderer with empty scratch buffers.
+    pub fn new() -> Self {
+        Renderer::default()
+    }
+
+    /// Draws `scene` with one pose per actor (`poses[i]` for `scene.actors[i]`: a phase for
+    /// characters, a sway angle in radians for props) into `out` through `view`. The output
+    /// is first cleared to `clear` (straight RGBA): transparent for files, black for screens.
+    pub fn render(
+        &mut self,
+        scene: &PreparedScene,
+        poses: &[f64],
+        view: &View,
+        clear: [u8; 4],
+        out: &mut Pixmap,
+    ) {
+        fill(out, [0, 0, out.width(), out.height()], clear);
+        let rect = view.canvas_rect();
+        if scene.background_color[3] > 0 {
+            fill(out, rect, scene.background_color);
+        }
+        if let Some(bg) = &scene.background {
+            self.draw_picture_scaled(bg, scene.size, view, out);
+        }
+        for (i, actor) in scene.actors.iter().enumerate() {
+            let pose = poses.get(i).copied().unwrap_or(0.0);
+            match actor {
+                PreparedActor::Character(c) => self.draw_character(c, pose as f32, view, out),
+                PreparedActor::Prop(p) => self.draw_prop(p, pose as f32, view, out),
+            }
+        }
+    }
+
+    fn draw_picture_scaled(&mut self, picture: &Pixmap, canvas: [u32; 2], view: &View, out: &mut Pixmap) {
+        let grid = Grid::new(
+            Vec2::ZERO,
+            Vec2::new(picture.width() as f32, picture.height() as f32),
+            1,
+            1,
+        )
+        .expect("a loaded picture is never empty");
+        let sx = canvas[0] as f32 / picture.width() as f32;
+        let sy = canvas[1] as f32 / picture.height() as f32;
+        self.vertices.clear();
+        self.vertices.extend(
+            grid.vertices()
+                .map(|v| view.apply(Vec2::new(v.x * sx, v.y * sy))),
+        );
+        warp::draw_mesh(picture, &grid, &self.vertices, out, warp::Blend::Over);
+    }
+
+    fn draw_prop(&mut self, prop: &PreparedProp, theta: f32, view: &View, out: &mut Pixmap) {
+        let n = prop.grid.vertex_count();
+        self.vertices.resize(n, Vec2::ZERO);
+        match &prop.sway {
+            Some(sway) if theta != 0.0 => {
+                self.vertex_disp.clear();
+                self.vertex_disp.extend(prop.grid.vertices());
+                sway_vertices(
+                    &self.vertex_disp,
+                    sway.pivot,
+                    sway.reach,
+                    theta,
+                    &mut self.vertices,
+                );
+            }
+            _ => {
+                self.vertices.clear();
+                self.vertices.extend(prop.grid.vertices());
+            }
+        }
+        for v in &mut self.vertices {
+            *v = view.apply(prop.at + *v * prop.scale);
+        }
+        warp::draw_mesh(&prop.picture, &prop.grid, &self.vertices, out, warp::Blend::Over);
+    }
+}
+
+/// Fills the rectangle `[x0, y0, x1, y1)` of `out` with a straight RGBA colour (replacing,
+/// not compositing: it starts a frame or a background).
+fn fill(out: &mut Pixmap, rect: [u32; 4], rgba: [u8; 4]) {
+    let a = rgba[3] as u32;
+    let px = [
+        crate::raster::mul_div_255(rgba[0] as u32, a),
+        crate::raster::mul_div_255(rgba[1] as u32, a),
+        crate::raster::mul_div_255(rgba[2] as u32, a),
+        rgba[3],
+    ];
+    let w = out.width() as usize;
+    let [x0, y0, x1, y1] = rect.map(|v| v as usize);
+    let data = out.data_mut();
+    for y in y0..y1 {
+        for p in data[(y * w + x0) * 4..(y * w + x1) * 4].chunks_exact_mut(4) {
+            p.copy_from_slice(&px);
+        }
+    }
+}

@@ -1,0 +1,82 @@
+//! Debug overlays: what the renderer believes, drawn over the frame it drew.
+//!
+//! Grid lines of each layer's pose-A warp as it is moved for the frame (grey), the contour
+//! points of both poses moved to the frame's phase (green for A, magenta for B), and a
+//! correspondence line from every fifth point of A to its partner on B (orange).
+
+use glam::Vec2;
+
+use crate::raster::{Pixmap, draw_dot, draw_line};
+
+use super::character::PoseSide;
+use super::{Overlay, PreparedActor, PreparedCharacter, PreparedScene, Renderer, View};
+
+const GRID: [u8; 4] = [40, 40, 40, 110];
+const POINT_A: [u8; 4] = [0, 200, 60, 255];
+const POINT_B: [u8; 4] = [220, 0, 200, 255];
+const PAIR: [u8; 4] = [255, 140, 0, 200];
+
+impl Renderer {
+    /// Draws the chosen overlays for the same scene, poses and view as [`Renderer::render`].
+    pub fn draw_overlay(
+        &mut self,
+        scene: &PreparedScene,
+        poses: &[f64],
+        view: &View,
+        overlay: Overlay,
+        out: &mut Pixmap,
+    ) {
+        if overlay == Overlay::default() {
+            return;
+        }
+        for (i, actor) in scene.actors.iter().enumerate() {
+            if let PreparedActor::Character(c) = actor {
+                let s = poses.get(i).copied().unwrap_or(0.0) as f32;
+                self.overlay_character(c, s, view, overlay, out);
+            }
+        }
+    }
+
+    fn overlay_character(
+        &mut self,
+        c: &PreparedCharacter,
+        s: f32,
+        view: &View,
+        overlay: Overlay,
+        out: &mut Pixmap,
+    ) {
+        let to_out = |side: &PoseSide, p: Vec2| view.apply(c.at + (side.origin + p) * c.scale);
+        for layer in &c.layers {
+            let [a, b] = &layer.sides;
+            if overlay.grid {
+                self.point_disp.clear();
+                self.point_disp.extend(a.disp.iter().map(|d| *d * s));
+                self.vertex_disp.resize(a.grid.vertex_count(), Vec2::ZERO);
+                a.weights.apply(&self.point_disp, &mut self.vertex_disp);
+                let per_row = a.grid.vertices_per_row();
+                let moved = |i: usize, v: Vec2| to_out(a, v + self.vertex_disp[i]);
+                let verts: Vec<Vec2> = a.grid.vertices().enumerate().map(|(i, v)| moved(i, v)).collect();
+                for (i, &v) in verts.iter().enumerate() {
+                    if (i + 1) % per_row != 0 {
+                        draw_line(out, v, verts[i + 1], GRID);
+                    }
+                    if i + per_row < verts.len() {
+                        draw_line(out, v, verts[i + per_row], GRID);
+                    }
+                }
+            }
+            if overlay.contours {
+                for (k, ((pa, da), pb)) in a.points.iter().zip(&a.disp).zip(&b.points).enumerate() {
+                    let at_a = to_out(a, *pa + *da * s);
+                    draw_dot(out, at_a, 0, POINT_A);
+                    if k % 5 == 0 {
+                        draw_line(out, to_out(a, *pa), to_out(b, *pb), PAIR);
+                    }
+                }
+                for (pb, db) in b.points.iter().zip(&b.disp) {
+                    draw_dot(out, to_out(b, *pb + *db * (1.0 - s)), 0, POINT_B);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,582 @@
+//! From scene text to a validated [`Scene`]: parse, check every value, resolve every path.
+
+use std::collections::BTreeMap;
+use std::path::{Component, Path, PathBuf};
+
+use glam::Vec2;
+
+use super::format::{RawActor, RawScene, RawSkeleton};
+use super::{
+    Actor, ActorKind, Character, CorrespondenceMode, Prop, Scene, SkeletonSpec, SwaySpec,
+};
+use crate::error::InputError;
+
+/// The largest canvas side we accept (a 16K wall is still inside).
+const MAX_CANVAS_SIDE: u32 = 16_384;
+
+/// Reads and validates the scene file at `path`.
+pub fn load(path: &Path) -> Result<Scene, InputError> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        let what = match e.kind() {
+            std::io::ErrorKind::NotFound => "scene file not found".to_string(),
+            std::io::ErrorKind::InvalidData => "scene file is not UTF-8 text".to_string(),
+            _ => format!("cannot read scene file: {e}"),
+        };
+        InputError::file(path, what)
+    })?;
+    parse(path, &text)
+}
+
+/// Validates scene text as if it were read from `path` (paths resolve against its folder).
+pub fn parse(path: &Path, text: &str) -> Result<Scene, InputError> {
+    let raw: RawScene = toml::from_str(text)
+        .map_err(|e| InputError::file(path, format!("invalid scene TOML: {e}")))?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let ctx = Ctx { path, dir };
+
+    let [w, h] = raw.scene.size;
+    if w == 0 || h == 0 || w > MAX_CANVAS_SIDE || h > MAX_CANVAS_SIDE {
+        return Err(ctx.key(
+            "scene.size",
+            format!("{w} x {h} is not a usable canvas (each side 1..={MAX_CANVAS_SIDE})"),
+        ));
+    }
+    if raw.scene.fps == 0 || raw.scene.fps > 240 {
+        return Err(ctx.key("scene.fps", "must be between 1 and 240"));
+    }
+    let background = raw
+        .scene
+        .background
+        .as_deref()
+        .map(|p| ctx.picture("scene.background", p))
+        .transpose()?;
+    let background_color = match raw.scene.background_color.as_deref() {
+        Some(c) => {
+            let [r, g, b, a] = parse_color(c).ok_or_else(|| {
+                ctx.key(
+                    "scene.background_color",
+                    format!("`{c}` is not a colour (#rrggbb or #rrggbbaa)"),
+                )
+            })?;
+            [r, g, b, a]
+        }
+        None => [0, 0, 0, 0],
+    };
+
+    let mut actors = Vec::with_capacity(raw.actor.len());
+    for (i, a) in raw.actor.iter().enumerate() {
+        let key = format!("actor[{i}]");
+        if a.name.trim().is_empty() {
+            return Err(ctx.key(format!("{key}.name"), "must not be empty"));
+        }
+        if actors.iter().any(|b: &Actor| b.name == a.name) {
+            return Err(ctx.key(
+                format!("{key}.name"),
+                format!("another actor is already named `{}`", a.name),
+            ));
+        }
+        actors.push(ctx.actor(&key, a)?);
+    }
+    if actors.is_empty() && background.is_none() {
+        return Err(ctx.key(
+            "actor",
+            "the scene has neither actors nor a background: nothing to show",
+        ));
+    }
+    Ok(Scene {
+        path: path.to_path_buf(),
+        size: [w, h],
+        fps: raw.scene.fps,
+        seed: raw.scene.seed,
+        background,
+        background_color,
+        actors,
+    })
+}
+
+struct Ctx<'a> {
+    path: &'a Path,
+    dir: &'a Path,
+}
+
+impl Ctx<'_> {
+    fn key(&self, key: impl Into<String>, what: impl Into<String>) -> InputError {
+        InputError::key(self.path, key, what)
+    }
+
+    /// Resolves a picture path: relative, inside the scene folder, existing.
+    fn picture(&self, key: &str, rel: &str) -> Result<PathBuf, InputError> {
+        let rel_path = Path::new(rel);
+        if rel.is_empty() {
+            return Err(self.key(key, "path is empty"));
+        }
+        if rel_path.is_absolute() || rel_path.has_root() {
+            return Err(self.key(
+                key,
+                format!("`{rel}` is absolute; paths are relative to the scene file"),
+            ));
+        }
+        let mut depth: i32 = 0;
+        for c in rel_path.components() {
+            match c {
+                Component::ParentDir => depth -= 1,
+                Component::Normal(_) => depth += 1,
+                Component::CurDir => {}
+                Component::RootDir | Component::Prefix(_) => depth = -1,
+            }
+            if depth < 0 {
+                return Err(self.key(
+                    key,
+                    format!("`{rel}` leaves the scene's folder; keep pictures beside the scene"),
+                ));
+            }
+        }
+        let full = self.dir.join(rel_path);
+        if !full.is_file() {
+            return Err(self.key(key, format!("`{rel}`: file not found")));
+        }
+        // Symbolic links may still point outside: compare canonical paths.
+        if let (Ok(d), Ok(f)) = (self.dir.canonicalize(), full.canonicalize())
+            && !f.starts_with(&d)
+        {
+            return Err(self.key(
+                key,
+                format!("`{rel}` resolves outside the scene's folder (a link?)"),
+            ));
+        }
+        Ok(full)
+    }
+
+    fn actor(&self, key: &str, a: &RawActor) -> Result<Actor, InputError> {
+        let scale = a.scale.unwrap_or(1.0);
+        if !(scale.is_finite() && scale > 0.0 && scale <= 64.0) {
+            return Err(self.key(format!("{key}.scale"), "must be a number in (0, 64]"));
+        }
+        if !(a.at[0].is_finite() && a.at[1].is_finite()) {
+            return Err(self.key(format!("{key}.at"), "must be finite numbers"));
+        }
+        let kind = match (&a.poses, &a.picture) {
+            (Some(_), Some(_)) => {
+                return Err(self.key(
+                    key,
+                    "give either `poses` (a character) or `picture` (a prop), not both",
+                ));
+            }
+            (None, None) => {
+                return Err(self.key(
+                    key,
+                    "needs `poses = [A, B]` (a character) or `picture = ...` (a prop)",
+                ));
+            }
+            (Some(poses), None) => ActorKind::Character(self.character(key, a, poses)?),
+            (None, Some(picture)) => ActorKind::Prop(self.prop(key, a, picture)?),
+        };
+        Ok(Actor {
+            name: a.name.clone(),
+            at: Vec2::from(a.at),
+            scale,
+            kind,
+        })
+    }
+
+    fn prop(&self, key: &str, a: &RawActor, picture: &str) -> Result<Prop, InputError> {
+        for (field, present) in [
+            ("labels", a.labels.is_some()),
+            ("components", a.components.is_some()),
+            ("layers", a.layers.is_some()),
+            ("skeleton", a.skeleton.is_some()),
+            ("period", a.period.is_some()),
+            ("correspondence", a.correspondence.is_some()),
+        ] {
+            if present {
+                return Err(self.key(
+                    format!("{key}.{field}"),
+                    "only characters (actors with `poses`) take this key",
+                ));
+            }
+        }
+        let sway = match &a.sway {
+            None => None,
+            Some(s) => {
+                let skey = format!("{key}.sway");
+                let amplitude_deg = s.amplitude_deg.unwrap_or(6.0);
+                let length_m = s.length_m.unwrap_or(1.0);
+                let damping = s.damping.unwrap_or(0.1);
+                if !(amplitude_deg.is_finite() && (0.0..=80.0).contains(&amplitude_deg)) {
+                    return Err(
+                        self.key(format!("{skey}.amplitude_deg"), "must be between 0 and 80")
+                    );
+                }
+                if !(length_m.is_finite() && length_m > 0.01 && length_m <= 100.0) {
+                    return Err(self.key(
+                        format!("{skey}.length_m"),
+                        "must be between 0.01 and 100 metres",
+                    ));
+                }
+                if !(damping.is_finite() && (0.0..=10.0).contains(&damping)) {
+                    return Err(self.key(format!("{skey}.damping"), "must be between 0 and 10"));
+                }
+                if !(s.pivot[0].is_finite() && s.pivot[1].is_finite()) {
+                    return Err(self.key(format!("{skey}.pivot"), "must be finite numbers"));
+                }
+                Some(SwaySpec {
+                    pivot: Vec2::from(s.pivot),
+                    amplitude_deg,
+                    length_m,
+                    damping,
+                })
+            }
+        };
+        Ok(Prop {
+            picture: self.picture(&format!("{key}.picture"), picture)?,
+            sway,
+        })
+    }
+
+    fn character(
+        &self,
+        key: &str,
+        a: &RawActor,
+        poses: &[String],
+    ) -> Result<Character, InputError> {
+        if a.sway.is_some() {
+            return Err(self.key(
+                format!("{key}.sway"),
+                "only props (actors with `picture`) sway",
+            ));
+        }
+        let [pa, pb] = poses else {
+            return Err(self.key(
+                format!("{key}.poses"),
+                format!("needs exactly two pictures, found {}", poses.len()),
+            ));
+        };
+        let poses = [
+            self.picture(&format!("{key}.poses[0]"), pa)?,
+            self.picture(&format!("{key}.poses[1]"), pb)?,
+        ];
+        let labels = match &a.labels {
+            None => None,
+            Some(l) => {
+                let [la, lb] = l.as_slice() else {
+                    return Err(self.key(
+                        format!("{key}.labels"),
+                        format!("needs one label image per pose (two), found {}", l.len()),
+                    ));
+                };
+                Some([
+                    self.picture(&format!("{key}.labels[0]"), la)?,
+                    self.picture(&format!("{key}.labels[1]"), lb)?,
+                ])
+            }
+        };
+        let components = match (&labels, &a.components) {
+            (Some(_), None) => {
+                return Err(self.key(
+                    format!("{key}.components"),
+                    "label images need `components = { name = \"#rrggbb\", ... }`",
+                ));
+            }
+            (None, Some(_)) => {
+                return Err(self.key(
+                    format!("{key}.components"),
+                    "components need label images (`labels = [A, B]`)",
+                ));
+            }
+            (None, None) => Vec::new(),
+            (Some(_), Some(map)) => self.components(key, map)?,
+        };
+        let names: Vec<&str> = if components.is_empty() {
+            vec!["all"]
+        } else {
+            components.iter().map(|(n, _)| n.as_str()).collect()
+        };
+        let layers = match &a.layers {
+            None => vec![(0..names.len()).collect()],
+            Some(layers) => self.layers(key, layers, &names)?,
+        };
+        let skeleton = a
+            .skeleton
+            .as_ref()
+            .map(|s| self.skeleton(key, s, &names))
+            .transpose()?;
+        let correspondence = match a.correspondence.as_deref() {
+            None if skeleton.is_some() => CorrespondenceMode::Skeleton,
+            None | Some("auto") => CorrespondenceMode::Automatic,
+            Some("skeleton") if skeleton.is_some() => CorrespondenceMode::Skeleton,
+            Some("skeleton") => {
+                return Err(self.key(
+                    format!("{key}.correspondence"),
+                    "`skeleton` needs a `[actor.skeleton]` table",
+                ));
+            }
+            Some(other) => {
+                return Err(self.key(
+                    format!("{key}.correspondence"),
+                    format!("`{other}` is not a mode (use \"auto\" or \"skeleton\")"),
+                ));
+            }
+        };
+        let period = a.period.unwrap_or(1.0);
+        if !(period.is_finite() && (0.05..=3600.0).contains(&period)) {
+            return Err(self.key(
+                format!("{key}.period"),
+                "must be between 0.05 and 3600 seconds",
+            ));
+        }
+        Ok(Character {
+            poses,
+            labels,
+            components,
+            layers,
+            skeleton,
+            period,
+            correspondence,
+        })
+    }
+
+    fn components(
+        &self,
+        key: &str,
+        map: &BTreeMap<String, String>,
+    ) -> Result<Vec<(String, [u8; 3])>, InputError> {
+        if map.is_empty() {
+            return Err(self.key(format!("{key}.components"), "is empty"));
+        }
+        let mut out: Vec<(String, [u8; 3])> = Vec::with_capacity(map.len());
+        for (name, colour) in map {
+            let ckey = format!("{key}.components.{name}");
+            let [r, g, b, a] = parse_color(colour).ok_or_else(|| {
+                self.key(&ckey, format!("`{colour}` is not a colour (#rrggbb)"))
+            })?;
+            if a != 255 {
+                return Err(self.key(&ckey, "label colours are opaque (#rrggbb)"));
+            }
+            if let Some((other, _)) = out.iter().find(|(_, c)| *c == [r, g, b]) {
+                return Err(self.key(&ckey, format!("same colour as component `{other}`")));
+            }
+            out.push((name.clone(), [r, g, b]));
+        }
+        Ok(out)
+    }
+
+    fn layers(
+        &self,
+        key: &str,
+        layers: &[Vec<String>],
+        names: &[&str],
+    ) -> Result<Vec<Vec<usize>>, InputError> {
+        let mut seen = vec![false; names.len()];
+        let mut out = Vec::with_capacity(layers.len());
+        for (li, layer) in layers.iter().enumerate() {
+            let lkey = format!("{key}.layers[{li}]");
+            if layer.is_empty() {
+                return Err(self.key(lkey, "a layer needs at least one component"));
+            }
+            let mut idx = Vec::with_capacity(layer.len());
+            for name in layer {
+                let Some(i) = names.iter().position(|n| n == name) else {
+                    return Err(self.key(
+                        &lkey,
+                        format!("no component `{name}` (known: {})", names.join(", ")),
+                    ));
+                };
+                if std::mem::replace(&mut seen[i], true) {
+                    return Err(self.key(&lkey, format!("component `{name}` is in two layers")));
+                }
+                idx.push(i);
+            }
+            out.push(idx);
+        }
+        if let Some(i) = seen.iter().position(|s| !s) {
+            return Err(self.key(
+                format!("{key}.layers"),
+                format!("component `{}` is in no layer", names[i]),
+            ));
+        }
+        Ok(out)
+    }
+
+    fn skeleton(
+        &self,
+        key: &str,
+        s: &RawSkeleton,
+        names: &[&str],
+    ) -> Result<SkeletonSpec, InputError> {
+        let skey = format!("{key}.skeleton");
+        if s.joints.is_empty() || s.bones.is_empty() {
+            return Err(self.key(&skey, "needs `joints` and at least one bone in `bones`"));
+        }
+        let joints: Vec<(String, [Vec2; 2])> = s
+            .joints
+            .iter()
+            .map(|(n, [a, b])| (n.clone(), [Vec2::from(*a), Vec2::from(*b)]))
+            .collect();
+        for (n, [a, b]) in &joints {
+            if !(a.is_finite() && b.is_finite()) {
+                return Err(self.key(
+                    format!("{skey}.joints.{n}"),
+                    "joint positions must be finite numbers (found NaN or infinity)",
+                ));
+            }
+        }
+        let joint = |name: &str, bkey: &str| {
+            joints.iter().position(|(n, _)| n == name).ok_or_else(|| {
+                self.key(
+                    bkey,
+                    format!("bone names joint `{name}`, which is not in `joints`"),
+                )
+            })
+        };
+        let mut bones = Vec::with_capacity(s.bones.len());
+        for (bi, [ja, jb]) in s.bones.iter().enumerate() {
+            let bkey = format!("{skey}.bones[{bi}]");
+            let (a, b) = (joint(ja, &bkey)?, joint(jb, &bkey)?);
+            for pose in 0..2 {
+                if joints[a].1[pose].distance(joints[b].1[pose]) < 1e-3 {
+                    return Err(self.key(
+                        &bkey,
+                        format!("bone `{ja}-{jb}` has zero length in pose {}", ["A", "B"][pose]),
+                    ));
+                }
+            }
+            bones.push([a, b]);
+        }
+        let mut attach = Vec::with_capacity(s.attach.len());
+        for (comp, bone) in &s.attach {
+            let akey = format!("{skey}.attach.{comp}");
+            let Some(ci) = names.iter().position(|n| n == comp) else {
+                return Err(self.key(
+                    &akey,
+                    format!("no component `{comp}` (known: {})", names.join(", ")),
+                ));
+            };
+            let Some((ja, jb)) = bone.split_once('-') else {
+                return Err(self.key(&akey, "name a bone as `joint-joint`"));
+            };
+            let (a, b) = (joint(ja, &akey)?, joint(jb, &akey)?);
+            let Some(bi) = bones.iter().position(|&[x, y]| [x, y] == [a, b] || [x, y] == [b, a])
+            else {
+                return Err(self.key(&akey, format!("`{bone}` is not one of the bones")));
+            };
+            attach.push((ci, bi));
+        }
+        Ok(SkeletonSpec {
+            joints,
+            bones,
+            attach,
+        })
+    }
+}
+
+/// `#rrggbb` or `#rrggbbaa` to straight RGBA.
+fn parse_color(s: &str) -> Option<[u8; 4]> {
+    let hex = s.strip_prefix('#')?;
+    if !(hex.len() == 6 || hex.len() == 8) || !hex.is_ascii() {
+        return None;
+    }
+    let byte = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16).ok();
+    let a = if hex.len() == 8 { byte(6)? } else { 255 };
+    Some([byte(0)?, byte(2)?, byte(4)?, a])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene_dir() -> crate::testdata::TempDir {
+        crate::testdata::TempDir::new("scene").unwrap()
+    }
+
+    fn write_png(path: &Path) {
+        image::save_buffer(path, &[255u8; 4 * 4], 2, 2, image::ColorType::Rgba8).unwrap();
+    }
+
+    const GOOD: &str = r##"
+[scene]
+size = [320, 200]
+background_color = "#102030"
+
+[[actor]]
+name = "robot"
+poses = ["a.png", "b.png"]
+at = [10, 20]
+period = 1.5
+"##;
+
+    #[test]
+    fn a_good_scene_parses_with_defaults() {
+        let d = scene_dir();
+        write_png(&d.path().join("a.png"));
+        write_png(&d.path().join("b.png"));
+        let s = parse(&d.path().join("scene.toml"), GOOD).unwrap();
+        assert_eq!(s.size, [320, 200]);
+        assert_eq!(s.fps, 30);
+        assert_eq!(s.background_color, [0x10, 0x20, 0x30, 255]);
+        let ActorKind::Character(c) = &s.actors[0].kind else {
+            panic!("a character")
+        };
+        assert_eq!(c.layers, vec![vec![0]]);
+        assert_eq!(c.correspondence, CorrespondenceMode::Automatic);
+        assert_eq!(c.period, 1.5);
+    }
+
+    fn error_of(text: &str) -> String {
+        let d = scene_dir();
+        write_png(&d.path().join("a.png"));
+        write_png(&d.path().join("b.png"));
+        parse(&d.path().join("scene.toml"), text)
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn unknown_keys_are_named() {
+        let e = error_of(&GOOD.replace("period = 1.5", "perod = 1.5"));
+        assert!(e.contains("unknown field `perod`"), "{e}");
+        assert!(e.contains("scene.toml"), "{e}");
+    }
+
+    #[test]
+    fn paths_may_not_leave_the_folder() {
+        let e = error_of(&GOOD.replace("\"b.png\"", "\"../b.png\""));
+        assert!(e.contains("actor[0].poses[1]"), "{e}");
+        assert!(e.contains("leaves the scene's folder"), "{e}");
+        let e = error_of(&GOOD.replace("\"b.png\"", "\"/etc/passwd\""));
+        assert!(e.contains("absolute"), "{e}");
+    }
+
+    #[test]
+    fn missing_pictures_are_named() {
+        let e = error_of(&GOOD.replace("\"b.png\"", "\"nope.png\""));
+        assert!(e.contains("actor[0].poses[1]") && e.contains("nope.png"), "{e}");
+    }
+
+    #[test]
+    fn skeleton_values_are_checked() {
+        let with_skel = format!(
+            "{GOOD}\n[actor.skeleton]\njoints = {{ hip = [[1, 2], [1, 2]], knee = [[1, nan], [1, 9]] }}\nbones = [[\"hip\", \"knee\"]]\n"
+        );
+        let e = error_of(&with_skel);
+        assert!(e.contains("actor[0].skeleton.joints.knee"), "{e}");
+        assert!(e.contains("NaN"), "{e}");
+        let bad_bone = with_skel
+            .replace("nan", "5")
+            .replace("[\"hip\", \"knee\"]", "[\"hip\", \"ankle\"]");
+        let e = error_of(&bad_bone);
+        assert!(e.contains("ankle"), "{e}");
+    }
+
+    #[test]
+    fn colours_parse() {
+        assert_eq!(parse_color("#ff8000"), Some([255, 128, 0, 255]));
+        assert_eq!(parse_color("#ff800080"), Some([255, 128, 0, 128]));
+        assert_eq!(parse_color("ff8000"), None);
+        assert_eq!(parse_color("#ff80"), None);
+    }
+}

@@ -1,0 +1,128 @@
+//! The scene file: what is on the canvas, from which pictures, moving how.
+//!
+//! A scene is a TOML file naming a canvas (size, frame rate, seed, optional background
+//! picture or colour) and actors in painter's order (first is drawn first, at the back):
+//!
+//! - a *character* has two pictures (`poses = [A, B]`, RGBA with alpha as the matte), a
+//!   canvas position, optional component label images (one flat colour per moving
+//!   component), optional layers (groups of components in painter's order), an optional 2D
+//!   skeleton (named joints per pose, bones, which component hangs on which bone) and the
+//!   period of its A -> B -> A motion;
+//! - a *prop* has one picture and may sway about a pivot like a damped pendulum.
+//!
+//! Paths are relative to the scene file and must stay inside the scene's folder. Loading
+//! ([`load`]) parses and validates the text and resolves paths; it reads no pictures. Every
+//! error names the file, the key and the problem.
+
+mod format;
+mod load;
+
+use std::path::PathBuf;
+
+use glam::Vec2;
+
+pub use load::{load, parse};
+
+/// A parsed and validated scene: paths resolved, values checked, pictures not yet read.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    /// The scene file itself (for error messages and for watching its folder).
+    pub path: PathBuf,
+    /// Canvas width and height in pixels.
+    pub size: [u32; 2],
+    /// Frames per second of playback.
+    pub fps: u32,
+    /// Seed of every random choice in playback, so frame n is reproducible.
+    pub seed: u64,
+    /// Optional background picture, scaled to fill the canvas.
+    pub background: Option<PathBuf>,
+    /// Colour under everything (straight RGBA); transparent unless given.
+    pub background_color: [u8; 4],
+    /// Actors in painter's order: the first is drawn first (at the back).
+    pub actors: Vec<Actor>,
+}
+
+/// One thing on the canvas.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Actor {
+    /// Unique name within the scene (retargets and messages refer to it).
+    pub name: String,
+    /// Canvas position of the top-left corner of the (first) picture.
+    pub at: Vec2,
+    /// Scale from picture pixels to canvas pixels.
+    pub scale: f32,
+    /// What kind of actor it is, with its kind's data.
+    pub kind: ActorKind,
+}
+
+/// Characters in-between two poses; props hold one picture that may sway.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ActorKind {
+    /// Two poses, in-betweened.
+    Character(Character),
+    /// One picture.
+    Prop(Prop),
+}
+
+/// How anchor points of pose A find their partners on pose B.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CorrespondenceMode {
+    /// Contour alignment, no skeleton needed (the default without a skeleton).
+    Automatic,
+    /// Bone projection as in the paper (the default with a skeleton).
+    Skeleton,
+}
+
+/// A character: two poses and how their parts correspond.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Character {
+    /// Pose A and pose B pictures. Pose B is placed so its bottom centre meets pose A's.
+    pub poses: [PathBuf; 2],
+    /// Optional component label images, one per pose, each the size of its pose.
+    pub labels: Option<[PathBuf; 2]>,
+    /// Component names and their flat label colours (straight RGB), sorted by name.
+    /// Empty without label images: the whole character is one component.
+    pub components: Vec<(String, [u8; 3])>,
+    /// Layers in painter's order, each a list of component indices into `components`.
+    pub layers: Vec<Vec<usize>>,
+    /// Optional skeleton for skeleton-driven correspondences.
+    pub skeleton: Option<SkeletonSpec>,
+    /// Seconds for one A -> B -> A cycle in playback.
+    pub period: f64,
+    /// How correspondences are found.
+    pub correspondence: CorrespondenceMode,
+}
+
+/// A 2D skeleton as written in the scene: joints per pose, bones, component attachments.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SkeletonSpec {
+    /// Joint names, sorted, with their positions in pose A and pose B (picture pixels).
+    pub joints: Vec<(String, [Vec2; 2])>,
+    /// Bones as pairs of indices into `joints`.
+    pub bones: Vec<[usize; 2]>,
+    /// For each component (index into `Character::components`, or 0 for the whole
+    /// character), the bone it hangs on, when given.
+    pub attach: Vec<(usize, usize)>,
+}
+
+/// A prop: one picture, optionally swaying.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Prop {
+    /// The picture.
+    pub picture: PathBuf,
+    /// Optional pendulum sway.
+    pub sway: Option<SwaySpec>,
+}
+
+/// A prop's sway: a damped pendulum driving a rotation about a pivot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SwaySpec {
+    /// Pivot in picture pixels (a stem base, a trunk foot).
+    pub pivot: Vec2,
+    /// Sway amplitude in degrees.
+    pub amplitude_deg: f64,
+    /// Pendulum length in metres (sets the period: about 2 pi sqrt(L / g)).
+    pub length_m: f64,
+    /// Damping per second.
+    pub damping: f64,
+}
