@@ -9,8 +9,12 @@
 //!
 //! - [`raster`]: pixel buffers (premultiplied RGBA8) and picture loading with size guards.
 //! - [`scene`]: the scene file (TOML): loading and validation with errors naming file and key.
+//! - [`matte`]: mattes for pictures without alpha: level-set regions, GrabCut by max-flow,
+//!   soft edges, moving components, skeletons and clean background plates.
 //! - [`shape`]: mattes, sub-pixel contours, anchor sampling, components.
 //! - [`correspond`]: anchor correspondences between two poses (skeleton-driven or automatic).
+//! - [`regress`]: ERBF kernel regression by RJMCMC: the displacement field between two poses,
+//!   and the generic sampler BARMA reuses.
 //! - [`warp`]: BLOESS grid weights, grid warp rasterizer, compositing. Never sees a thread
 //!   or a clock.
 //! - [`render`]: prepares a scene once (pictures, layers, correspondences, grids) and draws
@@ -18,6 +22,8 @@
 //! - [`eval`]: in-between quality against real drawn frames (IoU, Chamfer, PSNR) and the
 //!   baselines to beat.
 //! - [`motion`]: the motion-source interface (one scalar per frame) and the base timing.
+//! - [`trajectory`]: BARMA fit and step-wise forecast, the pendulum, motion sources for
+//!   sway and character phase.
 //! - [`error`]: the error kinds that map to the program's exit codes.
 //!
 //! Offline work (`inbetween fit`, `render`, `eval`) is plain function calls over these
@@ -27,9 +33,14 @@
 
 pub mod error;
 pub mod eval;
+pub mod matte;
 pub mod motion;
 pub mod raster;
+pub mod regress;
 pub mod render;
 pub mod scene;
+pub mod shape;
 #[doc(hidden)]
 pub mod testdata;
+pub mod trajectory;
+pub mod warp;
