@@ -24,6 +24,8 @@
 //! - [`motion`]: the motion-source interface (one scalar per frame) and the base timing.
 //! - [`trajectory`]: BARMA fit and step-wise forecast, the pendulum, motion sources for
 //!   sway and character phase.
+//! - [`runtime`]: real-time playback: producer thread, frame pool, display loop on absolute
+//!   deadlines, sinks (window, PNG, GIF, y4m), hot reload, metrics. Generic over content.
 //! - [`error`]: the error kinds that map to the program's exit codes.
 //!
 //! Offline work (`inbetween fit`, `render`, `eval`) is plain function calls over these
@@ -38,6 +40,7 @@ pub mod motion;
 pub mod raster;
 pub mod regress;
 pub mod render;
+pub mod runtime;
 pub mod scene;
 pub mod shape;
 #[doc(hidden)]

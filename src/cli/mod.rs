@@ -1,7 +1,9 @@
 //! Subcommands: one file each, holding its clap arguments and a `run` that calls the library.
 
+mod bench;
 mod check;
 mod eval;
+mod play;
 mod render;
 
 use clap::{Parser, Subcommand};
@@ -26,6 +28,11 @@ enum Command {
     Render(render::Args),
     /// Score in-betweens of a real drawn sequence against its real middle frames.
     Eval(eval::Args),
+    /// Play a scene or show in real time (window or headless sink), hot-reloading it.
+    Play(play::PlayArgs),
+    /// Measure the real-time pipeline on two cores: production time, jitter, misses,
+    /// sustained fps and control latency.
+    Bench(bench::BenchArgs),
 }
 
 /// Logs go to stderr, so stdout stays clean for piped output (y4m, CSV).
@@ -50,5 +57,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Check(args) => check::run(args),
         Command::Render(args) => render::run(args),
         Command::Eval(args) => eval::run(args),
+        Command::Play(args) => play::run(args),
+        Command::Bench(args) => bench::run(args),
     }
 }
