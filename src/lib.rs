@@ -33,6 +33,7 @@
 //! its own small mutable playback state.
 #![warn(missing_docs)]
 
+pub mod correspond;
 pub mod error;
 pub mod eval;
 pub mod matte;

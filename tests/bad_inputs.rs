@@ -63,7 +63,10 @@ fn a_good_scene_checks_out() {
 fn missing_file() {
     let (code, err) = inbetween(&["check", "/nonexistent/scene.toml"]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("/nonexistent/scene.toml") && err.contains("not found"), "{err}");
+    assert!(
+        err.contains("/nonexistent/scene.toml") && err.contains("not found"),
+        "{err}"
+    );
     let dir = TempDir::new("bad-input").unwrap();
     let a = dir.path().join("a.png");
     write_rgba(&a, 20, 20, 255);
@@ -85,7 +88,10 @@ fn not_a_picture() {
     std::fs::write(dir.path().join("b.png"), "this is text, not a PNG\n").unwrap();
     let (code, err) = inbetween(&["check", &scene]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("b.png") && err.contains("not a picture"), "{err}");
+    assert!(
+        err.contains("b.png") && err.contains("not a picture"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -94,7 +100,10 @@ fn fully_transparent_picture() {
     write_rgba(&dir.path().join("b.png"), 40, 40, 0);
     let (code, err) = inbetween(&["check", &scene]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("b.png") && err.contains("transparent"), "{err}");
+    assert!(
+        err.contains("b.png") && err.contains("transparent"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -102,7 +111,10 @@ fn path_escaping_the_scene_folder() {
     let (_dir, scene) = scene_with(&SCENE.replace("\"b.png\"", "\"../b.png\""));
     let (code, err) = inbetween(&["check", &scene]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("actor[0].poses[1]") && err.contains("leaves the scene's folder"), "{err}");
+    assert!(
+        err.contains("actor[0].poses[1]") && err.contains("leaves the scene's folder"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -110,7 +122,10 @@ fn unknown_keys() {
     let (_dir, scene) = scene_with(&SCENE.replace("at = [10, 10]", "at = [10, 10]\nsclae = 2"));
     let (code, err) = inbetween(&["check", &scene]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("unknown field `sclae`") && err.contains("scene.toml"), "{err}");
+    assert!(
+        err.contains("unknown field `sclae`") && err.contains("scene.toml"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -118,7 +133,10 @@ fn truncated_toml() {
     let (_dir, scene) = scene_with(&SCENE[..SCENE.len() / 2]);
     let (code, err) = inbetween(&["check", &scene]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("scene.toml") && err.contains("invalid scene TOML"), "{err}");
+    assert!(
+        err.contains("scene.toml") && err.contains("invalid scene TOML"),
+        "{err}"
+    );
 }
 
 /// CRC-32 (IEEE), for patching a PNG header by hand.
@@ -127,7 +145,11 @@ fn crc32(bytes: &[u8]) -> u32 {
     for &b in bytes {
         crc ^= b as u32;
         for _ in 0..8 {
-            crc = if crc & 1 != 0 { (crc >> 1) ^ 0xedb8_8320 } else { crc >> 1 };
+            crc = if crc & 1 != 0 {
+                (crc >> 1) ^ 0xedb8_8320
+            } else {
+                crc >> 1
+            };
         }
     }
     !crc

@@ -44,8 +44,16 @@ fn silhouette_iou(a: &Pixmap, b: &Pixmap) -> f64 {
 fn assert_reproduces(got: &Pixmap, want: &Pixmap, what: &str) {
     assert_eq!((got.width(), got.height()), (want.width(), want.height()));
     let mut worst = 0;
-    for (i, (g, w)) in got.data().chunks_exact(4).zip(want.data().chunks_exact(4)).enumerate() {
-        assert_eq!(g[3], w[3], "{what}: alpha differs at pixel {i}: {g:?} vs {w:?}");
+    for (i, (g, w)) in got
+        .data()
+        .chunks_exact(4)
+        .zip(want.data().chunks_exact(4))
+        .enumerate()
+    {
+        assert_eq!(
+            g[3], w[3],
+            "{what}: alpha differs at pixel {i}: {g:?} vs {w:?}"
+        );
         for c in 0..3 {
             worst = worst.max((g[c] as i32 - w[c] as i32).abs());
         }
@@ -55,31 +63,64 @@ fn assert_reproduces(got: &Pixmap, want: &Pixmap, what: &str) {
 
 #[test]
 fn two_picture_render_writes_an_rgba_in_between_the_size_of_the_inputs() {
-    let (Some(a), Some(b), Some(mid)) = (toon("robot", 0), toon("robot", 2), toon("robot", 1)) else {
+    let (Some(a), Some(b), Some(mid)) = (toon("robot", 0), toon("robot", 2), toon("robot", 1))
+    else {
         return;
     };
     let dir = TempDir::new("render").unwrap();
     let out = dir.path().join("mid.png");
-    run(&["render", a.to_str().unwrap(), b.to_str().unwrap(), "--phase", "0.5", "-o", out.to_str().unwrap()]);
+    run(&[
+        "render",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--phase",
+        "0.5",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     let got = image::open(&out).unwrap();
     assert_eq!(got.color(), image::ColorType::Rgba8);
     let got = load_picture(&out).unwrap();
-    let (pa, pb, truth) = (load_picture(&a).unwrap(), load_picture(&b).unwrap(), load_picture(&mid).unwrap());
+    let (pa, pb, truth) = (
+        load_picture(&a).unwrap(),
+        load_picture(&b).unwrap(),
+        load_picture(&mid).unwrap(),
+    );
     assert_eq!((got.width(), got.height()), (pa.width(), pa.height()));
     // Transparent where there is no character.
     assert_eq!(got.alpha(0, 0), 0);
     assert_eq!(got.alpha(got.width() - 1, 0), 0);
     // Closer to the real middle frame than either end pose is.
     let iou = silhouette_iou(&got, &truth);
-    assert!(iou > silhouette_iou(&pa, &truth).min(silhouette_iou(&pb, &truth)), "iou {iou}");
-    assert!(iou > 0.8, "iou {iou}");
+    assert!(
+        iou > silhouette_iou(&pa, &truth).min(silhouette_iou(&pb, &truth)),
+        "iou {iou}"
+    );
+    // And closer than the cross-dissolve baseline.
+    let dissolve = inbetween::eval::score(
+        &inbetween::eval::cross_dissolve(&pa, &pb),
+        &inbetween::eval::FloatFrame::from_pixmap(&truth),
+    );
+    assert!(
+        iou > dissolve.iou,
+        "iou {iou} vs cross-dissolve {}",
+        dissolve.iou
+    );
 
     // --frames writes a folder of frames from A to B, and --gif an animation.
     let frames = dir.path().join("frames");
     let gif = dir.path().join("walk.gif");
     run(&[
-        "render", a.to_str().unwrap(), b.to_str().unwrap(), "--frames", "5", "-o",
-        frames.to_str().unwrap(), "--gif", gif.to_str().unwrap(), "--debug",
+        "render",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--frames",
+        "5",
+        "-o",
+        frames.to_str().unwrap(),
+        "--gif",
+        gif.to_str().unwrap(),
+        "--debug",
     ]);
     assert!(frames.join("frame_0000.png").is_file() && frames.join("frame_0004.png").is_file());
     assert!(std::fs::metadata(&gif).unwrap().len() > 1000);
@@ -89,9 +130,12 @@ fn two_picture_render_writes_an_rgba_in_between_the_size_of_the_inputs() {
 fn identical_poses_give_back_the_picture_at_any_phase() {
     let Some(a) = toon("zombie", 3) else { return };
     let pa = load_picture(&a).unwrap();
-    let scene =
-        PreparedScene::from_two_pictures((&a, pa.clone()), (&a, pa.clone()), &PrepareSettings::default())
-            .unwrap();
+    let scene = PreparedScene::from_two_pictures(
+        (&a, pa.clone()),
+        (&a, pa.clone()),
+        &PrepareSettings::default(),
+    )
+    .unwrap();
     let mut r = Renderer::new();
     for s in [0.0, 0.25, 0.5, 0.9, 1.0] {
         let mut out = Pixmap::new(pa.width(), pa.height());
@@ -122,8 +166,11 @@ fn write_labels(picture: &Path, split: u32, out: &Path) {
 
 #[test]
 fn a_scene_with_components_and_a_skeleton_renders_both_layers() {
-    let (Some(a), Some(b), Some(mid)) = (toon("male_adventurer", 0), toon("male_adventurer", 2), toon("male_adventurer", 1))
-    else {
+    let (Some(a), Some(b), Some(mid)) = (
+        toon("male_adventurer", 0),
+        toon("male_adventurer", 2),
+        toon("male_adventurer", 1),
+    ) else {
         return;
     };
     let dir = TempDir::new("render-scene").unwrap();
@@ -167,6 +214,13 @@ attach = { body = "neck-hip", legs = "hip-foot" }
     let iou = silhouette_iou(&out, &truth);
     assert!(iou > 0.75, "iou {iou}");
     let png = dir.path().join("mid.png");
-    run(&["render", scene.to_str().unwrap(), "--phase", "0.5", "-o", png.to_str().unwrap()]);
+    run(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--phase",
+        "0.5",
+        "-o",
+        png.to_str().unwrap(),
+    ]);
     assert!(png.is_file());
 }

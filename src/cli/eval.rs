@@ -9,12 +9,14 @@ use inbetween::render::{PrepareSettings, PreparedScene, Renderer, View};
 
 /// Arguments of `eval`.
 #[derive(clap::Args, Debug)]
-#[command(after_help = "For every triplet of frames (i, i+2) -> i+1 (sorted by name, no \
+#[command(
+    after_help = "For every triplet of frames (i, i+2) -> i+1 (sorted by name, no \
     wrap-around) the in-between at phase 0.5 of frames i and i+2 is compared with the real \
     frame i+1: silhouette IoU (alpha >= 128), symmetric Chamfer distance between silhouette \
     boundaries (px), and PSNR of RGB where both are opaque (99 dB when identical). Two \
     baselines are scored the same way: a cross-dissolve of i and i+2, and copying frame i.\n\n\
-    Example:\n  inbetween eval ../shared/data/registry/toon/robot --glob '*walk*'")]
+    Example:\n  inbetween eval ../shared/data/registry/toon/robot --glob '*walk*'"
+)]
 pub struct Args {
     /// Folder holding the frames of one sequence.
     pub dir: PathBuf,
@@ -36,8 +38,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             (&args.dir, b.clone()),
             &settings,
         )?;
-        let mut out = Pixmap::new(scene.size[0], scene.size[1]);
-        Renderer::new().render(&scene, &[0.5], &View::identity(scene.size), [0; 4], &mut out);
+        let mut out = Pixmap::new(scene.size.0, scene.size.1);
+        Renderer::new().render(
+            &scene,
+            &[0.5],
+            &View::identity(scene.size),
+            [0; 4],
+            &mut out,
+        );
         Ok(FloatFrame::from_pixmap(&out))
     };
     let report = eval::evaluate(&seq, &[("inbetween", &inbetween)], |i, n| {

@@ -2,6 +2,7 @@
 
 mod bench;
 mod check;
+mod demo;
 mod eval;
 mod play;
 mod render;
@@ -16,8 +17,9 @@ pub struct Cli {
     /// More log output (-v info, -vv debug); `RUST_LOG` overrides.
     #[arg(short, long, global = true, action = clap::ArgAction::Count)]
     pub verbose: u8,
+    /// What to do; without a subcommand, play the embedded demo.
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -53,7 +55,10 @@ pub fn init_logging(verbose: u8) {
 
 /// Runs the chosen subcommand.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {
+    let Some(command) = cli.command else {
+        return play::run(play::PlayArgs::defaults());
+    };
+    match command {
         Command::Check(args) => check::run(args),
         Command::Render(args) => render::run(args),
         Command::Eval(args) => eval::run(args),

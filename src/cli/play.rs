@@ -8,21 +8,21 @@ use anyhow::Context as _;
 use clap::Args;
 
 use inbetween::error::InputError;
+use inbetween::runtime::scene_content::SceneLoader;
 use inbetween::runtime::show::{ShowLoader, is_show_file};
 use inbetween::runtime::sink::{
     DISPLAY_LOST_HOOK, GifSink, PngDirSink, WindowOptions, WindowSink, Y4mSink, screen_size,
 };
-use inbetween::runtime::test_pattern::TestPatternLoader;
+use inbetween::runtime::test_pattern::{TestPatternLoader, is_test_pattern_file};
 use inbetween::runtime::{
-    Content, Loader, NullSink, Options, Rotation, Runtime, SinkSpec, Stats, TestPattern, http,
-    watcher,
+    Content, Loader, NullSink, Options, Rotation, Runtime, SinkSpec, Stats, http, watcher,
 };
 
 /// Arguments of `inbetween play`.
 #[derive(Args, Debug)]
 pub struct PlayArgs {
     /// The scene or show file to play (a `[test_pattern]` file works too); without one, the
-    /// built-in test pattern.
+    /// embedded demo scene.
     pub file: Option<PathBuf>,
     /// Where frames go: window, null, png:DIR, gif:FILE, y4m:- (stdout) or y4m:FILE.
     /// Default: a window, or null (with a notice) when there is no display.
@@ -74,6 +74,16 @@ pub struct PlayArgs {
     /// Where the S key saves screenshots.
     #[arg(long, default_value = ".")]
     pub screenshot_dir: PathBuf,
+}
+
+impl PlayArgs {
+    /// The arguments of a bare `inbetween play`: the embedded demo with every default.
+    pub fn defaults() -> Self {
+        use clap::{Args as _, FromArgMatches};
+        let cmd = PlayArgs::augment_args(clap::Command::new("play"));
+        PlayArgs::from_arg_matches(&cmd.get_matches_from(["play"]))
+            .expect("the defaults of `play` parse")
+    }
 }
 
 /// Parses `WxH` for a flag.
@@ -153,19 +163,26 @@ impl Settings {
 pub fn run(args: PlayArgs) -> anyhow::Result<()> {
     let settings = Settings::from_args(&args)?;
     match &args.file {
+        Some(file) if is_test_pattern_file(file) => {
+            play_file(TestPatternLoader, file, &args, settings)
+        }
         Some(file) if is_show_file(file) => play_file(
-            ShowLoader::new(TestPatternLoader, args.fps),
+            ShowLoader::new(SceneLoader::default(), args.fps),
             file,
             &args,
             settings,
         ),
-        Some(file) => play_file(TestPatternLoader, file, &args, settings),
-        None => play(
-            TestPattern::default().shared(),
-            None::<(TestPatternLoader, &Path)>,
-            &args,
-            settings,
-        ),
+        Some(file) => play_file(SceneLoader::default(), file, &args, settings),
+        None => {
+            let demo = super::demo::extract()?;
+            tracing::info!(
+                "no scene given: playing the embedded demo ({})",
+                demo.display()
+            );
+            let mut loader = SceneLoader::default();
+            let content = loader.load(&demo)?;
+            play(content, None::<(SceneLoader, &Path)>, &args, settings)
+        }
     }
 }
 

@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use inbetween::error::InputError;
 use inbetween::raster::{Pixmap, load_picture};
-use inbetween::render::{Blend, Overlay, PrepareSettings, PreparedActor, PreparedScene, Renderer, View};
+use inbetween::render::{
+    Blend, Overlay, PrepareSettings, PreparedActor, PreparedScene, Renderer, View,
+};
 use inbetween::scene;
 
 /// Arguments of `render`.
@@ -42,7 +44,11 @@ pub struct Args {
 /// Renders what was asked and writes it.
 pub fn run(args: Args) -> anyhow::Result<()> {
     if args.output.is_none() && args.gif.is_none() {
-        return Err(InputError::value("-o/--output", "give an output file or folder (or --gif FILE)").into());
+        return Err(InputError::value(
+            "-o/--output",
+            "give an output file or folder (or --gif FILE)",
+        )
+        .into());
     }
     if !args.phase.is_finite() {
         return Err(InputError::value("--phase", "must be a number").into());
@@ -80,7 +86,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     PreparedActor::Prop(_) => 0.0,
                 })
                 .collect();
-            let mut out = Pixmap::new(prepared.size[0], prepared.size[1]);
+            let mut out = Pixmap::new(prepared.size.0, prepared.size.1);
             renderer.render(&prepared, &poses, &view, [0; 4], &mut out);
             renderer.draw_overlay(&prepared, &poses, &view, overlay, &mut out);
             out
@@ -102,7 +108,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(gif) = &args.gif {
         // A -> B -> A so the loop has no jump.
         let mut order: Vec<&Pixmap> = frames.iter().collect();
-        order.extend(frames.iter().rev().skip(1).take(frames.len().saturating_sub(2)));
+        order.extend(
+            frames
+                .iter()
+                .rev()
+                .skip(1)
+                .take(frames.len().saturating_sub(2)),
+        );
         let delay_cs = 100 / 12;
         inbetween::raster::write_gif(gif, &order, delay_cs)
             .with_context(|| format!("writing {}", gif.display()))?;
@@ -128,7 +140,11 @@ fn prepare(inputs: &[PathBuf], settings: &PrepareSettings) -> anyhow::Result<Pre
         [a, b] => {
             let pa = load_picture(a)?;
             let pb = load_picture(b)?;
-            Ok(PreparedScene::from_two_pictures((a, pa), (b, pb), settings)?)
+            Ok(PreparedScene::from_two_pictures(
+                (a, pa),
+                (b, pb),
+                settings,
+            )?)
         }
         _ => unreachable!("clap allows one or two inputs"),
     }
@@ -136,7 +152,10 @@ fn prepare(inputs: &[PathBuf], settings: &PrepareSettings) -> anyhow::Result<Pre
 
 fn is_picture(p: &Path) -> bool {
     matches!(
-        p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref(),
+        p.extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref(),
         Some("png" | "jpg" | "jpeg")
     )
 }

@@ -161,9 +161,8 @@ fn lower_envelope(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
     z[0] = f64::NEG_INFINITY;
     z[1] = f64::INFINITY;
     for q in 1..n {
-        let intersect = |p: usize| {
-            ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64)
-        };
+        let intersect =
+            |p: usize| ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64);
         // z[0] is -inf, so this stops at k = 0 at the latest.
         let mut s = intersect(v[k]);
         while s <= z[k] {

@@ -40,7 +40,10 @@ pub struct Report {
 }
 
 /// A way of making the in-between at phase 0.5 from two canvas-aligned frames.
-pub type Method<'a> = (&'a str, &'a dyn Fn(&Pixmap, &Pixmap) -> anyhow::Result<FloatFrame>);
+pub type Method<'a> = (
+    &'a str,
+    &'a dyn Fn(&Pixmap, &Pixmap) -> anyhow::Result<FloatFrame>,
+);
 
 /// Runs `methods` (then the two baselines) over every triplet of `seq`.
 pub fn evaluate(
@@ -115,7 +118,13 @@ pub fn cross_dissolve(a: &Pixmap, b: &Pixmap) -> FloatFrame {
 impl Report {
     /// A plain-text table of the means, one row per method.
     pub fn table(&self) -> String {
-        let width = self.methods.iter().map(|m| m.len()).max().unwrap_or(6).max(6);
+        let width = self
+            .methods
+            .iter()
+            .map(|m| m.len())
+            .max()
+            .unwrap_or(6)
+            .max(6);
         let mut out = format!(
             "{:<width$}  {:>8}  {:>10}  {:>9}\n",
             "method", "IoU", "Chamfer px", "PSNR dB"

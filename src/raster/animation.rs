@@ -16,7 +16,11 @@ pub fn write_gif(path: &Path, frames: &[&Pixmap], delay_cs: u16) -> anyhow::Resu
     };
     let (w, h) = (first.width(), first.height());
     let (Ok(w16), Ok(h16)) = (u16::try_from(w), u16::try_from(h)) else {
-        return Err(InputError::file(path, format!("{w} x {h} is too large for a GIF (65535 a side)")).into());
+        return Err(InputError::file(
+            path,
+            format!("{w} x {h} is too large for a GIF (65535 a side)"),
+        )
+        .into());
     };
     let file = std::fs::File::create(path)
         .map_err(|e| InputError::file(path, format!("cannot create: {e}")))?;

@@ -15,7 +15,11 @@ fn plot(p: &mut Pixmap, x: i64, y: i64, rgba: [u8; 4]) {
     let a = rgba[3] as u32;
     let px = &mut p.data_mut()[i..i + 4];
     for c in 0..4 {
-        let src = if c == 3 { a as u8 } else { mul_div_255(rgba[c] as u32, a) };
+        let src = if c == 3 {
+            a as u8
+        } else {
+            mul_div_255(rgba[c] as u32, a)
+        };
         px[c] = src.saturating_add(mul_div_255(px[c] as u32, 255 - a));
     }
 }
@@ -59,10 +63,20 @@ mod tests {
     #[test]
     fn a_line_touches_both_ends_and_stays_inside() {
         let mut p = Pixmap::new(10, 10);
-        draw_line(&mut p, Vec2::new(1.5, 1.5), Vec2::new(8.5, 5.5), [255, 0, 0, 255]);
+        draw_line(
+            &mut p,
+            Vec2::new(1.5, 1.5),
+            Vec2::new(8.5, 5.5),
+            [255, 0, 0, 255],
+        );
         assert_eq!(p.pixel(1, 1), [255, 0, 0, 255]);
         assert_eq!(p.pixel(8, 5), [255, 0, 0, 255]);
-        draw_line(&mut p, Vec2::new(-50.0, 3.0), Vec2::new(50.0, 3.0), [0, 0, 255, 128]);
+        draw_line(
+            &mut p,
+            Vec2::new(-50.0, 3.0),
+            Vec2::new(50.0, 3.0),
+            [0, 0, 255, 128],
+        );
         assert_eq!(p.pixel(0, 3), [0, 0, 128, 128]);
     }
 }

@@ -5,13 +5,13 @@
 //! of transparent pixels. Files are decoded by [`load`] with limits on their declared size,
 //! so a header claiming 50000 x 50000 pixels is an error, not an out-of-memory kill.
 
-mod draw;
 mod animation;
+mod draw;
 mod load;
 mod pixmap;
 
-pub use load::{MAX_PICTURE_PIXELS, MAX_PICTURE_SIDE, load_picture, load_straight_rgba};
-pub use draw::{draw_closed_polyline, draw_dot, draw_line};
 pub use animation::write_gif;
+pub use draw::{draw_closed_polyline, draw_dot, draw_line};
+pub use load::{MAX_PICTURE_PIXELS, MAX_PICTURE_SIDE, load_picture, load_straight_rgba};
 pub use pixmap::Pixmap;
 pub(crate) use pixmap::mul_div_255;

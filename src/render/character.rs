@@ -4,7 +4,7 @@
 use glam::Vec2;
 
 use crate::raster::Pixmap;
-use crate::warp::{self, BloessWeights, Grid};
+use crate::warp::{self, AccumBuffer, BloessWeights, WarpSource};
 
 use super::{Renderer, View};
 
@@ -22,10 +22,8 @@ pub enum Blend {
 /// One side (pose A or pose B) of a layer, ready to warp.
 #[derive(Clone, Debug)]
 pub struct PoseSide {
-    /// The layer's pixels in this pose (premultiplied, picture coordinates).
-    pub texture: Pixmap,
-    /// The grid over the texture's opaque area.
-    pub grid: Grid,
+    /// The layer's pixels in this pose with their grid over the opaque area, ready to warp.
+    pub source: WarpSource,
     /// BLOESS coefficients from contour points to grid vertices.
     pub weights: BloessWeights,
     /// Contour points of this pose (picture coordinates), where correspondences sit.
@@ -73,49 +71,53 @@ impl Renderer {
             let [a, b] = &layer.sides;
             let single = c.blend == Blend::SingleSource;
             if single || s <= 0.0 {
-                self.draw_side(a, s, c, view, out, warp::Blend::Over);
+                self.move_side(a, s, c, view);
+                warp::warp(&a.source, &self.vertices, warp::Blend::Over(out));
             } else if s >= 1.0 {
-                self.draw_side(b, s - 1.0, c, view, out, warp::Blend::Over);
+                self.move_side(b, s - 1.0, c, view);
+                warp::warp(&b.source, &self.vertices, warp::Blend::Over(out));
             } else {
-                let mut layer_buf = self.take_layer_buffer(out.width(), out.height());
-                layer_buf.clear();
-                self.draw_side(a, s, c, view, &mut layer_buf, warp::Blend::Add(1.0 - s));
-                self.draw_side(b, 1.0 - s, c, view, &mut layer_buf, warp::Blend::Add(s));
-                warp::composite_over(&layer_buf, out);
-                self.layer = Some(layer_buf);
+                let mut acc = self.take_accum(out.width(), out.height());
+                acc.clear();
+                self.move_side(a, s, c, view);
+                let into = warp::Blend::Accumulate {
+                    buffer: &mut acc,
+                    weight: 1.0 - s,
+                };
+                warp::warp(&a.source, &self.vertices, into);
+                self.move_side(b, 1.0 - s, c, view);
+                let into = warp::Blend::Accumulate {
+                    buffer: &mut acc,
+                    weight: s,
+                };
+                warp::warp(&b.source, &self.vertices, into);
+                acc.composite_onto(out);
+                self.accum = Some(acc);
             }
         }
     }
 
-    /// Warps one pose by `amount` of its full displacement toward the other pose (negative
-    /// amounts move away from it).
-    fn draw_side(
-        &mut self,
-        side: &PoseSide,
-        amount: f32,
-        c: &PreparedCharacter,
-        view: &View,
-        out: &mut Pixmap,
-        blend: warp::Blend,
-    ) {
+    /// Moves one pose's grid vertices by `amount` of its full displacement toward the other
+    /// pose (negative amounts move away from it) into `self.vertices`, in output pixels.
+    fn move_side(&mut self, side: &PoseSide, amount: f32, c: &PreparedCharacter, view: &View) {
         self.point_disp.clear();
-        self.point_disp.extend(side.disp.iter().map(|d| *d * amount));
-        self.vertex_disp.resize(side.grid.vertex_count(), Vec2::ZERO);
+        self.point_disp
+            .extend(side.disp.iter().map(|d| *d * amount));
+        let grid = side.source.grid();
+        self.vertex_disp.resize(grid.vertex_count(), Vec2::ZERO);
         side.weights.apply(&self.point_disp, &mut self.vertex_disp);
         self.vertices.clear();
         self.vertices.extend(
-            side.grid
-                .vertices()
+            grid.vertices()
                 .zip(&self.vertex_disp)
                 .map(|(v, d)| view.apply(c.at + (side.origin + v + *d) * c.scale)),
         );
-        warp::draw_mesh(&side.texture, &side.grid, &self.vertices, out, blend);
     }
 
-    fn take_layer_buffer(&mut self, w: u32, h: u32) -> Pixmap {
-        match self.layer.take() {
-            Some(p) if p.width() == w && p.height() == h => p,
-            _ => Pixmap::new(w, h),
+    fn take_accum(&mut self, w: u32, h: u32) -> AccumBuffer {
+        match self.accum.take() {
+            Some(a) if a.width() == w && a.height() == h => a,
+            _ => AccumBuffer::new(w, h),
         }
     }
 }

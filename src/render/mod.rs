@@ -22,7 +22,7 @@ pub use view::{Rotation, View};
 use glam::Vec2;
 
 use crate::raster::Pixmap;
-use crate::warp::{self, Grid};
+use crate::warp::{self, AccumBuffer};
 
 /// Reusable buffers for drawing frames: sized on first use, then reused.
 #[derive(Debug, Default)]
@@ -30,7 +30,7 @@ pub struct Renderer {
     point_disp: Vec<Vec2>,
     vertex_disp: Vec<Vec2>,
     vertices: Vec<Vec2>,
-    layer: Option<Pixmap>,
+    accum: Option<AccumBuffer>,
 }
 
 /// Debug overlays drawn on top of a frame.
@@ -60,12 +60,13 @@ impl Renderer {
         out: &mut Pixmap,
     ) {
         fill(out, [0, 0, out.width(), out.height()], clear);
-        let rect = view.canvas_rect();
+        let (x0, y0, x1, y1) = view.canvas_bounds();
+        let rect = [x0, y0, x1, y1];
         if scene.background_color[3] > 0 {
             fill(out, rect, scene.background_color);
         }
         if let Some(bg) = &scene.background {
-            self.draw_picture_scaled(bg, scene.size, view, out);
+            self.draw_background(bg, scene.size, view, out);
         }
         for (i, actor) in scene.actors.iter().enumerate() {
             let pose = poses.get(i).copied().unwrap_or(0.0);
@@ -76,48 +77,44 @@ impl Renderer {
         }
     }
 
-    fn draw_picture_scaled(&mut self, picture: &Pixmap, canvas: [u32; 2], view: &View, out: &mut Pixmap) {
-        let grid = Grid::new(
-            Vec2::ZERO,
-            Vec2::new(picture.width() as f32, picture.height() as f32),
-            1,
-            1,
-        )
-        .expect("a loaded picture is never empty");
-        let sx = canvas[0] as f32 / picture.width() as f32;
-        let sy = canvas[1] as f32 / picture.height() as f32;
+    fn draw_background(
+        &mut self,
+        bg: &warp::WarpSource,
+        canvas: (u32, u32),
+        view: &View,
+        out: &mut Pixmap,
+    ) {
+        let size = bg.grid().max();
+        let sx = canvas.0 as f32 / size.x;
+        let sy = canvas.1 as f32 / size.y;
         self.vertices.clear();
         self.vertices.extend(
-            grid.vertices()
+            bg.grid()
+                .vertices()
                 .map(|v| view.apply(Vec2::new(v.x * sx, v.y * sy))),
         );
-        warp::draw_mesh(picture, &grid, &self.vertices, out, warp::Blend::Over);
+        warp::warp(bg, &self.vertices, warp::Blend::Over(out));
     }
 
     fn draw_prop(&mut self, prop: &PreparedProp, theta: f32, view: &View, out: &mut Pixmap) {
-        let n = prop.grid.vertex_count();
-        self.vertices.resize(n, Vec2::ZERO);
-        match &prop.sway {
-            Some(sway) if theta != 0.0 => {
-                self.vertex_disp.clear();
-                self.vertex_disp.extend(prop.grid.vertices());
-                sway_vertices(
-                    &self.vertex_disp,
-                    sway.pivot,
-                    sway.reach,
-                    theta,
-                    &mut self.vertices,
-                );
-            }
-            _ => {
-                self.vertices.clear();
-                self.vertices.extend(prop.grid.vertices());
-            }
+        let grid = prop.source.grid();
+        self.vertices.clear();
+        self.vertices.extend(grid.vertices());
+        if let Some(sway) = prop.sway.as_ref().filter(|_| theta != 0.0) {
+            self.vertex_disp.clear();
+            self.vertex_disp.extend(grid.vertices());
+            sway_vertices(
+                &self.vertex_disp,
+                sway.pivot,
+                sway.reach,
+                theta,
+                &mut self.vertices,
+            );
         }
         for v in &mut self.vertices {
             *v = view.apply(prop.at + *v * prop.scale);
         }
-        warp::draw_mesh(&prop.picture, &prop.grid, &self.vertices, out, warp::Blend::Over);
+        warp::warp(&prop.source, &self.vertices, warp::Blend::Over(out));
     }
 }
 

@@ -51,11 +51,18 @@ impl Renderer {
             if overlay.grid {
                 self.point_disp.clear();
                 self.point_disp.extend(a.disp.iter().map(|d| *d * s));
-                self.vertex_disp.resize(a.grid.vertex_count(), Vec2::ZERO);
+                self.vertex_disp
+                    .resize(a.source.grid().vertex_count(), Vec2::ZERO);
                 a.weights.apply(&self.point_disp, &mut self.vertex_disp);
-                let per_row = a.grid.vertices_per_row();
+                let per_row = a.source.grid().vertices_per_row();
                 let moved = |i: usize, v: Vec2| to_out(a, v + self.vertex_disp[i]);
-                let verts: Vec<Vec2> = a.grid.vertices().enumerate().map(|(i, v)| moved(i, v)).collect();
+                let verts: Vec<Vec2> = a
+                    .source
+                    .grid()
+                    .vertices()
+                    .enumerate()
+                    .map(|(i, v)| moved(i, v))
+                    .collect();
                 for (i, &v) in verts.iter().enumerate() {
                     if (i + 1) % per_row != 0 {
                         draw_line(out, v, verts[i + 1], GRID);

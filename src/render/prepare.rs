@@ -5,11 +5,12 @@ use std::path::Path;
 
 use glam::Vec2;
 
+use crate::correspond::{self, AlignOptions, BoneSpec, Joint, Skeleton2d};
 use crate::error::InputError;
 use crate::raster::{Pixmap, load_picture};
 use crate::scene::{ActorKind, Character, CorrespondenceMode, Scene, SkeletonSpec};
 use crate::shape::{self, AnchorSpacing, Component};
-use crate::warp::{BloessParams, BloessWeights, Grid};
+use crate::warp::{BloessParams, BloessWeights, Edges, Grid, WarpSource};
 
 use super::character::{Blend, PoseSide, PreparedCharacter, PreparedLayer};
 use super::reach;
@@ -21,6 +22,9 @@ pub struct PrepareSettings {
     pub grid_cells: u32,
     /// Arc-length spacing of anchor points along contours, in picture pixels.
     pub anchor_spacing: f32,
+    /// Radius, in pixels of contour, of the median filter applied to correspondence
+    /// displacements before the warp (0 turns it off).
+    pub displacement_smoothing: f32,
     /// BLOESS localisation.
     pub bloess: BloessParams,
     /// How the two poses are blended.
@@ -32,6 +36,7 @@ impl Default for PrepareSettings {
         PrepareSettings {
             grid_cells: Grid::DEFAULT_CELLS,
             anchor_spacing: 2.0,
+            displacement_smoothing: 24.0,
             bloess: BloessParams::default(),
             blend: Blend::TwoSource,
         }
@@ -41,14 +46,14 @@ impl Default for PrepareSettings {
 /// A scene ready to render: immutable, shareable between threads.
 #[derive(Clone, Debug)]
 pub struct PreparedScene {
-    /// Canvas size in pixels.
-    pub size: [u32; 2],
+    /// Canvas size (width, height) in pixels.
+    pub size: (u32, u32),
     /// Frames per second of playback.
     pub fps: u32,
     /// Seed for playback randomness.
     pub seed: u64,
     /// Background picture, scaled to the canvas when drawn.
-    pub background: Option<Pixmap>,
+    pub background: Option<WarpSource>,
     /// Colour under everything (straight RGBA).
     pub background_color: [u8; 4],
     /// Actors in painter's order.
@@ -71,10 +76,8 @@ pub struct PreparedProp {
     pub at: Vec2,
     /// Canvas pixels per picture pixel.
     pub scale: f32,
-    /// The picture.
-    pub picture: Pixmap,
-    /// Its warp grid (over the opaque area).
-    pub grid: Grid,
+    /// The picture with its warp grid over the opaque area.
+    pub source: WarpSource,
     /// Sway pivot and reach, when it sways.
     pub sway: Option<PreparedSway>,
 }
@@ -91,13 +94,16 @@ pub struct PreparedSway {
 impl PreparedScene {
     /// Reads every picture of `scene` and prepares it for rendering.
     pub fn prepare(scene: &Scene, settings: &PrepareSettings) -> Result<Self, InputError> {
-        let background = scene.background.as_deref().map(load_picture).transpose()?;
+        let background = match scene.background.as_deref() {
+            Some(path) => Some(WarpSource::whole(&load_picture(path)?, Edges::Extend)),
+            None => None,
+        };
         let mut actors = Vec::with_capacity(scene.actors.len());
         for actor in &scene.actors {
             actors.push(match &actor.kind {
-                ActorKind::Character(c) => PreparedActor::Character(prepare_character(
-                    c, actor.at, actor.scale, settings,
-                )?),
+                ActorKind::Character(c) => {
+                    PreparedActor::Character(prepare_character(c, actor.at, actor.scale, settings)?)
+                }
                 ActorKind::Prop(p) => {
                     let picture = load_picture(&p.picture)?;
                     let grid = layer_grid(&picture, settings, &p.picture)?;
@@ -111,15 +117,14 @@ impl PreparedScene {
                     PreparedActor::Prop(PreparedProp {
                         at: actor.at,
                         scale: actor.scale,
-                        picture,
-                        grid,
+                        source: WarpSource::new(&picture, grid, Edges::Transparent),
                         sway,
                     })
                 }
             });
         }
         Ok(PreparedScene {
-            size: scene.size,
+            size: (scene.size[0], scene.size[1]),
             fps: scene.fps,
             seed: scene.seed,
             background,
@@ -135,10 +140,10 @@ impl PreparedScene {
         b: (&Path, Pixmap),
         settings: &PrepareSettings,
     ) -> Result<Self, InputError> {
-        let size = [a.1.width().max(b.1.width()), a.1.height().max(b.1.height())];
+        let size = (a.1.width().max(b.1.width()), a.1.height().max(b.1.height()));
         let at = Vec2::new(
-            ((size[0] - a.1.width()) / 2) as f32,
-            (size[1] - a.1.height()) as f32,
+            ((size.0 - a.1.width()) / 2) as f32,
+            (size.1 - a.1.height()) as f32,
         );
         let pair = PosePair {
             paths: [a.0, b.0],
@@ -173,26 +178,28 @@ impl PreparedScene {
             .map(|a| match a {
                 PreparedActor::Character(c) => {
                     let pairs: usize = c.layers.iter().map(|l| l.sides[0].points.len()).sum();
+                    let grid = c.layers[0].sides[0].source.grid();
                     format!(
                         "{} layer(s), {pairs} anchor correspondences, {} x {} grid",
                         c.layers.len(),
-                        c.layers[0].sides[0].grid.cols(),
-                        c.layers[0].sides[0].grid.rows()
+                        grid.cols(),
+                        grid.rows()
                     )
                 }
-                PreparedActor::Prop(p) => format!(
-                    "{} x {} picture, {} x {} grid",
-                    p.picture.width(),
-                    p.picture.height(),
-                    p.grid.cols(),
-                    p.grid.rows()
-                ),
+                PreparedActor::Prop(p) => {
+                    let grid = p.source.grid();
+                    format!("{} x {} grid", grid.cols(), grid.rows())
+                }
             })
             .collect()
     }
 }
 
-fn layer_grid(picture: &Pixmap, settings: &PrepareSettings, path: &Path) -> Result<Grid, InputError> {
+fn layer_grid(
+    picture: &Pixmap,
+    settings: &PrepareSettings,
+    path: &Path,
+) -> Result<Grid, InputError> {
     Grid::over_alpha(
         picture,
         settings.grid_cells,
@@ -209,7 +216,10 @@ fn prepare_character(
     settings: &PrepareSettings,
 ) -> Result<PreparedCharacter, InputError> {
     let labels = match &c.labels {
-        Some([la, lb]) => Some(([la.as_path(), lb.as_path()], [load_picture(la)?, load_picture(lb)?])),
+        Some([la, lb]) => Some((
+            [la.as_path(), lb.as_path()],
+            [load_picture(la)?, load_picture(lb)?],
+        )),
         None => None,
     };
     let pair = PosePair {
@@ -254,19 +264,21 @@ impl PosePair<'_> {
         )
         .floor();
         let origins = [Vec2::ZERO, origin_b];
-        let comps: [Vec<Component>; 2] = [0, 1].map(|p| {
-            let labels = self.labels.as_ref().map(|(_, l)| &l[p]);
-            shape::extract_components(&self.pictures[p], labels).map_err(|e| {
-                e.into_input_error(self.paths[p], self.labels.as_ref().map(|(lp, _)| lp[p]))
+        let comps: [Vec<Component>; 2] = [0, 1]
+            .map(|p| {
+                let labels = self.labels.as_ref().map(|(_, l)| &l[p]);
+                shape::extract_components(&self.pictures[p], labels)
+                    .map_err(|e| e.into_input_error(self.paths[p], self.label_path(p)))
             })
-        })
-        .try_map_all()?;
+            .try_map_all()?;
         // Per scene component: its contour pairs (points on A, points on B, picture coords).
         let n_comp = self.components.len().max(1);
         let mut pairs: Vec<(Vec<Vec2>, Vec<Vec2>)> = Vec::with_capacity(n_comp);
         for ci in 0..n_comp {
-            let [ca, cb] = [0, 1].map(|p| self.find_component(&comps[p], ci, p)).try_map_all()?;
-            let (a, b) = self.correspond(ci, ca, cb, origin_b, settings)?;
+            let [ca, cb] = [0, 1]
+                .map(|p| self.find_component(&comps[p], ci, p))
+                .try_map_all()?;
+            let (a, b) = self.correspond(ci, ca, cb, settings)?;
             pairs.push((a, b));
         }
         let mut layers = Vec::with_capacity(self.layers.len());
@@ -296,8 +308,7 @@ impl PosePair<'_> {
                     }
                     let weights = BloessWeights::build(&grid, &points, &settings.bloess);
                     Ok(PoseSide {
-                        texture,
-                        grid,
+                        source: WarpSource::new(&texture, grid, Edges::Transparent),
                         weights,
                         points,
                         disp,
@@ -313,6 +324,11 @@ impl PosePair<'_> {
         Ok(layers)
     }
 
+    /// The label image of pose `p`, when there are label images.
+    fn label_path(&self, p: usize) -> Option<&Path> {
+        self.labels.as_ref().map(|(lp, _)| lp[p])
+    }
+
     /// The component of pose `p` that scene component `ci` names.
     fn find_component<'c>(
         &self,
@@ -324,7 +340,7 @@ impl PosePair<'_> {
             return Ok(&comps[0]);
         };
         comps.iter().find(|c| c.label == Some(*colour)).ok_or_else(|| {
-            let path = self.labels.as_ref().map_or(self.paths[p], |(lp, _)| lp[p]);
+            let path = self.label_path(p).unwrap_or(self.paths[p]);
             InputError::file(
                 path,
                 format!(
@@ -349,7 +365,11 @@ impl PosePair<'_> {
         let colours: Vec<[u8; 3]> = members.iter().map(|&ci| self.components[ci].1).collect();
         let known: Vec<[u8; 3]> = self.components.iter().map(|c| c.1).collect();
         let mut out = picture.clone();
-        for (px, lab) in out.data_mut().chunks_exact_mut(4).zip(labels.data().chunks_exact(4)) {
+        for (px, lab) in out
+            .data_mut()
+            .chunks_exact_mut(4)
+            .zip(labels.data().chunks_exact(4))
+        {
             let keep = if lab[3] >= 128 {
                 // Labels are flat opaque colours, so premultiplied equals straight here.
                 let c = [lab[0], lab[1], lab[2]];
@@ -371,11 +391,91 @@ impl PosePair<'_> {
         ci: usize,
         a: &Component,
         b: &Component,
-        origin_b: Vec2,
         settings: &PrepareSettings,
     ) -> Result<(Vec<Vec2>, Vec<Vec2>), InputError> {
-        todo_integrate_correspond(self, ci, a, b, origin_b, settings)
+        let anchors =
+            shape::component_anchors(a, AnchorSpacing::Pixels(settings.anchor_spacing), ci)
+                .map_err(|e| e.into_input_error(self.paths[0], self.label_path(0)))?;
+        let pairs = match (self.mode, self.skeleton) {
+            (CorrespondenceMode::Skeleton, Some(spec)) => {
+                let skeleton = skeleton_2d(spec)
+                    .map_err(|e| InputError::file(self.paths[0], format!("skeleton: {e}")))?;
+                correspond::skeleton_correspond(&skeleton, ci, &anchors, b)
+            }
+            _ => correspond::auto_correspond(&anchors, a, b, &AlignOptions::default()),
+        };
+        let pieces: Vec<usize> = pairs.iter().map(|p| anchors[p.anchor].piece).collect();
+        let mut disp: Vec<Vec2> = pairs.iter().map(|p| p.b - p.a).collect();
+        let radius = (settings.displacement_smoothing / settings.anchor_spacing).round() as usize;
+        median_along_contour(&mut disp, &pieces, radius);
+        Ok(pairs
+            .iter()
+            .zip(&disp)
+            .map(|(p, d)| (p.a, p.a + *d))
+            .unzip())
     }
+}
+
+/// Replaces each displacement by the per-axis median of its neighbours within `radius`
+/// places along the same closed piece of contour.
+///
+/// Correspondences of drawn poses have outliers (a toe matched to a heel where a leg hides
+/// behind the other); one outlier drags the warp of everything within the BLOESS bandwidth.
+/// A median keeps real steps in the displacement (a limb that moves against the body) while
+/// dropping isolated wrong matches.
+fn median_along_contour(disp: &mut [Vec2], pieces: &[usize], radius: usize) {
+    if radius == 0 {
+        return;
+    }
+    let mut xs = Vec::with_capacity(2 * radius + 1);
+    let mut ys = Vec::with_capacity(2 * radius + 1);
+    let mut start = 0;
+    while start < disp.len() {
+        let len = pieces[start..]
+            .iter()
+            .take_while(|&&p| p == pieces[start])
+            .count();
+        let run: Vec<Vec2> = disp[start..start + len].to_vec();
+        let r = radius.min((len - 1) / 2);
+        for (i, out) in disp[start..start + len].iter_mut().enumerate() {
+            xs.clear();
+            ys.clear();
+            for j in 0..=2 * r {
+                let d = run[(i + len + j - r) % len];
+                xs.push(d.x);
+                ys.push(d.y);
+            }
+            xs.sort_by(f32::total_cmp);
+            ys.sort_by(f32::total_cmp);
+            *out = Vec2::new(xs[r], ys[r]);
+        }
+        start += len;
+    }
+}
+
+/// The scene's skeleton in the correspondence stage's terms: bones carry the index of the
+/// component attached to them.
+fn skeleton_2d(spec: &SkeletonSpec) -> Result<Skeleton2d, correspond::SkeletonError> {
+    let joints = spec
+        .joints
+        .iter()
+        .map(|(name, [a, b])| Joint {
+            name: name.clone(),
+            pose_a: *a,
+            pose_b: *b,
+        })
+        .collect();
+    let bones: Vec<BoneSpec> = spec
+        .bones
+        .iter()
+        .enumerate()
+        .map(|(bi, [ja, jb])| BoneSpec {
+            from: spec.joints[*ja].0.clone(),
+            to: spec.joints[*jb].0.clone(),
+            component: spec.attach.iter().find(|(_, b)| *b == bi).map(|(c, _)| *c),
+        })
+        .collect();
+    Skeleton2d::new(joints, &bones)
 }
 
 /// `[T; 2]` of results into a result of `[T; 2]`.
@@ -387,5 +487,48 @@ impl<T> TryMapAll<T> for [Result<T, InputError>; 2] {
     fn try_map_all(self) -> Result<[T; 2], InputError> {
         let [a, b] = self;
         Ok([a?, b?])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_drops_an_outlier_and_keeps_a_step() {
+        let mut d: Vec<Vec2> = (0..20)
+            .map(|i| Vec2::new(if i < 10 { 0.0 } else { 5.0 }, 1.0))
+            .collect();
+        d[4] = Vec2::new(40.0, -30.0);
+        let pieces = vec![0; 20];
+        median_along_contour(&mut d, &pieces, 2);
+        assert_eq!(d[4], Vec2::new(0.0, 1.0), "the outlier is gone");
+        assert_eq!(d[8], Vec2::new(0.0, 1.0));
+        assert_eq!(d[12], Vec2::new(5.0, 1.0), "the step stays");
+    }
+
+    #[test]
+    fn median_stays_within_a_piece() {
+        let mut d = vec![
+            Vec2::ZERO,
+            Vec2::ZERO,
+            Vec2::ZERO,
+            Vec2::ONE,
+            Vec2::ONE,
+            Vec2::ONE,
+        ];
+        let pieces = vec![0, 0, 0, 1, 1, 1];
+        median_along_contour(&mut d, &pieces, 5);
+        assert_eq!(
+            d,
+            vec![
+                Vec2::ZERO,
+                Vec2::ZERO,
+                Vec2::ZERO,
+                Vec2::ONE,
+                Vec2::ONE,
+                Vec2::ONE
+            ]
+        );
     }
 }

@@ -8,7 +8,7 @@ use glam::Vec2;
 
 use crate::error::InputError;
 
-/// A quarter-turn rotation of the output, for screens mounted on their side.
+/// A quarter-turn rotation of the content on the output, for portrait screens.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Rotation {
     /// Upright.
@@ -18,62 +18,75 @@ pub enum Rotation {
     Cw90,
     /// Upside down.
     Cw180,
-    /// Three quarter turns clockwise.
+    /// Three quarter turns clockwise (a quarter turn counter-clockwise).
     Cw270,
 }
 
 impl Rotation {
-    /// Parses `0`, `90`, `180` or `270` (degrees clockwise).
-    pub fn from_degrees(deg: u32) -> Result<Rotation, InputError> {
-        match deg {
-            0 => Ok(Rotation::None),
-            90 => Ok(Rotation::Cw90),
-            180 => Ok(Rotation::Cw180),
-            270 => Ok(Rotation::Cw270),
-            _ => Err(InputError::value(
+    /// Parses `0`, `90`, `180` or `270` (degrees clockwise), for `--rotate`.
+    pub fn from_degrees(text: &str) -> Result<Self, InputError> {
+        match text.trim() {
+            "0" => Ok(Rotation::None),
+            "90" => Ok(Rotation::Cw90),
+            "180" => Ok(Rotation::Cw180),
+            "270" => Ok(Rotation::Cw270),
+            other => Err(InputError::value(
                 "--rotate",
-                format!("{deg} is not a quarter turn (use 0, 90, 180 or 270)"),
+                format!("`{other}` is not a rotation; use 0, 90, 180 or 270 (degrees clockwise)"),
             )),
         }
     }
 
-    fn swaps_sides(self) -> bool {
+    /// Whether the content's width runs along the output's height.
+    pub fn swaps_axes(self) -> bool {
         matches!(self, Rotation::Cw90 | Rotation::Cw270)
     }
 }
 
-/// The map from canvas pixels to output pixels: rotate, then scale, then offset.
+/// The transform from content canvas pixels to output pixels: rotate about the canvas
+/// centre, scale to fit, centre in the output (letterbox or pillarbox bars around it).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct View {
     canvas: Vec2,
-    rotation: Rotation,
+    out_size: (u32, u32),
     scale: f32,
-    offset: Vec2,
-    output: [u32; 2],
+    rotation: Rotation,
 }
 
 impl View {
+    /// The largest view of a `canvas` (w, h) that fits `out` (w, h) after `rotation`.
+    pub fn fit(canvas: (u32, u32), out: (u32, u32), rotation: Rotation) -> Self {
+        let (cw, ch) = (canvas.0.max(1) as f32, canvas.1.max(1) as f32);
+        let (rw, rh) = if rotation.swaps_axes() {
+            (ch, cw)
+        } else {
+            (cw, ch)
+        };
+        let scale = (out.0 as f32 / rw).min(out.1 as f32 / rh);
+        View {
+            canvas: Vec2::new(cw, ch),
+            out_size: out,
+            scale,
+            rotation,
+        }
+    }
+
     /// The canvas drawn 1:1 onto an output of the canvas's own size.
-    pub fn identity(canvas: [u32; 2]) -> View {
+    pub fn identity(canvas: (u32, u32)) -> Self {
         View::fit(canvas, canvas, Rotation::None)
     }
 
-    /// The canvas rotated, scaled to fit inside `output` keeping its aspect ratio, and
-    /// centred (letterboxed or pillarboxed).
-    pub fn fit(canvas: [u32; 2], output: [u32; 2], rotation: Rotation) -> View {
-        let c = Vec2::new(canvas[0] as f32, canvas[1] as f32);
-        let rotated = if rotation.swaps_sides() { c.yx() } else { c };
-        let out = Vec2::new(output[0] as f32, output[1] as f32);
-        let scale = (out.x / rotated.x).min(out.y / rotated.y);
-        // Whole-pixel offsets keep a 1:1 view pixel-exact.
-        let offset = ((out - rotated * scale) * 0.5).floor();
-        View {
-            canvas: c,
-            rotation,
-            scale,
-            offset,
-            output,
-        }
+    /// Maps a point of the content canvas to the output.
+    #[inline]
+    pub fn apply(&self, p: Vec2) -> Vec2 {
+        let q = p - self.canvas * 0.5;
+        let r = match self.rotation {
+            Rotation::None => q,
+            Rotation::Cw90 => Vec2::new(-q.y, q.x),
+            Rotation::Cw180 => -q,
+            Rotation::Cw270 => Vec2::new(q.y, -q.x),
+        };
+        r * self.scale + Vec2::new(self.out_size.0 as f32, self.out_size.1 as f32) * 0.5
     }
 
     /// Output pixels per canvas pixel.
@@ -81,34 +94,27 @@ impl View {
         self.scale
     }
 
-    /// Output size in pixels.
-    pub fn output_size(&self) -> [u32; 2] {
-        self.output
+    /// The rotation applied.
+    pub fn rotation(&self) -> Rotation {
+        self.rotation
     }
 
-    /// Maps a canvas point to the output.
-    #[inline]
-    pub fn apply(&self, p: Vec2) -> Vec2 {
-        let c = self.canvas;
-        let r = match self.rotation {
-            Rotation::None => p,
-            Rotation::Cw90 => Vec2::new(c.y - p.y, p.x),
-            Rotation::Cw180 => c - p,
-            Rotation::Cw270 => Vec2::new(p.y, c.x - p.x),
-        };
-        r * self.scale + self.offset
+    /// The output size (w, h) in pixels.
+    pub fn out_size(&self) -> (u32, u32) {
+        self.out_size
     }
 
-    /// The output rectangle covered by the canvas: `[x0, y0, x1, y1)` in whole pixels.
-    pub fn canvas_rect(&self) -> [u32; 4] {
+    /// The output rectangle covered by the canvas, as integer pixel bounds
+    /// `(x0, y0, x1, y1)` (exclusive ends), clamped to the output: everything outside is bar.
+    pub fn canvas_bounds(&self) -> (u32, u32, u32, u32) {
         let a = self.apply(Vec2::ZERO);
         let b = self.apply(self.canvas);
         let lo = a.min(b).round().max(Vec2::ZERO);
         let hi = a
             .max(b)
             .round()
-            .min(Vec2::new(self.output[0] as f32, self.output[1] as f32));
-        [lo.x as u32, lo.y as u32, hi.x as u32, hi.y as u32]
+            .min(Vec2::new(self.out_size.0 as f32, self.out_size.1 as f32));
+        (lo.x as u32, lo.y as u32, hi.x as u32, hi.y as u32)
     }
 }
 
@@ -117,33 +123,27 @@ mod tests {
     use super::*;
 
     #[test]
-    fn fit_letterboxes_and_centres() {
-        let v = View::fit([480, 270], [1920, 1200], Rotation::None);
-        assert_eq!(v.scale(), 4.0);
-        assert_eq!(v.apply(Vec2::ZERO), Vec2::new(0.0, 60.0));
-        assert_eq!(v.canvas_rect(), [0, 60, 1920, 1140]);
+    fn fit_letterboxes_a_wide_canvas_in_a_square() {
+        let v = View::fit((200, 100), (400, 400), Rotation::None);
+        assert_eq!(v.scale(), 2.0);
+        assert_eq!(v.apply(Vec2::ZERO), Vec2::new(0.0, 100.0));
+        assert_eq!(v.canvas_bounds(), (0, 100, 400, 300));
     }
 
     #[test]
-    fn quarter_turns_keep_the_canvas_on_screen() {
-        for rot in [Rotation::Cw90, Rotation::Cw180, Rotation::Cw270] {
-            let v = View::fit([400, 200], [200, 400], rot);
-            let r = v.canvas_rect();
-            let want = if rot == Rotation::Cw180 {
-                [0, 150, 200, 250]
-            } else {
-                [0, 0, 200, 400]
-            };
-            assert_eq!(r, want, "{rot:?}");
-        }
-        // A quarter turn clockwise puts the canvas's top-left at the output's top-right.
-        let v = View::fit([400, 200], [200, 400], Rotation::Cw90);
-        assert_eq!(v.apply(Vec2::ZERO), Vec2::new(200.0, 0.0));
+    fn quarter_turn_maps_top_left_to_top_right() {
+        let v = View::fit((200, 100), (100, 200), Rotation::Cw90);
+        assert_eq!(v.scale(), 1.0);
+        // Clockwise: the canvas's top-left corner lands at the output's top-right.
+        assert_eq!(v.apply(Vec2::ZERO), Vec2::new(100.0, 0.0));
+        assert_eq!(v.apply(Vec2::new(200.0, 0.0)), Vec2::new(100.0, 200.0));
+        assert_eq!(v.canvas_bounds(), (0, 0, 100, 200));
     }
 
     #[test]
-    fn bad_rotations_are_input_errors() {
-        assert!(Rotation::from_degrees(45).is_err());
-        assert_eq!(Rotation::from_degrees(270).unwrap(), Rotation::Cw270);
+    fn rotation_parses_only_quarter_turns() {
+        assert_eq!(Rotation::from_degrees("270").unwrap(), Rotation::Cw270);
+        let err = Rotation::from_degrees("45").unwrap_err().to_string();
+        assert!(err.contains("--rotate") && err.contains("45"), "{err}");
     }
 }

@@ -22,6 +22,7 @@ pub mod metrics;
 pub mod playback;
 pub mod pool;
 pub mod producer;
+pub mod scene_content;
 pub mod show;
 pub mod sink;
 pub mod systemd;

@@ -176,6 +176,14 @@ fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, InputErro
     toml::from_str(&text).map_err(|e| InputError::file(path, format!("invalid: {}", e.message())))
 }
 
+/// Whether `path` is a test-pattern file (a TOML file with a `[test_pattern]` table).
+pub fn is_test_pattern_file(path: &Path) -> bool {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .is_some_and(|t| t.get("test_pattern").is_some_and(|v| v.is_table()))
+}
+
 impl Loader for TestPatternLoader {
     type Content = TestPattern;
 

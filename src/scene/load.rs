@@ -6,9 +6,7 @@ use std::path::{Component, Path, PathBuf};
 use glam::Vec2;
 
 use super::format::{RawActor, RawScene, RawSkeleton};
-use super::{
-    Actor, ActorKind, Character, CorrespondenceMode, Prop, Scene, SkeletonSpec, SwaySpec,
-};
+use super::{Actor, ActorKind, Character, CorrespondenceMode, Prop, Scene, SkeletonSpec, SwaySpec};
 use crate::error::InputError;
 
 /// The largest canvas side we accept (a 16K wall is still inside).
@@ -351,9 +349,8 @@ impl Ctx<'_> {
         let mut out: Vec<(String, [u8; 3])> = Vec::with_capacity(map.len());
         for (name, colour) in map {
             let ckey = format!("{key}.components.{name}");
-            let [r, g, b, a] = parse_color(colour).ok_or_else(|| {
-                self.key(&ckey, format!("`{colour}` is not a colour (#rrggbb)"))
-            })?;
+            let [r, g, b, a] = parse_color(colour)
+                .ok_or_else(|| self.key(&ckey, format!("`{colour}` is not a colour (#rrggbb)")))?;
             if a != 255 {
                 return Err(self.key(&ckey, "label colours are opaque (#rrggbb)"));
             }
@@ -441,7 +438,10 @@ impl Ctx<'_> {
                 if joints[a].1[pose].distance(joints[b].1[pose]) < 1e-3 {
                     return Err(self.key(
                         &bkey,
-                        format!("bone `{ja}-{jb}` has zero length in pose {}", ["A", "B"][pose]),
+                        format!(
+                            "bone `{ja}-{jb}` has zero length in pose {}",
+                            ["A", "B"][pose]
+                        ),
                     ));
                 }
             }
@@ -460,7 +460,9 @@ impl Ctx<'_> {
                 return Err(self.key(&akey, "name a bone as `joint-joint`"));
             };
             let (a, b) = (joint(ja, &akey)?, joint(jb, &akey)?);
-            let Some(bi) = bones.iter().position(|&[x, y]| [x, y] == [a, b] || [x, y] == [b, a])
+            let Some(bi) = bones
+                .iter()
+                .position(|&[x, y]| [x, y] == [a, b] || [x, y] == [b, a])
             else {
                 return Err(self.key(&akey, format!("`{bone}` is not one of the bones")));
             };
@@ -554,7 +556,10 @@ period = 1.5
     #[test]
     fn missing_pictures_are_named() {
         let e = error_of(&GOOD.replace("\"b.png\"", "\"nope.png\""));
-        assert!(e.contains("actor[0].poses[1]") && e.contains("nope.png"), "{e}");
+        assert!(
+            e.contains("actor[0].poses[1]") && e.contains("nope.png"),
+            "{e}"
+        );
     }
 
     #[test]

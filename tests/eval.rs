@@ -1,0 +1,57 @@
+//! `inbetween eval` on the real walk cycles: the acceptance of in-between quality.
+//! The in-betweens must beat both baselines (cross-dissolve, copying the first frame) in
+//! mean IoU and mean Chamfer distance on at least 4 of the 5 sequences.
+
+use std::process::Command;
+
+use inbetween::testdata::{TempDir, shared_data};
+
+#[test]
+fn in_betweens_beat_the_baselines_on_real_walk_cycles() {
+    let Some(data) = shared_data() else { return };
+    let sequences = [
+        ("registry/toon/robot", "*walk*"),
+        ("registry/toon/zombie", "*walk*"),
+        ("registry/toon/female_adventurer", "*walk*"),
+        ("registry/toon/male_adventurer", "*walk*"),
+        ("public/alien", "*.png"),
+    ];
+    let tmp = TempDir::new("eval").unwrap();
+    let mut wins = 0;
+    for (dir, glob) in sequences {
+        let json = tmp.path().join("report.json");
+        let out = Command::new(env!("CARGO_BIN_EXE_inbetween"))
+            .args([
+                "eval",
+                data.join(dir).to_str().unwrap(),
+                "--glob",
+                glob,
+                "--json",
+            ])
+            .arg(&json)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        print!("{}", String::from_utf8_lossy(&out.stdout));
+        let report: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        let methods: Vec<&str> = report["methods"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| m.as_str().unwrap())
+            .collect();
+        assert_eq!(methods, ["inbetween", "cross-dissolve", "copy-first"]);
+        let mean = |m: usize, k: &str| report["means"][m][k].as_f64().unwrap();
+        let triplets = report["triplets"].as_array().unwrap().len();
+        assert!(triplets >= 6, "{dir}: {triplets} triplets");
+        let better = (1..3)
+            .all(|b| mean(0, "iou") > mean(b, "iou") && mean(0, "chamfer") < mean(b, "chamfer"));
+        wins += better as usize;
+    }
+    assert!(wins >= 4, "beat both baselines on {wins} of 5 sequences");
+}
