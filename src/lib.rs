@@ -17,6 +17,8 @@
 //!   and the generic sampler BARMA reuses.
 //! - [`warp`]: BLOESS grid weights, grid warp rasterizer, compositing. Never sees a thread
 //!   or a clock.
+//! - [`style`]: motion capture (BVH) to a style space: features, PCA, a parametric Gaussian
+//!   mixture (EM, BIC) mapping style values such as body height and reach to 3D poses.
 //! - [`render`]: prepares a scene once (pictures, layers, correspondences, grids) and draws
 //!   frames of it for given poses through a view (scale to fit, letterbox, rotation).
 //! - [`eval`]: in-between quality against real drawn frames (IoU, Chamfer, PSNR) and the
@@ -44,6 +46,7 @@ pub mod render;
 pub mod runtime;
 pub mod scene;
 pub mod shape;
+pub mod style;
 #[doc(hidden)]
 pub mod testdata;
 pub mod trajectory;

@@ -305,6 +305,22 @@ impl<K> Posterior<K> {
         &self.kernels
     }
 
+    /// Posterior-mean coefficients of the flat-prior columns for output `output`
+    /// (length m0), so a caller can store the fitted function in its own compact form.
+    pub fn linear_mean(&self, output: usize) -> &[f64] {
+        let m0 = self.linear_dim;
+        &self.linear_mean[output * m0..(output + 1) * m0]
+    }
+
+    /// Posterior-mean coefficient of each kernel of [`kernels`](Self::kernels) for output
+    /// `output` (zero-filled over the iterations a kernel was absent).
+    pub fn kernel_mean(&self, output: usize) -> Vec<f64> {
+        let c = self.outputs;
+        (0..self.kernels.len())
+            .map(|id| self.kernel_mean[id * c + output])
+            .collect()
+    }
+
     /// Posterior mean of the regression function at new points: `inputs` (n* points) for
     /// the kernels, `linear` (n* x m0) the flat-prior columns there. Returns n* x c.
     pub fn mean<F>(
@@ -1020,6 +1036,19 @@ impl<'a, F: BasisFamily> Chain<'a, F> {
     }
 }
 
+/// Inner product with eight independent partial sums, so the compiler can keep them in
+/// vector registers (a single running sum serialises on the add latency). The summation
+/// order is fixed, so results stay reproducible.
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let len = a.len().min(b.len());
+    let (chunks_a, tail_a) = a[..len].as_chunks::<8>();
+    let (chunks_b, tail_b) = b[..len].as_chunks::<8>();
+    let mut acc = [0.0f64; 8];
+    for (x, y) in chunks_a.iter().zip(chunks_b) {
+        for i in 0..8 {
+            acc[i] += x[i] * y[i];
+        }
+    }
+    let tail: f64 = tail_a.iter().zip(tail_b).map(|(x, y)| x * y).sum();
+    (acc[0] + acc[4]) + (acc[1] + acc[5]) + (acc[2] + acc[6]) + (acc[3] + acc[7]) + tail
 }
