@@ -36,6 +36,13 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
+/// A test-pattern file (default 640x360 pattern) in `dir`, for a known picture on screen.
+fn pattern_file(dir: &Path) -> PathBuf {
+    let path = dir.join("pattern.toml");
+    std::fs::write(&path, "[test_pattern]\n").unwrap();
+    path
+}
+
 fn stats(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -48,9 +55,10 @@ fn window_under_xvfb_shows_the_test_pattern_and_exits_cleanly() {
     let dir = scratch("window");
     let (shot, stats_file) = (dir.join("shot.png"), dir.join("stats.json"));
     let script = format!(
-        "'{bin}' play --frames 150 --stats '{stats}' & pid=$!; sleep 3; \
+        "'{bin}' play '{pattern}' --frames 150 --stats '{stats}' & pid=$!; sleep 3; \
          import -window root '{shot}'; wait $pid",
         bin = env!("CARGO_BIN_EXE_inbetween"),
+        pattern = pattern_file(&dir).display(),
         stats = stats_file.display(),
         shot = shot.display()
     );
@@ -101,7 +109,9 @@ fn losing_the_x_server_exits_with_the_display_lost_code() {
         .unwrap();
     std::thread::sleep(Duration::from_secs(1));
     let mut play = Command::new(env!("CARGO_BIN_EXE_inbetween"))
-        .args(["play", "--sink", "window", "--stats"])
+        .arg("play")
+        .arg(pattern_file(&dir))
+        .args(["--sink", "window", "--stats"])
         .arg(&stats_file)
         .env("DISPLAY", &display)
         .spawn()
@@ -128,8 +138,9 @@ fn kiosk_fills_the_screen_rendered_at_its_resolution() {
     let dir = scratch("kiosk");
     let shot = dir.join("shot.png");
     let script = format!(
-        "'{bin}' play --kiosk --frames 120 & pid=$!; sleep 3; import -window root '{shot}'; wait $pid",
+        "'{bin}' play '{pattern}' --kiosk --frames 120 & pid=$!; sleep 3; import -window root '{shot}'; wait $pid",
         bin = env!("CARGO_BIN_EXE_inbetween"),
+        pattern = pattern_file(&dir).display(),
         shot = shot.display()
     );
     let status = Command::new("xvfb-run")
@@ -146,4 +157,39 @@ fn kiosk_fills_the_screen_rendered_at_its_resolution() {
     let bar = img.pixels().filter(|p| p.0 == [240, 200, 64]).count();
     assert_eq!(bar, 80 * 240, "bar pixels at 2x");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_embedded_demo_plays_in_a_window() {
+    if !tools_or_skip(&["xvfb-run", "import"]) {
+        return;
+    }
+    let dir = scratch("demo-window");
+    let (shot, stats_file) = (dir.join("shot.png"), dir.join("stats.json"));
+    let script = format!(
+        "'{bin}' play --frames 120 --stats '{stats}' & pid=$!; sleep 3; \
+         import -window root '{shot}'; wait $pid",
+        bin = env!("CARGO_BIN_EXE_inbetween"),
+        stats = stats_file.display(),
+        shot = shot.display()
+    );
+    let status = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x720x24", "sh", "-c", &script])
+        .status()
+        .unwrap();
+    assert!(status.success(), "demo under Xvfb: {status}");
+    assert_eq!(stats(&stats_file)["frames_presented"], 120);
+    // The demo's sky (#9fd3f0) fills most of its 480x270 window, and the robot's blue is there.
+    let img = image::open(&shot).unwrap().to_rgb8();
+    let sky = img.pixels().filter(|p| p.0 == [0x9f, 0xd3, 0xf0]).count();
+    let blue = img
+        .pixels()
+        .filter(|p| p.0[2] > 150 && p.0[0] < 110 && p.0[1] < 160)
+        .count();
+    println!(
+        "demo screenshot {}: {sky} sky pixels, {blue} robot-blue pixels",
+        shot.display()
+    );
+    assert!(sky > 480 * 270 / 2, "sky pixels: {sky}");
+    assert!(blue > 500, "robot pixels: {blue}");
 }
