@@ -6,6 +6,7 @@ mod demo;
 mod eval;
 mod play;
 mod render;
+mod trajectory;
 
 use clap::{Parser, Subcommand};
 
@@ -35,6 +36,8 @@ enum Command {
     /// Measure the real-time pipeline on two cores: production time, jitter, misses,
     /// sustained fps and control latency.
     Bench(bench::BenchArgs),
+    /// Fit and forecast trajectories: BARMA versus linear ARMA on pendulum releases.
+    Trajectory(trajectory::TrajectoryArgs),
 }
 
 /// Logs go to stderr, so stdout stays clean for piped output (y4m, CSV).
@@ -64,5 +67,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Eval(args) => eval::run(args),
         Command::Play(args) => play::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Trajectory(args) => trajectory::run(args),
     }
 }
