@@ -4,6 +4,7 @@ mod bench;
 mod check;
 mod demo;
 mod eval;
+mod matte;
 mod play;
 mod render;
 mod trajectory;
@@ -36,6 +37,9 @@ enum Command {
     /// Measure the real-time pipeline on two cores: production time, jitter, misses,
     /// sustained fps and control latency.
     Bench(bench::BenchArgs),
+    /// Cut the subject out of a picture without alpha (level set + GrabCut), and optionally
+    /// write its moving components, a fitted skeleton and a clean background plate.
+    Matte(matte::MatteArgs),
     /// Fit and forecast trajectories: BARMA versus linear ARMA on pendulum releases.
     Trajectory(trajectory::TrajectoryArgs),
 }
@@ -67,6 +71,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Eval(args) => eval::run(args),
         Command::Play(args) => play::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Matte(args) => matte::run(args),
         Command::Trajectory(args) => trajectory::run(args),
     }
 }
