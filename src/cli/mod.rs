@@ -7,6 +7,7 @@ mod eval;
 mod matte;
 mod play;
 mod render;
+mod style;
 mod trajectory;
 
 use clap::{Parser, Subcommand};
@@ -37,6 +38,9 @@ enum Command {
     /// Measure the real-time pipeline on two cores: production time, jitter, misses,
     /// sustained fps and control latency.
     Bench(bench::BenchArgs),
+    /// Style space from motion capture: fit a PGMM to a BVH file, evaluate it, steer a
+    /// figure live by dragging in a style pad.
+    Style(style::StyleArgs),
     /// Cut the subject out of a picture without alpha (level set + GrabCut), and optionally
     /// write its moving components, a fitted skeleton and a clean background plate.
     Matte(matte::MatteArgs),
@@ -71,6 +75,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Eval(args) => eval::run(args),
         Command::Play(args) => play::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Style(args) => style::run(args),
         Command::Matte(args) => matte::run(args),
         Command::Trajectory(args) => trajectory::run(args),
     }
