@@ -21,6 +21,11 @@
 //!   or a clock.
 //! - [`style`]: motion capture (BVH) to a style space: features, PCA, a parametric Gaussian
 //!   mixture (EM, BIC) mapping style values such as body height and reach to 3D poses.
+//! - [`render`]: prepares a scene once (pictures, layers, correspondences, grids) and draws
+//!   frames of it for given poses through a view (scale to fit, letterbox, rotation).
+//! - [`eval`]: in-between quality against real drawn frames (IoU, Chamfer, PSNR) and the
+//!   baselines to beat.
+//! - [`motion`]: the motion-source interface (one scalar per frame) and the base timing.
 //! - [`trajectory`]: BARMA fit and step-wise forecast, the pendulum, motion sources for
 //!   sway and character phase.
 //! - [`runtime`]: real-time playback: producer thread, frame pool, display loop on absolute
@@ -34,12 +39,15 @@
 
 pub mod correspond;
 pub mod error;
+pub mod eval;
 pub mod keymotion;
 pub mod matte;
 pub mod motion;
 pub mod raster;
 pub mod regress;
+pub mod render;
 pub mod runtime;
+pub mod scene;
 pub mod shape;
 pub mod style;
 #[doc(hidden)]

@@ -177,3 +177,38 @@ fn kiosk_fills_the_screen_rendered_at_its_resolution() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_embedded_demo_plays_in_a_window() {
+    if !tools_or_skip(&["xvfb-run", "import"]) {
+        return;
+    }
+    let dir = scratch("demo-window");
+    let (shot, stats_file) = (dir.join("shot.png"), dir.join("stats.json"));
+    let script = format!(
+        "'{bin}' play --frames 120 --stats '{stats}' & pid=$!; sleep 3; \
+         import -window root '{shot}'; wait $pid",
+        bin = env!("CARGO_BIN_EXE_inbetween"),
+        stats = stats_file.display(),
+        shot = shot.display()
+    );
+    let status = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x720x24", "sh", "-c", &script])
+        .status()
+        .unwrap();
+    assert!(status.success(), "demo under Xvfb: {status}");
+    assert_eq!(stats(&stats_file)["frames_presented"], 120);
+    // The demo's sky (#9fd3f0) fills most of its 480x270 window, and the robot's blue is there.
+    let img = image::open(&shot).unwrap().to_rgb8();
+    let sky = img.pixels().filter(|p| p.0 == [0x9f, 0xd3, 0xf0]).count();
+    let blue = img
+        .pixels()
+        .filter(|p| p.0[2] > 150 && p.0[0] < 110 && p.0[1] < 160)
+        .count();
+    println!(
+        "demo screenshot {}: {sky} sky pixels, {blue} robot-blue pixels",
+        shot.display()
+    );
+    assert!(sky > 480 * 270 / 2, "sky pixels: {sky}");
+    assert!(blue > 500, "robot pixels: {blue}");
+}

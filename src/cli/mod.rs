@@ -1,8 +1,13 @@
 //! Subcommands: one file each, holding its clap arguments and a `run` that calls the library.
 
 mod bench;
+mod check;
+mod demo;
+mod eval;
 mod matte;
 mod play;
+mod render;
+mod style;
 mod trajectory;
 
 use clap::{Parser, Subcommand};
@@ -15,17 +20,27 @@ pub struct Cli {
     /// More log output (-v info, -vv debug); `RUST_LOG` overrides.
     #[arg(short, long, global = true, action = clap::ArgAction::Count)]
     pub verbose: u8,
+    /// What to do; without a subcommand, play the embedded demo.
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Validate a scene file and its pictures, and print what it holds.
+    Check(check::Args),
+    /// Render in-between frames of a scene or of two pictures (PNG, PNG folder, GIF).
+    Render(render::Args),
+    /// Score in-betweens of a real drawn sequence against its real middle frames.
+    Eval(eval::Args),
     /// Play a scene or show in real time (window or headless sink), hot-reloading it.
     Play(play::PlayArgs),
     /// Measure the real-time pipeline on two cores: production time, jitter, misses,
     /// sustained fps and control latency.
     Bench(bench::BenchArgs),
+    /// Style space from motion capture: fit a PGMM to a BVH file, evaluate it, steer a
+    /// figure live by dragging in a style pad.
+    Style(style::StyleArgs),
     /// Cut the subject out of a picture without alpha (level set + GrabCut), and optionally
     /// write its moving components, a fitted skeleton and a clean background plate.
     Matte(matte::MatteArgs),
@@ -51,9 +66,16 @@ pub fn init_logging(verbose: u8) {
 
 /// Runs the chosen subcommand.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {
+    let Some(command) = cli.command else {
+        return play::run(play::PlayArgs::defaults());
+    };
+    match command {
+        Command::Check(args) => check::run(args),
+        Command::Render(args) => render::run(args),
+        Command::Eval(args) => eval::run(args),
         Command::Play(args) => play::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Style(args) => style::run(args),
         Command::Matte(args) => matte::run(args),
         Command::Trajectory(args) => trajectory::run(args),
     }

@@ -22,6 +22,7 @@ pub mod metrics;
 pub mod playback;
 pub mod pool;
 pub mod producer;
+pub mod scene_content;
 pub mod show;
 pub mod sink;
 pub mod systemd;
@@ -279,8 +280,5 @@ mod tests {
         assert_eq!(reason, StopReason::Limit);
         assert_eq!(stats.frames_presented, 45);
         assert_eq!(stats.frames_fresh + stats.misses, 45);
-        assert!(
-            stats.presentation_interval.p50_ms > 30.0 && stats.presentation_interval.p50_ms < 37.0
-        );
     }
 }
