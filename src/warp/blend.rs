@@ -140,20 +140,39 @@ pub fn composite_over(layer: &Pixmap, canvas: &mut Pixmap) {
     }
 }
 
-/// Whether the AVX2 span kernels can run here.
-fn simd_available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    return super::simd::available();
-    #[cfg(not(target_arch = "x86_64"))]
-    return false;
+/// Which span kernels draw: the widest this CPU runs, or the portable ones.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kernel {
+    /// Portable integer code, one pixel at a time.
+    Scalar,
+    /// Eight pixels per step (x86-64 with AVX2).
+    Avx2,
+    /// Sixteen pixels per step (x86-64 with AVX-512 F and BW).
+    Avx512,
+}
+
+impl Kernel {
+    /// The fastest kernel this CPU runs (feature detection is cached by `std`).
+    fn best() -> Kernel {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if super::simd512::available() {
+                return Kernel::Avx512;
+            }
+            if super::simd::available() {
+                return Kernel::Avx2;
+            }
+        }
+        Kernel::Scalar
+    }
 }
 
 fn draw(source: &WarpSource, vertex: impl Fn(usize) -> Vec2, into: Blend) {
-    draw_with(source, vertex, into, simd_available());
+    draw_with(source, vertex, into, Kernel::best());
 }
 
-/// [`draw`] with the vector kernels switched on or off (tests compare both).
-fn draw_with(source: &WarpSource, vertex: impl Fn(usize) -> Vec2, into: Blend, simd: bool) {
+/// [`draw`] with a chosen kernel (tests compare them); `kernel` must run on this CPU.
+fn draw_with(source: &WarpSource, vertex: impl Fn(usize) -> Vec2, into: Blend, kernel: Kernel) {
     match into {
         Blend::Over(canvas) => {
             let (w, h) = (canvas.width() as usize, canvas.height() as usize);
@@ -161,9 +180,9 @@ fn draw_with(source: &WarpSource, vertex: impl Fn(usize) -> Vec2, into: Blend, s
                 data: canvas.data_mut(),
                 width: w,
                 height: h,
-                simd,
+                kernel,
             };
-            run(source, vertex, &mut writer, simd);
+            run(source, vertex, &mut writer, kernel);
         }
         Blend::Accumulate { buffer, weight } => {
             let wanted = (weight.clamp(0.0, 1.0) * 256.0).round() as u64;
@@ -177,27 +196,28 @@ fn draw_with(source: &WarpSource, vertex: impl Fn(usize) -> Vec2, into: Blend, s
                 width: buffer.width as usize,
                 height: buffer.height as usize,
                 weight,
-                simd,
+                kernel,
             };
-            run(source, vertex, &mut writer, simd);
+            run(source, vertex, &mut writer, kernel);
         }
     }
 }
 
-/// Scan-converts with the AVX2 build of the rasterizer when `simd` says it may.
+/// Scan-converts with the rasterizer compiled for `kernel`'s instruction set, so the
+/// writers' kernels inline into it.
 fn run<W: SpanWriter>(
     source: &WarpSource,
     vertex: impl Fn(usize) -> Vec2,
     out: &mut W,
-    simd: bool,
+    kernel: Kernel,
 ) {
+    // SAFETY: a vector kernel is only chosen when `Kernel::best` found it on this CPU.
     #[cfg(target_arch = "x86_64")]
-    if simd {
-        // SAFETY: `simd` is only true when `simd::available()` said AVX2 runs here.
-        unsafe { super::simd::rasterize_avx2(source, vertex, out) };
-        return;
+    match kernel {
+        Kernel::Avx512 => return unsafe { super::simd512::rasterize_avx512(source, vertex, out) },
+        Kernel::Avx2 => return unsafe { super::simd::rasterize_avx2(source, vertex, out) },
+        Kernel::Scalar => {}
     }
-    let _ = simd;
     rasterize(source, vertex, out);
 }
 
@@ -205,8 +225,8 @@ struct OverWriter<'a> {
     data: &'a mut [u8],
     width: usize,
     height: usize,
-    /// Checked spans go to the AVX2 kernels (only ever true where they exist).
-    simd: bool,
+    /// Which span kernels run (always one this CPU has).
+    kernel: Kernel,
 }
 
 impl SpanWriter for OverWriter<'_> {
@@ -218,12 +238,13 @@ impl SpanWriter for OverWriter<'_> {
     fn span(&mut self, y: usize, x0: usize, x1: usize, s: &mut SpanSampler, kind: CellKind) {
         let row = &mut self.data[(y * self.width + x0) * 4..(y * self.width + x1) * 4];
         let opaque = kind == CellKind::Opaque;
+        // SAFETY: a vector kernel is only chosen when this CPU runs it, and then spans are
+        // drawn from within the rasterizer compiled for it (see `run`).
         #[cfg(target_arch = "x86_64")]
-        if self.simd {
-            // SAFETY: `simd` is only set when `simd::available()` said AVX2 runs here, and
-            // then spans are drawn from within `rasterize_avx2`.
-            unsafe { super::simd::over_span(row, s, opaque) };
-            return;
+        match self.kernel {
+            Kernel::Avx512 => return unsafe { super::simd512::over_span(row, s, opaque) },
+            Kernel::Avx2 => return unsafe { super::simd::over_span(row, s, opaque) },
+            Kernel::Scalar => {}
         }
         if s.span_inside(x1 - x0) {
             over_scalar::<false>(row, s, opaque);
@@ -271,7 +292,7 @@ struct AccumWriter<'a> {
     height: usize,
     weight: u64,
     /// As in [`OverWriter`].
-    simd: bool,
+    kernel: Kernel,
 }
 
 impl SpanWriter for AccumWriter<'_> {
@@ -282,11 +303,14 @@ impl SpanWriter for AccumWriter<'_> {
     #[inline(always)]
     fn span(&mut self, y: usize, x0: usize, x1: usize, s: &mut SpanSampler, _kind: CellKind) {
         let row = &mut self.data[y * self.width + x0..y * self.width + x1];
+        // SAFETY: as in `OverWriter::span`.
         #[cfg(target_arch = "x86_64")]
-        if self.simd {
-            // SAFETY: as in `OverWriter::span`.
-            unsafe { super::simd::accumulate_span(row, s, self.weight) };
-            return;
+        match self.kernel {
+            Kernel::Avx512 => {
+                return unsafe { super::simd512::accumulate_span(row, s, self.weight) };
+            }
+            Kernel::Avx2 => return unsafe { super::simd::accumulate_span(row, s, self.weight) },
+            Kernel::Scalar => {}
         }
         if s.span_inside(x1 - x0) {
             accumulate_scalar::<false>(row, s, self.weight);
@@ -601,8 +625,23 @@ mod tests {
     }
 
     /// Draws with the vector kernels on or off.
-    fn warp_with(source: &WarpSource, dst: &[Vec2], into: Blend, simd: bool) {
-        draw_with(source, |i| dst[i], into, simd);
+    fn warp_with(source: &WarpSource, dst: &[Vec2], into: Blend, kernel: Kernel) {
+        draw_with(source, |i| dst[i], into, kernel);
+    }
+
+    /// Every kernel this CPU runs, the portable one first.
+    fn kernels() -> Vec<Kernel> {
+        let mut all = vec![Kernel::Scalar];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if crate::warp::simd::available() {
+                all.push(Kernel::Avx2);
+            }
+            if crate::warp::simd512::available() {
+                all.push(Kernel::Avx512);
+            }
+        }
+        all
     }
 
     #[test]
@@ -613,7 +652,7 @@ mod tests {
         for shift in [Vec2::ZERO, Vec2::new(-3.0, 2.0)] {
             let dst = moved(&grid, |v| v + shift);
             let mut canvas = Pixmap::new(64, 48);
-            warp_with(&source, &dst, Blend::Over(&mut canvas), false);
+            warp_with(&source, &dst, Blend::Over(&mut canvas), Kernel::Scalar);
             let mut acc = AccumBuffer::new(64, 48);
             for weight in [0.25, 0.75] {
                 warp_with(
@@ -623,7 +662,7 @@ mod tests {
                         buffer: &mut acc,
                         weight,
                     },
-                    false,
+                    Kernel::Scalar,
                 );
             }
             let mut summed = Pixmap::new(64, 48);
@@ -645,8 +684,9 @@ mod tests {
 
     #[test]
     fn vector_and_scalar_kernels_agree_on_a_swirl() {
-        if !simd_available() {
-            eprintln!("skipping: this CPU has no AVX2, so only the scalar kernels run");
+        let kernels = kernels();
+        if kernels.len() == 1 {
+            eprintln!("skipping: this CPU runs only the scalar kernels");
             return;
         }
         let src = pattern(150, 110, false);
@@ -656,36 +696,26 @@ mod tests {
         let field = swirl(Vec2::new(80.0, 60.0), 50.0, 0.7);
         let dst = moved(&grid, |v| field(v) + Vec2::new(6.3, 4.1));
         let mut results = Vec::new();
-        for simd in [true, false] {
+        for &kernel in &kernels {
             let mut canvas = background.clone();
-            warp_with(&source, &dst, Blend::Over(&mut canvas), simd);
+            warp_with(&source, &dst, Blend::Over(&mut canvas), kernel);
             let mut acc = AccumBuffer::new(170, 130);
-            warp_with(
-                &source,
-                &dst,
-                Blend::Accumulate {
-                    buffer: &mut acc,
-                    weight: 0.4,
-                },
-                simd,
-            );
+            let into = Blend::Accumulate {
+                buffer: &mut acc,
+                weight: 0.4,
+            };
+            warp_with(&source, &dst, into, kernel);
             let mut summed = background.clone();
             acc.composite_onto(&mut summed);
-            results.push((canvas, summed));
+            results.push((kernel, canvas, summed));
         }
-        let (vector, scalar) = (&results[0], &results[1]);
-        for (a, b) in [(&vector.0, &scalar.0), (&vector.1, &scalar.1)] {
-            let worst = a
-                .data()
-                .iter()
-                .zip(b.data())
-                .map(|(x, y)| x.abs_diff(*y))
-                .max()
-                .unwrap();
-            // Both step and round identically; only the saturation of folded pixels in
-            // accumulation differs, and this swirl does not fold.
-            assert_eq!(worst, 0, "kernels differ");
-            assert_ne!(a, &background, "the warp drew something");
+        let (_, scalar_over, scalar_sum) = &results[0];
+        assert_ne!(scalar_over, &background, "the warp drew something");
+        for (kernel, over, sum) in &results[1..] {
+            // All kernels step and round identically; only the saturation of folded pixels
+            // in accumulation differs, and this swirl does not fold.
+            assert_eq!(over, scalar_over, "{kernel:?} over differs");
+            assert_eq!(sum, scalar_sum, "{kernel:?} accumulation differs");
         }
     }
 }

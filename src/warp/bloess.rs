@@ -40,7 +40,7 @@ impl Default for BloessParams {
             max_widening: 5.0,
             ridge: 1e-3,
             intercept_eps: 1e-3,
-            min_weight: 1e-6,
+            min_weight: 1e-4,
         }
     }
 }

@@ -26,6 +26,8 @@ mod fill;
 mod grid;
 #[cfg(target_arch = "x86_64")]
 mod simd;
+#[cfg(target_arch = "x86_64")]
+mod simd512;
 mod source;
 mod texel;
 

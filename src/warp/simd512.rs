@@ -1,0 +1,244 @@
+//! AVX-512 span kernels: the AVX2 kernels of [`simd`](super::simd) sixteen pixels wide,
+//! with hardware gathers for the texel pairs and mask registers for span ends. They
+//! sample exactly as the scalar path does (same 16.16 stepping, same rounding).
+
+use std::arch::x86_64::*;
+
+use glam::Vec2;
+
+use super::WarpSource;
+use super::fill::{SUB_BITS, SUB_ROUND, SpanSampler, SpanWriter, TO_SUB, rasterize};
+
+/// Whether this CPU runs the AVX-512 kernels (F and BW).
+pub(crate) fn available() -> bool {
+    is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512bw")
+}
+
+/// [`rasterize`] compiled for AVX-512, so span setup and the kernels inline into one loop.
+///
+/// # Safety
+/// AVX-512 F and BW must be [`available`].
+#[target_feature(enable = "avx2,avx512f,avx512bw")]
+pub(crate) unsafe fn rasterize_avx512<W: SpanWriter>(
+    source: &WarpSource,
+    vertex: impl Fn(usize) -> Vec2,
+    out: &mut W,
+) {
+    rasterize(source, vertex, out);
+}
+
+/// The accumulated 16-bit value of a full-weight opaque channel, 255 * 256.
+const FULL: i16 = (255 * 256) as i16;
+
+/// A 128-bit byte pattern repeated over the four lanes of a 512-bit vector.
+macro_rules! lanes4 {
+    ($($b:expr),* $(,)?) => {
+        _mm512_broadcast_i32x4(_mm_setr_epi8($($b),*))
+    };
+}
+
+/// A span's sampling state for sixteen consecutive pixels.
+struct Lanes {
+    u: __m512i,
+    v: __m512i,
+    du16: __m512i,
+    dv16: __m512i,
+    lo_u: __m512i,
+    lo_v: __m512i,
+    hi_u: __m512i,
+    hi_v: __m512i,
+    stride16: __m512i,
+    below: __m256i,
+    texels: *const i64,
+}
+
+impl Lanes {
+    /// # Safety
+    /// Only inside AVX-512 code (always inlined into [`rasterize_avx512`]).
+    #[inline(always)]
+    unsafe fn new(s: &SpanSampler) -> Lanes {
+        let [u0, v0, du, dv] = s.steps();
+        let [lo_u, lo_v, hi_u, hi_v] = s.clamp_box();
+        // SAFETY: AVX-512 is enabled in the caller (this function's contract).
+        unsafe {
+            let k = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+            let ramp = |start: i32, step: i32| {
+                _mm512_add_epi32(
+                    _mm512_set1_epi32(start),
+                    _mm512_mullo_epi32(k, _mm512_set1_epi32(step)),
+                )
+            };
+            Lanes {
+                u: ramp(u0, du),
+                v: ramp(v0, dv),
+                du16: _mm512_set1_epi32(du.wrapping_mul(16)),
+                dv16: _mm512_set1_epi32(dv.wrapping_mul(16)),
+                lo_u: _mm512_set1_epi32(lo_u),
+                lo_v: _mm512_set1_epi32(lo_v),
+                hi_u: _mm512_set1_epi32(hi_u),
+                hi_v: _mm512_set1_epi32(hi_v),
+                stride16: _mm512_set1_epi32(s.stride() as i32),
+                below: _mm256_set1_epi32(s.stride() as i32),
+                texels: s.texels().as_ptr() as *const i64,
+            }
+        }
+    }
+
+    /// Bilinear samples of the next sixteen pixels as 16-bit channels, in memory order:
+    /// pixels 0..8 in the first vector, 8..16 in the second.
+    ///
+    /// # Safety
+    /// Only inside AVX-512 code; the clamp box keeps every gather inside the texture.
+    #[inline(always)]
+    unsafe fn next_wide(&mut self) -> (__m512i, __m512i) {
+        // SAFETY: AVX-512 is enabled in the caller; positions are clamped to the cell's
+        // box, whose taps (x, x + 1) and rows (y, y + 1) lie inside the texture.
+        unsafe {
+            let round = _mm512_set1_epi32(SUB_ROUND);
+            let tu = _mm512_srai_epi32::<{ TO_SUB }>(_mm512_add_epi32(self.u, round));
+            let tv = _mm512_srai_epi32::<{ TO_SUB }>(_mm512_add_epi32(self.v, round));
+            let tu = _mm512_min_epi32(_mm512_max_epi32(tu, self.lo_u), self.hi_u);
+            let tv = _mm512_min_epi32(_mm512_max_epi32(tv, self.lo_v), self.hi_v);
+            self.u = _mm512_add_epi32(self.u, self.du16);
+            self.v = _mm512_add_epi32(self.v, self.dv16);
+            let frac = _mm512_set1_epi32((1 << SUB_BITS) - 1);
+            let (fx, fy) = (_mm512_and_si512(tu, frac), _mm512_and_si512(tv, frac));
+            let row = _mm512_madd_epi16(_mm512_srai_epi32::<{ SUB_BITS }>(tv), self.stride16);
+            let idx = _mm512_add_epi32(row, _mm512_srai_epi32::<{ SUB_BITS }>(tu));
+            let one = _mm512_set1_epi32(1 << SUB_BITS);
+            let wx = _mm512_or_si512(_mm512_sub_epi32(one, fx), _mm512_slli_epi32::<8>(fx));
+            let wy = _mm512_slli_epi32::<9>(fy);
+
+            let (idx_a, idx_b) = (
+                _mm512_castsi512_si256(idx),
+                _mm512_extracti64x4_epi64::<1>(idx),
+            );
+            let top_a = _mm512_i32gather_epi64::<4>(idx_a, self.texels);
+            let top_b = _mm512_i32gather_epi64::<4>(idx_b, self.texels);
+            let bottom_a =
+                _mm512_i32gather_epi64::<4>(_mm256_add_epi32(idx_a, self.below), self.texels);
+            let bottom_b =
+                _mm512_i32gather_epi64::<4>(_mm256_add_epi32(idx_b, self.below), self.texels);
+            let widen_a = |x: __m512i| _mm512_cvtepu32_epi64(_mm512_castsi512_si256(x));
+            let widen_b = |x: __m512i| _mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64::<1>(x));
+            (
+                blend8(top_a, bottom_a, widen_a(wx), widen_a(wy)),
+                blend8(top_b, bottom_b, widen_b(wx), widen_b(wy)),
+            )
+        }
+    }
+}
+
+/// Eight pixels' taps to 16-bit samples (memory order), as `simd::blend4` does for four.
+///
+/// # Safety
+/// Only inside AVX-512 code.
+#[inline(always)]
+unsafe fn blend8(top: __m512i, bottom: __m512i, wx: __m512i, wy: __m512i) -> __m512i {
+    // SAFETY: AVX-512 is enabled in the caller (this function's contract).
+    unsafe {
+        let pairs = lanes4!(0, 4, 1, 5, 2, 6, 3, 7, 8, 12, 9, 13, 10, 14, 11, 15);
+        let spread16 = lanes4!(0, 1, 0, 1, 0, 1, 0, 1, 8, 9, 8, 9, 8, 9, 8, 9);
+        let wx = _mm512_shuffle_epi8(wx, spread16);
+        let wy = _mm512_shuffle_epi8(wy, spread16);
+        let t = _mm512_maddubs_epi16(_mm512_shuffle_epi8(top, pairs), wx);
+        let b = _mm512_maddubs_epi16(_mm512_shuffle_epi8(bottom, pairs), wx);
+        let v = _mm512_add_epi16(t, _mm512_mulhrs_epi16(_mm512_sub_epi16(b, t), wy));
+        _mm512_srli_epi16::<6>(_mm512_add_epi16(v, _mm512_set1_epi16(32)))
+    }
+}
+
+/// Packs two vectors of eight 16-bit pixels (memory order) into sixteen RGBA8 pixels.
+///
+/// # Safety
+/// Only inside AVX-512 code.
+#[inline(always)]
+unsafe fn pack16(a: __m512i, b: __m512i) -> __m512i {
+    // SAFETY: AVX-512 is enabled in the caller (this function's contract).
+    unsafe {
+        let order = _mm512_setr_epi64(0, 2, 4, 6, 1, 3, 5, 7);
+        _mm512_permutexvar_epi64(order, _mm512_packus_epi16(a, b))
+    }
+}
+
+/// `src + dst * (255 - src.a) / 255` on eight 16-bit pixels.
+///
+/// # Safety
+/// Only inside AVX-512 code.
+#[inline(always)]
+unsafe fn over8(src: __m512i, dst: __m512i) -> __m512i {
+    // SAFETY: AVX-512 is enabled in the caller (this function's contract).
+    unsafe {
+        let alpha = lanes4!(6, 7, 6, 7, 6, 7, 6, 7, 14, 15, 14, 15, 14, 15, 14, 15);
+        let inv = _mm512_sub_epi16(_mm512_set1_epi16(255), _mm512_shuffle_epi8(src, alpha));
+        let t = _mm512_add_epi16(_mm512_mullo_epi16(dst, inv), _mm512_set1_epi16(128));
+        let scaled = _mm512_srli_epi16::<8>(_mm512_add_epi16(t, _mm512_srli_epi16::<8>(t)));
+        _mm512_add_epi16(src, scaled)
+    }
+}
+
+/// As `simd::over_span`, sixteen pixels per step.
+///
+/// # Safety
+/// Only call from within [`rasterize_avx512`].
+#[inline(always)]
+pub(crate) unsafe fn over_span(dst: &mut [u8], s: &SpanSampler, opaque: bool) {
+    let n = dst.len() / 4;
+    let ptr = dst.as_mut_ptr() as *mut i32;
+    // SAFETY: AVX-512 is enabled in the caller; loads and stores touch pixels
+    // x..x + count of `dst` only, through the mask.
+    unsafe {
+        let mut lanes = Lanes::new(s);
+        let mut x = 0;
+        while x < n {
+            let count = (n - x).min(16);
+            let mask: __mmask16 = if count == 16 { !0 } else { (1 << count) - 1 };
+            let (a, b) = lanes.next_wide();
+            let at = ptr.add(x);
+            let out = if opaque {
+                pack16(a, b)
+            } else {
+                let d = _mm512_maskz_loadu_epi32(mask, at);
+                let d0 = _mm512_cvtepu8_epi16(_mm512_castsi512_si256(d));
+                let d1 = _mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64::<1>(d));
+                pack16(over8(a, d0), over8(b, d1))
+            };
+            _mm512_mask_storeu_epi32(at, mask, out);
+            x += count;
+        }
+    }
+}
+
+/// As `simd::accumulate_span`, sixteen pixels per step.
+///
+/// # Safety
+/// Only call from within [`rasterize_avx512`].
+#[inline(always)]
+pub(crate) unsafe fn accumulate_span(acc: &mut [u64], s: &SpanSampler, weight: u64) {
+    let n = acc.len();
+    let ptr = acc.as_mut_ptr() as *mut i64;
+    // SAFETY: AVX-512 is enabled in the caller; each half touches pixels x..x + 8 and
+    // x + 8..x + 16 of `acc` only, through its mask.
+    unsafe {
+        let mut lanes = Lanes::new(s);
+        let w = _mm512_set1_epi16(weight as i16);
+        let full = _mm512_set1_epi16(FULL);
+        let mut x = 0;
+        while x < n {
+            let count = (n - x).min(16);
+            let (a, b) = lanes.next_wide();
+            for (half, samples) in [(0usize, a), (8, b)] {
+                if count <= half {
+                    break;
+                }
+                let left = (count - half).min(8);
+                let mask: __mmask8 = if left == 8 { !0 } else { (1 << left) - 1 };
+                let at = ptr.add(x + half);
+                let old = _mm512_maskz_loadu_epi64(mask, at);
+                let sum = _mm512_adds_epu16(old, _mm512_mullo_epi16(samples, w));
+                _mm512_mask_storeu_epi64(at, mask, _mm512_min_epu16(sum, full));
+            }
+            x += count;
+        }
+    }
+}
