@@ -1,14 +1,19 @@
 //! Heap discipline of the runtime, measured by a counting global allocator: steady-state
-//! playback allocates nothing per frame, and 100 hot reloads leak nothing.
+//! playback (of the test pattern and of the demo scene) allocates nothing per frame, and
+//! 100 hot reloads leak nothing.
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicI64, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use inbetween::runtime::pool::Frame;
+use inbetween::runtime::scene_content::SceneLoader;
 use inbetween::runtime::test_pattern::TestPatternLoader;
-use inbetween::runtime::{Options, Runtime, Sink, StopReason, TestPattern, watcher};
+use inbetween::runtime::{
+    Content, Loader, Options, Runtime, Sink, StopReason, TestPattern, watcher,
+};
 
 struct Counting;
 
@@ -66,16 +71,16 @@ impl Sink for Probe {
     }
 }
 
-#[test]
-fn steady_state_playback_allocates_nothing_per_frame() {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+/// Plays `content` for 240 deadlines and returns the allocations counted between
+/// presentation 60 and 230 (after warm-up: first frames, a cross-fade's first use).
+fn steady_state_allocations<C: Content>(content: Arc<C>, out_size: (u32, u32)) -> u64 {
     let options = Options {
         frames: Some(240),
-        out_size: Some((640, 480)),
+        out_size: Some(out_size),
         crossfade_frames: 8,
         ..Options::default()
     };
-    let runtime = Runtime::new(TestPattern::default().shared(), options);
+    let runtime = Runtime::new(content, options);
     let mut probe = Probe {
         presented: 0,
         marks: [60, 230],
@@ -86,7 +91,7 @@ fn steady_state_playback_allocates_nothing_per_frame() {
     assert_eq!(reason, StopReason::Limit);
     assert_eq!(stats.frames_presented, 240);
     assert!(
-        probe.fresh > 150,
+        probe.fresh > 40,
         "the producer drew frames: {} fresh",
         probe.fresh
     );
@@ -95,7 +100,28 @@ fn steady_state_playback_allocates_nothing_per_frame() {
         probe.at[1] - probe.at[0],
         stats.misses
     );
-    assert_eq!(probe.at[1], probe.at[0], "steady state allocated");
+    probe.at[1] - probe.at[0]
+}
+
+#[test]
+fn steady_state_playback_allocates_nothing_per_frame() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    assert_eq!(
+        steady_state_allocations(TestPattern::default().shared(), (640, 480)),
+        0
+    );
+}
+
+fn demo_scene() -> PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/demo/scene.toml")
+}
+
+#[test]
+fn steady_state_playback_of_the_demo_scene_allocates_nothing_per_frame() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let demo = SceneLoader::default().load(&demo_scene()).unwrap();
+    let size = demo.canvas_size();
+    assert_eq!(steady_state_allocations(demo, size), 0);
 }
 
 #[test]

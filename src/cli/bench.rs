@@ -15,18 +15,18 @@ use serde::Serialize;
 
 use inbetween::error::InputError;
 use inbetween::runtime::metrics::Summary;
+use inbetween::runtime::scene_content::SceneLoader;
 use inbetween::runtime::show::{ShowLoader, is_show_file};
-use inbetween::runtime::test_pattern::TestPatternLoader;
-use inbetween::runtime::{
-    Content, Loader, NullSink, Options, Playback, Rotation, Runtime, Swap, TestPattern,
-};
+use inbetween::runtime::test_pattern::{TestPatternLoader, is_test_pattern_file};
+use inbetween::runtime::{Content, Loader, NullSink, Options, Playback, Rotation, Runtime, Swap};
 
 use super::play::parse_size;
 
 /// Arguments of `inbetween bench`.
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// The scene or show to measure; without one, the built-in test pattern.
+    /// The scene or show to measure (a `[test_pattern]` file works too); without one, the
+    /// embedded demo.
     pub file: Option<PathBuf>,
     /// Seconds of real-time playback to measure.
     #[arg(long, default_value_t = 20.0)]
@@ -88,17 +88,31 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         .transpose()?;
     match &args.file {
         Some(f) if !f.is_file() => Err(InputError::file(f, "file not found").into()),
-        Some(f) if is_show_file(f) => {
-            let mut loader = ShowLoader::new(TestPatternLoader, args.fps);
-            bench(loader.load(f)?, &f.display().to_string(), size, &args)
-        }
-        Some(f) => bench(
+        Some(f) if is_test_pattern_file(f) => bench(
             TestPatternLoader.load(f)?,
             &f.display().to_string(),
             size,
             &args,
         ),
-        None => bench(TestPattern::default().shared(), "test pattern", size, &args),
+        Some(f) if is_show_file(f) => {
+            let mut loader = ShowLoader::new(SceneLoader::default(), args.fps);
+            bench(loader.load(f)?, &f.display().to_string(), size, &args)
+        }
+        Some(f) => bench(
+            SceneLoader::default().load(f)?,
+            &f.display().to_string(),
+            size,
+            &args,
+        ),
+        None => {
+            let demo = super::demo::extract()?;
+            bench(
+                SceneLoader::default().load(&demo)?,
+                "embedded demo",
+                size,
+                &args,
+            )
+        }
     }
 }
 
