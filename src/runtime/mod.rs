@@ -279,6 +279,11 @@ mod tests {
         let (reason, stats) = runtime.run(&mut NullSink).unwrap();
         assert_eq!(reason, StopReason::Limit);
         assert_eq!(stats.frames_presented, 45);
-        assert_eq!(stats.frames_fresh + stats.misses, 45);
+        // Every presentation is fresh or a repeat; deadlines that passed while the sink was
+        // busy (a loaded machine) are misses that were never presented.
+        assert_eq!(
+            stats.frames_fresh + stats.misses,
+            stats.frames_presented + stats.deadlines_unshown
+        );
     }
 }
