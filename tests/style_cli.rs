@@ -117,7 +117,6 @@ fn fit_eval_and_headless_play() {
         "{pngs:?}"
     );
     let first = image::open(&pngs[0]).unwrap().to_rgb8();
-    let last = image::open(pngs.last().unwrap()).unwrap().to_rgb8();
     let bright = |img: &image::RgbImage, x0: u32, x1: u32| {
         (0..img.height())
             .flat_map(|y| (x0..x1).map(move |x| (x, y)))
@@ -127,17 +126,23 @@ fn fit_eval_and_headless_play() {
     // Bones are drawn light right of the pad; the pad holds light training dots.
     assert!(bright(&first, 200, 480) > 100, "figure visible");
     assert!(bright(&first, 0, 120) > 20, "pad dots visible");
-    // The crouch lowers the head: the topmost light pixel moves down.
+    // The crouch lowers the head: the topmost light pixel moves down in some later frame
+    // (which frames a loaded machine writes, and whether the path has turned back up by
+    // the last one, varies; the lowest head over the written frames does not).
     let top = |img: &image::RgbImage| {
         (0..img.height())
             .find(|&y| (200..480).any(|x| img.get_pixel(x, y).0.iter().all(|&c| c > 200)))
             .unwrap()
     };
+    let lowest = pngs[1..]
+        .iter()
+        .map(|p| top(&image::open(p).unwrap().to_rgb8()))
+        .max()
+        .unwrap();
     assert!(
-        top(&last) > top(&first) + 5,
-        "head {} -> {}",
-        top(&first),
-        top(&last)
+        lowest > top(&first) + 5,
+        "head {} -> lowest {lowest}",
+        top(&first)
     );
     std::fs::remove_dir_all(&dir).ok();
 }
