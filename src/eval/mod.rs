@@ -10,7 +10,7 @@
 mod metrics;
 mod sequence;
 
-pub use metrics::{FloatFrame, FrameScore, PSNR_IDENTICAL_DB, SILHOUETTE_ALPHA, score};
+pub use metrics::{FloatFrame, FrameScore, PSNR_IDENTICAL_DB, SILHOUETTE_ALPHA, score, silhouette};
 pub use sequence::{Sequence, glob_match, load_sequence};
 
 use crate::raster::Pixmap;
