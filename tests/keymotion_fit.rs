@@ -35,6 +35,7 @@ fn component(name: &str, centre: Point2<f64>, radius: f64, n: usize) -> Componen
         anchors,
         targets,
         pieces,
+        bone: None,
     }
 }
 
@@ -85,6 +86,7 @@ fn components_fit_in_parallel_deterministically_and_in_order() {
         KeyMotionModel {
             inputs_hash: "0123456789abcdef".into(),
             components: results.into_iter().map(|r| r.fitted).collect(),
+            series: Default::default(),
         }
         .to_bytes()
         .unwrap()

@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use inbetween::error::InputError;
 use inbetween::eval::{self, FloatFrame};
 use inbetween::raster::Pixmap;
-use inbetween::render::{PrepareSettings, PreparedScene, Renderer, View};
+use inbetween::render::{
+    FitOptions, Motion, PrepareSettings, PreparedScene, Renderer, View, fit_in_place,
+};
 
 /// Arguments of `eval`.
 #[derive(clap::Args, Debug)]
@@ -14,8 +16,11 @@ use inbetween::render::{PrepareSettings, PreparedScene, Renderer, View};
     wrap-around) the in-between at phase 0.5 of frames i and i+2 is compared with the real \
     frame i+1: silhouette IoU (alpha >= 128), symmetric Chamfer distance between silhouette \
     boundaries (px), and PSNR of RGB where both are opaque (99 dB when identical). Two \
-    baselines are scored the same way: a cross-dissolve of i and i+2, and copying frame i.\n\n\
-    Example:\n  inbetween eval ../shared/data/registry/toon/robot --glob '*walk*'"
+    baselines are scored the same way: a cross-dissolve of i and i+2, and copying frame i. \
+    With --motion linear or rigid every triplet's regression is fitted in memory (about \
+    0.3 s each in a release build); several motions are scored side by side.\n\n\
+    Examples:\n  inbetween eval ../shared/data/registry/toon/robot --glob '*walk*'\n  \
+    inbetween eval ../shared/data/public/alien --motion direct,linear,rigid"
 )]
 pub struct Args {
     /// Folder holding the frames of one sequence.
@@ -26,18 +31,31 @@ pub struct Args {
     /// Also write every triplet's scores as JSON.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
+    /// How contour points travel (direct, linear, rigid); a comma-separated list scores
+    /// each as its own method, `inbetween (MOTION)`.
+    #[arg(long, value_delimiter = ',', default_values_t = [Motion::default()])]
+    pub motion: Vec<Motion>,
 }
+
+/// One way of making the in-between of two frames.
+type InBetween<'a> = Box<dyn Fn(&Pixmap, &Pixmap) -> anyhow::Result<FloatFrame> + 'a>;
 
 /// Runs the evaluation and prints the table of means.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let seq = eval::load_sequence(&args.dir, &args.glob)?;
     let settings = PrepareSettings::default();
-    let inbetween = |a: &Pixmap, b: &Pixmap| -> anyhow::Result<FloatFrame> {
-        let scene = PreparedScene::from_two_pictures(
+    let inbetween = |a: &Pixmap, b: &Pixmap, motion: Motion| -> anyhow::Result<FloatFrame> {
+        let mut scene = PreparedScene::from_two_pictures(
             (&args.dir, a.clone()),
             (&args.dir, b.clone()),
             &settings,
         )?;
+        let options = FitOptions {
+            motion,
+            threads: 1,
+            ..FitOptions::default()
+        };
+        fit_in_place(&mut scene, &options, &args.dir, &|_, _| {})?;
         let mut out = Pixmap::new(scene.size.0, scene.size.1);
         Renderer::new().render(
             &scene,
@@ -48,7 +66,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
         Ok(FloatFrame::from_pixmap(&out))
     };
-    let report = eval::evaluate(&seq, &[("inbetween", &inbetween)], |i, n| {
+    let closures: Vec<(String, InBetween<'_>)> = args
+        .motion
+        .iter()
+        .map(|&m| {
+            let name = if args.motion.len() == 1 {
+                "inbetween".to_string()
+            } else {
+                format!("inbetween ({m})")
+            };
+            let f: InBetween<'_> = Box::new(move |a, b| inbetween(a, b, m));
+            (name, f)
+        })
+        .collect();
+    let methods: Vec<eval::Method<'_>> = closures
+        .iter()
+        .map(|(name, f)| (name.as_str(), f.as_ref()))
+        .collect();
+    let report = eval::evaluate(&seq, &methods, |i, n| {
         if i < n {
             eprint!("\rtriplet {}/{n}", i + 1);
         } else {

@@ -4,6 +4,7 @@ mod bench;
 mod check;
 mod demo;
 mod eval;
+mod fit;
 mod matte;
 mod play;
 mod render;
@@ -31,6 +32,9 @@ enum Command {
     Check(check::Args),
     /// Render in-between frames of a scene or of two pictures (PNG, PNG folder, GIF).
     Render(render::Args),
+    /// Fit the regression and key-motions of every character component and write the
+    /// model file that render, eval and play load (they fit on demand without it).
+    Fit(fit::Args),
     /// Score in-betweens of a real drawn sequence against its real middle frames.
     Eval(eval::Args),
     /// Play a scene or show in real time (window or headless sink), hot-reloading it.
@@ -72,6 +76,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match command {
         Command::Check(args) => check::run(args),
         Command::Render(args) => render::run(args),
+        Command::Fit(args) => fit::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Play(args) => play::run(args),
         Command::Bench(args) => bench::run(args),

@@ -6,7 +6,8 @@ use anyhow::Context;
 use inbetween::error::InputError;
 use inbetween::raster::{Pixmap, load_picture};
 use inbetween::render::{
-    Blend, Overlay, PrepareSettings, PreparedActor, PreparedScene, Renderer, View,
+    Blend, FitOptions, ModelOutcome, Motion, Overlay, PrepareSettings, PreparedActor,
+    PreparedScene, Renderer, View, default_model_path, fit_in_place, prepare_fitted,
 };
 use inbetween::scene;
 
@@ -39,6 +40,14 @@ pub struct Args {
     /// Warp pose A alone instead of blending A and B.
     #[arg(long)]
     pub single_source: bool,
+    /// How contour points travel: direct (straight lines between corresponding anchors),
+    /// linear or rigid (the regression's key-motions, fitted on demand).
+    #[arg(long, default_value_t = Motion::default())]
+    pub motion: Motion,
+    /// The scene's model file (default: SCENE with extension .model); used while its input
+    /// hash matches, refitted and rewritten otherwise. Two pictures are fitted in memory.
+    #[arg(long, value_name = "FILE")]
+    pub model: Option<PathBuf>,
 }
 
 /// Renders what was asked and writes it.
@@ -64,7 +73,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         },
         ..PrepareSettings::default()
     };
-    let prepared = prepare(&args.inputs, &settings)?;
+    let options = FitOptions {
+        motion: args.motion,
+        ..FitOptions::default()
+    };
+    let prepared = prepare(&args.inputs, &settings, &options, args.model.as_deref())?;
     let phases: Vec<f64> = match args.frames {
         Some(n) => (0..n).map(|i| i as f64 / (n - 1) as f64).collect(),
         None => vec![args.phase],
@@ -123,8 +136,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// A scene file, or two pictures as a one-character scene.
-fn prepare(inputs: &[PathBuf], settings: &PrepareSettings) -> anyhow::Result<PreparedScene> {
+/// A scene file (with its model, loaded or fitted), or two pictures as a one-character
+/// scene (fitted in memory).
+fn prepare(
+    inputs: &[PathBuf],
+    settings: &PrepareSettings,
+    options: &FitOptions,
+    model: Option<&Path>,
+) -> anyhow::Result<PreparedScene> {
     match inputs {
         [scene_path] => {
             if is_picture(scene_path) {
@@ -135,18 +154,43 @@ fn prepare(inputs: &[PathBuf], settings: &PrepareSettings) -> anyhow::Result<Pre
                 .into());
             }
             let scene = scene::load(scene_path)?;
-            Ok(PreparedScene::prepare(&scene, settings)?)
+            let model = model.map_or_else(|| default_model_path(scene_path), Path::to_path_buf);
+            let (prepared, outcome) =
+                prepare_fitted(&scene, settings, options, &model, &|_, _| {})?;
+            report(&outcome);
+            Ok(prepared)
         }
         [a, b] => {
             let pa = load_picture(a)?;
             let pb = load_picture(b)?;
-            Ok(PreparedScene::from_two_pictures(
-                (a, pa),
-                (b, pb),
-                settings,
-            )?)
+            let mut prepared = PreparedScene::from_two_pictures((a, pa), (b, pb), settings)?;
+            fit_in_place(&mut prepared, options, a, &|_, _| {})?;
+            Ok(prepared)
         }
         _ => unreachable!("clap allows one or two inputs"),
+    }
+}
+
+/// One line on stderr about the model file.
+fn report(outcome: &ModelOutcome) {
+    match outcome {
+        ModelOutcome::NotNeeded => {}
+        ModelOutcome::Loaded(path) => eprintln!("using the fitted model {}", path.display()),
+        ModelOutcome::Fitted { results, saved } => {
+            let seconds: f64 = results.iter().map(|r| r.elapsed.as_secs_f64()).sum();
+            match saved {
+                Some(Ok(path)) => eprintln!(
+                    "fitted {} component(s) ({seconds:.2} s of chains), wrote {}",
+                    results.len(),
+                    path.display()
+                ),
+                Some(Err(e)) => eprintln!(
+                    "fitted {} component(s) ({seconds:.2} s of chains); not saved: {e}",
+                    results.len()
+                ),
+                None => {}
+            }
+        }
     }
 }
 

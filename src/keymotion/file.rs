@@ -4,8 +4,8 @@
 //! Layout: one header line, then a JSON body of exactly the announced length:
 //!
 //! ```text
-//! inbetween-keymotions 1 <body bytes> <body FNV-1a 64, hex>\n
-//! {"inputs_hash": "...", "components": [...]}
+//! inbetween-keymotions 2 <body bytes> <body FNV-1a 64, hex>\n
+//! {"inputs_hash": "...", "components": [...], "series": {...}}
 //! ```
 //!
 //! The header makes every failure specific: another program's file, another version, a
@@ -14,7 +14,13 @@
 //! differs (file times are not trusted: a fresh clone resets them). Files are written to a
 //! temporary name in the same folder and renamed, so a reader never sees half a file.
 //! The body holds no timings, so the same inputs and seed give the same bytes.
+//!
+//! Growing the format: a new section is a new optional field (`#[serde(default)]`, skipped
+//! when empty), which older files lack and older readers ignore, so it needs no version
+//! change; [`KeyMotionModel::series`] (named fitted series of other stages) is such a
+//! section. The version changes only when an existing field changes meaning.
 
+use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 
@@ -23,8 +29,8 @@ use crate::error::InputError;
 
 /// First word of the header.
 pub const MAGIC: &str = "inbetween-keymotions";
-/// Format version written and accepted.
-pub const VERSION: u32 = 1;
+/// Format version written and accepted (2: key-motions carry their end contour).
+pub const VERSION: u32 = 2;
 
 /// What the chain did for one component, as printed by `fit` (no timings: they would make
 /// the file differ between identical runs).
@@ -64,6 +70,11 @@ pub struct KeyMotionModel {
     pub inputs_hash: String,
     /// Every component, in scene order.
     pub components: Vec<FittedComponent>,
+    /// Named fitted series of other stages (the trajectory stage's BARMA fits, which a
+    /// retarget names as `barma:NAME`), each in its owner's own serde form so this format
+    /// does not depend on theirs. Optional: absent in files without any.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub series: BTreeMap<String, serde_json::Value>,
 }
 
 /// A stable 64-bit FNV-1a hash for change detection (not for security).
@@ -227,7 +238,8 @@ mod tests {
                 key_motions: KeyMotions {
                     mode: Interpolation::Linear,
                     phases: vec![1.0 / 11.0, 2.0 / 11.0],
-                    contours: vec![vec![spline.clone()], vec![spline]],
+                    contours: vec![vec![spline.clone()], vec![spline.clone()]],
+                    end: vec![spline],
                 },
                 summary: FitSummary {
                     anchors: 300,
@@ -239,6 +251,10 @@ mod tests {
                     noise_sigma: 0.5,
                 },
             }],
+            series: BTreeMap::from([(
+                "sway".to_string(),
+                serde_json::json!({"p": 2, "phi": [0.5, -0.25]}),
+            )]),
         }
     }
 
@@ -268,9 +284,9 @@ mod tests {
     #[test]
     fn another_version_is_named() {
         let bytes = model().to_bytes().unwrap();
-        let text = String::from_utf8(bytes).unwrap().replacen(" 1 ", " 2 ", 1);
+        let text = String::from_utf8(bytes).unwrap().replacen(" 2 ", " 3 ", 1);
         let err = KeyMotionModel::from_bytes(Path::new("m.model"), text.as_bytes()).unwrap_err();
-        assert!(err.to_string().contains("format version 2"), "{err}");
+        assert!(err.to_string().contains("format version 3"), "{err}");
     }
 
     #[test]

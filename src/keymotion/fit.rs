@@ -10,7 +10,7 @@ use glam::Vec2;
 use nalgebra::Point2;
 
 use super::file::{FitSummary, FittedComponent};
-use super::{Interpolation, key_motions};
+use super::{AttachedBone, Interpolation, key_motions};
 use crate::regress::{FieldSettings, RegressError, fit_displacement_field};
 
 /// One component's data for the fit.
@@ -24,6 +24,8 @@ pub struct ComponentInput {
     pub targets: Vec<Point2<f64>>,
     /// Pose A's contour points per piece, to be moved into the key-motions.
     pub pieces: Vec<Vec<Vec2>>,
+    /// The skeleton bone the component hangs on, if any (rigid mode follows it).
+    pub bone: Option<AttachedBone>,
 }
 
 /// A finished component with its wall time (kept out of the model file).
@@ -112,7 +114,8 @@ fn fit_one(
     let mut settings = settings.clone();
     settings.sampler.seed = settings.sampler.seed.wrapping_add(index as u64);
     let field = fit_displacement_field(&input.anchors, &input.targets, &settings).map_err(wrap)?;
-    let key_motions = key_motions(&input.pieces, &field, mode).map_err(wrap)?;
+    let key_motions =
+        key_motions(&input.pieces, &field, mode, input.bone.as_ref()).map_err(wrap)?;
     Ok(ComponentResult {
         fitted: FittedComponent {
             name: input.name.clone(),

@@ -6,16 +6,17 @@
 //! `i = 1..=10`, each a [`ClosedSpline`] through the moved points. Two ways to move a point:
 //!
 //! - [`Interpolation::Linear`]: `u + s f(u)`, straight lines. Shrinks a limb that rotates.
-//! - [`Interpolation::Rigid`]: the component's global similarity (rotation, scale,
-//!   translation, least squares over the contour) interpolated along its angle and log-scale,
-//!   plus `s` times the residual field. Keeps rotating parts their length.
+//! - [`Interpolation::Rigid`]: a similarity interpolated along its angle and log-scale, plus
+//!   `s` times the residual field. Keeps rotating parts their length. The similarity is the
+//!   component's bone's (forward kinematics of the skeleton, [`bones`]) when the component
+//!   hangs on a bone, else the component's global least-squares similarity. On a bone, the
+//!   residual is corrected to vanish at the bone's two joints, so components that share a
+//!   joint stay stitched at it in every key-motion.
 //!
 //! [`fit::fit_components`] runs regression and key-motions for every component of a
 //! character (in parallel); [`file`] is the versioned model file that stores the result.
-//!
-//! Per-bone rotations (when a skeleton is given) and stitching at shared joints need the
-//! skeleton from the scene stage; they are not here yet.
 
+pub mod bones;
 pub mod file;
 pub mod fit;
 mod spline;
@@ -23,6 +24,7 @@ mod spline;
 use glam::Vec2;
 use nalgebra::{Point2, Rotation2, Vector2};
 
+pub use bones::{BoneTransform, SkeletonMotion};
 pub use spline::ClosedSpline;
 
 use crate::regress::{DisplacementField, RegressError};
@@ -109,13 +111,36 @@ impl Similarity {
     }
 }
 
+/// A skeleton and the bone a component hangs on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AttachedBone {
+    /// The character's skeleton in actor coordinates.
+    pub skeleton: SkeletonMotion,
+    /// Index of the component's bone in it.
+    pub bone: usize,
+}
+
+/// The similarity part of a rigid motion.
+#[derive(Debug, Clone)]
+enum RigidPart {
+    /// The component's own least-squares similarity.
+    Global(Similarity),
+    /// The component's bone, moved by forward kinematics.
+    Bone(AttachedBone),
+}
+
 /// A component's contour points with their displacements, ready to be moved to any phase.
 #[derive(Debug, Clone)]
 pub struct ContourMotion {
     pieces: Vec<Vec<Point2<f64>>>,
-    displacements: Vec<Vec<Vector2<f64>>>,
-    similarity: Option<Similarity>,
+    /// Linear: the full displacement of each point. Rigid: what the similarity at `s = 1`
+    /// leaves of it (the residual), added `s` times.
+    offsets: Vec<Vec<Vector2<f64>>>,
+    rigid: Option<RigidPart>,
 }
+
+/// Width of the stitching correction about a joint, as a fraction of the bone's length.
+const STITCH_WIDTH: f64 = 0.25;
 
 impl ContourMotion {
     /// Points per piece and their displacement to pose B (same shapes). With
@@ -126,16 +151,7 @@ impl ContourMotion {
         displacements: Vec<Vec<Vector2<f64>>>,
         mode: Interpolation,
     ) -> Result<Self, RegressError> {
-        if pieces.len() != displacements.len()
-            || pieces
-                .iter()
-                .zip(&displacements)
-                .any(|(p, d)| p.len() != d.len())
-        {
-            return Err(RegressError::Shape(
-                "contour pieces and displacements differ in shape".into(),
-            ));
-        }
+        check_shapes(&pieces, &displacements)?;
         let similarity = match mode {
             Interpolation::Linear => None,
             Interpolation::Rigid => {
@@ -149,38 +165,147 @@ impl ContourMotion {
                 Similarity::fit(&from, &to)
             }
         };
+        let rigid = similarity.map(RigidPart::Global);
+        let offsets = match &rigid {
+            None => displacements,
+            Some(part) => residuals(&pieces, &displacements, |u| part.at(1.0, u)),
+        };
         Ok(ContourMotion {
             pieces,
-            displacements,
-            similarity,
+            offsets,
+            rigid,
         })
     }
 
-    /// The fitted similarity, when the motion is rigid.
+    /// A rigid motion that follows `bone` (interpolated by forward kinematics), plus `s`
+    /// times the residual displacement. `joint_displacements` are the field's displacements
+    /// at the bone's two joints (pose A): the residual is corrected by a Gaussian bump about
+    /// each joint so that it is zero there, and each joint moves exactly with the skeleton.
+    pub fn on_bone(
+        pieces: Vec<Vec<Point2<f64>>>,
+        displacements: Vec<Vec<Vector2<f64>>>,
+        bone: AttachedBone,
+        joint_displacements: [Vector2<f64>; 2],
+    ) -> Result<Self, RegressError> {
+        check_shapes(&pieces, &displacements)?;
+        if bone.bone >= bone.skeleton.bone_count() {
+            return Err(RegressError::Shape(format!(
+                "bone {} of a skeleton with {} bones",
+                bone.bone,
+                bone.skeleton.bone_count()
+            )));
+        }
+        let end = bone.skeleton.bone_at(bone.bone, 1.0);
+        let joints = bone.skeleton.bone_joints_a(bone.bone);
+        let at_joint = [0, 1].map(|k| joints[k] + joint_displacements[k] - end.apply(&joints[k]));
+        let width = STITCH_WIDTH * (joints[1] - joints[0]).norm();
+        let bump = |u: &Point2<f64>, k: usize| {
+            (-(u - joints[k]).norm_squared() / (2.0 * width * width)).exp()
+        };
+        // Bump weights c_k with sum_k c_k bump(J_l, k) = residual(J_l) for both joints.
+        let cross = bump(&joints[0], 1);
+        let det = 1.0 - cross * cross;
+        let weights = [
+            (at_joint[0] - at_joint[1] * cross) / det,
+            (at_joint[1] - at_joint[0] * cross) / det,
+        ];
+        let raw = residuals(&pieces, &displacements, |u| end.apply(u));
+        let offsets = pieces
+            .iter()
+            .zip(raw)
+            .map(|(points, res)| {
+                points
+                    .iter()
+                    .zip(res)
+                    .map(|(u, r)| r - weights[0] * bump(u, 0) - weights[1] * bump(u, 1))
+                    .collect()
+            })
+            .collect();
+        Ok(ContourMotion {
+            pieces,
+            offsets,
+            rigid: Some(RigidPart::Bone(bone)),
+        })
+    }
+
+    /// The fitted global similarity, when the motion is rigid without a bone.
     pub fn similarity(&self) -> Option<&Similarity> {
-        self.similarity.as_ref()
+        match &self.rigid {
+            Some(RigidPart::Global(t)) => Some(t),
+            _ => None,
+        }
     }
 
     /// Every piece's points at phase `s`.
     pub fn at(&self, s: f64) -> Vec<Vec<Point2<f64>>> {
+        let bone = match &self.rigid {
+            Some(RigidPart::Bone(b)) => Some(b.skeleton.bone_at(b.bone, s)),
+            _ => None,
+        };
         self.pieces
             .iter()
-            .zip(&self.displacements)
-            .map(|(points, displacements)| {
+            .zip(&self.offsets)
+            .map(|(points, offsets)| {
                 points
                     .iter()
-                    .zip(displacements)
-                    .map(|(u, d)| match &self.similarity {
-                        None => u + d * s,
-                        Some(t) => {
-                            let residual = (u + d) - t.at(1.0, u);
-                            t.at(s, u) + residual * s
-                        }
+                    .zip(offsets)
+                    .map(|(u, d)| {
+                        let moved = match (&self.rigid, &bone) {
+                            (None, _) => *u,
+                            (_, Some(t)) => t.apply(u),
+                            (Some(part), None) => part.at(s, u),
+                        };
+                        moved + d * s
                     })
                     .collect()
             })
             .collect()
     }
+}
+
+impl RigidPart {
+    fn at(&self, s: f64, u: &Point2<f64>) -> Point2<f64> {
+        match self {
+            RigidPart::Global(t) => t.at(s, u),
+            RigidPart::Bone(b) => b.skeleton.bone_at(b.bone, s).apply(u),
+        }
+    }
+}
+
+fn check_shapes(
+    pieces: &[Vec<Point2<f64>>],
+    displacements: &[Vec<Vector2<f64>>],
+) -> Result<(), RegressError> {
+    if pieces.len() != displacements.len()
+        || pieces
+            .iter()
+            .zip(displacements)
+            .any(|(p, d)| p.len() != d.len())
+    {
+        return Err(RegressError::Shape(
+            "contour pieces and displacements differ in shape".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// `(u + d) - rigid(u)` for every point.
+fn residuals(
+    pieces: &[Vec<Point2<f64>>],
+    displacements: &[Vec<Vector2<f64>>],
+    rigid: impl Fn(&Point2<f64>) -> Point2<f64>,
+) -> Vec<Vec<Vector2<f64>>> {
+    pieces
+        .iter()
+        .zip(displacements)
+        .map(|(points, ds)| {
+            points
+                .iter()
+                .zip(ds)
+                .map(|(u, d)| (u + d) - rigid(u))
+                .collect()
+        })
+        .collect()
 }
 
 /// The ten in-between contours of one component.
@@ -192,14 +317,19 @@ pub struct KeyMotions {
     pub phases: Vec<f64>,
     /// `contours[i][piece]`: key-motion `i`'s closed spline for each piece.
     pub contours: Vec<Vec<ClosedSpline>>,
+    /// Where the key-motions lead: each piece moved by the whole field (`s = 1`), the smooth
+    /// stand-in for pose B's contour.
+    pub end: Vec<ClosedSpline>,
 }
 
 /// Key-motions of a component whose contour pieces (pose A) are `pieces`, moved by the
-/// posterior-mean displacement of `field`.
+/// posterior-mean displacement of `field`. In rigid mode a component with a `bone` follows
+/// it (per-bone rotation); without one it follows its global similarity.
 pub fn key_motions(
     pieces: &[Vec<Vec2>],
     field: &DisplacementField,
     mode: Interpolation,
+    bone: Option<&AttachedBone>,
 ) -> Result<KeyMotions, RegressError> {
     let points: Vec<Vec<Point2<f64>>> = pieces
         .iter()
@@ -214,28 +344,39 @@ pub fn key_motions(
         .iter()
         .map(|piece| field.mean(piece))
         .collect::<Result<Vec<_>, _>>()?;
-    let motion = ContourMotion::new(points, displacements, mode)?;
+    let motion = match (mode, bone) {
+        (Interpolation::Rigid, Some(bone)) => {
+            let joints = bone.skeleton.bone_joints_a(bone.bone);
+            let at_joints = field.mean(&joints)?;
+            ContourMotion::on_bone(
+                points,
+                displacements,
+                bone.clone(),
+                [at_joints[0], at_joints[1]],
+            )?
+        }
+        _ => ContourMotion::new(points, displacements, mode)?,
+    };
+    let splines = |s: f64| -> Vec<ClosedSpline> {
+        motion
+            .at(s)
+            .iter()
+            .map(|piece| {
+                let moved: Vec<Vec2> = piece
+                    .iter()
+                    .map(|p| Vec2::new(p.x as f32, p.y as f32))
+                    .collect();
+                ClosedSpline::new(&moved)
+            })
+            .collect()
+    };
     let phases: Vec<f64> = (1..=KEY_MOTIONS).map(key_phase).collect();
-    let contours = phases
-        .iter()
-        .map(|&s| {
-            motion
-                .at(s)
-                .iter()
-                .map(|piece| {
-                    let moved: Vec<Vec2> = piece
-                        .iter()
-                        .map(|p| Vec2::new(p.x as f32, p.y as f32))
-                        .collect();
-                    ClosedSpline::new(&moved)
-                })
-                .collect()
-        })
-        .collect();
+    let contours = phases.iter().map(|&s| splines(s)).collect();
     Ok(KeyMotions {
         mode,
         phases,
         contours,
+        end: splines(1.0),
     })
 }
 

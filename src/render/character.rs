@@ -1,11 +1,14 @@
-//! A character between its two poses: per layer, pose A warped forward by s and pose B
-//! warped backward by 1 - s, blended by s (or pose A alone, single-source).
+//! A character between its two poses: per layer, the in-between contour at phase s comes
+//! from the layer's [`PointPaths`] (straight lines or fitted key-motions); pose A's texture
+//! is warped onto it and so is pose B's, blended by s (or pose A alone, single-source).
 
 use glam::Vec2;
 
+use crate::keymotion::AttachedBone;
 use crate::raster::Pixmap;
 use crate::warp::{self, AccumBuffer, BloessWeights, WarpSource};
 
+use super::paths::PointPaths;
 use super::{Renderer, View};
 
 /// How the two warped poses make one in-between.
@@ -28,8 +31,6 @@ pub struct PoseSide {
     pub weights: BloessWeights,
     /// Contour points of this pose (picture coordinates), where correspondences sit.
     pub points: Vec<Vec2>,
-    /// Full displacement of each point toward the other pose, in actor coordinates.
-    pub disp: Vec<Vec2>,
     /// Where this pose's picture origin sits in actor coordinates (pose A's picture frame).
     pub origin: Vec2,
 }
@@ -39,19 +40,43 @@ pub struct PoseSide {
 pub struct PreparedLayer {
     /// Names of the components in this layer (for summaries and debugging).
     pub components: Vec<String>,
+    /// Indices into [`PreparedCharacter::components`] of this layer's components; their
+    /// points follow each other in this order in both sides and in `paths`.
+    pub members: Vec<usize>,
     /// Pose A (index 0) and pose B (index 1).
     pub sides: [PoseSide; 2],
+    /// Where the layer's contour points are at each phase (actor coordinates).
+    pub paths: PointPaths,
+}
+
+/// One component's anchor correspondences, the input of its regression.
+#[derive(Clone, Debug)]
+pub struct ComponentPairs {
+    /// The component's name (`all` for a character without labels).
+    pub name: String,
+    /// Anchor positions in pose A (actor coordinates), contour piece after piece.
+    pub a: Vec<Vec2>,
+    /// Their correspondences in pose B (actor coordinates).
+    pub b: Vec<Vec2>,
+    /// Contour piece of each anchor (runs of equal values).
+    pub pieces: Vec<usize>,
+    /// The skeleton bone the component hangs on, when the scene gives one.
+    pub bone: Option<AttachedBone>,
 }
 
 /// A character ready to draw at any phase.
 #[derive(Clone, Debug)]
 pub struct PreparedCharacter {
+    /// The actor's name (names its components in a model file).
+    pub name: String,
     /// Canvas position of pose A's picture origin.
     pub at: Vec2,
     /// Canvas pixels per picture pixel.
     pub scale: f32,
     /// Layers in painter's order.
     pub layers: Vec<PreparedLayer>,
+    /// Every component's correspondences, in scene order.
+    pub components: Vec<ComponentPairs>,
     /// Seconds per A -> B -> A cycle.
     pub period: f64,
     /// How the two poses are blended.
@@ -71,21 +96,21 @@ impl Renderer {
             let [a, b] = &layer.sides;
             let single = c.blend == Blend::SingleSource;
             if single || s <= 0.0 {
-                self.move_side(a, s, c, view);
+                self.move_side(layer, 0, s, c, view);
                 warp::warp(&a.source, &self.vertices, warp::Blend::Over(out));
             } else if s >= 1.0 {
-                self.move_side(b, s - 1.0, c, view);
+                self.move_side(layer, 1, s, c, view);
                 warp::warp(&b.source, &self.vertices, warp::Blend::Over(out));
             } else {
                 let mut acc = self.take_accum(out.width(), out.height());
                 acc.clear();
-                self.move_side(a, s, c, view);
+                self.move_side(layer, 0, s, c, view);
                 let into = warp::Blend::Accumulate {
                     buffer: &mut acc,
                     weight: 1.0 - s,
                 };
                 warp::warp(&a.source, &self.vertices, into);
-                self.move_side(b, 1.0 - s, c, view);
+                self.move_side(layer, 1, s, c, view);
                 let into = warp::Blend::Accumulate {
                     buffer: &mut acc,
                     weight: s,
@@ -97,12 +122,26 @@ impl Renderer {
         }
     }
 
-    /// Moves one pose's grid vertices by `amount` of its full displacement toward the other
-    /// pose (negative amounts move away from it) into `self.vertices`, in output pixels.
-    fn move_side(&mut self, side: &PoseSide, amount: f32, c: &PreparedCharacter, view: &View) {
+    /// Moves the grid vertices of side `p` (0 is pose A, 1 pose B) of `layer` so that its
+    /// contour points land on the layer's in-between contour at phase `s`, into
+    /// `self.vertices`, in output pixels.
+    fn move_side(
+        &mut self,
+        layer: &PreparedLayer,
+        p: usize,
+        s: f32,
+        c: &PreparedCharacter,
+        view: &View,
+    ) {
+        let side = &layer.sides[p];
+        layer.paths.at(s, &mut self.point_target);
         self.point_disp.clear();
-        self.point_disp
-            .extend(side.disp.iter().map(|d| *d * amount));
+        self.point_disp.extend(
+            side.points
+                .iter()
+                .zip(&self.point_target)
+                .map(|(point, target)| *target - side.origin - *point),
+        );
         let grid = side.source.grid();
         self.vertex_disp.resize(grid.vertex_count(), Vec2::ZERO);
         side.weights.apply(&self.point_disp, &mut self.vertex_disp);

@@ -9,12 +9,19 @@
 //! runtime decides which poses to draw when.
 
 mod character;
+mod fitted;
 mod overlay;
+mod paths;
 mod prepare;
 mod sway;
 mod view;
 
-pub use character::{Blend, PreparedCharacter, PreparedLayer};
+pub use character::{Blend, ComponentPairs, PreparedCharacter, PreparedLayer};
+pub use fitted::{
+    FitOptions, ModelOutcome, Motion, default_model_path, fit_in_place, fit_model, hash_settings,
+    prepare_fitted, scene_inputs_hash,
+};
+pub use paths::PointPaths;
 pub use prepare::{PrepareSettings, PreparedActor, PreparedProp, PreparedScene};
 pub use sway::{BEND_EXPONENT, reach, sway_vertices};
 pub use view::{Rotation, View};
@@ -27,6 +34,7 @@ use crate::warp::{self, AccumBuffer};
 /// Reusable buffers for drawing frames: sized on first use, then reused.
 #[derive(Debug, Default)]
 pub struct Renderer {
+    point_target: Vec<Vec2>,
     point_disp: Vec<Vec2>,
     vertex_disp: Vec<Vec2>,
     vertices: Vec<Vec2>,

@@ -1,8 +1,9 @@
 //! Debug overlays: what the renderer believes, drawn over the frame it drew.
 //!
-//! Grid lines of each layer's pose-A warp as it is moved for the frame (grey), the contour
-//! points of both poses moved to the frame's phase (green for A, magenta for B), and a
-//! correspondence line from every fifth point of A to its partner on B (orange).
+//! Grid lines of each layer's pose-A warp as it is moved for the frame (grey), the layer's
+//! in-between contour points at the frame's phase (green), pose B's contour points where
+//! they are in pose B (magenta), and a correspondence line from every fifth point of A to
+//! its partner on B (orange).
 
 use glam::Vec2;
 
@@ -48,9 +49,15 @@ impl Renderer {
         let to_out = |side: &PoseSide, p: Vec2| view.apply(c.at + (side.origin + p) * c.scale);
         for layer in &c.layers {
             let [a, b] = &layer.sides;
+            layer.paths.at(s, &mut self.point_target);
             if overlay.grid {
                 self.point_disp.clear();
-                self.point_disp.extend(a.disp.iter().map(|d| *d * s));
+                self.point_disp.extend(
+                    a.points
+                        .iter()
+                        .zip(&self.point_target)
+                        .map(|(p, t)| *t - a.origin - *p),
+                );
                 self.vertex_disp
                     .resize(a.source.grid().vertex_count(), Vec2::ZERO);
                 a.weights.apply(&self.point_disp, &mut self.vertex_disp);
@@ -73,15 +80,14 @@ impl Renderer {
                 }
             }
             if overlay.contours {
-                for (k, ((pa, da), pb)) in a.points.iter().zip(&a.disp).zip(&b.points).enumerate() {
-                    let at_a = to_out(a, *pa + *da * s);
-                    draw_dot(out, at_a, 0, POINT_A);
+                for target in &self.point_target {
+                    draw_dot(out, view.apply(c.at + *target * c.scale), 0, POINT_A);
+                }
+                for (k, (pa, pb)) in a.points.iter().zip(&b.points).enumerate() {
+                    draw_dot(out, to_out(b, *pb), 0, POINT_B);
                     if k % 5 == 0 {
                         draw_line(out, to_out(a, *pa), to_out(b, *pb), PAIR);
                     }
-                }
-                for (pb, db) in b.points.iter().zip(&b.disp) {
-                    draw_dot(out, to_out(b, *pb + *db * (1.0 - s)), 0, POINT_B);
                 }
             }
         }

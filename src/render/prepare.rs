@@ -7,12 +7,14 @@ use glam::Vec2;
 
 use crate::correspond::{self, AlignOptions, BoneSpec, Joint, Skeleton2d};
 use crate::error::InputError;
+use crate::keymotion::{AttachedBone, SkeletonMotion};
 use crate::raster::{Pixmap, load_picture};
 use crate::scene::{ActorKind, Character, CorrespondenceMode, Scene, SkeletonSpec};
 use crate::shape::{self, AnchorSpacing, Component};
 use crate::warp::{BloessParams, BloessWeights, Edges, Grid, WarpSource};
 
-use super::character::{Blend, PoseSide, PreparedCharacter, PreparedLayer};
+use super::character::{Blend, ComponentPairs, PoseSide, PreparedCharacter, PreparedLayer};
+use super::paths::PointPaths;
 use super::reach;
 
 /// Knobs of preparation; the defaults are what scenes get.
@@ -101,9 +103,13 @@ impl PreparedScene {
         let mut actors = Vec::with_capacity(scene.actors.len());
         for actor in &scene.actors {
             actors.push(match &actor.kind {
-                ActorKind::Character(c) => {
-                    PreparedActor::Character(prepare_character(c, actor.at, actor.scale, settings)?)
-                }
+                ActorKind::Character(c) => PreparedActor::Character(prepare_character(
+                    &actor.name,
+                    c,
+                    actor.at,
+                    actor.scale,
+                    settings,
+                )?),
                 ActorKind::Prop(p) => {
                     let picture = load_picture(&p.picture)?;
                     let grid = layer_grid(&picture, settings, &p.picture)?;
@@ -154,10 +160,13 @@ impl PreparedScene {
             skeleton: None,
             mode: CorrespondenceMode::Automatic,
         };
+        let (layers, components) = pair.prepare(settings)?;
         let character = PreparedCharacter {
+            name: "character".into(),
             at,
             scale: 1.0,
-            layers: pair.prepare(settings)?,
+            layers,
+            components,
             period: 1.0,
             blend: settings.blend,
         };
@@ -210,6 +219,7 @@ fn layer_grid(
 }
 
 fn prepare_character(
+    name: &str,
     c: &Character,
     at: Vec2,
     scale: f32,
@@ -231,13 +241,29 @@ fn prepare_character(
         skeleton: c.skeleton.as_ref(),
         mode: c.correspondence,
     };
+    let (layers, components) = pair.prepare(settings)?;
     Ok(PreparedCharacter {
+        name: name.to_string(),
         at,
         scale,
-        layers: pair.prepare(settings)?,
+        layers,
+        components,
         period: c.period,
         blend: settings.blend,
     })
+}
+
+/// A skeleton in actor coordinates and the scene's (component, bone) attachments.
+struct AttachedSkeleton {
+    motion: SkeletonMotion,
+    attach: Vec<(usize, usize)>,
+}
+
+/// One component's matched anchors, each pose in its own picture's coordinates.
+struct Matched {
+    a: Vec<Vec2>,
+    b: Vec<Vec2>,
+    pieces: Vec<usize>,
 }
 
 /// The two poses of a character with everything needed to relate them.
@@ -255,7 +281,11 @@ struct PosePair<'a> {
 }
 
 impl PosePair<'_> {
-    fn prepare(&self, settings: &PrepareSettings) -> Result<Vec<PreparedLayer>, InputError> {
+    /// The layers ready to warp (direct paths) and every component's correspondences.
+    fn prepare(
+        &self,
+        settings: &PrepareSettings,
+    ) -> Result<(Vec<PreparedLayer>, Vec<ComponentPairs>), InputError> {
         let [pa, pb] = &self.pictures;
         // Pose B stands where pose A stands: bottom centres aligned.
         let origin_b = Vec2::new(
@@ -271,57 +301,102 @@ impl PosePair<'_> {
                     .map_err(|e| e.into_input_error(self.paths[p], self.label_path(p)))
             })
             .try_map_all()?;
+        let skeleton = self.skeleton_motion(origin_b)?;
         // Per scene component: its contour pairs (points on A, points on B, picture coords).
         let n_comp = self.components.len().max(1);
         let mut pairs: Vec<(Vec<Vec2>, Vec<Vec2>)> = Vec::with_capacity(n_comp);
+        let mut components = Vec::with_capacity(n_comp);
         for ci in 0..n_comp {
             let [ca, cb] = [0, 1]
                 .map(|p| self.find_component(&comps[p], ci, p))
                 .try_map_all()?;
-            let (a, b) = self.correspond(ci, ca, cb, settings)?;
+            let Matched { a, b, pieces } = self.correspond(ci, ca, cb, settings)?;
+            let bone = skeleton.as_ref().and_then(|s| {
+                s.attach
+                    .iter()
+                    .find(|(c, _)| *c == ci)
+                    .map(|&(_, bone)| AttachedBone {
+                        skeleton: s.motion.clone(),
+                        bone,
+                    })
+            });
+            components.push(ComponentPairs {
+                name: self.component_name(ci),
+                a: a.clone(),
+                b: b.iter().map(|p| origin_b + *p).collect(),
+                pieces,
+                bone,
+            });
             pairs.push((a, b));
         }
         let mut layers = Vec::with_capacity(self.layers.len());
         for (li, members) in self.layers.iter().enumerate() {
-            let names = members
-                .iter()
-                .map(|&ci| {
-                    self.components
-                        .get(ci)
-                        .map_or("all".to_string(), |(n, _)| n.clone())
-                })
-                .collect();
+            let names = members.iter().map(|&ci| self.component_name(ci)).collect();
             let sides = [0, 1]
                 .map(|p| {
                     let texture = self.layer_texture(p, members, li == 0);
                     let grid = layer_grid(&texture, settings, self.paths[p])?;
-                    let (mut points, mut disp) = (Vec::new(), Vec::new());
+                    let mut points = Vec::new();
                     for &ci in members {
                         let (a, b) = &pairs[ci];
-                        let (mine, theirs) = if p == 0 { (a, b) } else { (b, a) };
-                        for (m, t) in mine.iter().zip(theirs) {
-                            let here = origins[p] + *m;
-                            let there = origins[1 - p] + *t;
-                            points.push(*m);
-                            disp.push(there - here);
-                        }
+                        points.extend_from_slice(if p == 0 { a } else { b });
                     }
                     let weights = BloessWeights::build(&grid, &points, &settings.bloess);
                     Ok(PoseSide {
                         source: WarpSource::new(&texture, grid, Edges::Transparent),
                         weights,
                         points,
-                        disp,
                         origin: origins[p],
                     })
                 })
                 .try_map_all()?;
+            let (a, b) = layer_points(&components, members);
             layers.push(PreparedLayer {
                 components: names,
+                members: members.clone(),
                 sides,
+                paths: PointPaths::direct(&a, &b),
             });
         }
-        Ok(layers)
+        Ok((layers, components))
+    }
+
+    /// Scene component `ci`'s name (`all` without labels).
+    fn component_name(&self, ci: usize) -> String {
+        self.components
+            .get(ci)
+            .map_or("all".to_string(), |(n, _)| n.clone())
+    }
+
+    /// The skeleton in actor coordinates with the scene's attachments (component, bone), for
+    /// per-bone rigid key-motions; `None` without a skeleton, or (with a warning) when its
+    /// bones do not form a tree.
+    fn skeleton_motion(&self, origin_b: Vec2) -> Result<Option<AttachedSkeleton>, InputError> {
+        let Some(spec) = self.skeleton else {
+            return Ok(None);
+        };
+        let skeleton = skeleton_2d(spec)
+            .map_err(|e| InputError::file(self.paths[0], format!("skeleton: {e}")))?;
+        let point = |v: Vec2| nalgebra::Point2::new(v.x as f64, v.y as f64);
+        let joints = skeleton
+            .joints()
+            .iter()
+            .map(|j| [point(j.pose_a), point(origin_b + j.pose_b)])
+            .collect();
+        let bones = skeleton.bones().iter().map(|b| b.joints).collect();
+        match SkeletonMotion::new(joints, bones) {
+            Ok(motion) => Ok(Some(AttachedSkeleton {
+                motion,
+                attach: spec.attach.clone(),
+            })),
+            Err(e) => {
+                tracing::warn!(
+                    "{}: {e}; rigid key-motions use each component's global similarity",
+                    self.paths[0].display()
+                );
+                Ok(None)
+            }
+        }
     }
 
     /// The label image of pose `p`, when there are label images.
@@ -385,14 +460,14 @@ impl PosePair<'_> {
     }
 
     /// Anchor correspondences of one component: matched points on A and on B, each in its
-    /// own picture's coordinates.
+    /// own picture's coordinates, and the contour piece of each.
     fn correspond(
         &self,
         ci: usize,
         a: &Component,
         b: &Component,
         settings: &PrepareSettings,
-    ) -> Result<(Vec<Vec2>, Vec<Vec2>), InputError> {
+    ) -> Result<Matched, InputError> {
         let anchors =
             shape::component_anchors(a, AnchorSpacing::Pixels(settings.anchor_spacing), ci)
                 .map_err(|e| e.into_input_error(self.paths[0], self.label_path(0)))?;
@@ -408,12 +483,27 @@ impl PosePair<'_> {
         let mut disp: Vec<Vec2> = pairs.iter().map(|p| p.b - p.a).collect();
         let radius = (settings.displacement_smoothing / settings.anchor_spacing).round() as usize;
         median_along_contour(&mut disp, &pieces, radius);
-        Ok(pairs
+        let (a, b) = pairs
             .iter()
             .zip(&disp)
             .map(|(p, d)| (p.a, p.a + *d))
-            .unzip())
+            .unzip();
+        Ok(Matched { a, b, pieces })
     }
+}
+
+/// The points of a layer's member components, concatenated in member order: in pose A and
+/// in pose B (actor coordinates).
+pub(super) fn layer_points(
+    components: &[ComponentPairs],
+    members: &[usize],
+) -> (Vec<Vec2>, Vec<Vec2>) {
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for &ci in members {
+        a.extend_from_slice(&components[ci].a);
+        b.extend_from_slice(&components[ci].b);
+    }
+    (a, b)
 }
 
 /// Replaces each displacement by the per-axis median of its neighbours within `radius`

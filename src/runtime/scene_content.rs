@@ -10,7 +10,10 @@ use std::sync::Arc;
 use crate::error::InputError;
 use crate::motion::{MotionSource, PingPong};
 use crate::raster::Pixmap;
-use crate::render::{PrepareSettings, PreparedScene, Renderer};
+use crate::render::{
+    FitOptions, ModelOutcome, PrepareSettings, PreparedScene, Renderer, default_model_path,
+    prepare_fitted,
+};
 use crate::scene::{self, ActorKind, Scene};
 use crate::trajectory::{PendulumSway, SwaySettings, block_seed};
 
@@ -42,9 +45,24 @@ pub struct SceneState {
 }
 
 impl SceneContent {
-    /// Prepares `scene` (reads and traces every picture) and sets up its actors' motion.
+    /// Prepares `scene` (reads and traces every picture, loads the fitted model beside it or
+    /// fits and writes it) and sets up its actors' motion.
     pub fn new(scene: &Scene) -> Result<Self, InputError> {
-        let prepared = PreparedScene::prepare(scene, &PrepareSettings::default())?;
+        let model = default_model_path(&scene.path);
+        let (prepared, outcome) = prepare_fitted(
+            scene,
+            &PrepareSettings::default(),
+            &FitOptions::default(),
+            &model,
+            &|_, _| {},
+        )?;
+        if let ModelOutcome::Fitted {
+            saved: Some(Err(e)),
+            ..
+        } = &outcome
+        {
+            tracing::warn!("fitted the scene's key-motions but could not save them: {e}");
+        }
         let motions = scene
             .actors
             .iter()

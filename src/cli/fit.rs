@@ -1,0 +1,131 @@
+//! `inbetween fit SCENE`: regression and key-motions for every character component, written
+//! to the model file that `render`, `eval` and `play` load.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use inbetween::error::InputError;
+use inbetween::keymotion::fit::ComponentResult;
+use inbetween::render::{
+    FitOptions, Motion, PrepareSettings, PreparedScene, default_model_path, fit_model,
+    scene_inputs_hash,
+};
+use inbetween::scene;
+
+/// Arguments of `fit`.
+#[derive(clap::Args, Debug)]
+#[command(
+    after_help = "The model file (default: beside the scene, same name, extension \
+    .model, e.g. scenes/demo/scene.model) records a hash of the scene text, every \
+    character's pose and label pictures and the settings. `render`, `eval` and `play` use \
+    it while the hash matches and fit on demand otherwise, so running `fit` first only \
+    saves time; run it again to rebuild a model file that is corrupt or of another \
+    version.\n\nExamples:\n  inbetween fit scenes/demo/scene.toml\n  \
+    inbetween fit scene.toml -o /tmp/scene.model --mode rigid --seed 7"
+)]
+pub struct Args {
+    /// The scene file (.toml).
+    pub scene: PathBuf,
+    /// Where to write the model (default: SCENE with extension .model).
+    #[arg(short, long, value_name = "MODEL")]
+    pub output: Option<PathBuf>,
+    /// Key-motion mode: linear (u + s f(u)) or rigid (bone or global rotation plus s times
+    /// the residual).
+    #[arg(long, default_value_t = Motion::Linear)]
+    pub mode: Motion,
+    /// Seed of the chains (component i uses seed + i).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Components fitted at once (default: the number of cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+/// Fits, prints the per-component summary and writes the model.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.mode == Motion::Direct {
+        return Err(
+            InputError::value("--mode", "`direct` fits nothing; use linear or rigid").into(),
+        );
+    }
+    if args.threads == Some(0) {
+        return Err(InputError::value("--threads", "needs at least 1").into());
+    }
+    let scene = scene::load(&args.scene)?;
+    let settings = PrepareSettings::default();
+    let mut options = FitOptions {
+        motion: args.mode,
+        ..FitOptions::default()
+    };
+    options.field.sampler.seed = args.seed;
+    if let Some(t) = args.threads {
+        options.threads = t;
+    }
+    let output = args
+        .output
+        .clone()
+        .unwrap_or_else(|| default_model_path(&args.scene));
+    let started = Instant::now();
+    let prepared = PreparedScene::prepare(&scene, &settings)?;
+    let inputs = prepared.fit_inputs();
+    if inputs.is_empty() {
+        return Err(InputError::file(&args.scene, "the scene has no character to fit").into());
+    }
+    let hash = scene_inputs_hash(&scene, &prepared, &settings, &options)?;
+    let bar = indicatif::ProgressBar::new(inputs.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "fitting [{bar:30}] {pos}/{len} components ({elapsed}) {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.tick();
+    let on_done = |done: usize, name: &str| {
+        bar.set_position(done as u64);
+        bar.set_message(name.to_string());
+    };
+    let fitted = fit_model(&prepared, hash, &options, &args.scene, &on_done);
+    bar.finish_and_clear();
+    let (model, results) = fitted?;
+    model.save(&output)?;
+    print!("{}", summary_table(&results));
+    println!(
+        "{} component(s), {} mode, {} thread(s): wall time {:.2} s (preparation included); wrote {}",
+        results.len(),
+        args.mode,
+        options.threads.min(results.len()),
+        started.elapsed().as_secs_f64(),
+        output.display()
+    );
+    Ok(())
+}
+
+/// One row per component: what the chain did and how long it took.
+fn summary_table(results: &[ComponentResult]) -> String {
+    let width = results
+        .iter()
+        .map(|r| r.fitted.name.len())
+        .max()
+        .unwrap_or(9)
+        .max(9);
+    let mut out = format!(
+        "{:<width$}  {:>7}  {:>6}  {:>6}  {:>6}  {:>6}  {:>8}  {:>7}  {:>6}\n",
+        "component", "anchors", "mean k", "birth", "death", "move", "resid px", "sigma", "time s"
+    );
+    for r in results {
+        let s = &r.fitted.summary;
+        out += &format!(
+            "{:<width$}  {:>7}  {:>6.2}  {:>6.3}  {:>6.3}  {:>6.3}  {:>8.3}  {:>7.3}  {:>6.2}\n",
+            r.fitted.name,
+            s.anchors,
+            s.mean_k,
+            s.birth_rate,
+            s.death_rate,
+            s.move_rate,
+            s.residual_rms,
+            s.noise_sigma,
+            r.elapsed.as_secs_f64()
+        );
+    }
+    out
+}
