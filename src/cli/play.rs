@@ -8,7 +8,7 @@ use anyhow::Context as _;
 use clap::Args;
 
 use inbetween::error::InputError;
-use inbetween::runtime::scene_content::SceneLoader;
+use inbetween::runtime::scene_content::{SceneLoader, retarget_beside};
 use inbetween::runtime::show::{ShowLoader, is_show_file};
 use inbetween::runtime::sink::{
     DISPLAY_LOST_HOOK, GifSink, PngDirSink, WindowOptions, WindowSink, Y4mSink, screen_size,
@@ -65,7 +65,8 @@ pub struct PlayArgs {
     /// Allow --metrics on a non-loopback address (the endpoint has no authentication).
     #[arg(long)]
     pub metrics_allow_remote: bool,
-    /// A retarget file applied on top of the content and hot-reloaded on its own.
+    /// A retarget file applied on top of the content and hot-reloaded on its own (a scene
+    /// otherwise watches the `retarget.toml` beside it).
     #[arg(long)]
     pub retarget: Option<PathBuf>,
     /// Do not watch the file for changes.
@@ -164,15 +165,23 @@ pub fn run(args: PlayArgs) -> anyhow::Result<()> {
     let settings = Settings::from_args(&args)?;
     match &args.file {
         Some(file) if is_test_pattern_file(file) => {
-            play_file(TestPatternLoader, file, &args, settings)
+            play_file(TestPatternLoader, file, None, &args, settings)
         }
         Some(file) if is_show_file(file) => play_file(
             ShowLoader::new(SceneLoader::default(), args.fps),
             file,
+            None,
             &args,
             settings,
         ),
-        Some(file) => play_file(SceneLoader::default(), file, &args, settings),
+        // A scene hot-reloads the retarget file beside it unless --retarget names another.
+        Some(file) => play_file(
+            SceneLoader::default(),
+            file,
+            Some(retarget_beside(file)),
+            &args,
+            settings,
+        ),
         None => {
             let demo = super::demo::extract()?;
             tracing::info!(
@@ -181,14 +190,16 @@ pub fn run(args: PlayArgs) -> anyhow::Result<()> {
             );
             let mut loader = SceneLoader::default();
             let content = loader.load(&demo)?;
-            play(content, None::<(SceneLoader, &Path)>, &args, settings)
+            play(content, None::<(SceneLoader, &Path, _)>, &args, settings)
         }
     }
 }
 
+/// Plays `file`, watching it and its side file: `--retarget`, else `default_side`.
 fn play_file<L: Loader>(
     mut loader: L,
     file: &Path,
+    default_side: Option<PathBuf>,
     args: &PlayArgs,
     settings: Settings,
 ) -> anyhow::Result<()> {
@@ -196,12 +207,13 @@ fn play_file<L: Loader>(
     if let Some(side) = &args.retarget {
         content = loader.apply_side_file(&content, side)?;
     }
-    play(content, Some((loader, file)), args, settings)
+    let side = args.retarget.clone().or(default_side);
+    play(content, Some((loader, file, side)), args, settings)
 }
 
 fn play<C: Content, L: Loader<Content = C>>(
     content: Arc<C>,
-    watch: Option<(L, &Path)>,
+    watch: Option<(L, &Path, Option<PathBuf>)>,
     args: &PlayArgs,
     settings: Settings,
 ) -> anyhow::Result<()> {
@@ -244,10 +256,10 @@ fn play<C: Content, L: Loader<Content = C>>(
         http::serve(listener, metrics.clone())?;
     }
     let _watcher = match watch {
-        Some((loader, file)) if !args.no_watch => {
+        Some((loader, file, side)) if !args.no_watch => {
             let spec = watcher::WatchSpec {
                 main: file.to_path_buf(),
-                side: args.retarget.clone(),
+                side,
             };
             let w = watcher::spawn(loader, &spec, content, runtime.swapper(), metrics.clone())?;
             runtime.set_reload_requests(w.requests());

@@ -15,7 +15,7 @@ mod sway;
 mod view;
 
 pub use character::{Blend, PreparedCharacter, PreparedLayer};
-pub use prepare::{PrepareSettings, PreparedActor, PreparedProp, PreparedScene};
+pub use prepare::{PrepareSettings, PreparedActor, PreparedProp, PreparedScene, PreparedSway};
 pub use sway::{BEND_EXPONENT, reach, sway_vertices};
 pub use view::{Rotation, View};
 
@@ -59,6 +59,21 @@ impl Renderer {
         clear: [u8; 4],
         out: &mut Pixmap,
     ) {
+        self.render_swayed(scene, poses, &[], view, clear, out);
+    }
+
+    /// [`Renderer::render`] with the sway geometry of some props replaced: `sways[i]`, when
+    /// given, is used for prop `scene.actors[i]` instead of its scene sway (a retarget moves
+    /// the pivot or the bend without re-preparing the picture).
+    pub fn render_swayed(
+        &mut self,
+        scene: &PreparedScene,
+        poses: &[f64],
+        sways: &[Option<PreparedSway>],
+        view: &View,
+        clear: [u8; 4],
+        out: &mut Pixmap,
+    ) {
         fill(out, [0, 0, out.width(), out.height()], clear);
         let (x0, y0, x1, y1) = view.canvas_bounds();
         let rect = [x0, y0, x1, y1];
@@ -72,7 +87,10 @@ impl Renderer {
             let pose = poses.get(i).copied().unwrap_or(0.0);
             match actor {
                 PreparedActor::Character(c) => self.draw_character(c, pose as f32, view, out),
-                PreparedActor::Prop(p) => self.draw_prop(p, pose as f32, view, out),
+                PreparedActor::Prop(p) => {
+                    let sway = sways.get(i).copied().flatten().or(p.sway);
+                    self.draw_prop(p, sway, pose as f32, view, out)
+                }
             }
         }
     }
@@ -96,17 +114,25 @@ impl Renderer {
         warp::warp(bg, &self.vertices, warp::Blend::Over(out));
     }
 
-    fn draw_prop(&mut self, prop: &PreparedProp, theta: f32, view: &View, out: &mut Pixmap) {
+    fn draw_prop(
+        &mut self,
+        prop: &PreparedProp,
+        sway: Option<PreparedSway>,
+        theta: f32,
+        view: &View,
+        out: &mut Pixmap,
+    ) {
         let grid = prop.source.grid();
         self.vertices.clear();
         self.vertices.extend(grid.vertices());
-        if let Some(sway) = prop.sway.as_ref().filter(|_| theta != 0.0) {
+        if let Some(sway) = sway.filter(|_| theta != 0.0) {
             self.vertex_disp.clear();
             self.vertex_disp.extend(grid.vertices());
             sway_vertices(
                 &self.vertex_disp,
                 sway.pivot,
                 sway.reach,
+                sway.bend,
                 theta,
                 &mut self.vertices,
             );

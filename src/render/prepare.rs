@@ -13,7 +13,7 @@ use crate::shape::{self, AnchorSpacing, Component};
 use crate::warp::{BloessParams, BloessWeights, Edges, Grid, WarpSource};
 
 use super::character::{Blend, PoseSide, PreparedCharacter, PreparedLayer};
-use super::reach;
+use super::{BEND_EXPONENT, reach};
 
 /// Knobs of preparation; the defaults are what scenes get.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -82,13 +82,16 @@ pub struct PreparedProp {
     pub sway: Option<PreparedSway>,
 }
 
-/// A prop's sway geometry in picture coordinates.
+/// A prop's sway geometry in picture coordinates (the scene's, or a retarget's).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PreparedSway {
     /// The point that stays put.
     pub pivot: Vec2,
-    /// Distance from the pivot to the farthest grid vertex.
+    /// Distance from the pivot where the full sway angle is reached (by default the
+    /// farthest grid vertex).
     pub reach: f32,
+    /// Exponent of the bend profile (see [`super::sway_vertices`]).
+    pub bend: f32,
 }
 
 impl PreparedScene {
@@ -112,6 +115,7 @@ impl PreparedScene {
                         PreparedSway {
                             pivot: s.pivot,
                             reach: reach(&rest, s.pivot),
+                            bend: BEND_EXPONENT,
                         }
                     });
                     PreparedActor::Prop(PreparedProp {

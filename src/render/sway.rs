@@ -3,20 +3,32 @@
 
 use glam::Vec2;
 
-/// How the bend angle grows with normalised distance `d` (0 at the pivot, 1 at the farthest
-/// vertex): `angle(d) = theta * d^BEND_EXPONENT`. Above 1 the root stays stiff and the top
-/// does most of the bending, as a stem does.
+/// The default growth of the bend angle with normalised distance `d` (0 at the pivot, 1 at
+/// the reach): `angle(d) = theta * d^BEND_EXPONENT`. Above 1 the root stays stiff and the
+/// top does most of the bending, as a stem does; 0 turns the picture rigidly.
 pub const BEND_EXPONENT: f32 = 1.5;
 
 /// Writes the swayed position of every grid vertex for a sway angle `theta` (radians,
-/// positive turns the top clockwise on screen). `reach` is the distance from the pivot to
-/// the farthest vertex (precomputed once per prop). No allocation.
-pub fn sway_vertices(rest: &[Vec2], pivot: Vec2, reach: f32, theta: f32, out: &mut [Vec2]) {
+/// positive turns the top clockwise on screen): each vertex turns about `pivot` by
+/// `theta * min(d / reach, 1)^bend`, where d is its distance from the pivot. `reach` is
+/// usually the distance to the farthest vertex (precomputed once per prop). No allocation.
+pub fn sway_vertices(
+    rest: &[Vec2],
+    pivot: Vec2,
+    reach: f32,
+    bend: f32,
+    theta: f32,
+    out: &mut [Vec2],
+) {
     let inv_reach = if reach > 0.0 { 1.0 / reach } else { 0.0 };
     for (o, &v) in out.iter_mut().zip(rest) {
         let r = v - pivot;
         let d = (r.length() * inv_reach).min(1.0);
-        let angle = theta * d.powf(BEND_EXPONENT);
+        let angle = if bend == 0.0 {
+            theta
+        } else {
+            theta * d.powf(bend)
+        };
         let (s, c) = angle.sin_cos();
         *o = pivot + Vec2::new(c * r.x - s * r.y, s * r.x + c * r.y);
     }
@@ -37,7 +49,8 @@ mod tests {
         let rest = [pivot, Vec2::new(10.0, 0.0), Vec2::new(10.0, 50.0)];
         let mut out = [Vec2::ZERO; 3];
         let theta = 0.2f32;
-        sway_vertices(&rest, pivot, reach(&rest, pivot), theta, &mut out);
+        let r = reach(&rest, pivot);
+        sway_vertices(&rest, pivot, r, BEND_EXPONENT, theta, &mut out);
         assert_eq!(out[0], pivot);
         let top = out[1] - pivot;
         let turned = Vec2::new(0.0, -100.0).angle_to(top);
@@ -47,5 +60,9 @@ mod tests {
         assert!((mid - theta * 0.5f32.powf(BEND_EXPONENT)).abs() < 1e-5);
         // Distances from the pivot are kept (a bend, not a stretch).
         assert!((top.length() - 100.0).abs() < 1e-3);
+        // Rigid (bend 0): half way up turns by the full angle too.
+        sway_vertices(&rest, pivot, r, 0.0, theta, &mut out);
+        let mid = Vec2::new(0.0, -50.0).angle_to(out[2] - pivot);
+        assert!((mid - theta).abs() < 1e-5, "{mid}");
     }
 }

@@ -33,6 +33,17 @@ pub trait Content: Send + Sync + 'static {
     /// skipped frame or a second screen of a video wall shows the same picture. Must not
     /// allocate in steady state.
     fn render(&self, state: &mut Self::State, n: u64, view: &View, out: &mut Pixmap);
+
+    /// Takes over playback from `previous` at frame `n` by updating `state` (which
+    /// `previous` was drawing with) in place, when the two share their prepared pictures
+    /// (a retarget swap: only motion changed). Returns false when it cannot; the runtime
+    /// then starts a fresh state and cross-fades pictures as configured. Runs on the
+    /// producer at a frame boundary: may allocate, must be quick. The default never takes
+    /// over.
+    fn take_over(&self, previous: &Self, state: &mut Self::State, n: u64) -> bool {
+        let _ = (previous, state, n);
+        false
+    }
 }
 
 /// Turns a file into prepared content: parse, validate, prepare. Runs on the watcher thread.

@@ -23,6 +23,7 @@ pub mod playback;
 pub mod pool;
 pub mod producer;
 pub mod scene_content;
+pub mod scene_motion;
 pub mod show;
 pub mod sink;
 pub mod systemd;

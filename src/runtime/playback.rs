@@ -63,9 +63,15 @@ impl<C: Content> Playback<C> {
         &self.content
     }
 
-    /// Replaces the content from frame `n` on (cross-fading from the old one if configured).
-    /// Allocates the new state: call at a frame boundary, not per frame.
+    /// Replaces the content from frame `n` on: in place when the new content can take over
+    /// the running state ([`Content::take_over`], a retarget), else with a fresh state,
+    /// cross-fading from the old content if configured. May allocate: call at a frame
+    /// boundary, not per frame.
     pub fn swap(&mut self, content: Arc<C>, n: u64) {
+        if content.take_over(&self.content, &mut self.state, n) {
+            self.content = content;
+            return;
+        }
         let state = content.new_state(self.seed, self.out_size);
         let view = View::fit(content.canvas_size(), self.out_size, self.rotation);
         let old_content = std::mem::replace(&mut self.content, content);

@@ -1,43 +1,42 @@
 //! Scenes as runtime content: a prepared scene plus the motion that drives each actor.
 //!
 //! A character's phase follows its base timing (pose A -> B -> A, eased, once per
-//! `period`); a prop with a `sway` table swings from a wind-driven damped pendulum. Every
-//! source is a function of (scene, seed, n), so frame n is reproducible.
+//! `period`); a prop with a `sway` table swings from a wind-driven damped pendulum. A
+//! `retarget.toml` beside the scene (or given with `--retarget`) replaces the sway of the
+//! props it names; editing it swaps the new motion in while the pictures stay prepared
+//! (see [`super::scene_motion`]). Every source is a function of (scene, seed, n), so frame n
+//! is reproducible.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use crate::error::InputError;
-use crate::motion::{MotionSource, PingPong};
 use crate::raster::Pixmap;
 use crate::render::{PrepareSettings, PreparedScene, Renderer};
 use crate::scene::{self, ActorKind, Scene};
-use crate::trajectory::{PendulumSway, SwaySettings, block_seed};
+use crate::trajectory::load_retargets;
 
 use super::content::{Content, Loader, View};
+use super::scene_motion::{ActorMotion, MotionState, retargeted, scene_motions};
 
-/// How one actor moves.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Motion {
-    /// A character's eased A -> B -> A cycle of `period` seconds.
-    Cycle { period: f64 },
-    /// A prop swinging like a wind-driven pendulum.
-    Sway(SwaySettings),
-    /// A prop that stands still.
-    Still,
-}
+/// The retarget file a scene picks up from its own folder.
+pub const RETARGET_FILE: &str = "retarget.toml";
 
 /// A scene ready to play: its prepared pictures and the motion of each actor.
 pub struct SceneContent {
-    prepared: PreparedScene,
-    motions: Vec<Motion>,
+    prepared: Arc<PreparedScene>,
+    /// Actor names in scene order (retargets name their component).
+    names: Arc<[String]>,
+    /// The motions the scene file gives (a retarget starts from these, not from the last).
+    scene_motions: Arc<[ActorMotion]>,
+    /// The motions playing: the scene's, with a retarget applied.
+    motions: Vec<ActorMotion>,
 }
 
-/// Per-playback state: one motion source per actor, the poses of the current frame, and the
+/// Per-playback state: the actors' motion sources (and blends after a retarget) and the
 /// renderer's scratch buffers.
 pub struct SceneState {
-    sources: Vec<Option<Box<dyn MotionSource>>>,
-    poses: Vec<f64>,
+    motion: MotionState,
     renderer: Renderer,
 }
 
@@ -45,38 +44,43 @@ impl SceneContent {
     /// Prepares `scene` (reads and traces every picture) and sets up its actors' motion.
     pub fn new(scene: &Scene) -> Result<Self, InputError> {
         let prepared = PreparedScene::prepare(scene, &PrepareSettings::default())?;
-        let motions = scene
-            .actors
-            .iter()
-            .enumerate()
-            .map(|(i, actor)| match &actor.kind {
-                ActorKind::Character(c) => Ok(Motion::Cycle { period: c.period }),
-                ActorKind::Prop(p) => match &p.sway {
-                    Some(s) => {
-                        let settings = SwaySettings {
-                            amplitude_rad: s.amplitude_deg.to_radians(),
-                            length_m: s.length_m,
-                            damping_per_s: s.damping.max(1e-3),
-                            wind: true,
-                            fps: scene.fps as f64,
-                            seed: block_seed(scene.seed, i as u64),
-                        };
-                        // Validate now, so a bad sway is a load error, not a playback one.
-                        PendulumSway::new(settings).map_err(|e| {
-                            InputError::key(&scene.path, format!("actor[{i}].sway"), e.to_string())
-                        })?;
-                        Ok(Motion::Sway(settings))
-                    }
-                    None => Ok(Motion::Still),
-                },
-            })
-            .collect::<Result<_, InputError>>()?;
-        Ok(SceneContent { prepared, motions })
+        let motions = scene_motions(scene, &prepared)?;
+        Ok(SceneContent {
+            prepared: Arc::new(prepared),
+            names: scene.actors.iter().map(|a| a.name.clone()).collect(),
+            scene_motions: motions.clone().into(),
+            motions,
+        })
+    }
+
+    /// The same scene and pictures with the retargets of `path` applied on top of the
+    /// scene's own motions (an earlier retarget is replaced, not added to). Reads the
+    /// retarget file and its CSV sources; prepares nothing.
+    pub fn retargeted(&self, path: &Path) -> Result<Self, InputError> {
+        let retargets = load_retargets(path)?;
+        let motions = retargeted(
+            path,
+            &retargets,
+            &self.prepared,
+            &self.names,
+            &self.scene_motions,
+        )?;
+        Ok(SceneContent {
+            prepared: self.prepared.clone(),
+            names: self.names.clone(),
+            scene_motions: self.scene_motions.clone(),
+            motions,
+        })
     }
 
     /// The prepared scene (for tools that draw single frames).
     pub fn prepared(&self) -> &PreparedScene {
         &self.prepared
+    }
+
+    /// Each actor's motion and sway geometry as playing now.
+    pub fn motions(&self) -> &[ActorMotion] {
+        &self.motions
     }
 }
 
@@ -88,38 +92,34 @@ impl Content for SceneContent {
     }
 
     fn new_state(&self, _seed: u64, _out_size: (u32, u32)) -> SceneState {
-        let fps = self.prepared.fps;
-        let sources = self
-            .motions
-            .iter()
-            .map(|m| -> Option<Box<dyn MotionSource>> {
-                match *m {
-                    Motion::Cycle { period } => Some(Box::new(PingPong::new(period, fps))),
-                    Motion::Sway(settings) => PendulumSway::new(settings)
-                        .ok()
-                        .map(|s| Box::new(s) as Box<dyn MotionSource>),
-                    Motion::Still => None,
-                }
-            })
-            .collect();
         SceneState {
-            sources,
-            poses: vec![0.0; self.motions.len()],
+            motion: MotionState::new(&self.motions, self.prepared.fps),
             renderer: Renderer::new(),
         }
     }
 
     fn render(&self, state: &mut SceneState, n: u64, view: &View, out: &mut Pixmap) {
-        for (pose, source) in state.poses.iter_mut().zip(&mut state.sources) {
-            *pose = source.as_mut().map_or(0.0, |s| s.sample(n));
-        }
+        let (poses, sways) = state.motion.sample(&self.motions, n);
         state
             .renderer
-            .render(&self.prepared, &state.poses, view, [0, 0, 0, 255], out);
+            .render_swayed(&self.prepared, poses, sways, view, [0, 0, 0, 255], out);
+    }
+
+    fn take_over(&self, previous: &Self, state: &mut SceneState, n: u64) -> bool {
+        Arc::ptr_eq(&self.prepared, &previous.prepared)
+            && state
+                .motion
+                .retarget(&previous.motions, &self.motions, self.prepared.fps, n)
     }
 }
 
-/// Loads scene files for the runtime's watcher: parse, validate, prepare.
+/// The retarget file beside `scene` (which may not exist).
+pub fn retarget_beside(scene: &Path) -> PathBuf {
+    scene.parent().unwrap_or(Path::new(".")).join(RETARGET_FILE)
+}
+
+/// Loads scene files for the runtime's watcher: parse, validate, prepare, and apply the
+/// scene folder's `retarget.toml` when there is one.
 #[derive(Debug, Default)]
 pub struct SceneLoader {
     pictures: Vec<PathBuf>,
@@ -130,13 +130,25 @@ impl Loader for SceneLoader {
 
     fn load(&mut self, path: &Path) -> Result<Arc<SceneContent>, InputError> {
         let scene = scene::load(path)?;
-        let content = SceneContent::new(&scene)?;
+        let mut content = SceneContent::new(&scene)?;
+        let retarget = retarget_beside(path);
+        if retarget.is_file() {
+            content = content.retargeted(&retarget)?;
+        }
         self.pictures = scene_pictures(&scene);
         Ok(Arc::new(content))
     }
 
     fn dependencies(&self) -> Vec<PathBuf> {
         self.pictures.clone()
+    }
+
+    fn apply_side_file(
+        &mut self,
+        current: &Arc<SceneContent>,
+        path: &Path,
+    ) -> Result<Arc<SceneContent>, InputError> {
+        Ok(Arc::new(current.retargeted(path)?))
     }
 }
 
@@ -193,11 +205,9 @@ mod tests {
             .collect();
         let mut seen = vec![(f64::MAX, f64::MIN); names.len()];
         for n in 0..300 {
-            for (i, s) in state.sources.iter_mut().enumerate() {
-                if let Some(s) = s {
-                    let v = s.sample(n);
-                    seen[i] = (seen[i].0.min(v), seen[i].1.max(v));
-                }
+            let (poses, _) = state.motion.sample(&content.motions, n);
+            for (i, v) in poses.iter().enumerate() {
+                seen[i] = (seen[i].0.min(*v), seen[i].1.max(*v));
             }
         }
         for (i, is_character) in names.iter().enumerate() {
@@ -210,6 +220,154 @@ mod tests {
             } else {
                 assert!(hi - lo > 0.01, "prop {i} sways: {lo}..{hi}");
             }
+        }
+    }
+
+    /// A copy of the demo scene in a fresh folder, with `retarget` beside it when given.
+    fn demo_copy(retarget: Option<&str>) -> crate::testdata::TempDir {
+        let dir = crate::testdata::TempDir::new("scene-retarget").unwrap();
+        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/demo");
+        for entry in std::fs::read_dir(src).unwrap() {
+            let entry = entry.unwrap();
+            std::fs::copy(entry.path(), dir.path().join(entry.file_name())).unwrap();
+        }
+        if let Some(text) = retarget {
+            std::fs::write(dir.path().join(RETARGET_FILE), text).unwrap();
+        }
+        dir
+    }
+
+    fn amplitude_deg(content: &SceneContent, actor: usize) -> f64 {
+        match &content.motions()[actor].motion {
+            super::super::scene_motion::Motion::Sway(s) => s.amplitude_rad.to_degrees(),
+            other => panic!("actor {actor} does not sway from a pendulum: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_retarget_beside_the_scene_replaces_the_sway_and_shares_the_pictures() {
+        let dir = demo_copy(Some(
+            "[flower]\ncomponent = \"flower\"\nsource = \"pendulum\"\namplitude_deg = 20\n",
+        ));
+        let scene_file = dir.path().join("scene.toml");
+        let mut loader = SceneLoader::default();
+        let content = loader.load(&scene_file).unwrap();
+        assert!((amplitude_deg(&content, 1) - 20.0).abs() < 1e-9);
+        assert!(
+            (amplitude_deg(&content, 0) - 5.0).abs() < 1e-9,
+            "the bush keeps its sway"
+        );
+        // The flower kept its scene pivot.
+        assert_eq!(
+            content.motions()[1].sway.unwrap().pivot,
+            glam::Vec2::new(64.0, 126.0)
+        );
+        let other = dir.path().join("calm.toml");
+        std::fs::write(
+            &other,
+            "[both]\ncomponent = [\"bush\", \"flower\"]\nsource = \"pendulum\"\namplitude_deg = 2\nbend = 0\n",
+        )
+        .unwrap();
+        let calm = loader.apply_side_file(&content, &other).unwrap();
+        assert!(
+            Arc::ptr_eq(&calm.prepared, &content.prepared),
+            "no picture re-prepared"
+        );
+        assert!((amplitude_deg(&calm, 0) - 2.0).abs() < 1e-9);
+        assert_eq!(calm.motions()[1].sway.unwrap().bend, 0.0);
+        // A retarget replaces the last one: the flower's 20 degrees came from the file
+        // beside the scene, and a file that names only the bush gives the flower its scene
+        // sway back.
+        std::fs::write(
+            &other,
+            "[bush]\ncomponent = \"bush\"\nsource = \"pendulum\"\namplitude_deg = 3\n",
+        )
+        .unwrap();
+        let bush_only = loader.apply_side_file(&calm, &other).unwrap();
+        assert!((amplitude_deg(&bush_only, 1) - 9.0).abs() < 1e-9);
+        // Playback takes over in place: the robot's source keeps running.
+        let mut state = content.new_state(0, content.canvas_size());
+        assert!(calm.take_over(&content, &mut state, 10));
+        let reloaded = loader.load(&scene_file).unwrap();
+        assert!(
+            !reloaded.take_over(&calm, &mut state, 11),
+            "new pictures: a fresh state"
+        );
+    }
+
+    #[test]
+    fn broken_retargets_name_the_file_and_the_problem() {
+        let dir = demo_copy(None);
+        let content = SceneLoader::default()
+            .load(&dir.path().join("scene.toml"))
+            .unwrap();
+        let file = dir.path().join(RETARGET_FILE);
+        std::fs::write(dir.path().join("sway.csv"), "t,deg\n0,1\n0.03,95\n").unwrap();
+        for (text, needle) in [
+            (
+                "[a]\ncomponent = \"tree\"\nsource = \"pendulum\"",
+                "no actor `tree` in the scene (props: bush, flower)",
+            ),
+            (
+                "[a]\ncomponent = \"robot\"\nsource = \"pendulum\"",
+                "`robot` is a character",
+            ),
+            (
+                "[a]\ncomponent = \"bush\"\npivot = [900, 10]\nsource = \"pendulum\"",
+                "a.pivot",
+            ),
+            (
+                "[a]\ncomponent = \"bush\"\nsource = \"sway.csv\"\ncolumn = \"deg\"",
+                "row 2 of column `deg`: 95 degrees",
+            ),
+            (
+                "[a]\ncomponent = \"bush\"\nsource = \"sway.csv\"\ncolumn = \"theta\"",
+                "no column `theta`",
+            ),
+            (
+                "[a]\ncomponent = \"bush\"\nsource = \"pendulum\"\ndamping = 0",
+                "damping",
+            ),
+        ] {
+            std::fs::write(&file, text).unwrap();
+            let err = SceneLoader::default()
+                .apply_side_file(&content, &file)
+                .err()
+                .unwrap_or_else(|| panic!("{text} was accepted"))
+                .to_string();
+            assert!(err.contains(needle), "{needle}: {err}");
+            assert!(
+                err.contains("retarget.toml") || err.contains("sway.csv"),
+                "{err}"
+            );
+        }
+        // The same broken file beside the scene fails the load with the same message.
+        let err = SceneLoader::default()
+            .load(&dir.path().join("scene.toml"))
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(err.contains("damping"), "{err}");
+    }
+
+    #[test]
+    fn a_csv_retarget_plays_its_column_in_radians() {
+        let mut csv = String::from("frame,theta_deg\n");
+        for k in 0..200 {
+            csv += &format!("{k},{}\n", 10.0 * (k as f64 * 0.2).sin());
+        }
+        let dir = demo_copy(Some(
+            "[bush]\ncomponent = \"bush\"\nsource = \"sway.csv\"\ncolumn = \"theta_deg\"\n",
+        ));
+        std::fs::write(dir.path().join("sway.csv"), csv).unwrap();
+        let content = SceneLoader::default()
+            .load(&dir.path().join("scene.toml"))
+            .unwrap();
+        let mut state = content.new_state(0, content.canvas_size());
+        for k in 0..100u64 {
+            let (poses, _) = state.motion.sample(&content.motions, k);
+            let want = (10.0 * (k as f64 * 0.2).sin()).to_radians();
+            assert!((poses[0] - want).abs() < 1e-12, "frame {k}");
         }
     }
 }

@@ -18,12 +18,13 @@
 //! - `stability` / `settle`: the fit-time million-step check, and the fit-validate-adjust
 //!   loop that picks a model a kiosk can play for weeks.
 //! - `plot`: the spatio-temporal and spatial diagrams (paper A, Figure 8) as a PNG.
-//! - `retarget`: `retarget.toml` (which source sways which component about which pivot)
-//!   and the sway as grid-vertex displacements for the warp stage.
+//! - `retarget`: `retarget.toml` (which source sways which component about which pivot);
+//!   `csv_series`: a column of a CSV file as a series, for CSV-driven retargets.
 //! - `experiment`: the pendulum benchmark (fit one release, forecast fresh ones).
 
 mod barma;
 mod blocks;
+mod csv_series;
 mod experiment;
 mod fit;
 mod forecast;
@@ -38,6 +39,7 @@ mod stability;
 
 pub use barma::{BarmaError, BarmaFit, BarmaSettings, LINEAR_RANK_TOLERANCE, fit_barma};
 pub use blocks::{BlockGenerator, Blocked};
+pub use csv_series::read_csv_column;
 pub use experiment::{PendulumExperiment, ReleaseForecast};
 pub use fit::{ArmaOrders, FitError, LagDesign, fit_linear, ridge_solve};
 pub use forecast::{Forecaster, GUARD_MARGIN, Guard};
@@ -45,13 +47,14 @@ pub use model::{ArmaModel, KernelPlane, MAX_ORDER, PlaneKernel, series_amplitude
 pub use pendulum::{GRAVITY, Pendulum, PendulumState, SUBSTEPS_PER_FRAME, Wind};
 pub use phase::{CharacterPhase, PhaseSettings, base_timing_series};
 pub use plot::{Curve, PlotError, write_trajectory_plot};
-pub use retarget::{Retarget, RetargetSource, load_retargets, parse_retargets, sway_displacements};
+pub use retarget::{Retarget, RetargetSource, load_retargets, parse_retargets};
 pub use settle::{
     SettleSettings, SettledModel, free_run_rms, make_stationary, settle_barma, settle_linear,
     spectral_radius,
 };
 pub use sources::{
-    BLOCK_FRAMES, FADE_FRAMES, ForecastSource, PendulumSway, SwayError, SwaySettings, block_seed,
+    BLOCK_FRAMES, FADE_FRAMES, ForecastSource, LoopedSeries, PendulumSway, SwayError, SwaySettings,
+    block_seed,
 };
 pub use stability::{
     ALIVE_FRACTION, ALIVE_WINDOW, CHECK_STEPS, RANGE_MARGIN, StabilityReport, Verdict, check,

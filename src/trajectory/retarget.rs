@@ -1,44 +1,59 @@
 //! Retargets: which trajectory sways which component, read from `retarget.toml`.
 //!
-//! One table per swaying component:
+//! One table per swaying component (a prop of the scene, named by its actor name), or per
+//! group of props that sway together from one source:
 //!
 //! ```toml
 //! [flowers]
-//! component = "flowers"        # the scene component that sways
-//! pivot = [120.0, 410.0]       # pixels in the component's picture (stem base, trunk)
+//! component = "flowers"        # the scene actor (a prop) that sways, or a list of them
+//! pivot = [120.0, 410.0]       # pixels in its picture; default: the scene's sway pivot
 //! source = "pendulum"          # or "barma:NAME" (a series in the model file), or "sway.csv"
 //! amplitude_deg = 8.0          # pendulum only
 //! length_m = 1.0               # pendulum only
 //! damping = 0.3                # pendulum only (1/s)
 //! wind = true                  # pendulum only (on by default)
-//! seed = 3                     # pendulum only
-//! bend = 1.5                   # how fast the bend grows with distance from the pivot
-//! reach = 300.0                # pixels from the pivot to the tip (full sway angle there)
+//! seed = 3                     # wind gusts / innovations; default: from the scene seed
+//! column = "theta_deg"         # CSV only: the column of angles in degrees
+//! noise = 1.0                  # barma only: innovation scale as a fraction of the fitted C
+//! bend = 1.5                   # exponent of the bend with distance from the pivot (0 = rigid)
+//! reach = 300.0                # pixels from the pivot to full sway; default: the farthest point
 //! ```
 //!
-//! Parsing validates everything a user can get wrong and names the file and key. The sway
-//! itself is [`sway_displacements`]: grid-vertex displacements for the warp stage, a rotation
-//! about the pivot whose angle grows with the vertex's height above it.
+//! Parsing validates everything a user can get wrong and names the file and key; it reads
+//! no other file. Resolving sources against a scene (which actor, the CSV's column, the
+//! model file's series) happens where the scene is known
+//! ([`crate::runtime::scene_content`]).
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::{Component, Path, PathBuf};
 
 use glam::Vec2;
 
 use crate::error::InputError;
 
-use super::sources::SwaySettings;
+use super::sources::{PendulumSway, SwaySettings};
 
 /// Where a component's sway angle comes from.
 #[derive(Debug, Clone, PartialEq)]
 pub enum RetargetSource {
-    /// A simulated pendulum.
+    /// A simulated pendulum (its `fps` and `seed` are set when the scene is known).
     Pendulum(SwaySettings),
-    /// A BARMA series stored in the model file under this name.
-    Barma(String),
-    /// A CSV file of angles in degrees (first numeric column), resolved beside the
-    /// retarget file; looped.
-    Csv(PathBuf),
+    /// A BARMA series stored in the model file under this name, forecast with innovations
+    /// of `noise` times the fitted innovation scale.
+    Barma {
+        /// The series' name in the model file.
+        name: String,
+        /// Innovation scale as a fraction of the fitted `C` (0: deterministic).
+        noise: f64,
+    },
+    /// A column of angles in degrees from a CSV file inside the scene's folder, one row per
+    /// frame, looped seamlessly.
+    Csv {
+        /// The CSV file, resolved beside the retarget file.
+        path: PathBuf,
+        /// The column's header name.
+        column: String,
+    },
 }
 
 /// One swaying component.
@@ -46,28 +61,58 @@ pub enum RetargetSource {
 pub struct Retarget {
     /// The table's name.
     pub name: String,
-    /// The scene component it sways.
-    pub component: String,
-    /// Pivot in pixels of the component's picture.
-    pub pivot: Vec2,
+    /// The scene actors (props) it sways, all from the same source.
+    pub components: Vec<String>,
+    /// Pivot in pixels of each component's picture; `None` keeps each one's scene sway
+    /// pivot.
+    pub pivot: Option<Vec2>,
     /// The angle source.
     pub source: RetargetSource,
-    /// Exponent of the bend profile: the angle at height h above the pivot is
-    /// `angle * (h / reach)^bend` (0 = rigid rotation).
+    /// Exponent of the bend profile: the angle at distance d from the pivot is
+    /// `angle * min(d / reach, 1)^bend` (0 = rigid rotation).
     pub bend: f32,
-    /// Height above the pivot (pixels) where the full angle is reached.
-    pub reach: f32,
+    /// Distance from the pivot (pixels) where the full angle is reached; `None`: the
+    /// farthest point of the picture's grid.
+    pub reach: Option<f32>,
+    /// Seed of the source's randomness (wind gusts, innovations); `None` derives it from
+    /// the scene seed and the actor.
+    pub seed: Option<u64>,
 }
 
 /// Parses a retarget file's text; `path` names the file in errors and resolves CSV sources.
 pub fn parse_retargets(path: &Path, text: &str) -> Result<Vec<Retarget>, InputError> {
     let table: BTreeMap<String, toml::Value> = toml::from_str(text)
         .map_err(|e| InputError::file(path, format!("not valid TOML: {}", e.message())))?;
+    if table.is_empty() {
+        return Err(InputError::file(
+            path,
+            "no retargets: give one table per swaying component",
+        ));
+    }
     let dir = path.parent().unwrap_or(Path::new("."));
-    table
+    let retargets: Vec<Retarget> = table
         .iter()
         .map(|(name, value)| parse_one(path, dir, name, value))
-        .collect()
+        .collect::<Result<_, _>>()?;
+    for (i, r) in retargets.iter().enumerate() {
+        for c in &r.components {
+            let twice = retargets[..i]
+                .iter()
+                .find(|o| o.components.contains(c))
+                .map(|o| o.name.as_str())
+                .or_else(|| {
+                    (r.components.iter().filter(|d| *d == c).count() > 1).then_some(&*r.name)
+                });
+            if let Some(other) = twice {
+                return Err(InputError::key(
+                    path,
+                    format!("{}.component", r.name),
+                    format!("`{c}` is already swayed by table `{other}`; one source per component"),
+                ));
+            }
+        }
+    }
+    Ok(retargets)
 }
 
 /// Reads and parses a retarget file.
@@ -77,19 +122,55 @@ pub fn load_retargets(path: &Path) -> Result<Vec<Retarget>, InputError> {
     parse_retargets(path, &text)
 }
 
-const KNOWN_KEYS: [&str; 11] = [
-    "component",
-    "pivot",
-    "source",
-    "amplitude_deg",
-    "length_m",
-    "damping",
-    "wind",
-    "seed",
-    "bend",
-    "reach",
-    "fps",
-];
+const COMMON_KEYS: [&str; 6] = ["component", "pivot", "source", "seed", "bend", "reach"];
+const PENDULUM_KEYS: [&str; 4] = ["amplitude_deg", "length_m", "damping", "wind"];
+const CSV_KEYS: [&str; 1] = ["column"];
+const BARMA_KEYS: [&str; 1] = ["noise"];
+
+/// Reads one table's values, naming `file` and `table.key` in every error.
+struct Table<'a> {
+    path: &'a Path,
+    name: &'a str,
+    t: &'a toml::Table,
+}
+
+impl Table<'_> {
+    fn key(&self, k: &str) -> String {
+        format!("{}.{k}", self.name)
+    }
+
+    fn error(&self, k: &str, what: impl Into<String>) -> InputError {
+        InputError::key(self.path, self.key(k), what)
+    }
+
+    fn number(&self, k: &str, default: f64) -> Result<f64, InputError> {
+        match self.t.get(k) {
+            None => Ok(default),
+            Some(v) => as_number(v).ok_or_else(|| self.error(k, "must be a number")),
+        }
+    }
+
+    fn optional_number(&self, k: &str) -> Result<Option<f64>, InputError> {
+        self.t
+            .get(k)
+            .map(|v| as_number(v).ok_or_else(|| self.error(k, "must be a number")))
+            .transpose()
+    }
+
+    fn text(&self, k: &str, what: &str) -> Result<&str, InputError> {
+        self.t
+            .get(k)
+            .and_then(|v| v.as_str())
+            .filter(|s| !s.trim().is_empty())
+            .ok_or_else(|| self.error(k, what.to_string()))
+    }
+}
+
+fn as_number(v: &toml::Value) -> Option<f64> {
+    v.as_float()
+        .or_else(|| v.as_integer().map(|i| i as f64))
+        .filter(|x| x.is_finite())
+}
 
 fn parse_one(
     path: &Path,
@@ -97,152 +178,181 @@ fn parse_one(
     name: &str,
     value: &toml::Value,
 ) -> Result<Retarget, InputError> {
-    let key = |k: &str| format!("{name}.{k}");
     let t = value
         .as_table()
         .ok_or_else(|| InputError::key(path, name, "must be a table of one swaying component"))?;
-    if let Some(unknown) = t.keys().find(|k| !KNOWN_KEYS.contains(&k.as_str())) {
-        return Err(InputError::key(
-            path,
-            key(unknown),
-            format!("unknown key (known: {})", KNOWN_KEYS.join(", ")),
-        ));
-    }
-    let number = |k: &str, default: Option<f64>| -> Result<f64, InputError> {
-        match t.get(k) {
-            None => default.ok_or_else(|| InputError::key(path, key(k), "missing")),
-            Some(v) => v
-                .as_float()
-                .or_else(|| v.as_integer().map(|i| i as f64))
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| InputError::key(path, key(k), "must be a number")),
-        }
-    };
-    let component = t
-        .get("component")
-        .and_then(|v| v.as_str())
-        .filter(|s| !s.is_empty())
-        .ok_or_else(|| InputError::key(path, key("component"), "must be a component name"))?
-        .to_string();
-    let pivot = t
-        .get("pivot")
-        .and_then(|v| v.as_array())
-        .filter(|a| a.len() == 2)
-        .and_then(|a| {
-            let c: Vec<f64> = a
-                .iter()
-                .filter_map(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
-                .filter(|x| x.is_finite())
-                .collect();
-            (c.len() == 2).then(|| Vec2::new(c[0] as f32, c[1] as f32))
-        })
-        .ok_or_else(|| InputError::key(path, key("pivot"), "must be [x, y] in pixels"))?;
-    let bend = number("bend", Some(1.5))?;
-    if !(0.0..=4.0).contains(&bend) {
-        return Err(InputError::key(
-            path,
-            key("bend"),
-            format!("{bend}: must be in [0, 4]"),
-        ));
-    }
-    let reach = number("reach", Some(200.0))?;
-    if reach <= 1.0 {
-        return Err(InputError::key(
-            path,
-            key("reach"),
-            format!("{reach}: must exceed 1 pixel"),
-        ));
-    }
-    let source_text = t.get("source").and_then(|v| v.as_str()).ok_or_else(|| {
-        InputError::key(
-            path,
-            key("source"),
-            "must be \"pendulum\", \"barma:NAME\" or a CSV file",
+    let t = Table { path, name, t };
+    let not_names = || {
+        t.error(
+            "component",
+            "must be the name of a prop in the scene, or a list of names",
         )
-    })?;
-    let source = if source_text == "pendulum" {
-        let defaults = SwaySettings::default();
-        let settings = SwaySettings {
-            amplitude_rad: number("amplitude_deg", Some(defaults.amplitude_rad.to_degrees()))?
-                .to_radians(),
-            length_m: number("length_m", Some(defaults.length_m))?,
-            damping_per_s: number("damping", Some(defaults.damping_per_s))?,
-            wind: match t.get("wind") {
-                None => true,
-                Some(v) => v
-                    .as_bool()
-                    .ok_or_else(|| InputError::key(path, key("wind"), "must be true or false"))?,
-            },
-            fps: number("fps", Some(defaults.fps))?,
-            seed: match t.get("seed") {
-                None => 0,
-                Some(v) => v.as_integer().filter(|i| *i >= 0).ok_or_else(|| {
-                    InputError::key(path, key("seed"), "must be a whole number >= 0")
-                })? as u64,
-            },
-        };
-        super::sources::PendulumSway::new(settings)
-            .map_err(|e| InputError::key(path, key("source"), e.to_string()))?;
-        RetargetSource::Pendulum(settings)
+    };
+    let name_of = |v: &toml::Value| {
+        v.as_str()
+            .map(str::trim)
+            .filter(|s| !s.is_empty())
+            .map(str::to_string)
+    };
+    let components: Vec<String> = match t.t.get("component") {
+        Some(toml::Value::Array(list)) if !list.is_empty() => list
+            .iter()
+            .map(|v| name_of(v).ok_or_else(not_names))
+            .collect::<Result<_, _>>()?,
+        Some(v) => vec![name_of(v).ok_or_else(not_names)?],
+        None => return Err(not_names()),
+    };
+    let pivot = match t.t.get("pivot") {
+        None => None,
+        Some(v) => Some(
+            v.as_array()
+                .filter(|a| a.len() == 2)
+                .and_then(|a| {
+                    Some(Vec2::new(
+                        as_number(&a[0])? as f32,
+                        as_number(&a[1])? as f32,
+                    ))
+                })
+                .ok_or_else(|| t.error("pivot", "must be [x, y] in pixels"))?,
+        ),
+    };
+    let bend = t.number("bend", crate::render::BEND_EXPONENT as f64)?;
+    if !(0.0..=4.0).contains(&bend) {
+        return Err(t.error("bend", format!("{bend}: must be in [0, 4]")));
+    }
+    let reach = t.optional_number("reach")?;
+    if let Some(r) = reach
+        && r <= 1.0
+    {
+        return Err(t.error("reach", format!("{r}: must exceed 1 pixel")));
+    }
+    let seed = match t.t.get("seed") {
+        None => None,
+        Some(v) => Some(
+            v.as_integer()
+                .filter(|i| *i >= 0)
+                .ok_or_else(|| t.error("seed", "must be a whole number >= 0"))? as u64,
+        ),
+    };
+    let source_text = t.text(
+        "source",
+        "must be \"pendulum\", \"barma:NAME\" or a CSV file",
+    )?;
+    let (source, own_keys): (RetargetSource, &[&str]) = if source_text == "pendulum" {
+        (pendulum_source(&t)?, &PENDULUM_KEYS)
     } else if let Some(series) = source_text.strip_prefix("barma:") {
-        if series.is_empty() {
-            return Err(InputError::key(
-                path,
-                key("source"),
-                "barma: needs a series name",
+        if series.trim().is_empty() {
+            return Err(t.error("source", "barma: needs a series name, e.g. barma:bush"));
+        }
+        let noise = t.number("noise", 1.0)?;
+        if !(0.0..=1.0).contains(&noise) {
+            return Err(t.error(
+                "noise",
+                format!("{noise}: must be in [0, 1] (a fraction of the fitted innovation scale)"),
             ));
         }
-        RetargetSource::Barma(series.to_string())
-    } else if source_text.ends_with(".csv") {
-        RetargetSource::Csv(dir.join(source_text))
+        let source = RetargetSource::Barma {
+            name: series.trim().to_string(),
+            noise,
+        };
+        (source, &BARMA_KEYS)
+    } else if source_text.to_ascii_lowercase().ends_with(".csv") {
+        let path = inside_folder(dir, source_text).map_err(|what| t.error("source", what))?;
+        let column = t
+            .text(
+                "column",
+                "a CSV source needs `column`, the header of its angle column",
+            )?
+            .to_string();
+        (RetargetSource::Csv { path, column }, &CSV_KEYS)
     } else {
-        return Err(InputError::key(
-            path,
-            key("source"),
+        return Err(t.error(
+            "source",
             format!("{source_text:?}: must be \"pendulum\", \"barma:NAME\" or a .csv file"),
         ));
     };
+    for k in t.t.keys() {
+        if COMMON_KEYS.contains(&k.as_str()) || own_keys.contains(&k.as_str()) {
+            continue;
+        }
+        let all = [&COMMON_KEYS[..], &PENDULUM_KEYS, &CSV_KEYS, &BARMA_KEYS].concat();
+        let what = if all.contains(&k.as_str()) {
+            format!("does not apply to source {source_text:?}")
+        } else {
+            format!("unknown key (known: {})", all.join(", "))
+        };
+        return Err(t.error(k, what));
+    }
     Ok(Retarget {
         name: name.to_string(),
-        component,
+        components,
         pivot,
         source,
         bend: bend as f32,
-        reach: reach as f32,
+        reach: reach.map(|r| r as f32),
+        seed,
     })
 }
 
-/// Grid-vertex displacements of a sway: each vertex rotates about `pivot` by
-/// `angle * (h / reach)^bend`, where h is its height above the pivot (y grows down), capped
-/// at `angle` beyond `reach`; vertices at or below the pivot stay put. Positive angles sway
-/// the tip to the right. Writes one displacement per vertex into `out`; allocates nothing.
-pub fn sway_displacements(
-    vertices: impl Iterator<Item = Vec2>,
-    pivot: Vec2,
-    angle_rad: f32,
-    bend: f32,
-    reach: f32,
-    out: &mut [Vec2],
-) {
-    for (v, d) in vertices.zip(out.iter_mut()) {
-        let rel = v - pivot;
-        let height = -rel.y;
-        if height <= 0.0 {
-            *d = Vec2::ZERO;
-            continue;
-        }
-        let u = (height / reach).min(1.0);
-        let a = angle_rad * if bend == 0.0 { 1.0 } else { u.powf(bend) };
-        // Rotation that moves "up" (negative y) towards +x for a positive angle.
-        let (s, c) = a.sin_cos();
-        let rotated = Vec2::new(c * rel.x - s * rel.y, s * rel.x + c * rel.y);
-        *d = rotated - rel;
+fn pendulum_source(t: &Table) -> Result<RetargetSource, InputError> {
+    let defaults = SwaySettings::default();
+    let settings = SwaySettings {
+        amplitude_rad: t
+            .number("amplitude_deg", defaults.amplitude_rad.to_degrees())?
+            .to_radians(),
+        length_m: t.number("length_m", defaults.length_m)?,
+        damping_per_s: t.number("damping", defaults.damping_per_s)?,
+        wind: match t.t.get("wind") {
+            None => true,
+            Some(v) => v
+                .as_bool()
+                .ok_or_else(|| t.error("wind", "must be true or false"))?,
+        },
+        ..defaults
+    };
+    PendulumSway::new(settings).map_err(|e| t.error("source", format!("pendulum: {e}")))?;
+    Ok(RetargetSource::Pendulum(settings))
+}
+
+/// Resolves `rel` inside `dir`: relative, not leaving the folder (`..`, links), existing.
+fn inside_folder(dir: &Path, rel: &str) -> Result<PathBuf, String> {
+    let rel_path = Path::new(rel);
+    if rel_path.is_absolute() || rel_path.has_root() {
+        return Err(format!(
+            "`{rel}` is absolute; give a path relative to the retarget file"
+        ));
     }
+    let mut depth = 0i32;
+    for c in rel_path.components() {
+        depth += match c {
+            Component::Normal(_) => 1,
+            Component::CurDir => 0,
+            _ => -1,
+        };
+        if depth < 0 {
+            return Err(format!(
+                "`{rel}` leaves the scene's folder; keep the CSV beside the scene"
+            ));
+        }
+    }
+    let full = dir.join(rel_path);
+    if !full.is_file() {
+        return Err(format!("`{rel}`: file not found"));
+    }
+    if let (Ok(d), Ok(f)) = (dir.canonicalize(), full.canonicalize())
+        && !f.starts_with(&d)
+    {
+        return Err(format!(
+            "`{rel}` resolves outside the scene's folder (a link?)"
+        ));
+    }
+    Ok(full)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testdata::TempDir;
 
     const GOOD: &str = r#"
 [flowers]
@@ -254,105 +364,114 @@ seed = 2
 
 [bush]
 component = "bush"
-pivot = [400.0, 500.0]
 source = "barma:bush_sway"
+noise = 0.5
 bend = 0
 
 [tree]
-component = "tree"
-pivot = [800, 600]
+component = ["tree", "sapling"]
 source = "sway.csv"
+column = "theta_deg"
+reach = 250
 "#;
+
+    fn folder() -> TempDir {
+        let dir = TempDir::new("retarget").unwrap();
+        std::fs::write(dir.path().join("sway.csv"), "t,theta_deg\n0,1\n").unwrap();
+        dir
+    }
 
     #[test]
     fn parses_every_source_kind_with_defaults() {
-        let r = parse_retargets(Path::new("scenes/garden/retarget.toml"), GOOD).unwrap();
+        let dir = folder();
+        let r = parse_retargets(&dir.path().join("retarget.toml"), GOOD).unwrap();
         assert_eq!(r.len(), 3);
         let flowers = r.iter().find(|r| r.name == "flowers").unwrap();
-        assert_eq!(flowers.pivot, Vec2::new(120.0, 410.5));
-        assert_eq!(flowers.bend, 1.5);
+        assert_eq!(flowers.pivot, Some(Vec2::new(120.0, 410.5)));
+        assert_eq!(flowers.bend, crate::render::BEND_EXPONENT);
+        assert_eq!(flowers.seed, Some(2));
+        assert_eq!(flowers.reach, None);
         match &flowers.source {
             RetargetSource::Pendulum(s) => {
                 assert!((s.amplitude_rad - 6f64.to_radians()).abs() < 1e-12);
-                assert!(s.wind);
-                assert_eq!(s.seed, 2);
+                assert!(s.wind, "wind is on by default");
             }
             other => panic!("{other:?}"),
         }
         let bush = r.iter().find(|r| r.name == "bush").unwrap();
-        assert_eq!(bush.source, RetargetSource::Barma("bush_sway".into()));
+        assert_eq!(
+            bush.source,
+            RetargetSource::Barma {
+                name: "bush_sway".into(),
+                noise: 0.5
+            }
+        );
+        assert_eq!((bush.pivot, bush.bend, bush.seed), (None, 0.0, None));
         let tree = r.iter().find(|r| r.name == "tree").unwrap();
         assert_eq!(
             tree.source,
-            RetargetSource::Csv(PathBuf::from("scenes/garden/sway.csv"))
+            RetargetSource::Csv {
+                path: dir.path().join("sway.csv"),
+                column: "theta_deg".into()
+            }
         );
+        assert_eq!(tree.reach, Some(250.0));
+        assert_eq!(tree.components, ["tree", "sapling"]);
+        assert_eq!(flowers.components, ["flowers"]);
     }
 
     #[test]
     fn broken_files_name_the_key() {
-        let path = Path::new("retarget.toml");
+        let dir = folder();
+        let path = dir.path().join("retarget.toml");
+        let head = "[a]\ncomponent = \"x\"\n";
         let cases = [
+            ("source = \"wind\"", "a.source"),
+            ("pivot = [1]\nsource = \"pendulum\"", "a.pivot"),
+            ("source = \"pendulum\"\namplitude_deg = 200", "amplitude"),
+            ("source = \"pendulum\"\nwnd = 1", "a.wnd"),
+            ("source = \"pendulum\"\ncolumn = \"x\"", "does not apply"),
+            ("source = \"pendulum\"\nbend = -1", "a.bend"),
+            ("source = \"pendulum\"\nreach = 0", "a.reach"),
+            ("source = \"pendulum\"\nseed = -3", "a.seed"),
+            ("source = \"sway.csv\"", "a.column"),
+            ("source = \"missing.csv\"\ncolumn = \"x\"", "file not found"),
             (
-                "[a]\ncomponent = \"x\"\npivot = [1, 2]\nsource = \"wind\"",
-                "a.source",
+                "source = \"../sway.csv\"\ncolumn = \"x\"",
+                "leaves the scene",
             ),
+            ("source = \"barma:\"", "series name"),
+            ("source = \"barma:b\"\nnoise = 2", "a.noise"),
             (
-                "[a]\ncomponent = \"x\"\npivot = [1]\nsource = \"pendulum\"",
-                "a.pivot",
+                "source = \"pendulum\"\n[b]\ncomponent = \"x\"\nsource = \"pendulum\"",
+                "already swayed",
             ),
-            ("[a]\npivot = [1, 2]\nsource = \"pendulum\"", "a.component"),
-            (
-                "[a]\ncomponent = \"x\"\npivot = [1, 2]\nsource = \"pendulum\"\namplitude_deg = 200",
-                "amplitude",
-            ),
-            (
-                "[a]\ncomponent = \"x\"\npivot = [1, 2]\nsource = \"pendulum\"\nwnd = 1",
-                "a.wnd",
-            ),
-            (
-                "[a]\ncomponent = \"x\"\npivot = [1, 2]\nsource = \"pendulum\"\nbend = -1",
-                "a.bend",
-            ),
-            ("[a\ncomponent = 1", "not valid TOML"),
         ];
-        for (text, needle) in cases {
-            let err = parse_retargets(path, text).unwrap_err().to_string();
+        for (body, needle) in cases {
+            let err = parse_retargets(&path, &format!("{head}{body}"))
+                .unwrap_err()
+                .to_string();
             assert!(
                 err.contains("retarget.toml") && err.contains(needle),
                 "{needle}: {err}"
             );
         }
-    }
-
-    #[test]
-    fn sway_rotates_about_the_pivot_and_bends_with_height() {
-        let pivot = Vec2::new(100.0, 200.0);
-        let vertices = [
-            Vec2::new(100.0, 250.0), // below the pivot: still
-            Vec2::new(100.0, 100.0), // half reach
-            Vec2::new(100.0, 0.0),   // at reach
-            Vec2::new(130.0, 0.0),
-        ];
-        let mut out = [Vec2::ZERO; 4];
-        let angle = 0.2f32;
-        sway_displacements(vertices.iter().copied(), pivot, angle, 1.0, 200.0, &mut out);
-        assert_eq!(out[0], Vec2::ZERO);
-        // Rotation keeps the distance to the pivot.
-        for (v, d) in vertices.iter().zip(&out).skip(1) {
-            let before = (*v - pivot).length();
-            let after = (*v + *d - pivot).length();
-            assert!((before - after).abs() < 1e-3, "{before} vs {after}");
+        for (text, needle) in [
+            ("[a\ncomponent = 1", "not valid TOML"),
+            ("", "no retargets"),
+            ("[a]\npivot = [1, 2]\nsource = \"pendulum\"", "a.component"),
+            ("[a]\ncomponent = []\nsource = \"pendulum\"", "a.component"),
+            (
+                "[a]\ncomponent = [\"x\", 3]\nsource = \"pendulum\"",
+                "a.component",
+            ),
+            (
+                "[a]\ncomponent = [\"x\", \"x\"]\nsource = \"pendulum\"",
+                "already swayed",
+            ),
+        ] {
+            let err = parse_retargets(&path, text).unwrap_err().to_string();
+            assert!(err.contains(needle), "{needle}: {err}");
         }
-        // The tip moves right for a positive angle, and by the full angle at reach.
-        assert!(out[2].x > 0.0);
-        let tip = vertices[2] + out[2] - pivot;
-        assert!((tip.x.atan2(-tip.y) - angle).abs() < 1e-5);
-        // Half reach with bend 1: half the angle.
-        let mid = vertices[1] + out[1] - pivot;
-        assert!((mid.x.atan2(-mid.y) - angle / 2.0).abs() < 1e-5);
-        // Rigid (bend 0): every vertex above the pivot turns by the full angle.
-        sway_displacements(vertices.iter().copied(), pivot, angle, 0.0, 200.0, &mut out);
-        let mid = vertices[1] + out[1] - pivot;
-        assert!((mid.x.atan2(-mid.y) - angle).abs() < 1e-5);
     }
 }

@@ -289,6 +289,47 @@ impl MotionSource for ForecastSource {
     }
 }
 
+/// A recorded series played in a loop (a CSV sway): frame n shows `values[n mod P]`, where
+/// the loop period P leaves the last `fade` values out, and the first `fade` frames of every
+/// repeat cross-fade from those left-out values (the recording's own continuation) into the
+/// start, so the loop point neither jumps nor stalls. Stateless: any frame costs the same.
+#[derive(Debug, Clone)]
+pub struct LoopedSeries {
+    values: Arc<[f64]>,
+    fade: usize,
+}
+
+impl LoopedSeries {
+    /// Loops `values` (at least one) with a seam cross-fade of up to [`FADE_FRAMES`] frames
+    /// (at most a quarter of the series).
+    pub fn new(values: Arc<[f64]>) -> LoopedSeries {
+        let fade = (FADE_FRAMES as usize).min(values.len() / 4);
+        LoopedSeries { values, fade }
+    }
+
+    /// Frames before the loop repeats.
+    pub fn period(&self) -> usize {
+        self.values.len() - self.fade
+    }
+}
+
+impl MotionSource for LoopedSeries {
+    fn sample(&mut self, n: u64) -> f64 {
+        let Some(&first) = self.values.first() else {
+            return 0.0;
+        };
+        let period = self.period().max(1);
+        let m = (n % period as u64) as usize;
+        let v = self.values.get(m).copied().unwrap_or(first);
+        if m >= self.fade || n < period as u64 {
+            return v;
+        }
+        let w = (m + 1) as f64 / (self.fade + 1) as f64;
+        let carried = self.values[period + m];
+        carried + (v - carried) * w
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -350,6 +391,31 @@ mod tests {
         let mut s = PendulumSway::new(settings).unwrap();
         assert_eq!(s.sample(0), settings.amplitude_rad);
         assert!(s.sample(30 * 3600).abs() < 1e-8);
+    }
+
+    #[test]
+    fn a_looped_series_repeats_without_a_jump() {
+        // A ramp 0..=199: a plain loop would jump by 199 at the seam.
+        let values: Arc<[f64]> = (0..200).map(|i| i as f64).collect();
+        let mut s = LoopedSeries::new(values);
+        assert_eq!(s.period(), 200 - FADE_FRAMES as usize);
+        let period = s.period() as u64;
+        assert_eq!(
+            s.sample(5),
+            5.0,
+            "the first pass plays the series as recorded"
+        );
+        assert_eq!(s.sample(period + 40), 40.0);
+        assert_eq!(s.sample(3 * period + 40), 40.0, "it repeats");
+        // Across the seam: the recording's continuation, fading into the start.
+        let seam: Vec<f64> = (period - 2..period + FADE_FRAMES + 2)
+            .map(|n| s.sample(n))
+            .collect();
+        assert!(seam.iter().all(|v| (0.0..200.0).contains(v)));
+        assert!((seam[2] - period as f64).abs() < period as f64 / 20.0);
+        let steps: Vec<f64> = seam.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+        let biggest = steps.iter().copied().fold(0.0, f64::max);
+        assert!(biggest < 10.0, "no jump at the seam: {steps:?}");
     }
 
     #[test]

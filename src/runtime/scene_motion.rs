@@ -1,0 +1,394 @@
+//! What moves each actor of a scene, and how a retarget changes it while the scene plays.
+//!
+//! An actor's motion is immutable data ([`Motion`]: a character's base timing, a pendulum,
+//! a recorded series) plus, for a prop, its sway geometry (pivot, reach, bend). The scene
+//! file gives both; a retarget file ([`crate::trajectory::Retarget`]) replaces them for the
+//! props it names, resolved here against the prepared scene (actor names, picture grids) on
+//! the watcher thread. At the swap the producer keeps every source whose motion did not
+//! change and blends each changed actor from its old source and geometry into the new one
+//! over [`RETARGET_BLEND_FRAMES`] frames ([`MotionState`]), without touching the pictures.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use glam::Vec2;
+
+use crate::error::InputError;
+use crate::motion::{MotionSource, PingPong};
+use crate::render::{PreparedActor, PreparedScene, PreparedSway, reach};
+use crate::scene::{ActorKind, Scene};
+use crate::trajectory::{
+    LoopedSeries, PendulumSway, Retarget, RetargetSource, SwaySettings, block_seed, read_csv_column,
+};
+
+/// Frames over which a retarget swap blends a prop from its old sway into the new one
+/// (half a second at 30 fps): short enough to feel immediate, long enough not to jump.
+pub const RETARGET_BLEND_FRAMES: u64 = 15;
+
+/// The largest sway angle a recorded series may hold (as for a pendulum): 1.5 rad.
+const MAX_SERIES_ANGLE_RAD: f64 = 1.5;
+
+/// How one actor moves (immutable; a fresh source is built from it per playback).
+#[derive(Clone, Debug)]
+pub enum Motion {
+    /// A character's eased A -> B -> A cycle of `period` seconds.
+    Cycle {
+        /// Seconds per cycle.
+        period: f64,
+    },
+    /// A prop swinging like a (wind-driven) pendulum.
+    Sway(SwaySettings),
+    /// A prop following a recorded series of angles (radians, one per frame), looped.
+    Series(Arc<[f64]>),
+    /// A prop that stands still.
+    Still,
+}
+
+impl PartialEq for Motion {
+    /// Same motion, same frames: series compare by identity (a re-read file is new).
+    fn eq(&self, other: &Self) -> bool {
+        match (self, other) {
+            (Motion::Cycle { period: a }, Motion::Cycle { period: b }) => a == b,
+            (Motion::Sway(a), Motion::Sway(b)) => a == b,
+            (Motion::Series(a), Motion::Series(b)) => Arc::ptr_eq(a, b),
+            (Motion::Still, Motion::Still) => true,
+            _ => false,
+        }
+    }
+}
+
+impl Motion {
+    /// A fresh source for this motion at `fps`, or `None` for no motion.
+    fn source(&self, fps: u32) -> Option<Box<dyn MotionSource>> {
+        match self {
+            Motion::Cycle { period } => Some(Box::new(PingPong::new(*period, fps))),
+            Motion::Sway(settings) => PendulumSway::new(*settings)
+                .ok()
+                .map(|s| Box::new(s) as Box<dyn MotionSource>),
+            Motion::Series(values) => Some(Box::new(LoopedSeries::new(values.clone()))),
+            Motion::Still => None,
+        }
+    }
+}
+
+/// One actor's motion and, for a swaying prop, the geometry of its sway.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ActorMotion {
+    /// What drives the actor's pose.
+    pub motion: Motion,
+    /// Pivot, reach and bend of a prop's sway (`None`: characters, still props).
+    pub sway: Option<PreparedSway>,
+}
+
+/// The motions the scene file gives its actors (sway seeds derived from the scene seed).
+pub fn scene_motions(
+    scene: &Scene,
+    prepared: &PreparedScene,
+) -> Result<Vec<ActorMotion>, InputError> {
+    scene
+        .actors
+        .iter()
+        .zip(&prepared.actors)
+        .enumerate()
+        .map(|(i, (actor, ready))| {
+            let motion = match &actor.kind {
+                ActorKind::Character(c) => Motion::Cycle { period: c.period },
+                ActorKind::Prop(p) => match &p.sway {
+                    Some(s) => {
+                        let settings = SwaySettings {
+                            amplitude_rad: s.amplitude_deg.to_radians(),
+                            length_m: s.length_m,
+                            damping_per_s: s.damping.max(1e-3),
+                            wind: true,
+                            fps: scene.fps as f64,
+                            seed: block_seed(scene.seed, i as u64),
+                        };
+                        // Validate now, so a bad sway is a load error, not a playback one.
+                        PendulumSway::new(settings).map_err(|e| {
+                            InputError::key(&scene.path, format!("actor[{i}].sway"), e.to_string())
+                        })?;
+                        Motion::Sway(settings)
+                    }
+                    None => Motion::Still,
+                },
+            };
+            let sway = match ready {
+                PreparedActor::Prop(p) => p.sway,
+                PreparedActor::Character(_) => None,
+            };
+            Ok(ActorMotion { motion, sway })
+        })
+        .collect()
+}
+
+/// The motions after applying `retargets` (read from `path`) to `base`, the scene's own:
+/// each retarget replaces the motion and sway geometry of the prop it names; every other
+/// actor keeps its scene motion. `names` are the actors' names in scene order. Reads CSV
+/// sources. Errors name the retarget file and key.
+pub fn retargeted(
+    path: &Path,
+    retargets: &[Retarget],
+    prepared: &PreparedScene,
+    names: &[String],
+    base: &[ActorMotion],
+) -> Result<Vec<ActorMotion>, InputError> {
+    let mut out = base.to_vec();
+    for (r, component) in retargets
+        .iter()
+        .flat_map(|r| r.components.iter().map(move |c| (r, c)))
+    {
+        let key = |k: &str| format!("{}.{k}", r.name);
+        let i = names.iter().position(|n| n == component).ok_or_else(|| {
+            let props: Vec<&str> = names
+                .iter()
+                .zip(&prepared.actors)
+                .filter(|(_, a)| matches!(a, PreparedActor::Prop(_)))
+                .map(|(n, _)| n.as_str())
+                .collect();
+            InputError::key(
+                path,
+                key("component"),
+                format!(
+                    "no actor `{}` in the scene (props: {})",
+                    component,
+                    props.join(", ")
+                ),
+            )
+        })?;
+        let PreparedActor::Prop(prop) = &prepared.actors[i] else {
+            return Err(InputError::key(
+                path,
+                key("component"),
+                format!("`{}` is a character; retargets sway props", component),
+            ));
+        };
+        let pivot = r.pivot.or(prop.sway.map(|s| s.pivot)).ok_or_else(|| {
+            InputError::key(
+                path,
+                key("pivot"),
+                format!(
+                    "missing: `{}` has no sway in the scene to take a pivot from",
+                    component
+                ),
+            )
+        })?;
+        let grid = prop.source.grid();
+        let (lo, hi) = (grid.min(), grid.max());
+        if !(lo.x..=hi.x).contains(&pivot.x) || !(lo.y..=hi.y).contains(&pivot.y) {
+            return Err(InputError::key(
+                path,
+                key("pivot"),
+                format!(
+                    "[{}, {}] is outside the drawn part of `{}` (x {:.0} to {:.0}, y {:.0} to {:.0} pixels)",
+                    pivot.x, pivot.y, component, lo.x, hi.x, lo.y, hi.y
+                ),
+            ));
+        }
+        let reach = r.reach.unwrap_or_else(|| {
+            let rest: Vec<Vec2> = grid.vertices().collect();
+            reach(&rest, pivot)
+        });
+        let seed = r
+            .seed
+            .unwrap_or_else(|| block_seed(prepared.seed, i as u64));
+        let motion = match &r.source {
+            RetargetSource::Pendulum(settings) => Motion::Sway(SwaySettings {
+                fps: prepared.fps as f64,
+                seed,
+                ..*settings
+            }),
+            RetargetSource::Csv { path: csv, column } => {
+                Motion::Series(series_angles(csv, column)?)
+            }
+            RetargetSource::Barma { name, .. } => {
+                return Err(InputError::key(
+                    path,
+                    key("source"),
+                    format!(
+                        "barma:{name}: forecast series come from the model file, which this build does not read yet"
+                    ),
+                ));
+            }
+        };
+        out[i] = ActorMotion {
+            motion,
+            sway: Some(PreparedSway {
+                pivot,
+                reach,
+                bend: r.bend,
+            }),
+        };
+    }
+    Ok(out)
+}
+
+/// A CSV column of angles in degrees, as radians, checked to stay within a sway's range.
+fn series_angles(csv: &Path, column: &str) -> Result<Arc<[f64]>, InputError> {
+    let degrees = read_csv_column(csv, column)?;
+    let limit = MAX_SERIES_ANGLE_RAD.to_degrees();
+    if let Some((row, v)) = degrees.iter().enumerate().find(|(_, v)| v.abs() > limit) {
+        return Err(InputError::file(
+            csv,
+            format!(
+                "row {} of column `{column}`: {v} degrees; a sway angle stays within +-{limit:.0}",
+                row + 1
+            ),
+        ));
+    }
+    Ok(degrees.iter().map(|d| d.to_radians()).collect())
+}
+
+/// A changed actor blending out of its old motion.
+struct Fade {
+    source: Option<Box<dyn MotionSource>>,
+    sway: Option<PreparedSway>,
+    start: u64,
+}
+
+/// Per-playback motion state: one source per actor, blends in progress after a retarget,
+/// and the poses and sway geometry of the current frame.
+pub struct MotionState {
+    sources: Vec<Option<Box<dyn MotionSource>>>,
+    fades: Vec<Option<Fade>>,
+    poses: Vec<f64>,
+    sways: Vec<Option<PreparedSway>>,
+}
+
+impl MotionState {
+    /// Fresh sources for `motions` at `fps`.
+    pub fn new(motions: &[ActorMotion], fps: u32) -> MotionState {
+        MotionState {
+            sources: motions.iter().map(|m| m.motion.source(fps)).collect(),
+            fades: motions.iter().map(|_| None).collect(),
+            poses: vec![0.0; motions.len()],
+            sways: motions.iter().map(|m| m.sway).collect(),
+        }
+    }
+
+    /// Switches from `old` to `new` motions (same actors) at frame `n`: unchanged actors
+    /// keep their running source, changed ones start a blend. Returns false (changing
+    /// nothing) when the actor lists differ.
+    pub fn retarget(&mut self, old: &[ActorMotion], new: &[ActorMotion], fps: u32, n: u64) -> bool {
+        if old.len() != new.len() || new.len() != self.sources.len() {
+            return false;
+        }
+        for (i, (was, now)) in old.iter().zip(new).enumerate() {
+            if was == now {
+                continue;
+            }
+            let source = std::mem::replace(&mut self.sources[i], now.motion.source(fps));
+            self.fades[i] = Some(Fade {
+                source,
+                sway: was.sway,
+                start: n,
+            });
+        }
+        true
+    }
+
+    /// Samples every actor at frame `n` under `motions`; returns the poses and the sway
+    /// geometry to draw them with. No allocation (a finished blend frees its old source).
+    pub fn sample(&mut self, motions: &[ActorMotion], n: u64) -> (&[f64], &[Option<PreparedSway>]) {
+        for i in 0..self.poses.len() {
+            let value = self.sources[i].as_mut().map_or(0.0, |s| s.sample(n));
+            let target = motions.get(i).and_then(|m| m.sway);
+            let fade = self.fades[i]
+                .as_mut()
+                .filter(|f| n >= f.start && n - f.start < RETARGET_BLEND_FRAMES);
+            match fade {
+                Some(f) => {
+                    let old = f.source.as_mut().map_or(0.0, |s| s.sample(n));
+                    let w = blend_weight(n - f.start);
+                    self.poses[i] = old + (value - old) * w;
+                    self.sways[i] = blend_sway(f.sway, target, w as f32);
+                }
+                None => {
+                    self.fades[i] = None;
+                    self.poses[i] = value;
+                    self.sways[i] = target;
+                }
+            }
+        }
+        (&self.poses, &self.sways)
+    }
+}
+
+/// Weight of the new motion `k` frames into a blend: a smoothstep from just above 0 to just
+/// below 1 over [`RETARGET_BLEND_FRAMES`] frames (the next frame is all new).
+fn blend_weight(k: u64) -> f64 {
+    let t = (k + 1) as f64 / (RETARGET_BLEND_FRAMES + 1) as f64;
+    t * t * (3.0 - 2.0 * t)
+}
+
+/// Sway geometry part way (`w`) from `old` to `new`.
+fn blend_sway(
+    old: Option<PreparedSway>,
+    new: Option<PreparedSway>,
+    w: f32,
+) -> Option<PreparedSway> {
+    match (old, new) {
+        (Some(a), Some(b)) => Some(PreparedSway {
+            pivot: a.pivot.lerp(b.pivot, w),
+            reach: a.reach + (b.reach - a.reach) * w,
+            bend: a.bend + (b.bend - a.bend) * w,
+        }),
+        (a, b) => b.or(a),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sway(amplitude_deg: f64) -> ActorMotion {
+        ActorMotion {
+            motion: Motion::Sway(SwaySettings {
+                amplitude_rad: amplitude_deg.to_radians(),
+                ..SwaySettings::default()
+            }),
+            sway: Some(PreparedSway {
+                pivot: Vec2::new(10.0, 100.0),
+                reach: 100.0,
+                bend: 1.5,
+            }),
+        }
+    }
+
+    #[test]
+    fn a_retarget_blends_the_changed_actor_and_keeps_the_others() {
+        let still = ActorMotion {
+            motion: Motion::Cycle { period: 1.0 },
+            sway: None,
+        };
+        let old = vec![still.clone(), sway(4.0)];
+        let mut new = vec![still, sway(12.0)];
+        new[1].sway.as_mut().unwrap().pivot = Vec2::new(30.0, 100.0);
+        let mut state = MotionState::new(&old, 30);
+        let mut reference_old = MotionState::new(&old, 30);
+        let mut reference_new = MotionState::new(&new, 30);
+        let swap_at = 100;
+        for n in 0..swap_at {
+            state.sample(&old, n);
+        }
+        assert!(state.retarget(&old, &new, 30, swap_at));
+        for n in swap_at..swap_at + RETARGET_BLEND_FRAMES + 5 {
+            let (poses, sways) = state.sample(&new, n);
+            let (poses, sways) = (poses.to_vec(), sways.to_vec());
+            let (a, _) = reference_old.sample(&old, n);
+            let a = a.to_vec();
+            let (b, _) = reference_new.sample(&new, n);
+            assert_eq!(poses[0], b[0], "the character's source kept running");
+            let k = n - swap_at;
+            if k < RETARGET_BLEND_FRAMES {
+                let w = blend_weight(k);
+                assert!((poses[1] - (a[1] + (b[1] - a[1]) * w)).abs() < 1e-12);
+                let x = sways[1].unwrap().pivot.x;
+                assert!(x > 10.0 && x < 30.0, "the pivot moves over: {x}");
+            } else {
+                assert_eq!(poses[1], b[1], "after the blend: the new source alone");
+                assert_eq!(sways[1], new[1].sway);
+            }
+        }
+        assert!(blend_weight(0) > 0.0 && blend_weight(RETARGET_BLEND_FRAMES - 1) < 1.0);
+    }
+}
