@@ -49,7 +49,14 @@ fn fit_writes_the_model_beside_the_scene_and_render_uses_it_while_current() {
     let model = tmp.path().join("scene.model");
     assert!(model.is_file());
     let png = tmp.path().join("mid.png");
-    let render = ["render", s, "--motion", "linear", "-o", png.to_str().unwrap()];
+    let render = [
+        "render",
+        s,
+        "--motion",
+        "linear",
+        "-o",
+        png.to_str().unwrap(),
+    ];
     let (code, _, err) = inbetween(&render);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("using the fitted model"), "{err}");
@@ -68,7 +75,10 @@ fn fit_writes_the_model_beside_the_scene_and_render_uses_it_while_current() {
     std::fs::write(&model, &bytes[..bytes.len() / 2]).unwrap();
     let (code, _, err) = inbetween(&render);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("scene.model") && err.contains("inbetween fit"), "{err}");
+    assert!(
+        err.contains("scene.model") && err.contains("inbetween fit"),
+        "{err}"
+    );
     let (code, _, err) = inbetween(&["fit", s]);
     assert_eq!(code, 0, "{err}");
     let (code, _, err) = inbetween(&render);
