@@ -10,7 +10,6 @@ use std::time::{Duration, Instant};
 
 use inbetween::runtime::pool::Frame;
 use inbetween::runtime::scene_content::SceneLoader;
-use inbetween::runtime::test_pattern::TestPatternLoader;
 use inbetween::runtime::{
     Content, Loader, Options, Runtime, Sink, StopReason, TestPattern, watcher,
 };
@@ -124,71 +123,87 @@ fn steady_state_playback_of_the_demo_scene_allocates_nothing_per_frame() {
     assert_eq!(steady_state_allocations(demo, size), 0);
 }
 
-#[test]
-fn hundred_reloads_leave_the_heap_where_the_first_left_it() {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = std::env::temp_dir().join(format!("inbetween-leak-{}", std::process::id()));
+/// A fresh copy of `scenes/demo/` in a temporary folder; returns its scene file.
+fn copy_demo(name: &str) -> PathBuf {
+    let src = demo_scene().parent().unwrap().to_path_buf();
+    let dir = std::env::temp_dir().join(format!("inbetween-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join("pattern.toml");
-    std::fs::write(&file, "[test_pattern]\ncanvas = [320, 240]\n").unwrap();
+    for entry in std::fs::read_dir(&src).unwrap() {
+        let entry = entry.unwrap();
+        std::fs::copy(entry.path(), dir.join(entry.file_name())).unwrap();
+    }
+    dir.join("scene.toml")
+}
+
+#[test]
+fn hundred_reloads_of_the_demo_leave_the_heap_where_the_first_left_it() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let file = copy_demo("leak");
+    let watched = file.clone();
     let options = Options {
-        out_size: Some((320, 240)),
         crossfade_frames: 4,
         ..Options::default()
     };
-    let initial = {
-        use inbetween::runtime::Loader;
-        TestPatternLoader.load(&file).unwrap()
-    };
+    let initial = SceneLoader::default().load(&file).unwrap();
     let runtime = Runtime::new(initial.clone(), options);
     let metrics = runtime.metrics();
     let stop = runtime.stop_flag();
     let spec = watcher::WatchSpec {
-        main: file.clone(),
+        main: watched.clone(),
         side: None,
     };
     let w = watcher::spawn(
-        TestPatternLoader,
+        SceneLoader::default(),
         &spec,
         initial,
         runtime.swapper(),
         metrics.clone(),
     )
     .unwrap();
-    let requests = w.requests();
-    let live = Arc::new(Mutex::new((0i64, 0i64)));
+    let demo = std::fs::read_to_string(&file).unwrap();
+    let live = Arc::new(Mutex::new(Vec::new()));
     let live_out = live.clone();
     let driver = std::thread::spawn(move || {
         let wait_applied = |n: u64| {
             let since = Instant::now();
             while metrics.snapshot().reloads_applied < n {
                 assert!(
-                    since.elapsed() < Duration::from_secs(20),
+                    since.elapsed() < Duration::from_secs(30),
                     "reload {n} never applied"
                 );
                 std::thread::sleep(Duration::from_millis(5));
             }
             // Let the cross-fade from the old content finish and free it.
-            std::thread::sleep(Duration::from_millis(250));
+            std::thread::sleep(Duration::from_millis(200));
         };
-        requests.send(()).unwrap();
-        wait_applied(1);
-        let after_first = LIVE_BYTES.load(Ordering::Relaxed);
-        for n in 2..=100 {
-            requests.send(()).unwrap();
+        for n in 1..=100 {
+            // The same scene each time (only a comment differs, so it is a new version),
+            // written alternately by a rename over the file and in place.
+            let text = format!("{demo}\n# reload {n}\n");
+            if n % 2 == 0 {
+                let tmp = file.with_extension("toml.tmp");
+                std::fs::write(&tmp, &text).unwrap();
+                std::fs::rename(&tmp, &file).unwrap();
+            } else {
+                std::fs::write(&file, &text).unwrap();
+            }
             wait_applied(n);
+            live_out
+                .lock()
+                .unwrap()
+                .push(LIVE_BYTES.load(Ordering::Relaxed));
         }
-        let after_last = LIVE_BYTES.load(Ordering::Relaxed);
-        *live_out.lock().unwrap() = (after_first, after_last);
         stop.store(true, Ordering::Relaxed);
     });
     let (reason, stats) = runtime.run(&mut inbetween::runtime::NullSink).unwrap();
     driver.join().unwrap();
     drop(w);
-    let (first, last) = *live.lock().unwrap();
+    let live = live.lock().unwrap();
+    let (first, last) = (live[0], live[99]);
     println!(
-        "live heap after reload 1: {first} B, after reload 100: {last} B ({} applied)",
-        stats.reloads_applied
+        "live heap after reload 1: {first} B, 10: {} B, 50: {} B, 100: {last} B ({} applied)",
+        live[9], live[49], stats.reloads_applied
     );
     assert_eq!(reason, StopReason::Stopped);
     assert_eq!(stats.reloads_applied, 100);
@@ -197,5 +212,5 @@ fn hundred_reloads_leave_the_heap_where_the_first_left_it() {
         "heap grew by {} B",
         last - first
     );
-    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::remove_dir_all(watched.parent().unwrap()).unwrap();
 }

@@ -1,27 +1,38 @@
-//! Reload under fire: 20 s of headless playback while another thread rewrites the watched
-//! file 30 times, 0.6 s apart (wider than the debounce), alternately valid and broken, and
-//! alternately by atomic rename and by one in-place write. The daemon must keep playing,
-//! present a picture at every deadline, and count exactly the applied and rejected reloads.
+//! Reload under fire, on real scene files: a copy of the demo scene plays headless for 20 s
+//! while another thread rewrites its scene.toml 30 times, 0.55 s apart (wider than the
+//! debounce), alternately valid and broken (truncated TOML, a missing picture, a corrupt
+//! PNG, a path outside the folder), and alternately by atomic rename and by one in-place
+//! write. The daemon must keep playing, present a picture at every deadline, and count
+//! exactly the applied and rejected reloads.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use inbetween::runtime::test_pattern::TestPatternLoader;
+use inbetween::runtime::scene_content::SceneLoader;
 use inbetween::runtime::{Loader, NullSink, Options, Runtime, StopReason, watcher};
 
-const BROKEN: [&[u8]; 5] = [
-    // Truncated TOML.
-    b"[test_pattern]\ncanvas = [320, ",
-    // A value that fails validation.
-    b"[test_pattern]\ncanvas = [0, 240]\n",
-    // An unknown key.
-    b"[test_pattern]\ncanvass = [320, 240]\n",
-    // Not text at all.
-    b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\xff\xff",
-    // A bar larger than the canvas.
-    b"[test_pattern]\ncanvas = [320, 240]\nbar_size = [10, 999]\n",
-];
+/// A fresh copy of `scenes/demo/` in `demo/` of a new temporary folder; returns its scene
+/// file.
+fn copy_demo(name: &str) -> PathBuf {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/demo");
+    let base = std::env::temp_dir().join(format!("inbetween-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let dir = base.join("demo");
+    std::fs::create_dir_all(&dir).unwrap();
+    for entry in std::fs::read_dir(&src).unwrap() {
+        let entry = entry.unwrap();
+        std::fs::copy(entry.path(), dir.join(entry.file_name())).unwrap();
+    }
+    dir.join("scene.toml")
+}
 
+/// Replaces the first occurrence of `from` (which must be there) by `to`.
+fn edit(text: &str, from: &str, to: &str) -> String {
+    assert!(text.contains(from), "the demo scene has `{from}`");
+    text.replacen(from, to, 1)
+}
+
+/// Writes the whole file at once: by a rename over it, or in place.
 fn write(path: &Path, bytes: &[u8], atomic: bool) {
     if atomic {
         let tmp = path.with_extension("toml.tmp");
@@ -32,20 +43,48 @@ fn write(path: &Path, bytes: &[u8], atomic: bool) {
     }
 }
 
+/// The `k`-th broken rewrite of the demo text (four kinds in turn); files it needs beside
+/// the scene (a corrupt PNG) are written first, completely, under their final name.
+fn broken(demo: &str, dir: &Path, k: usize) -> String {
+    match k % 4 {
+        // Truncated TOML: cut inside an inline table, at a different place each time.
+        0 => {
+            let cut = demo.find("sway = {").unwrap() + 12 + k;
+            demo[..cut].to_string()
+        }
+        // A picture that does not exist.
+        1 => edit(demo, "\"bush.png\"", &format!("\"bush-gone-{k}.png\"")),
+        // A PNG whose data is cut short after a valid header.
+        2 => {
+            let name = format!("corrupt-{k}.png");
+            let png = std::fs::read(dir.join("bush.png")).unwrap();
+            std::fs::write(dir.join(&name), &png[..png.len() / 3]).unwrap();
+            edit(demo, "\"plantPurple.png\"", &format!("\"{name}\""))
+        }
+        // A path leaving the scene's folder (to a file that exists there).
+        _ => edit(demo, "\"bush.png\"", "\"../outside-bush.png\""),
+    }
+}
+
 #[test]
-fn thirty_rewrites_half_broken_never_stop_playback() {
-    let dir = std::env::temp_dir().join(format!("inbetween-fire-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join("scene.toml");
-    std::fs::write(&file, "[test_pattern]\ncanvas = [320, 240]\n").unwrap();
-    let initial = TestPatternLoader.load(&file).unwrap();
+fn thirty_rewrites_of_the_demo_half_broken_never_stop_playback() {
+    // The watcher's log lines (one per reload) show with `--nocapture`.
+    let _ = tracing_subscriber::fmt().with_test_writer().try_init();
+    let file = copy_demo("fire");
+    let dir = file.parent().unwrap().to_path_buf();
+    std::fs::copy(
+        dir.join("bush.png"),
+        dir.parent().unwrap().join("outside-bush.png"),
+    )
+    .unwrap();
+    let demo = std::fs::read_to_string(&file).unwrap();
+    let initial = SceneLoader::default().load(&file).unwrap();
     let fps = 30;
     let runtime = Runtime::new(
         initial.clone(),
         Options {
             fps,
             frames: Some(20 * fps as u64),
-            out_size: Some((320, 240)),
             ..Options::default()
         },
     );
@@ -54,32 +93,30 @@ fn thirty_rewrites_half_broken_never_stop_playback() {
         side: None,
     };
     let w = watcher::spawn(
-        TestPatternLoader,
+        SceneLoader::default(),
         &spec,
         initial,
         runtime.swapper(),
         runtime.metrics(),
     )
     .unwrap();
-    let writer_file = file.clone();
+    let (writer_file, writer_dir) = (file.clone(), dir.clone());
     let writer = std::thread::spawn(move || {
         std::thread::sleep(Duration::from_millis(500));
         for i in 0..30usize {
             // Valid and broken alternate; the way of writing alternates every two rewrites,
             // so both kinds are written both ways.
-            let valid = i % 2 == 0;
-            let atomic = (i / 2) % 2 == 0;
-            let bytes: Vec<u8> = if valid {
-                format!(
-                    "[test_pattern]\ncanvas = [320, 240]\nbar = [{}, 10, 10]\n",
-                    i * 8
+            let text = if i % 2 == 0 {
+                edit(
+                    &demo,
+                    "at = [196, 96]",
+                    &format!("at = [{}, 96]", 150 + 3 * i),
                 )
-                .into_bytes()
             } else {
-                BROKEN[(i / 2) % BROKEN.len()].to_vec()
+                broken(&demo, &writer_dir, i / 2)
             };
-            write(&writer_file, &bytes, atomic);
-            std::thread::sleep(Duration::from_millis(600));
+            write(&writer_file, text.as_bytes(), (i / 2) % 2 == 0);
+            std::thread::sleep(Duration::from_millis(550));
         }
     });
     let (reason, stats) = runtime.run(&mut NullSink).unwrap();
@@ -92,5 +129,5 @@ fn thirty_rewrites_half_broken_never_stop_playback() {
     // reported (in the stats printed above), asserted only by the bench.
     assert_eq!(stats.reloads_applied, 15);
     assert_eq!(stats.reloads_rejected, 15);
-    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::remove_dir_all(dir.parent().unwrap()).unwrap();
 }

@@ -40,8 +40,18 @@ pub trait Loader: Send + 'static {
     /// The content it builds.
     type Content: Content;
 
-    /// Loads `path` completely. Errors name the file and the problem.
-    fn load(&mut self, path: &Path) -> Result<Arc<Self::Content>, InputError>;
+    /// Builds content from `bytes`, the text of the file at `path` (relative paths in it
+    /// resolve against its folder). Errors name the file and the problem.
+    ///
+    /// The watcher reads a changed file once, when its change is reported, and parses those
+    /// very bytes: a slow load never sees (and so never skips) a later write.
+    fn parse(&mut self, path: &Path, bytes: &[u8]) -> Result<Arc<Self::Content>, InputError>;
+
+    /// Reads and parses `path` completely. Errors name the file and the problem.
+    fn load(&mut self, path: &Path) -> Result<Arc<Self::Content>, InputError> {
+        let bytes = read_file(path)?;
+        self.parse(path, &bytes)
+    }
 
     /// Files besides the main one that the last successful load read (pictures, the scenes
     /// of a show), so that editing them reloads too. Empty by default.
@@ -63,4 +73,21 @@ pub trait Loader: Send + 'static {
             "this content takes no retarget file",
         ))
     }
+}
+
+/// Reads a content file, with an error naming it and saying why it cannot be read.
+pub fn read_file(path: &Path) -> Result<Vec<u8>, InputError> {
+    std::fs::read(path).map_err(|e| {
+        let what = if e.kind() == std::io::ErrorKind::NotFound {
+            "file not found".to_string()
+        } else {
+            format!("cannot read: {e}")
+        };
+        InputError::file(path, what)
+    })
+}
+
+/// The bytes of a text file as UTF-8, with an error naming the file if they are not.
+pub fn utf8<'a>(path: &Path, bytes: &'a [u8]) -> Result<&'a str, InputError> {
+    std::str::from_utf8(bytes).map_err(|_| InputError::file(path, "is not UTF-8 text"))
 }

@@ -14,7 +14,7 @@ use crate::render::{PrepareSettings, PreparedScene, Renderer};
 use crate::scene::{self, ActorKind, Scene};
 use crate::trajectory::{PendulumSway, SwaySettings, block_seed};
 
-use super::content::{Content, Loader, View};
+use super::content::{Content, Loader, View, utf8};
 
 /// How one actor moves.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -128,8 +128,8 @@ pub struct SceneLoader {
 impl Loader for SceneLoader {
     type Content = SceneContent;
 
-    fn load(&mut self, path: &Path) -> Result<Arc<SceneContent>, InputError> {
-        let scene = scene::load(path)?;
+    fn parse(&mut self, path: &Path, bytes: &[u8]) -> Result<Arc<SceneContent>, InputError> {
+        let scene = scene::parse(path, utf8(path, bytes)?)?;
         let content = SceneContent::new(&scene)?;
         self.pictures = scene_pictures(&scene);
         Ok(Arc::new(content))

@@ -25,7 +25,7 @@ use std::sync::Arc;
 use crate::error::InputError;
 use crate::raster::Pixmap;
 
-use super::content::{Content, Loader, View};
+use super::content::{Content, Loader, View, utf8};
 use super::playback::blend_into;
 
 /// How one entry hands over to the next.
@@ -252,10 +252,8 @@ impl<L: Loader> ShowLoader<L> {
 impl<L: Loader> Loader for ShowLoader<L> {
     type Content = Show<L::Content>;
 
-    fn load(&mut self, path: &Path) -> Result<Arc<Self::Content>, InputError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
-        let spec: ShowFile = toml::from_str(&text)
+    fn parse(&mut self, path: &Path, bytes: &[u8]) -> Result<Arc<Self::Content>, InputError> {
+        let spec: ShowFile = toml::from_str(utf8(path, bytes)?)
             .map_err(|e| InputError::file(path, format!("invalid show: {}", e.message())))?;
         if spec.show.is_empty() {
             return Err(InputError::key(path, "show", "lists no entries"));

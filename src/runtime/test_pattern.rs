@@ -14,7 +14,7 @@ use crate::motion::MotionSource;
 use crate::raster::{MAX_PICTURE_SIDE, Pixmap};
 
 use super::blocks::{BlockTiming, Blocked, Resonator};
-use super::content::{Content, Loader, View};
+use super::content::{Content, Loader, View, read_file, utf8};
 
 /// The test pattern's parameters (all of its picture follows from these, the seed and n).
 #[derive(Clone, Debug, PartialEq)]
@@ -176,16 +176,9 @@ struct BarColourFile {
     bar: [u8; 3],
 }
 
-fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        let what = if e.kind() == std::io::ErrorKind::NotFound {
-            "file not found".to_string()
-        } else {
-            format!("cannot read: {e}")
-        };
-        InputError::file(path, what)
-    })?;
-    toml::from_str(&text).map_err(|e| InputError::file(path, format!("invalid: {}", e.message())))
+fn parse_toml<T: serde::de::DeserializeOwned>(path: &Path, bytes: &[u8]) -> Result<T, InputError> {
+    toml::from_str(utf8(path, bytes)?)
+        .map_err(|e| InputError::file(path, format!("invalid: {}", e.message())))
 }
 
 /// Whether `path` is a test-pattern file (a TOML file with a `[test_pattern]` table).
@@ -199,8 +192,8 @@ pub fn is_test_pattern_file(path: &Path) -> bool {
 impl Loader for TestPatternLoader {
     type Content = TestPattern;
 
-    fn load(&mut self, path: &Path) -> Result<Arc<TestPattern>, InputError> {
-        let spec = read_toml::<PatternFile>(path)?.test_pattern;
+    fn parse(&mut self, path: &Path, bytes: &[u8]) -> Result<Arc<TestPattern>, InputError> {
+        let spec = parse_toml::<PatternFile>(path, bytes)?.test_pattern;
         let d = TestPattern::default();
         let canvas = spec.canvas.map_or(d.canvas, |[w, h]| (w, h));
         if canvas.0 == 0
@@ -248,7 +241,7 @@ impl Loader for TestPatternLoader {
         current: &Arc<TestPattern>,
         path: &Path,
     ) -> Result<Arc<TestPattern>, InputError> {
-        let side: BarColourFile = read_toml(path)?;
+        let side: BarColourFile = parse_toml(path, &read_file(path)?)?;
         Ok(Arc::new(TestPattern {
             bar: side.bar,
             ..(**current).clone()

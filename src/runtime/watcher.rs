@@ -6,13 +6,18 @@
 //! keeps playing. A side file (a retarget) is applied to the current content without
 //! re-preparing pictures. A change whose bytes equal the last attempt's is ignored, so an
 //! editor's several writes, or a rename seen in two event batches, count as one reload.
+//!
+//! The main file is read when its change is reported (on the debouncer's thread) and that
+//! snapshot is what gets parsed and fingerprinted, so a load that takes longer than the gap
+//! between two writes still sees each write once, in order: it can neither parse the later
+//! write in place of the earlier one nor then take the later write for "unchanged".
 
 use std::collections::BTreeSet;
 use std::hash::{DefaultHasher, Hash, Hasher};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::{Duration, Instant, SystemTime};
 
 use crossbeam_channel::{Receiver, Sender, bounded, select, unbounded};
 use notify_debouncer_full::notify::RecursiveMode;
@@ -20,7 +25,7 @@ use notify_debouncer_full::{DebounceEventResult, new_debouncer};
 
 use crate::error::InputError;
 
-use super::content::Loader;
+use super::content::{Loader, read_file};
 use super::metrics::Metrics;
 use super::producer::Swap;
 
@@ -77,15 +82,39 @@ fn absolute_all(paths: Vec<PathBuf>) -> Vec<PathBuf> {
     paths.iter().filter_map(|p| absolute(p).ok()).collect()
 }
 
-fn fingerprint(main: &Path, deps: &[PathBuf]) -> u64 {
+/// The main file's bytes as read when a change was reported (or the reason they could not
+/// be read).
+type Snapshot = Result<Vec<u8>, InputError>;
+
+/// Identifies one version of the content: the main file's bytes and each dependency's size
+/// and modification time.
+fn fingerprint(main: &Snapshot, deps: &[PathBuf]) -> u64 {
     let mut h = DefaultHasher::new();
-    std::fs::read(main).ok().hash(&mut h);
+    main.as_ref().ok().hash(&mut h);
+    deps_fingerprint(h, deps)
+}
+
+fn deps_fingerprint(mut h: DefaultHasher, deps: &[PathBuf]) -> u64 {
     for d in deps {
         let meta = std::fs::metadata(d).ok();
         meta.as_ref().map(|m| m.len()).hash(&mut h);
         meta.and_then(|m| m.modified().ok()).hash(&mut h);
     }
     h.finish()
+}
+
+/// File times come from a coarse clock (a few ms behind the real one): a dependency whose
+/// modification time is this close to a load's start may have been written during it.
+const MTIME_SLACK: Duration = Duration::from_millis(50);
+
+/// Whether any of `files` was modified after `since` (less the slack).
+fn modified_since(files: &[PathBuf], since: SystemTime) -> bool {
+    let since = since.checked_sub(MTIME_SLACK).unwrap_or(since);
+    files.iter().any(|f| {
+        std::fs::metadata(f)
+            .and_then(|m| m.modified())
+            .is_ok_and(|t| t >= since)
+    })
 }
 
 struct State<L: Loader> {
@@ -101,20 +130,30 @@ struct State<L: Loader> {
 }
 
 impl<L: Loader> State<L> {
-    fn reload_main(&mut self, forced: bool) {
-        let print = fingerprint(&self.main, &self.deps);
+    /// Loads the main file from `snapshot` unless it is the version tried last (`forced`:
+    /// the R key reloads anyway).
+    fn reload_main(&mut self, snapshot: Snapshot, forced: bool) {
+        let print = fingerprint(&snapshot, &self.deps);
         if !forced && self.last_main == Some(print) {
             return;
         }
         self.last_main = Some(print);
-        let loaded = self.loader.load(&self.main).and_then(|c| match &self.side {
-            Some(side) if side.exists() => self.loader.apply_side_file(&c, side),
-            _ => Ok(c),
-        });
+        let mut main_hash = DefaultHasher::new();
+        snapshot.as_ref().ok().hash(&mut main_hash);
+        let started = SystemTime::now();
+        let loaded = snapshot
+            .and_then(|bytes| self.loader.parse(&self.main, &bytes))
+            .and_then(|c| match &self.side {
+                Some(side) if side.exists() => self.loader.apply_side_file(&c, side),
+                _ => Ok(c),
+            });
         match loaded {
             Ok(content) => {
                 self.deps = absolute_all(self.loader.dependencies());
-                self.last_main = Some(fingerprint(&self.main, &self.deps));
+                // A picture rewritten while it was being read reports its change after
+                // this load: leave no fingerprint, so that report reloads.
+                self.last_main = (!modified_since(&self.deps, started))
+                    .then(|| deps_fingerprint(main_hash, &self.deps));
                 self.apply(content, format!("applied {}", self.main.display()));
             }
             Err(e) => self.reject(e),
@@ -125,7 +164,7 @@ impl<L: Loader> State<L> {
         let Some(side) = self.side.clone() else {
             return;
         };
-        let print = fingerprint(&side, &[]);
+        let print = fingerprint(&read_file(&side), &[]);
         if self.last_side == Some(print) {
             return;
         }
@@ -147,6 +186,7 @@ impl<L: Loader> State<L> {
     }
 
     fn reject(&mut self, e: InputError) {
+        let e = one_line(&e.to_string());
         tracing::error!("reload rejected, the last good content keeps playing: {e}");
         self.metrics.set_last_reload(format!("rejected: {e}"), true);
     }
@@ -158,6 +198,23 @@ impl<L: Loader> State<L> {
             .filter_map(|p| p.parent().map(Path::to_path_buf))
             .collect()
     }
+}
+
+/// An error message as one log line: parsers quote the offending source over several lines
+/// (`16 | sway = { piv`, a caret under the column); keep the sentences, drop the quote.
+fn one_line(message: &str) -> String {
+    let is_quote = |l: &str| {
+        let after_number = l
+            .trim_start_matches(|c: char| c.is_ascii_digit())
+            .trim_start();
+        after_number.starts_with('|') || l.chars().all(|c| c == '^' || c.is_whitespace())
+    };
+    message
+        .lines()
+        .map(str::trim)
+        .filter(|l| !is_quote(l))
+        .collect::<Vec<_>>()
+        .join(": ")
 }
 
 /// Starts watching. `initial` is the content already playing (loaded by the caller, who
@@ -173,8 +230,8 @@ pub fn spawn<L: Loader>(
     let side = spec.side.as_deref().map(absolute).transpose()?;
     let deps = absolute_all(loader.dependencies());
     let mut state = State {
-        last_main: Some(fingerprint(&main, &deps)),
-        last_side: side.as_deref().map(|s| fingerprint(s, &[])),
+        last_main: Some(fingerprint(&read_file(&main), &deps)),
+        last_side: side.as_deref().map(|s| fingerprint(&read_file(s), &[])),
         loader,
         current: initial,
         main,
@@ -183,7 +240,8 @@ pub fn spawn<L: Loader>(
         swaps,
         metrics,
     };
-    let (events_tx, events) = unbounded::<Vec<PathBuf>>();
+    let (events_tx, events) = unbounded::<(Vec<PathBuf>, Snapshot)>();
+    let snapshot_of = state.main.clone();
     let mut debouncer =
         new_debouncer(
             DEBOUNCE,
@@ -191,7 +249,7 @@ pub fn spawn<L: Loader>(
             move |result: DebounceEventResult| match result {
                 Ok(batch) => {
                     let paths = batch.into_iter().flat_map(|e| e.event.paths).collect();
-                    let _ = events_tx.send(paths);
+                    let _ = events_tx.send((paths, read_file(&snapshot_of)));
                 }
                 Err(errors) => {
                     for e in errors {
@@ -239,7 +297,7 @@ fn watch_loop<L: Loader, D>(
         D,
     >,
     watched: &mut BTreeSet<PathBuf>,
-    events: &Receiver<Vec<PathBuf>>,
+    events: &Receiver<(Vec<PathBuf>, Snapshot)>,
     requests: &Receiver<()>,
     stop: &Receiver<()>,
 ) where
@@ -247,20 +305,21 @@ fn watch_loop<L: Loader, D>(
 {
     loop {
         select! {
-            recv(events) -> paths => {
-                let Ok(paths) = paths else { return };
+            recv(events) -> batch => {
+                let Ok((paths, snapshot)) = batch else { return };
                 let touches = |p: &Path| paths.iter().any(|q| q == p);
                 let main_hit = touches(&state.main) || state.deps.iter().any(|d| touches(d));
                 let side_hit = state.side.as_deref().is_some_and(touches);
                 if main_hit {
-                    state.reload_main(false);
+                    state.reload_main(snapshot, false);
                 } else if side_hit {
                     state.reload_side();
                 }
             }
             recv(requests) -> r => {
                 if r.is_ok() {
-                    state.reload_main(true);
+                    let snapshot = read_file(&state.main);
+                    state.reload_main(snapshot, true);
                 }
             }
             recv(stop) -> _ => return,
@@ -271,5 +330,20 @@ fn watch_loop<L: Loader, D>(
                 watched.insert(dir);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_quoting_parse_error_becomes_one_line() {
+        let e = "a.toml: TOML parse error at line 16, column 13\n   |\n16 | sway = { piv\n   |             ^\nunclosed inline table, expected `}`\n";
+        assert_eq!(
+            one_line(e),
+            "a.toml: TOML parse error at line 16, column 13: unclosed inline table, expected `}`"
+        );
+        assert_eq!(one_line("plain: message"), "plain: message");
     }
 }
