@@ -197,9 +197,10 @@ pub fn retargeted(
                 seed,
                 ..*settings
             }),
-            RetargetSource::Csv { path: csv, column } => {
-                Motion::Series(series_angles(csv, column)?)
-            }
+            RetargetSource::Csv { path: csv, column } => Motion::Series(
+                series_angles(csv, column)
+                    .map_err(|e| InputError::key(path, key("source"), e.to_string()))?,
+            ),
             RetargetSource::Barma { name, .. } => {
                 return Err(InputError::key(
                     path,

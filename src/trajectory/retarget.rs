@@ -122,6 +122,9 @@ pub fn load_retargets(path: &Path) -> Result<Vec<Retarget>, InputError> {
     parse_retargets(path, &text)
 }
 
+/// The largest pendulum amplitude a retarget accepts (a sway, not a loop-the-loop).
+const MAX_AMPLITUDE_DEG: f64 = 85.0;
+
 const COMMON_KEYS: [&str; 6] = ["component", "pivot", "source", "seed", "bend", "reach"];
 const PENDULUM_KEYS: [&str; 4] = ["amplitude_deg", "length_m", "damping", "wind"];
 const CSV_KEYS: [&str; 1] = ["column"];
@@ -296,10 +299,15 @@ fn parse_one(
 
 fn pendulum_source(t: &Table) -> Result<RetargetSource, InputError> {
     let defaults = SwaySettings::default();
+    let amplitude_deg = t.number("amplitude_deg", defaults.amplitude_rad.to_degrees())?;
+    if !(0.0..=MAX_AMPLITUDE_DEG).contains(&amplitude_deg) {
+        return Err(t.error(
+            "amplitude_deg",
+            format!("{amplitude_deg}: must be 0 to {MAX_AMPLITUDE_DEG} degrees"),
+        ));
+    }
     let settings = SwaySettings {
-        amplitude_rad: t
-            .number("amplitude_deg", defaults.amplitude_rad.to_degrees())?
-            .to_radians(),
+        amplitude_rad: amplitude_deg.to_radians(),
         length_m: t.number("length_m", defaults.length_m)?,
         damping_per_s: t.number("damping", defaults.damping_per_s)?,
         wind: match t.t.get("wind") {
@@ -428,7 +436,10 @@ reach = 250
         let cases = [
             ("source = \"wind\"", "a.source"),
             ("pivot = [1]\nsource = \"pendulum\"", "a.pivot"),
-            ("source = \"pendulum\"\namplitude_deg = 200", "amplitude"),
+            (
+                "source = \"pendulum\"\namplitude_deg = 200",
+                "a.amplitude_deg`: 200: must be 0 to 85 degrees",
+            ),
             ("source = \"pendulum\"\nwnd = 1", "a.wnd"),
             ("source = \"pendulum\"\ncolumn = \"x\"", "does not apply"),
             ("source = \"pendulum\"\nbend = -1", "a.bend"),
