@@ -19,7 +19,7 @@ use crate::render::{
 use crate::scene::{self, ActorKind, Scene};
 use crate::trajectory::load_retargets;
 
-use super::content::{Content, Loader, View};
+use super::content::{Content, Loader, View, utf8};
 use super::scene_motion::{ActorMotion, MotionState, retargeted, scene_motions};
 
 /// The retarget file a scene picks up from its own folder.
@@ -146,8 +146,8 @@ pub struct SceneLoader {
 impl Loader for SceneLoader {
     type Content = SceneContent;
 
-    fn load(&mut self, path: &Path) -> Result<Arc<SceneContent>, InputError> {
-        let scene = scene::load(path)?;
+    fn parse(&mut self, path: &Path, bytes: &[u8]) -> Result<Arc<SceneContent>, InputError> {
+        let scene = scene::parse(path, utf8(path, bytes)?)?;
         let mut content = SceneContent::new(&scene)?;
         let retarget = retarget_beside(path);
         if retarget.is_file() {
