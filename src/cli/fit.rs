@@ -31,7 +31,7 @@ pub struct Args {
     pub output: Option<PathBuf>,
     /// Key-motion mode: linear (u + s f(u)) or rigid (bone or global rotation plus s times
     /// the residual).
-    #[arg(long, default_value_t = Motion::Linear)]
+    #[arg(long, default_value_t = Motion::default())]
     pub mode: Motion,
     /// Seed of the chains (component i uses seed + i).
     #[arg(long, default_value_t = 0)]

@@ -186,9 +186,12 @@ impl KeyMotionModel {
         let name = path
             .file_name()
             .ok_or_else(|| InputError::file(path, "not a file name"))?;
+        // Unique per process and per call, so threads saving the same model never share it.
+        static SAVES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let call = SAVES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let mut temp_name = std::ffi::OsString::from(".");
         temp_name.push(name);
-        temp_name.push(format!(".tmp{}", std::process::id()));
+        temp_name.push(format!(".tmp{}-{call}", std::process::id()));
         let temp = path.with_file_name(temp_name);
         let written = std::fs::File::create(&temp)
             .and_then(|mut f| f.write_all(&bytes).and_then(|_| f.sync_all()))

@@ -77,6 +77,8 @@ pub struct PreparedCharacter {
     pub layers: Vec<PreparedLayer>,
     /// Every component's correspondences, in scene order.
     pub components: Vec<ComponentPairs>,
+    /// BLOESS localisation of the layers' weights (rebuilt when a model is attached).
+    pub bloess: crate::warp::BloessParams,
     /// Seconds per A -> B -> A cycle.
     pub period: f64,
     /// How the two poses are blended.

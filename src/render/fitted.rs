@@ -21,19 +21,19 @@ use crate::keymotion::fit::{ComponentInput, ComponentResult, fit_components};
 use crate::keymotion::{ClosedSpline, Interpolation, KEY_MOTIONS, key_phase};
 use crate::regress::FieldSettings;
 use crate::scene::{ActorKind, Scene};
+use crate::warp::BloessWeights;
 
 use super::paths::PointPaths;
-use super::prepare::layer_points;
 use super::{PrepareSettings, PreparedActor, PreparedCharacter, PreparedScene};
 
 /// How a character's contour points travel between its poses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Motion {
-    /// Straight lines between corresponding anchors (no regression, nothing to fit). The
-    /// default while it measures best (README, "Bayesian in-between contours").
-    #[default]
+    /// Straight lines between corresponding anchors (no regression, nothing to fit).
     Direct,
-    /// The regression's key-motions, `u + s f(u)`.
+    /// The regression's key-motions, `u + s f(u)`. The default: it measures best against
+    /// real in-between frames (README, "Bayesian in-between contours").
+    #[default]
     Linear,
     /// The regression's key-motions, per-bone (or global) rotation plus `s` times the
     /// residual field.
@@ -210,6 +210,11 @@ impl PreparedScene {
 
     /// Makes every layer follow the fitted key-motions of `model` (fitted from this scene's
     /// [`fit_inputs`](Self::fit_inputs)); `path` names the model in errors.
+    ///
+    /// Pose B's side is re-anchored on the regression's end contour: its texture is sampled
+    /// where the smooth field says each anchor of A went (`a + f(a)`), not at the raw
+    /// correspondence, so both warps follow one smooth correspondence (this is what lifts
+    /// PSNR against real in-between frames), and at `s = 1` pose B is drawn unwarped.
     pub fn attach_model(&mut self, model: &KeyMotionModel, path: &Path) -> Result<(), InputError> {
         let mismatch = |what: String| {
             InputError::file(
@@ -265,7 +270,14 @@ impl PreparedScene {
                 knots_per_component.push(knots);
             }
             for layer in &mut c.layers {
-                let (_, b) = layer_points(&c.components, &layer.members);
+                let b_smooth: Vec<Vec2> = layer
+                    .members
+                    .iter()
+                    .flat_map(|&ci| knots_per_component[ci][KEY_MOTIONS + 1].iter().copied())
+                    .collect();
+                let side = &mut layer.sides[1];
+                side.points = b_smooth.iter().map(|p| *p - side.origin).collect();
+                side.weights = BloessWeights::build(side.source.grid(), &side.points, &c.bloess);
                 let knots: Vec<Vec<Vec2>> = (0..phases.len())
                     .map(|k| {
                         layer
@@ -275,7 +287,7 @@ impl PreparedScene {
                             .collect()
                     })
                     .collect();
-                layer.paths = PointPaths::through(&phases, &knots, &b)
+                layer.paths = PointPaths::through(&phases, &knots)
                     .ok_or_else(|| mismatch("its key-motions differ in shape".into()))?;
             }
         }

@@ -6,12 +6,10 @@
 //! - direct: the straight line from the point's position in pose A to its correspondence in
 //!   pose B (two knots), the foundation's interpolation of anchor displacements;
 //! - key-motions: pose A, the ten fitted key-motion contours at `s = i / 11`, and the
-//!   regression's end contour (twelve knots), plus a residual: what the smooth field leaves
-//!   of each correspondence at pose B. The residual (mostly correspondence noise) enters only
-//!   over the second half of the motion, eased, so in-betweens up to `s = 0.5` are the
-//!   regression's own contours and pose B is still reached exactly at `s = 1`.
+//!   regression's end contour (twelve knots). Pose B's side of the layer is anchored on that
+//!   end contour (see `PreparedScene::attach_model`), so it is reached exactly at `s = 1`.
 //!
-//! Outside `[0, 1]` the first and last segments extend linearly (the residual stays whole).
+//! Outside `[0, 1]` the first and last segments extend linearly.
 
 use glam::Vec2;
 
@@ -23,14 +21,6 @@ pub struct PointPaths {
     phases: Vec<f32>,
     /// `knots[k * count + i]`: point i at `phases[k]`.
     knots: Vec<Vec2>,
-    /// Pose B's correspondence minus the last knot, per point (empty for direct paths).
-    residual: Vec<Vec2>,
-}
-
-/// Weight of the residual at phase `s`: 0 up to `s = 0.5`, then a smoothstep to 1 at `s = 1`.
-fn residual_weight(s: f32) -> f32 {
-    let t = (2.0 * s - 1.0).clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
 }
 
 impl PointPaths {
@@ -44,15 +34,14 @@ impl PointPaths {
             count,
             phases: vec![0.0, 1.0],
             knots,
-            residual: Vec::new(),
         }
     }
 
     /// Paths through `knots` (one position per point at each of `phases`, which must
-    /// increase from 0 to 1), ending at the correspondences `b` by the eased residual.
-    /// `None` when the shapes disagree or the phases are not increasing from 0 to 1.
-    pub fn through(phases: &[f32], knots: &[Vec<Vec2>], b: &[Vec2]) -> Option<Self> {
-        let count = b.len();
+    /// increase from 0 to 1). `None` when the shapes disagree or the phases are not
+    /// increasing from 0 to 1.
+    pub fn through(phases: &[f32], knots: &[Vec<Vec2>]) -> Option<Self> {
+        let count = knots.first().map_or(0, Vec::len);
         let increasing = phases.windows(2).all(|w| w[0] < w[1]);
         if phases.len() < 2
             || phases.len() != knots.len()
@@ -63,12 +52,10 @@ impl PointPaths {
         {
             return None;
         }
-        let last = &knots[knots.len() - 1];
         Some(PointPaths {
             count,
             phases: phases.to_vec(),
             knots: knots.concat(),
-            residual: b.iter().zip(last).map(|(b, k)| *b - *k).collect(),
         })
     }
 
@@ -82,9 +69,9 @@ impl PointPaths {
         self.count == 0
     }
 
-    /// Whether these are the regression's key-motion paths (not straight lines).
+    /// Whether these are fitted key-motion paths (more than a straight line per point).
     pub fn is_fitted(&self) -> bool {
-        !self.residual.is_empty()
+        self.phases.len() > 2
     }
 
     /// Every point's position at phase `s`, written over `out` (no allocation once `out`
@@ -101,14 +88,6 @@ impl PointPaths {
         let to = &self.knots[(k + 1) * self.count..(k + 2) * self.count];
         out.clear();
         out.extend(from.iter().zip(to).map(|(a, b)| *a + (*b - *a) * t));
-        if !self.residual.is_empty() {
-            let w = residual_weight(s);
-            if w > 0.0 {
-                for (p, r) in out.iter_mut().zip(&self.residual) {
-                    *p += *r * w;
-                }
-            }
-        }
     }
 }
 
@@ -130,33 +109,38 @@ mod tests {
     }
 
     #[test]
-    fn fitted_paths_pass_their_knots_and_end_at_pose_b() {
+    fn fitted_paths_pass_their_knots_and_interpolate_between() {
         let phases = [0.0, 0.5, 1.0];
         let knots = vec![
             vec![Vec2::ZERO, Vec2::new(5.0, 5.0)],
             vec![Vec2::new(2.0, 6.0), Vec2::new(5.0, 9.0)],
             vec![Vec2::new(4.0, 4.0), Vec2::new(5.0, 13.0)],
         ];
-        let b = [Vec2::new(4.5, 4.0), Vec2::new(5.0, 12.0)];
-        let paths = PointPaths::through(&phases, &knots, &b).unwrap();
+        let paths = PointPaths::through(&phases, &knots).unwrap();
+        assert!(paths.is_fitted());
         let mut out = Vec::new();
-        paths.at(0.0, &mut out);
-        assert_eq!(out, knots[0]);
-        paths.at(0.5, &mut out);
-        assert_eq!(out, knots[1], "no residual up to the middle");
+        for (k, &s) in phases.iter().enumerate() {
+            paths.at(s, &mut out);
+            assert_eq!(out, knots[k]);
+        }
         paths.at(0.25, &mut out);
         assert!((out[0] - Vec2::new(1.0, 3.0)).length() < 1e-6);
-        paths.at(1.0, &mut out);
-        assert!((out[0] - b[0]).length() < 1e-6 && (out[1] - b[1]).length() < 1e-6);
         paths.at(0.75, &mut out);
-        assert!((out[0] - Vec2::new(3.0 + 0.25, 5.0)).length() < 1e-6);
+        assert!((out[1] - Vec2::new(5.0, 11.0)).length() < 1e-6);
+        paths.at(1.5, &mut out);
+        assert!(
+            (out[0] - Vec2::new(6.0, 2.0)).length() < 1e-6,
+            "extends the last segment"
+        );
     }
 
     #[test]
     fn bad_knots_are_refused() {
         let k = vec![vec![Vec2::ZERO]; 2];
-        assert!(PointPaths::through(&[0.0, 1.0], &k, &[Vec2::ZERO, Vec2::ONE]).is_none());
-        assert!(PointPaths::through(&[0.0, 0.9], &k, &[Vec2::ZERO]).is_none());
-        assert!(PointPaths::through(&[1.0, 0.0], &k, &[Vec2::ZERO]).is_none());
+        let ragged = vec![vec![Vec2::ZERO], vec![Vec2::ZERO, Vec2::ONE]];
+        assert!(PointPaths::through(&[0.0, 1.0], &ragged).is_none());
+        assert!(PointPaths::through(&[0.0, 0.9], &k).is_none());
+        assert!(PointPaths::through(&[1.0, 0.0], &k).is_none());
+        assert!(PointPaths::through(&[0.0, 0.5, 1.0], &k).is_none());
     }
 }

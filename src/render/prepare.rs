@@ -171,6 +171,7 @@ impl PreparedScene {
             scale: 1.0,
             layers,
             components,
+            bloess: settings.bloess,
             period: 1.0,
             blend: settings.blend,
         };
@@ -252,6 +253,7 @@ fn prepare_character(
         scale,
         layers,
         components,
+        bloess: settings.bloess,
         period: c.period,
         blend: settings.blend,
     })
