@@ -31,6 +31,28 @@ pub struct Renderer {
     vertex_disp: Vec<Vec2>,
     vertices: Vec<Vec2>,
     accum: Option<AccumBuffer>,
+    base: Option<BaseFrame>,
+}
+
+/// What every frame starts from before its actors are drawn (the cleared output, the
+/// background colour and the background picture through the view), kept between frames:
+/// it only changes with the scene, the view or the clear colour, and drawing a 1080p
+/// background every frame costs more than copying it.
+#[derive(Debug)]
+struct BaseFrame {
+    key: BaseKey,
+    pixels: Pixmap,
+}
+
+/// Everything a [`BaseFrame`] depends on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct BaseKey {
+    out_size: (u32, u32),
+    view: View,
+    clear: [u8; 4],
+    canvas: (u32, u32),
+    background_color: [u8; 4],
+    background: Option<u64>,
 }
 
 /// Debug overlays drawn on top of a frame.
@@ -59,21 +81,45 @@ impl Renderer {
         clear: [u8; 4],
         out: &mut Pixmap,
     ) {
-        fill(out, [0, 0, out.width(), out.height()], clear);
-        let (x0, y0, x1, y1) = view.canvas_bounds();
-        let rect = [x0, y0, x1, y1];
-        if scene.background_color[3] > 0 {
-            fill(out, rect, scene.background_color);
-        }
-        if let Some(bg) = &scene.background {
-            self.draw_background(bg, scene.size, view, out);
-        }
+        let key = BaseKey {
+            out_size: (out.width(), out.height()),
+            view: *view,
+            clear,
+            canvas: scene.size,
+            background_color: scene.background_color,
+            background: scene.background.as_ref().map(|bg| bg.id()),
+        };
+        let base = match self.base.take() {
+            Some(base) if base.key == key => base,
+            stale => {
+                let mut pixels = match stale {
+                    Some(b) if (b.pixels.width(), b.pixels.height()) == key.out_size => b.pixels,
+                    _ => Pixmap::new(key.out_size.0, key.out_size.1),
+                };
+                self.draw_base(scene, view, clear, &mut pixels);
+                BaseFrame { key, pixels }
+            }
+        };
+        out.data_mut().copy_from_slice(base.pixels.data());
+        self.base = Some(base);
         for (i, actor) in scene.actors.iter().enumerate() {
             let pose = poses.get(i).copied().unwrap_or(0.0);
             match actor {
                 PreparedActor::Character(c) => self.draw_character(c, pose as f32, view, out),
                 PreparedActor::Prop(p) => self.draw_prop(p, pose as f32, view, out),
             }
+        }
+    }
+
+    /// Draws what [`BaseFrame`] keeps: `clear`, the background colour, the background.
+    fn draw_base(&mut self, scene: &PreparedScene, view: &View, clear: [u8; 4], out: &mut Pixmap) {
+        fill(out, [0, 0, out.width(), out.height()], clear);
+        let (x0, y0, x1, y1) = view.canvas_bounds();
+        if scene.background_color[3] > 0 {
+            fill(out, [x0, y0, x1, y1], scene.background_color);
+        }
+        if let Some(bg) = &scene.background {
+            self.draw_background(bg, scene.size, view, out);
         }
     }
 
@@ -135,5 +181,60 @@ fn fill(out: &mut Pixmap, rect: [u32; 4], rgba: [u8; 4]) {
         for p in data[(y * w + x0) * 4..(y * w + x1) * 4].chunks_exact_mut(4) {
             p.copy_from_slice(&px);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::warp::{Edges, WarpSource};
+
+    /// A scene of just a background picture filled with `rgba` (straight) over a colour.
+    fn backdrop(rgba: [u8; 4]) -> PreparedScene {
+        let data = [rgba; 12 * 8].concat();
+        let picture = Pixmap::from_straight(12, 8, data).unwrap();
+        PreparedScene {
+            size: (12, 8),
+            fps: 30,
+            seed: 0,
+            background: Some(WarpSource::whole(&picture, Edges::Extend)),
+            background_color: [10, 20, 30, 255],
+            actors: Vec::new(),
+        }
+    }
+
+    fn fresh_render(scene: &PreparedScene, view: &View, clear: [u8; 4]) -> Pixmap {
+        let mut out = Pixmap::new(40, 30);
+        Renderer::new().render(scene, &[], view, clear, &mut out);
+        out
+    }
+
+    #[test]
+    fn the_kept_base_frame_follows_scene_view_and_clear_colour() {
+        let (red, blue) = (backdrop([200, 0, 0, 255]), backdrop([0, 0, 200, 128]));
+        let wide = View::fit((12, 8), (40, 30), Rotation::None);
+        let turned = View::fit((12, 8), (40, 30), Rotation::Cw90);
+        let black = [0, 0, 0, 255];
+        let mut renderer = Renderer::new();
+        let mut out = Pixmap::new(40, 30);
+        let cases = [
+            (&red, wide, black),
+            (&red, wide, black),
+            (&blue, wide, black),
+            (&blue, turned, black),
+            (&blue, turned, [0; 4]),
+            (&red, wide, black),
+        ];
+        for (scene, view, clear) in cases {
+            renderer.render(scene, &[], &view, clear, &mut out);
+            assert_eq!(out, fresh_render(scene, &view, clear));
+        }
+        let same_pixels_new_source = backdrop([0, 0, 200, 128]);
+        renderer.render(&same_pixels_new_source, &[], &wide, black, &mut out);
+        assert_eq!(out, fresh_render(&blue, &wide, black));
+        assert_ne!(
+            fresh_render(&red, &wide, black),
+            fresh_render(&blue, &wide, black)
+        );
     }
 }

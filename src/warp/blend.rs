@@ -15,12 +15,51 @@ use crate::raster::Pixmap;
 /// lays the sum over the background. Weights are quantised to 1/256 and their running
 /// total is capped at 1, so the sum cannot overflow, and two identical layers with weights
 /// `1 - s` and `s` give back the layer exactly.
+///
+/// The buffer remembers the rectangle its warps wrote to, so clearing and compositing
+/// touch only that: a character covers a small part of a 1080p frame, and clearing and
+/// compositing the whole buffer cost more than warping the character.
 #[derive(Clone, Debug)]
 pub struct AccumBuffer {
     width: u32,
     height: u32,
     data: Vec<u64>,
     weight_used: u64,
+    dirty: Dirty,
+}
+
+/// The rows `y0..y1` and, within them, columns `x0..x1` written since the last clear
+/// (empty when `y0 >= y1`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Dirty {
+    x0: usize,
+    y0: usize,
+    x1: usize,
+    y1: usize,
+}
+
+impl Dirty {
+    const EMPTY: Dirty = Dirty {
+        x0: usize::MAX,
+        y0: usize::MAX,
+        x1: 0,
+        y1: 0,
+    };
+
+    /// Grows the rectangle to hold pixels `x0..x1` of row `y`.
+    #[inline(always)]
+    fn add_span(&mut self, y: usize, x0: usize, x1: usize) {
+        self.x0 = self.x0.min(x0);
+        self.x1 = self.x1.max(x1);
+        self.y0 = self.y0.min(y);
+        self.y1 = self.y1.max(y + 1);
+    }
+
+    /// Each written row's index and its written column range.
+    fn rows(&self) -> impl Iterator<Item = (usize, std::ops::Range<usize>)> {
+        let cols = self.x0..self.x1;
+        (self.y0..self.y1).map(move |y| (y, cols.clone()))
+    }
 }
 
 impl AccumBuffer {
@@ -31,6 +70,7 @@ impl AccumBuffer {
             height,
             data: vec![0; width as usize * height as usize],
             weight_used: 0,
+            dirty: Dirty::EMPTY,
         }
     }
 
@@ -44,9 +84,14 @@ impl AccumBuffer {
         self.height
     }
 
-    /// Empties the buffer for the next frame, keeping its allocation.
+    /// Empties the buffer for the next frame, keeping its allocation (only the rectangle
+    /// written since the last clear is zeroed: everything else is still zero).
     pub fn clear(&mut self) {
-        self.data.fill(0);
+        let w = self.width as usize;
+        for (y, cols) in self.dirty.rows() {
+            self.data[y * w + cols.start..y * w + cols.end].fill(0);
+        }
+        self.dirty = Dirty::EMPTY;
         self.weight_used = 0;
     }
 
@@ -59,14 +104,20 @@ impl AccumBuffer {
             (canvas.width(), canvas.height()),
             "accumulation buffer and canvas differ in size"
         );
-        for (acc, px) in self.data.iter().zip(canvas.data_mut().chunks_exact_mut(4)) {
-            let src = unweight(*acc);
-            match alpha(src) {
-                0 => {}
-                255 => px.copy_from_slice(&pack(src).to_le_bytes()),
-                _ => {
-                    let dst = spread(u32::from_le_bytes([px[0], px[1], px[2], px[3]]));
-                    px.copy_from_slice(&pack(over(src, dst)).to_le_bytes());
+        let w = self.width as usize;
+        let pixels = canvas.data_mut();
+        for (y, cols) in self.dirty.rows() {
+            let sums = &self.data[y * w + cols.start..y * w + cols.end];
+            let row = &mut pixels[(y * w + cols.start) * 4..(y * w + cols.end) * 4];
+            for (acc, px) in sums.iter().zip(row.chunks_exact_mut(4)) {
+                let src = unweight(*acc);
+                match alpha(src) {
+                    0 => {}
+                    255 => px.copy_from_slice(&pack(src).to_le_bytes()),
+                    _ => {
+                        let dst = spread(u32::from_le_bytes([px[0], px[1], px[2], px[3]]));
+                        px.copy_from_slice(&pack(over(src, dst)).to_le_bytes());
+                    }
                 }
             }
         }
@@ -197,8 +248,10 @@ fn draw_with(source: &WarpSource, vertex: impl Fn(usize) -> Vec2, into: Blend, k
                 height: buffer.height as usize,
                 weight,
                 kernel,
+                dirty: buffer.dirty,
             };
             run(source, vertex, &mut writer, kernel);
+            buffer.dirty = writer.dirty;
         }
     }
 }
@@ -293,6 +346,8 @@ struct AccumWriter<'a> {
     weight: u64,
     /// As in [`OverWriter`].
     kernel: Kernel,
+    /// The buffer's written rectangle, grown by every span.
+    dirty: Dirty,
 }
 
 impl SpanWriter for AccumWriter<'_> {
@@ -302,6 +357,7 @@ impl SpanWriter for AccumWriter<'_> {
 
     #[inline(always)]
     fn span(&mut self, y: usize, x0: usize, x1: usize, s: &mut SpanSampler, _kind: CellKind) {
+        self.dirty.add_span(y, x0, x1);
         let row = &mut self.data[y * self.width + x0..y * self.width + x1];
         // SAFETY: as in `OverWriter::span`.
         #[cfg(target_arch = "x86_64")]
@@ -717,5 +773,39 @@ mod tests {
             assert_eq!(over, scalar_over, "{kernel:?} over differs");
             assert_eq!(sum, scalar_sum, "{kernel:?} accumulation differs");
         }
+    }
+
+    #[test]
+    fn a_cleared_buffer_keeps_nothing_of_a_warp_elsewhere() {
+        let src = pattern(40, 30, false);
+        let grid = Grid::over_alpha(&src, 5, 4, Grid::DEFAULT_MARGIN).unwrap();
+        let source = WarpSource::new(&src, grid, Edges::Transparent);
+        let background = pattern(200, 120, true);
+        let accumulate = |acc: &mut AccumBuffer, shift: Vec2| {
+            let dst = moved(&grid, |v| v + shift);
+            for weight in [0.25, 0.25] {
+                let into = Blend::Accumulate {
+                    buffer: acc,
+                    weight,
+                };
+                warp(&source, &dst, into);
+            }
+        };
+        let mut reused = AccumBuffer::new(200, 120);
+        accumulate(&mut reused, Vec2::new(3.0, 2.0));
+        accumulate(&mut reused, Vec2::new(150.0, 80.0));
+        reused.clear();
+        accumulate(&mut reused, Vec2::new(90.0, 40.0));
+        let mut fresh = AccumBuffer::new(200, 120);
+        accumulate(&mut fresh, Vec2::new(90.0, 40.0));
+        let (mut from_reused, mut from_fresh) = (background.clone(), background.clone());
+        reused.composite_onto(&mut from_reused);
+        fresh.composite_onto(&mut from_fresh);
+        assert_eq!(from_reused, from_fresh);
+        assert_ne!(from_fresh, background, "the warp drew something");
+        assert_eq!(
+            reused.data, fresh.data,
+            "no stale sums outside the last warp"
+        );
     }
 }

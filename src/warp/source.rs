@@ -1,3 +1,5 @@
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use glam::Vec2;
 
 use super::Grid;
@@ -40,7 +42,12 @@ pub struct WarpSource {
     /// Picture coordinates of texel (0, 0)'s top-left corner.
     pub(crate) origin: Vec2,
     pub(crate) cells: Vec<CellKind>,
+    /// See [`Self::id`].
+    id: u64,
 }
+
+/// The next [`WarpSource::id`].
+static NEXT_ID: AtomicU64 = AtomicU64::new(0);
 
 /// Texels of border kept around the grid's rectangle.
 const BORDER: i64 = 3;
@@ -83,6 +90,7 @@ impl WarpSource {
             rows,
             origin: Vec2::new(x0 as f32, y0 as f32),
             cells: Vec::with_capacity((grid.cols() * grid.rows()) as usize),
+            id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
         };
         for row in 0..grid.rows() {
             for col in 0..grid.cols() {
@@ -99,6 +107,13 @@ impl WarpSource {
         let size = Vec2::new(picture.width() as f32, picture.height() as f32);
         let grid = Grid::new(Vec2::ZERO, size.max(Vec2::ONE), 1, 1).expect("a non-empty rectangle");
         WarpSource::new(picture, grid, edges)
+    }
+
+    /// A number no other source built in this process has (a clone keeps it: same
+    /// pixels), so a renderer can cache what it drew from this source and know when a
+    /// reload replaced it, even if the new one sits at the freed one's address.
+    pub fn id(&self) -> u64 {
+        self.id
     }
 
     /// The grid the source is cut into.
