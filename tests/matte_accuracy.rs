@@ -9,10 +9,11 @@
 //! `oy = (i / 8) * (H - 192) / 3`. Compositing is straight alpha over the opaque crop,
 //! rounded to bytes.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
+use inbetween::matte::overlay::debug_overlay;
 use inbetween::matte::{ColorImage, Matte, MatteParams, Method, Rect, extract_matte};
-use inbetween::raster::load_straight_rgba;
+use inbetween::raster::{Pixmap, load_straight_rgba};
 
 const PAD: usize = 32;
 const CHARACTERS: [(&str, &str); 4] = [
@@ -82,16 +83,59 @@ fn cases(data: &Path, background: &Path) -> Vec<Case> {
     out
 }
 
-fn mean_iou(cases: &[Case], method: Method) -> (f64, f64) {
+/// Mean and smallest IoU of `method` over `cases`. With `MATTE_ACCURACY_OVERLAYS=DIR` in
+/// the environment it also prints each frame's errors and writes two pictures per frame to
+/// `DIR`: the debug overlay (`<tag>_<frame>.png`) and an error map (`<tag>_<frame>_err.png`,
+/// false foreground red, missed foreground blue), to see where the errors are.
+/// Counts false-foreground and missed pixels of `matte` against the truth.
+fn errors(c: &Case, matte: &Matte) -> (usize, usize) {
+    let pairs = || matte.alpha().iter().zip(c.truth.alpha());
+    let false_fg = pairs().filter(|(a, t)| **a >= 128 && **t < 128).count();
+    let missed = pairs().filter(|(a, t)| **a < 128 && **t >= 128).count();
+    (false_fg, missed)
+}
+
+/// The picture with false-foreground pixels red and missed ones blue.
+fn error_map(c: &Case, matte: &Matte) -> Pixmap {
+    let data = matte
+        .alpha()
+        .iter()
+        .zip(c.truth.alpha())
+        .zip(c.picture.pixels())
+        .flat_map(|((a, t), z)| match (*a >= 128, *t >= 128) {
+            (true, false) => [255, 0, 0, 255],
+            (false, true) => [0, 128, 255, 255],
+            _ => [z[0] as u8, z[1] as u8, z[2] as u8, 255],
+        })
+        .collect();
+    let (w, h) = (c.truth.width() as u32, c.truth.height() as u32);
+    Pixmap::from_premultiplied(w, h, data).expect("w*h*4 bytes")
+}
+
+fn mean_iou(cases: &[Case], method: Method, tag: &str) -> (f64, f64) {
     let params = MatteParams {
         method,
         ..MatteParams::default()
     };
+    let overlays = std::env::var_os("MATTE_ACCURACY_OVERLAYS").map(PathBuf::from);
     let ious: Vec<f64> = cases
         .iter()
-        .map(|c| {
+        .enumerate()
+        .map(|(i, c)| {
             let out = extract_matte(&c.picture, c.rect, &params, &mut |_| {}).expect("matte");
-            out.matte.iou(&c.truth)
+            let iou = out.matte.iou(&c.truth);
+            if let Some(dir) = &overlays {
+                let name = format!("{tag}_{i:02}");
+                debug_overlay(&c.picture, c.rect, &out.matte, out.partition.as_ref(), None)
+                    .save_png(&dir.join(format!("{name}.png")))
+                    .expect("overlay written");
+                let (false_fg, missed) = error_map(c, &out.matte)
+                    .save_png(&dir.join(format!("{name}_err.png")))
+                    .map(|()| errors(c, &out.matte))
+                    .expect("error map written");
+                println!("{name}: IoU {iou:.4}, {false_fg} false and {missed} missed pixels");
+            }
+            iou
         })
         .collect();
     let mean = ious.iter().sum::<f64>() / ious.len() as f64;
@@ -120,17 +164,17 @@ fn matte_iou_on_composited_walk_frames() {
         let cases = cases(&data, path);
         assert_eq!(cases.len(), 32);
         for (label, method) in methods {
-            let (mean, min) = mean_iou(&cases, method);
+            let (mean, min) = mean_iou(&cases, method, &format!("{name}_{method:?}"));
             println!("| {name} | {label} | {mean:.4} | {min:.4} |");
             if method == Method::LevelSetGrabCut {
                 combined.push((name, mean));
             }
         }
     }
-    // Floors a little below what the combination measured (0.959 harvesters, 0.929
-    // chelsea); the target of 0.96 on both is not reached yet.
+    // Floors a little below what the combination measured (0.973 harvesters, 0.949
+    // chelsea); the target of 0.96 on both is not reached on chelsea yet.
     for (name, mean) in combined {
-        let floor = if *name == "harvesters" { 0.95 } else { 0.92 };
+        let floor = if *name == "harvesters" { 0.965 } else { 0.94 };
         assert!(
             mean >= floor,
             "{name}: mean IoU {mean:.4} below the floor {floor}"

@@ -6,103 +6,104 @@
 //! needs no random seed, and re-learnt from hard component assignments on every GrabCut
 //! iteration, as Rother et al. do.
 
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
 /// Variance (in squared 0..=255 colour levels) added to every covariance diagonal, so a flat
 /// cartoon colour does not make a singular Gaussian; about the noise of an 8-bit JPEG.
 const COVARIANCE_FLOOR: f64 = 4.0;
 
-/// One weighted Gaussian, stored ready for evaluation.
+/// Most components a model may have.
+const MAX_COMPONENTS: usize = 16;
+
+/// One weighted Gaussian over `D`-dimensional features, stored ready for evaluation.
 #[derive(Clone, Debug)]
-struct Component {
-    mean: [f32; 3],
-    /// Upper triangle of the inverse covariance: xx, xy, xz, yy, yz, zz.
-    inv: [f32; 6],
-    /// `ln(weight) - ln(det) / 2 - 3 ln(2 pi) / 2`.
+struct Component<const D: usize> {
+    mean: [f32; D],
+    /// Inverse covariance, row-major.
+    inv: [[f32; D]; D],
+    /// `ln(weight) - ln(det) / 2 - D ln(2 pi) / 2`.
     log_scale: f32,
 }
 
-impl Component {
-    fn log_density(&self, z: [f32; 3]) -> f32 {
-        let d0 = z[0] - self.mean[0];
-        let d1 = z[1] - self.mean[1];
-        let d2 = z[2] - self.mean[2];
-        let m = &self.inv;
-        let q = m[0] * d0 * d0
-            + m[3] * d1 * d1
-            + m[5] * d2 * d2
-            + 2.0 * (m[1] * d0 * d1 + m[2] * d0 * d2 + m[4] * d1 * d2);
+impl<const D: usize> Component<D> {
+    fn log_density(&self, z: [f32; D]) -> f32 {
+        let d: [f32; D] = std::array::from_fn(|k| z[k] - self.mean[k]);
+        let mut q = 0.0;
+        for (r, row) in self.inv.iter().enumerate() {
+            q += d[r] * row[r] * d[r];
+            for c in r + 1..D {
+                q += 2.0 * d[r] * row[c] * d[c];
+            }
+        }
         self.log_scale - 0.5 * q
     }
 }
 
 /// Running sums for a component's weight, mean and covariance.
-#[derive(Clone, Copy, Debug, Default)]
-struct Moments {
+#[derive(Clone, Copy, Debug)]
+struct Moments<const D: usize> {
     n: f64,
-    sum: [f64; 3],
-    outer: [f64; 6],
+    sum: [f64; D],
+    outer: [[f64; D]; D],
 }
 
-impl Moments {
-    fn add(&mut self, z: [f32; 3]) {
-        let z = [z[0] as f64, z[1] as f64, z[2] as f64];
-        self.n += 1.0;
-        for (s, v) in self.sum.iter_mut().zip(z) {
-            *s += v;
+impl<const D: usize> Default for Moments<D> {
+    fn default() -> Self {
+        Moments {
+            n: 0.0,
+            sum: [0.0; D],
+            outer: [[0.0; D]; D],
         }
-        self.outer[0] += z[0] * z[0];
-        self.outer[1] += z[0] * z[1];
-        self.outer[2] += z[0] * z[2];
-        self.outer[3] += z[1] * z[1];
-        self.outer[4] += z[1] * z[2];
-        self.outer[5] += z[2] * z[2];
+    }
+}
+
+impl<const D: usize> Moments<D> {
+    fn add(&mut self, z: [f32; D]) {
+        self.n += 1.0;
+        for (r, &zr) in z.iter().enumerate() {
+            let zr = zr as f64;
+            self.sum[r] += zr;
+            for (o, &zc) in self.outer[r][r..].iter_mut().zip(&z[r..]) {
+                *o += zr * zc as f64;
+            }
+        }
     }
 
-    fn mean(&self) -> Vector3<f64> {
-        Vector3::new(self.sum[0], self.sum[1], self.sum[2]) / self.n
+    fn mean(&self) -> DVector<f64> {
+        DVector::from_fn(D, |r, _| self.sum[r] / self.n)
     }
 
     /// The covariance, floored on the diagonal.
-    fn covariance(&self) -> Matrix3<f64> {
+    fn covariance(&self) -> DMatrix<f64> {
         let m = self.mean();
-        let o = &self.outer;
         let n = self.n;
-        let mut c = Matrix3::new(
-            o[0] / n - m[0] * m[0],
-            o[1] / n - m[0] * m[1],
-            o[2] / n - m[0] * m[2],
-            o[1] / n - m[0] * m[1],
-            o[3] / n - m[1] * m[1],
-            o[4] / n - m[1] * m[2],
-            o[2] / n - m[0] * m[2],
-            o[4] / n - m[1] * m[2],
-            o[5] / n - m[2] * m[2],
-        );
-        for i in 0..3 {
-            c[(i, i)] += COVARIANCE_FLOOR;
-        }
-        c
+        DMatrix::from_fn(D, D, |r, c| {
+            let (a, b) = (r.min(c), r.max(c));
+            let v = self.outer[a][b] / n - m[r] * m[c];
+            if r == c { v + COVARIANCE_FLOOR } else { v }
+        })
     }
 }
 
-/// A mixture of full-covariance Gaussians over RGB colours (0..=255).
+/// A mixture of full-covariance Gaussians over `D`-dimensional pixel features (RGB colours
+/// in 0..=255, optionally with more features on a comparable scale).
 #[derive(Clone, Debug)]
-pub struct Gmm {
-    components: Vec<Component>,
+pub struct Gmm<const D: usize> {
+    components: Vec<Component<D>>,
 }
 
-impl Gmm {
+impl<const D: usize> Gmm<D> {
     /// Fits up to `k` components to `samples` by Orchard-Bouman splitting; `None` when there
     /// are no samples.
-    pub fn fit(samples: &[[f32; 3]], k: usize) -> Option<Gmm> {
-        let labels = split_clusters(samples, k.max(1));
-        Gmm::learn(samples, &labels, k.max(1))
+    pub fn fit(samples: &[[f32; D]], k: usize) -> Option<Self> {
+        let k = k.clamp(1, MAX_COMPONENTS);
+        let labels = split_clusters(samples, k);
+        Gmm::learn(samples, &labels, k)
     }
 
     /// Learns the mixture from hard assignments: `labels[i]` is the component of
     /// `samples[i]`. Empty components are dropped; `None` when there are no samples.
-    pub fn learn(samples: &[[f32; 3]], labels: &[u8], k: usize) -> Option<Gmm> {
+    pub fn learn(samples: &[[f32; D]], labels: &[u8], k: usize) -> Option<Self> {
         let mut moments = vec![Moments::default(); k];
         for (z, &l) in samples.iter().zip(labels) {
             moments[l as usize].add(*z);
@@ -110,7 +111,7 @@ impl Gmm {
         Gmm::from_moments(&moments)
     }
 
-    fn from_moments(moments: &[Moments]) -> Option<Gmm> {
+    fn from_moments(moments: &[Moments<D>]) -> Option<Self> {
         let total: f64 = moments.iter().map(|m| m.n).sum();
         if total == 0.0 {
             return None;
@@ -121,21 +122,17 @@ impl Gmm {
             .map(|m| {
                 let cov = m.covariance();
                 let det = cov.determinant().max(1e-12);
-                let inv = cov.try_inverse().unwrap_or_else(Matrix3::identity);
+                let inv = cov
+                    .clone()
+                    .try_inverse()
+                    .unwrap_or_else(|| DMatrix::identity(D, D));
                 let mean = m.mean();
                 Component {
-                    mean: [mean[0] as f32, mean[1] as f32, mean[2] as f32],
-                    inv: [
-                        inv[(0, 0)] as f32,
-                        inv[(0, 1)] as f32,
-                        inv[(0, 2)] as f32,
-                        inv[(1, 1)] as f32,
-                        inv[(1, 2)] as f32,
-                        inv[(2, 2)] as f32,
-                    ],
+                    mean: std::array::from_fn(|k| mean[k] as f32),
+                    inv: std::array::from_fn(|r| std::array::from_fn(|c| inv[(r, c)] as f32)),
                     log_scale: ((m.n / total).ln()
                         - 0.5 * det.ln()
-                        - 1.5 * (2.0 * std::f64::consts::PI).ln())
+                        - 0.5 * D as f64 * (2.0 * std::f64::consts::PI).ln())
                         as f32,
                 }
             })
@@ -154,7 +151,7 @@ impl Gmm {
     }
 
     /// The component that explains `z` best (weight times density): the assignment step.
-    pub fn best_component(&self, z: [f32; 3]) -> u8 {
+    pub fn best_component(&self, z: [f32; D]) -> u8 {
         let mut best = 0;
         let mut best_v = f32::NEG_INFINITY;
         for (i, c) in self.components.iter().enumerate() {
@@ -167,9 +164,9 @@ impl Gmm {
         best as u8
     }
 
-    /// `-ln p(z)` under the whole mixture (log-sum-exp, so far-off colours stay finite).
-    pub fn neg_log_likelihood(&self, z: [f32; 3]) -> f32 {
-        let mut logs = [0.0f32; 16];
+    /// `-ln p(z)` under the whole mixture (log-sum-exp, so far-off features stay finite).
+    pub fn neg_log_likelihood(&self, z: [f32; D]) -> f32 {
+        let mut logs = [0.0f32; MAX_COMPONENTS];
         let mut max = f32::NEG_INFINITY;
         for (slot, c) in logs.iter_mut().zip(&self.components) {
             *slot = c.log_density(z);
@@ -185,16 +182,16 @@ impl Gmm {
 
 /// Orchard-Bouman: repeatedly split the cluster with the largest principal variance along its
 /// principal axis through its mean. Returns a cluster label per sample.
-fn split_clusters(samples: &[[f32; 3]], k: usize) -> Vec<u8> {
+fn split_clusters<const D: usize>(samples: &[[f32; D]], k: usize) -> Vec<u8> {
     let mut labels = vec![0u8; samples.len()];
     let mut clusters = 1usize;
-    while clusters < k.min(16) {
-        let mut moments = vec![Moments::default(); clusters];
+    while clusters < k {
+        let mut moments = vec![Moments::<D>::default(); clusters];
         for (z, &l) in samples.iter().zip(&labels) {
             moments[l as usize].add(*z);
         }
         // The cluster with the largest principal eigenvalue, and its axis.
-        let mut best: Option<(usize, f64, Vector3<f64>, Vector3<f64>)> = None;
+        let mut best: Option<(usize, f64, DVector<f64>, DVector<f64>)> = None;
         for (i, m) in moments.iter().enumerate() {
             if m.n < 2.0 {
                 continue;
@@ -217,7 +214,7 @@ fn split_clusters(samples: &[[f32; 3]], k: usize) -> Vec<u8> {
         let mut moved = 0usize;
         for (z, l) in samples.iter().zip(labels.iter_mut()) {
             if *l as usize == target {
-                let v = axis.x * z[0] as f64 + axis.y * z[1] as f64 + axis.z * z[2] as f64;
+                let v: f64 = (0..D).map(|r| axis[r] * z[r] as f64).sum();
                 if v > threshold {
                     *l = new_label;
                     moved += 1;

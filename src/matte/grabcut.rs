@@ -5,8 +5,9 @@
 //! initial foreground guess inside it (the whole rectangle, or the level set's interior
 //! regions). Out: a hard foreground mask of the rectangle.
 //!
-//! Each iteration assigns every pixel to the likeliest Gaussian of its current label's
-//! mixture, re-learns both mixtures from those assignments, and labels the rectangle by one
+//! Pixels are described by their colour and their local texture ([`super::texture`]), so a
+//! flat cartoon shoe differs from fur of the same brown. Each iteration assigns every pixel
+//! to the likeliest Gaussian of its current label's mixture, re-learns both mixtures from those assignments, and labels the rectangle by one
 //! minimum cut of the energy
 //! `sum_p -ln p(z_p | label_p) + gamma * sum_{p~q, label_p != label_q} exp(-beta |z_p - z_q|^2) / dist(p, q)`
 //! over the 8-connected pixel grid, `beta = 1 / (2 <|z_p - z_q|^2>)`. It stops when fewer
@@ -16,14 +17,25 @@ use super::gmm::Gmm;
 use super::image::{ColorImage, Rect};
 use super::inpaint::dilate;
 use super::maxflow::Graph;
+use super::texture::local_texture;
 
 /// Settings of GrabCut.
 #[derive(Clone, Debug)]
 pub struct GrabCutParams {
-    /// Gaussians per colour model.
-    pub components: usize,
-    /// Weight `gamma` of the contrast-sensitive smoothness term. Rother et al. use 50; on
-    /// small cartoon sprites 25 keeps thin limbs and scored better (tests/matte_accuracy.rs).
+    /// Gaussians in the foreground model. Fewer than the background's: with as many, the
+    /// foreground model spends a Gaussian on whatever background colour the rectangle holds
+    /// (a cat's pupil next to a sprite's hair) and keeps it; 3 against 5 scored best on the
+    /// composited walk frames (tests/matte_accuracy.rs).
+    pub fg_components: usize,
+    /// Gaussians in the background model (textured backgrounds need several).
+    pub bg_components: usize,
+    /// Scale of the local texture feature (colour standard deviation, see [`super::texture`])
+    /// against the RGB levels in the models; 0 leaves colour alone.
+    pub texture_weight: f32,
+    /// Weight `gamma` of the contrast-sensitive smoothness term. Rother et al. use 50; small
+    /// cartoon sprites lose their feet and hands to it (a shoe of the fur's colour is
+    /// cheaper to cut off at the ankle than to outline), and 10 scored best on the composited
+    /// walk frames (tests/matte_accuracy.rs).
     pub smoothness: f32,
     /// Largest number of iterations.
     pub max_iterations: usize,
@@ -42,8 +54,10 @@ pub struct GrabCutParams {
 impl Default for GrabCutParams {
     fn default() -> Self {
         GrabCutParams {
-            components: 5,
-            smoothness: 25.0,
+            fg_components: 3,
+            bg_components: 5,
+            texture_weight: 1.0,
+            smoothness: 10.0,
             max_iterations: 12,
             tolerance: 0.0005,
             max_outside_samples: 150_000,
@@ -266,13 +280,22 @@ fn grabcut_level(
 ) -> Option<GrabCutResult> {
     let (rx, ry, rw, rh) = rect.as_usize();
     let n = rw * rh;
-    let inside: Vec<[f32; 3]> = (0..n).map(|i| img.at(rx + i % rw, ry + i / rw)).collect();
-    let outside = outside_samples(img, rect, params.max_outside_samples);
+    let texture = local_texture(img);
+    let feature = |x: usize, y: usize| -> [f32; 4] {
+        let c = img.at(x, y);
+        [
+            c[0],
+            c[1],
+            c[2],
+            params.texture_weight * texture[y * img.width() + x],
+        ]
+    };
+    let inside: Vec<[f32; 4]> = (0..n).map(|i| feature(rx + i % rw, ry + i / rw)).collect();
+    let outside = outside_samples(img, rect, params.max_outside_samples, &feature);
     let pair = pairwise(img, rect, params.smoothness);
-    let k = params.components;
 
     let mut fg_label = initial.to_vec();
-    let split = |labels: &[bool], want: bool| -> Vec<[f32; 3]> {
+    let split = |labels: &[bool], want: bool| -> Vec<[f32; 4]> {
         inside
             .iter()
             .zip(labels)
@@ -280,10 +303,10 @@ fn grabcut_level(
             .map(|(z, _)| *z)
             .collect()
     };
-    let mut fg_gmm = Gmm::fit(&split(&fg_label, true), k)?;
+    let mut fg_gmm = Gmm::fit(&split(&fg_label, true), params.fg_components)?;
     let mut bg_samples = split(&fg_label, false);
     bg_samples.extend_from_slice(&outside);
-    let mut bg_gmm = Gmm::fit(&bg_samples, k)?;
+    let mut bg_gmm = Gmm::fit(&bg_samples, params.bg_components)?;
 
     let mut changes = Vec::new();
     let mut comp_inside = vec![0u8; n];
@@ -346,17 +369,20 @@ fn grabcut_level(
     })
 }
 
-/// Every pixel outside `rect` at a stride that keeps at most `max` of them.
-fn outside_samples(img: &ColorImage, rect: Rect, max: usize) -> Vec<[f32; 3]> {
+/// The features of every pixel outside `rect` at a stride that keeps at most `max` of them.
+fn outside_samples(
+    img: &ColorImage,
+    rect: Rect,
+    max: usize,
+    feature: &dyn Fn(usize, usize) -> [f32; 4],
+) -> Vec<[f32; 4]> {
     let total = img.width() * img.height() - rect.area();
     let stride = total.div_ceil(max.max(1)).max(1);
     let w = img.width();
-    img.pixels()
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| !rect.contains(i % w, i / w))
+    (0..img.width() * img.height())
+        .filter(|&i| !rect.contains(i % w, i / w))
         .step_by(stride)
-        .map(|(_, z)| *z)
+        .map(|i| feature(i % w, i / w))
         .collect()
 }
 

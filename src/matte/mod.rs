@@ -29,6 +29,7 @@ pub mod maxflow;
 pub mod overlay;
 pub mod skeleton;
 pub mod soft_edge;
+pub mod texture;
 pub mod thinning;
 
 use std::time::Instant;
