@@ -9,13 +9,20 @@
 //! runtime decides which poses to draw when.
 
 mod character;
+mod fitted;
 mod overlay;
+mod paths;
 mod prepare;
 mod sway;
 mod view;
 
-pub use character::{Blend, PreparedCharacter, PreparedLayer};
-pub use prepare::{PrepareSettings, PreparedActor, PreparedProp, PreparedScene};
+pub use character::{Blend, ComponentPairs, PreparedCharacter, PreparedLayer};
+pub use fitted::{
+    FitOptions, ModelOutcome, Motion, default_model_path, fit_in_place, fit_model, hash_settings,
+    prepare_fitted, scene_inputs_hash,
+};
+pub use paths::PointPaths;
+pub use prepare::{PrepareSettings, PreparedActor, PreparedProp, PreparedScene, PreparedSway};
 pub use sway::{BEND_EXPONENT, reach, sway_vertices};
 pub use view::{Rotation, View};
 
@@ -27,6 +34,7 @@ use crate::warp::{self, AccumBuffer};
 /// Reusable buffers for drawing frames: sized on first use, then reused.
 #[derive(Debug, Default)]
 pub struct Renderer {
+    point_target: Vec<Vec2>,
     point_disp: Vec<Vec2>,
     vertex_disp: Vec<Vec2>,
     vertices: Vec<Vec2>,
@@ -81,6 +89,21 @@ impl Renderer {
         clear: [u8; 4],
         out: &mut Pixmap,
     ) {
+        self.render_swayed(scene, poses, &[], view, clear, out);
+    }
+
+    /// [`Renderer::render`] with the sway geometry of some props replaced: `sways[i]`, when
+    /// given, is used for prop `scene.actors[i]` instead of its scene sway (a retarget moves
+    /// the pivot or the bend without re-preparing the picture).
+    pub fn render_swayed(
+        &mut self,
+        scene: &PreparedScene,
+        poses: &[f64],
+        sways: &[Option<PreparedSway>],
+        view: &View,
+        clear: [u8; 4],
+        out: &mut Pixmap,
+    ) {
         let key = BaseKey {
             out_size: (out.width(), out.height()),
             view: *view,
@@ -106,7 +129,10 @@ impl Renderer {
             let pose = poses.get(i).copied().unwrap_or(0.0);
             match actor {
                 PreparedActor::Character(c) => self.draw_character(c, pose as f32, view, out),
-                PreparedActor::Prop(p) => self.draw_prop(p, pose as f32, view, out),
+                PreparedActor::Prop(p) => {
+                    let sway = sways.get(i).copied().flatten().or(p.sway);
+                    self.draw_prop(p, sway, pose as f32, view, out)
+                }
             }
         }
     }
@@ -142,17 +168,25 @@ impl Renderer {
         warp::warp(bg, &self.vertices, warp::Blend::Over(out));
     }
 
-    fn draw_prop(&mut self, prop: &PreparedProp, theta: f32, view: &View, out: &mut Pixmap) {
+    fn draw_prop(
+        &mut self,
+        prop: &PreparedProp,
+        sway: Option<PreparedSway>,
+        theta: f32,
+        view: &View,
+        out: &mut Pixmap,
+    ) {
         let grid = prop.source.grid();
         self.vertices.clear();
         self.vertices.extend(grid.vertices());
-        if let Some(sway) = prop.sway.as_ref().filter(|_| theta != 0.0) {
+        if let Some(sway) = sway.filter(|_| theta != 0.0) {
             self.vertex_disp.clear();
             self.vertex_disp.extend(grid.vertices());
             sway_vertices(
                 &self.vertex_disp,
                 sway.pivot,
                 sway.reach,
+                sway.bend,
                 theta,
                 &mut self.vertices,
             );
