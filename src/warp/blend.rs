@@ -110,15 +110,7 @@ impl AccumBuffer {
             let sums = &self.data[y * w + cols.start..y * w + cols.end];
             let row = &mut pixels[(y * w + cols.start) * 4..(y * w + cols.end) * 4];
             for (acc, px) in sums.iter().zip(row.chunks_exact_mut(4)) {
-                let src = unweight(*acc);
-                match alpha(src) {
-                    0 => {}
-                    255 => px.copy_from_slice(&pack(src).to_le_bytes()),
-                    _ => {
-                        let dst = spread(u32::from_le_bytes([px[0], px[1], px[2], px[3]]));
-                        px.copy_from_slice(&pack(over(src, dst)).to_le_bytes());
-                    }
-                }
+                over_pixel(unweight(*acc), px);
             }
         }
     }
@@ -324,14 +316,19 @@ fn over_scalar<const CLAMP: bool>(row: &mut [u8], s: &mut SpanSampler, opaque: b
         return;
     }
     for px in row.chunks_exact_mut(4) {
-        let src = spread(s.next::<CLAMP>());
-        match alpha(src) {
-            0 => {}
-            255 => px.copy_from_slice(&pack(src).to_le_bytes()),
-            _ => {
-                let dst = spread(u32::from_le_bytes([px[0], px[1], px[2], px[3]]));
-                px.copy_from_slice(&pack(over(src, dst)).to_le_bytes());
-            }
+        over_pixel(spread(s.next::<CLAMP>()), px);
+    }
+}
+
+/// Lays one spread premultiplied pixel `src` over the RGBA8 pixel `px`.
+#[inline(always)]
+fn over_pixel(src: u64, px: &mut [u8]) {
+    match alpha(src) {
+        0 => {}
+        255 => px.copy_from_slice(&pack(src).to_le_bytes()),
+        _ => {
+            let dst = spread(u32::from_le_bytes([px[0], px[1], px[2], px[3]]));
+            px.copy_from_slice(&pack(over(src, dst)).to_le_bytes());
         }
     }
 }
