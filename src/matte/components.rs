@@ -67,6 +67,17 @@ impl Components {
         c
     }
 
+    /// Components straight from a label per pixel (no measurements), for tests.
+    #[cfg(test)]
+    pub(crate) fn from_labels(width: usize, height: usize, labels: Vec<u32>) -> Components {
+        Components {
+            width,
+            height,
+            labels,
+            parts: Vec::new(),
+        }
+    }
+
     /// The components, indexed by label.
     pub fn parts(&self) -> &[Component] {
         &self.parts

@@ -15,6 +15,8 @@
 //!   predefined skeleton (biped, quadruped, stem) to them, written as TOML.
 //! - [`inpaint`]: the clean background plate behind the moving layers.
 //! - [`overlay`]: a debug picture of all of the above.
+//! - [`scene_pictures`]: the scene file's `matte` key at prepare time: cut-outs, aligned
+//!   skeletons and the clean plate behind every moving actor cut from the background.
 //!
 //! [`extract_matte`] runs them in order and reports the time of each stage. Nothing here
 //! sees a thread or a clock beyond that stage timing.
@@ -27,6 +29,7 @@ pub mod inpaint;
 pub mod levelset;
 pub mod maxflow;
 pub mod overlay;
+pub mod scene_pictures;
 pub mod skeleton;
 pub mod soft_edge;
 pub mod texture;
@@ -39,6 +42,7 @@ pub use grabcut::{GrabCutParams, GrabCutResult};
 pub use image::{ColorImage, Rect};
 pub use inpaint::clean_plate;
 pub use levelset::{LevelSetParams, Partition, Region};
+pub use scene_pictures::MattedPictures;
 pub use skeleton::{FittedSkeleton, Template};
 
 use crate::error::InputError;

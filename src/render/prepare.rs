@@ -8,6 +8,7 @@ use glam::Vec2;
 use crate::correspond::{self, AlignOptions, BoneSpec, Joint, Skeleton2d};
 use crate::error::InputError;
 use crate::keymotion::{AttachedBone, SkeletonMotion};
+use crate::matte::MattedPictures;
 use crate::raster::{Pixmap, load_picture};
 use crate::scene::{ActorKind, Character, CorrespondenceMode, Scene, SkeletonSpec};
 use crate::shape::{self, AnchorSpacing, Component};
@@ -99,22 +100,31 @@ pub struct PreparedSway {
 impl PreparedScene {
     /// Reads every picture of `scene` and prepares it for rendering.
     pub fn prepare(scene: &Scene, settings: &PrepareSettings) -> Result<Self, InputError> {
+        // Pictures without alpha: automatic mattes, and the clean plate behind them.
+        let matted = MattedPictures::build(scene)?;
         let background = match scene.background.as_deref() {
-            Some(path) => Some(WarpSource::whole(&load_picture(path)?, Edges::Extend)),
+            Some(path) => {
+                let plate = matted.clean_plate(scene, path, load_picture(path)?);
+                Some(WarpSource::whole(&plate, Edges::Extend))
+            }
             None => None,
         };
         let mut actors = Vec::with_capacity(scene.actors.len());
-        for actor in &scene.actors {
+        for (i, actor) in scene.actors.iter().enumerate() {
             actors.push(match &actor.kind {
                 ActorKind::Character(c) => PreparedActor::Character(prepare_character(
                     &actor.name,
                     c,
+                    (&matted, i),
                     actor.at,
                     actor.scale,
                     settings,
                 )?),
                 ActorKind::Prop(p) => {
-                    let picture = load_picture(&p.picture)?;
+                    let picture = match matted.picture(i, 0) {
+                        Some(cut) => cut.clone(),
+                        None => load_picture(&p.picture)?,
+                    };
                     let grid = layer_grid(&picture, settings, &p.picture)?;
                     let sway = p.sway.as_ref().map(|s| {
                         let rest: Vec<Vec2> = grid.vertices().collect();
@@ -225,6 +235,7 @@ fn layer_grid(
 fn prepare_character(
     name: &str,
     c: &Character,
+    (matted, index): (&MattedPictures, usize),
     at: Vec2,
     scale: f32,
     settings: &PrepareSettings,
@@ -238,11 +249,16 @@ fn prepare_character(
     };
     let pair = PosePair {
         paths: [&c.poses[0], &c.poses[1]],
-        pictures: [load_picture(&c.poses[0])?, load_picture(&c.poses[1])?],
+        pictures: [0, 1]
+            .map(|p| match matted.picture(index, p) {
+                Some(cut) => Ok(cut.clone()),
+                None => load_picture(&c.poses[p]),
+            })
+            .try_map_all()?,
         labels,
         components: &c.components,
         layers: &c.layers,
-        skeleton: c.skeleton.as_ref(),
+        skeleton: c.skeleton.as_ref().or(matted.skeleton(index)),
         mode: c.correspondence,
     };
     let (layers, components) = pair.prepare(settings)?;

@@ -47,6 +47,15 @@ pub(super) struct RawActor {
     pub correspondence: Option<String>,
     pub skeleton: Option<RawSkeleton>,
     pub sway: Option<RawSway>,
+    pub matte: Option<RawMatte>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawMatte {
+    pub rect: Option<[u32; 4]>,
+    pub components: Option<Vec<u32>>,
+    pub skeleton: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -5,9 +5,12 @@ use std::path::{Component, Path, PathBuf};
 
 use glam::Vec2;
 
-use super::format::{RawActor, RawScene, RawSkeleton};
-use super::{Actor, ActorKind, Character, CorrespondenceMode, Prop, Scene, SkeletonSpec, SwaySpec};
+use super::format::{RawActor, RawMatte, RawScene, RawSkeleton};
+use super::{
+    Actor, ActorKind, Character, CorrespondenceMode, MatteSpec, Prop, Scene, SkeletonSpec, SwaySpec,
+};
 use crate::error::InputError;
+use crate::matte::Template;
 
 /// The largest canvas side we accept (a 16K wall is still inside).
 const MAX_CANVAS_SIDE: u32 = 16_384;
@@ -230,9 +233,15 @@ impl Ctx<'_> {
                 })
             }
         };
+        let matte = a
+            .matte
+            .as_ref()
+            .map(|m| self.matte(key, m, false))
+            .transpose()?;
         Ok(Prop {
             picture: self.picture(&format!("{key}.picture"), picture)?,
             sway,
+            matte,
         })
     }
 
@@ -303,14 +312,27 @@ impl Ctx<'_> {
             .as_ref()
             .map(|s| self.skeleton(key, s, &names))
             .transpose()?;
+        let matte = a
+            .matte
+            .as_ref()
+            .map(|m| self.matte(key, m, true))
+            .transpose()?;
+        if skeleton.is_some() && matte.as_ref().is_some_and(|m| m.skeleton.is_some()) {
+            return Err(self.key(
+                format!("{key}.matte.skeleton"),
+                "the actor already has an `[actor.skeleton]` table; give one or the other",
+            ));
+        }
+        let auto_skeleton = matte.as_ref().is_some_and(|m| m.skeleton.is_some());
+        let has_skeleton = skeleton.is_some() || auto_skeleton;
         let correspondence = match a.correspondence.as_deref() {
-            None if skeleton.is_some() => CorrespondenceMode::Skeleton,
+            None if has_skeleton => CorrespondenceMode::Skeleton,
             None | Some("auto") => CorrespondenceMode::Automatic,
-            Some("skeleton") if skeleton.is_some() => CorrespondenceMode::Skeleton,
+            Some("skeleton") if has_skeleton => CorrespondenceMode::Skeleton,
             Some("skeleton") => {
                 return Err(self.key(
                     format!("{key}.correspondence"),
-                    "`skeleton` needs a `[actor.skeleton]` table",
+                    "`skeleton` needs a `[actor.skeleton]` table or `matte.skeleton`",
                 ));
             }
             Some(other) => {
@@ -335,6 +357,57 @@ impl Ctx<'_> {
             skeleton,
             period,
             correspondence,
+            matte,
+        })
+    }
+
+    /// The actor's `matte` table; `character` says whether the actor has two poses.
+    fn matte(&self, key: &str, m: &RawMatte, character: bool) -> Result<MatteSpec, InputError> {
+        let mkey = format!("{key}.matte");
+        if let Some([_, _, w, h]) = m.rect
+            && (w < 3 || h < 3)
+        {
+            return Err(self.key(
+                format!("{mkey}.rect"),
+                format!("rectangle {w} x {h} is too small (at least 3 x 3 pixels)"),
+            ));
+        }
+        let components = match &m.components {
+            None => Vec::new(),
+            Some(_) if character => {
+                return Err(self.key(
+                    format!("{mkey}.components"),
+                    "selecting matte components is for props; a character's components come \
+                     from label images (`labels` and `components`)",
+                ));
+            }
+            Some(c) if c.is_empty() => {
+                return Err(self.key(
+                    format!("{mkey}.components"),
+                    "is empty; leave it out to keep the whole matte",
+                ));
+            }
+            Some(c) => c.clone(),
+        };
+        let skeleton = match m.skeleton.as_deref() {
+            None => None,
+            Some(_) if !character => {
+                return Err(self.key(
+                    format!("{mkey}.skeleton"),
+                    "only characters (actors with `poses`) take a skeleton",
+                ));
+            }
+            Some(name) => Some(Template::parse(name).ok_or_else(|| {
+                self.key(
+                    format!("{mkey}.skeleton"),
+                    format!("`{name}` is not a template (use biped, quadruped or stem)"),
+                )
+            })?),
+        };
+        Ok(MatteSpec {
+            rect: m.rect,
+            components,
+            skeleton,
         })
     }
 
@@ -575,6 +648,56 @@ period = 1.5
             .replace("[\"hip\", \"knee\"]", "[\"hip\", \"ankle\"]");
         let e = error_of(&bad_bone);
         assert!(e.contains("ankle"), "{e}");
+    }
+
+    #[test]
+    fn matte_keys_are_checked() {
+        let prop = "[scene]\nsize = [64, 64]\n[[actor]]\nname = \"tree\"\npicture = \"a.png\"\nat = [0, 0]\n";
+        let d = scene_dir();
+        write_png(&d.path().join("a.png"));
+        let ok = parse(
+            &d.path().join("scene.toml"),
+            &format!("{prop}matte = {{ rect = [1, 2, 30, 40], components = [0, 3] }}\n"),
+        )
+        .unwrap();
+        let ActorKind::Prop(p) = &ok.actors[0].kind else {
+            panic!("a prop")
+        };
+        let spec = p.matte.as_ref().unwrap();
+        assert_eq!(
+            (spec.rect, spec.components.as_slice()),
+            (Some([1, 2, 30, 40]), &[0, 3][..])
+        );
+        let e = error_of(&format!("{prop}matte = {{ rect = [1, 2, 2, 40] }}\n"));
+        assert!(
+            e.contains("actor[0].matte.rect") && e.contains("too small"),
+            "{e}"
+        );
+        let e = error_of(&format!("{prop}matte = {{ skeleton = \"biped\" }}\n"));
+        assert!(
+            e.contains("actor[0].matte.skeleton") && e.contains("characters"),
+            "{e}"
+        );
+        let e = error_of(&format!("{prop}matte = {{ rectangle = [1, 2, 3, 4] }}\n"));
+        assert!(e.contains("unknown field `rectangle`"), "{e}");
+        // Characters: a template by name, no component selection.
+        let e = error_of(&format!("{GOOD}matte = {{ skeleton = \"octopus\" }}\n"));
+        assert!(e.contains("octopus") && e.contains("biped"), "{e}");
+        let e = error_of(&format!("{GOOD}matte = {{ components = [1] }}\n"));
+        assert!(e.contains("label images"), "{e}");
+        let d = scene_dir();
+        write_png(&d.path().join("a.png"));
+        write_png(&d.path().join("b.png"));
+        let s = parse(
+            &d.path().join("scene.toml"),
+            &format!("{GOOD}matte = {{ skeleton = \"biped\" }}\n"),
+        )
+        .unwrap();
+        let ActorKind::Character(c) = &s.actors[0].kind else {
+            panic!("a character")
+        };
+        assert_eq!(c.correspondence, CorrespondenceMode::Skeleton);
+        assert_eq!(c.matte.as_ref().unwrap().skeleton, Some(Template::Biped));
     }
 
     #[test]

@@ -10,6 +10,11 @@
 //!   period of its A -> B -> A motion;
 //! - a *prop* has one picture and may sway about a pivot like a damped pendulum.
 //!
+//! A picture without alpha (a painting, a photo, a scanned panel) gets its alpha from an
+//! automatic matte (`matte = { rect = [x, y, w, h] }` on the actor, see [`MatteSpec`]). When
+//! an actor that moves is cut from the scene's background picture, preparation inpaints the
+//! background behind it (a clean plate), so the moving layer never reveals a hole.
+//!
 //! Paths are relative to the scene file and must stay inside the scene's folder. Loading
 //! ([`load`]) parses and validates the text and resolves paths; it reads no pictures. Every
 //! error names the file, the key and the problem.
@@ -91,6 +96,23 @@ pub struct Character {
     pub period: f64,
     /// How correspondences are found.
     pub correspondence: CorrespondenceMode,
+    /// Automatic matte of both poses, when their pictures have no alpha.
+    pub matte: Option<MatteSpec>,
+}
+
+/// An automatic matte for a picture without alpha (the actor's `matte` key): the picture's
+/// own alpha, if any, is ignored and replaced by the matte of [`crate::matte`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct MatteSpec {
+    /// The rectangle around the subject (`x, y, w, h` in picture pixels; everything outside
+    /// is background). `None`: the whole picture, and the level set decides.
+    pub rect: Option<[u32; 4]>,
+    /// The matte's moving components to keep, merged into the actor's one layer (numbers as
+    /// `inbetween matte --components` lists them). Empty: the whole matte. Props only.
+    pub components: Vec<u32>,
+    /// A predefined skeleton aligned to each pose's matte, for a character without a
+    /// `[actor.skeleton]` table.
+    pub skeleton: Option<crate::matte::Template>,
 }
 
 /// A 2D skeleton as written in the scene: joints per pose, bones, component attachments.
@@ -112,6 +134,8 @@ pub struct Prop {
     pub picture: PathBuf,
     /// Optional pendulum sway.
     pub sway: Option<SwaySpec>,
+    /// Automatic matte, when the picture has no alpha.
+    pub matte: Option<MatteSpec>,
 }
 
 /// A prop's sway: a damped pendulum driving a rotation about a pivot.

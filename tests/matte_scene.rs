@@ -1,0 +1,119 @@
+//! A painting without alpha brought to life: Bruegel's "The Harvesters" with its big tree
+//! cut out by the scene's automatic matte, swaying about its trunk over the clean plate
+//! that preparation inpainted behind it.
+//!
+//! The painting is copied into a temporary scene folder at run time (scene paths stay
+//! inside their folder, and files from `public/` never enter the project). With
+//! `INBETWEEN_DEMO_OUT=DIR` the rest frame, a swayed frame and the plate are also written
+//! to `DIR` to look at.
+
+use std::path::Path;
+
+use inbetween::matte::MattedPictures;
+use inbetween::raster::{Pixmap, load_picture};
+use inbetween::render::{PrepareSettings, PreparedScene, Renderer, View};
+use inbetween::scene;
+use inbetween::testdata::{TempDir, shared_data};
+
+/// The tree: the rectangle around it and the pivot at its trunk (picture pixels).
+const SCENE: &str = r#"
+[scene]
+size = [1165, 859]
+background = "harvesters.jpeg"
+
+[[actor]]
+name = "tree"
+picture = "harvesters.jpeg"
+at = [0, 0]
+matte = { rect = [400, 0, 560, 690] }
+sway = { pivot = [752, 410], amplitude_deg = 3, length_m = 8, damping = 0.05 }
+"#;
+
+/// Mean absolute channel difference between two same-size pictures over pixels `keep`.
+fn mean_diff(a: &Pixmap, b: &Pixmap, keep: impl Fn(u32, u32) -> bool) -> f64 {
+    let (mut sum, mut n) = (0u64, 0u64);
+    for y in 0..a.height() {
+        for x in 0..a.width() {
+            if keep(x, y) {
+                let (p, q) = (a.pixel(x, y), b.pixel(x, y));
+                sum += (0..3).map(|c| p[c].abs_diff(q[c]) as u64).sum::<u64>();
+                n += 3;
+            }
+        }
+    }
+    sum as f64 / n.max(1) as f64
+}
+
+fn save_for_a_look(name: &str, p: &Pixmap) {
+    if let Some(dir) = std::env::var_os("INBETWEEN_DEMO_OUT") {
+        p.save_png(&Path::new(&dir).join(name))
+            .expect("demo frame written");
+    }
+}
+
+#[test]
+fn the_harvesters_tree_sways_over_its_clean_plate() {
+    let Some(data) = shared_data() else {
+        return;
+    };
+    let dir = TempDir::new("harvesters").unwrap();
+    std::fs::copy(
+        data.join("public/paintings/harvesters.jpeg"),
+        dir.path().join("harvesters.jpeg"),
+    )
+    .unwrap();
+    let scene_path = dir.path().join("scene.toml");
+    std::fs::write(&scene_path, SCENE).unwrap();
+    let scene = scene::load(&scene_path).expect("the scene loads");
+    let prepared =
+        PreparedScene::prepare(&scene, &PrepareSettings::default()).expect("the scene prepares");
+
+    let painting = load_picture(&dir.path().join("harvesters.jpeg")).unwrap();
+    let (w, h) = (painting.width(), painting.height());
+    let view = View::identity((w, h));
+    let mut renderer = Renderer::new();
+    let mut rest = Pixmap::new(w, h);
+    let mut swayed = Pixmap::new(w, h);
+    renderer.render(&prepared, &[0.0], &view, [0, 0, 0, 0], &mut rest);
+    let theta = 3.0f64.to_radians();
+    renderer.render(&prepared, &[theta], &view, [0, 0, 0, 0], &mut swayed);
+    save_for_a_look("harvesters_rest.png", &rest);
+    save_for_a_look("harvesters_swayed.png", &swayed);
+
+    // The cut-out over its plate is the painting again.
+    let at_rest = mean_diff(&rest, &painting, |_, _| true);
+    assert!(
+        at_rest < 1.5,
+        "rest frame differs from the painting by {at_rest:.2}"
+    );
+    // No hole: every pixel of the swayed frame is opaque.
+    let holes = swayed.data().chunks_exact(4).filter(|p| p[3] < 255).count();
+    assert_eq!(
+        holes, 0,
+        "{holes} pixels of the swayed frame are not opaque"
+    );
+    // The tree moved: its crown differs from the painting...
+    let crown = mean_diff(&swayed, &painting, |x, y| {
+        (430..940).contains(&x) && y < 300
+    });
+    assert!(crown > 6.0, "the crown hardly moved: {crown:.2}");
+    // ...and nothing else did (no smear outside the reach of the sway).
+    let elsewhere = mean_diff(&swayed, &painting, |x, y| x < 380 || y > 720);
+    assert!(
+        elsewhere < 0.5,
+        "the sway changed pixels far from the tree: {elsewhere:.2}"
+    );
+
+    // The plate under the tree holds no tree: where the cut-out was opaque, the plate
+    // differs from the painting.
+    let matted = MattedPictures::build(&scene).unwrap();
+    let cut = matted.picture(0, 0).expect("the tree was matted");
+    let plate = matted.clean_plate(
+        &scene,
+        &dir.path().join("harvesters.jpeg"),
+        painting.clone(),
+    );
+    save_for_a_look("harvesters_plate.png", &plate);
+    let under = mean_diff(&plate, &painting, |x, y| cut.alpha(x, y) == 255);
+    assert!(under > 10.0, "the plate still shows the tree: {under:.2}");
+}
