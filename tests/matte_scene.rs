@@ -117,3 +117,41 @@ fn the_harvesters_tree_sways_over_its_clean_plate() {
     let under = mean_diff(&plate, &painting, |x, y| cut.alpha(x, y) == 255);
     assert!(under > 10.0, "the plate still shows the tree: {under:.2}");
 }
+
+#[test]
+fn the_shipped_cat_scene_tilts_her_face_over_its_clean_plate() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/chelsea");
+    let scene = scene::load(&dir.join("scene.toml")).expect("the shipped scene loads");
+    let prepared =
+        PreparedScene::prepare(&scene, &PrepareSettings::default()).expect("it prepares");
+    let photo = load_picture(&dir.join("chelsea.png")).unwrap();
+    let (w, h) = (photo.width(), photo.height());
+    let view = View::identity((w, h));
+    let mut renderer = Renderer::new();
+    let mut rest = Pixmap::new(w, h);
+    let mut tilted = Pixmap::new(w, h);
+    renderer.render(&prepared, &[0.0], &view, [0, 0, 0, 0], &mut rest);
+    renderer.render(
+        &prepared,
+        &[4.0f64.to_radians()],
+        &view,
+        [0, 0, 0, 0],
+        &mut tilted,
+    );
+    save_for_a_look("chelsea_tilted.png", &tilted);
+    let at_rest = mean_diff(&rest, &photo, |_, _| true);
+    assert!(
+        at_rest < 1.5,
+        "rest frame differs from the photo by {at_rest:.2}"
+    );
+    let holes = tilted.data().chunks_exact(4).filter(|p| p[3] < 255).count();
+    assert_eq!(
+        holes, 0,
+        "{holes} pixels of the tilted frame are not opaque"
+    );
+    // The eyes (high on the face, far from the pivot) moved.
+    let eyes = mean_diff(&tilted, &photo, |x, y| {
+        (130..350).contains(&x) && (80..160).contains(&y)
+    });
+    assert!(eyes > 5.0, "the face hardly moved: {eyes:.2}");
+}
