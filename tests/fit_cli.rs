@@ -84,3 +84,112 @@ fn fit_writes_the_model_beside_the_scene_and_render_uses_it_while_current() {
     let (code, _, err) = inbetween(&render);
     assert_eq!(code, 0, "{err}");
 }
+
+const BANDS: [(&str, [u8; 3], u32); 4] = [
+    ("head", [255, 0, 0], 40),
+    ("torso", [0, 255, 0], 70),
+    ("hips", [0, 0, 255], 92),
+    ("legs", [255, 255, 0], 128),
+];
+
+/// A pixel with an opaque 6 x 6 block around it in both poses, inside the torso band.
+fn opaque_spot(dir: &Path) -> (u32, u32) {
+    let poses = ["robot_walk0.png", "robot_walk2.png"]
+        .map(|n| inbetween::raster::load_picture(&dir.join(n)).unwrap());
+    let opaque = |x: u32, y: u32| {
+        poses
+            .iter()
+            .all(|p| p.data()[((y * p.width() + x) * 4 + 3) as usize] == 255)
+    };
+    (44..66)
+        .flat_map(|y| (30..66).map(move |x| (x, y)))
+        .find(|&(x, y)| (x - 2..x + 4).all(|i| (y - 2..y + 4).all(|j| opaque(i, j))))
+        .expect("the robot's torso is opaque somewhere")
+}
+
+/// A label image for a 96 x 128 pose: horizontal bands, one colour each, and optionally a
+/// 3 x 3 pixel `finger` (too small for 8 anchors) at `finger`.
+fn write_labels(path: &Path, finger: Option<(u32, u32)>) {
+    let (w, h) = (96u32, 128u32);
+    let mut data = Vec::with_capacity((w * h * 4) as usize);
+    for y in 0..h {
+        for x in 0..w {
+            let band = BANDS.iter().find(|b| y < b.2).unwrap();
+            let tiny = finger
+                .is_some_and(|(fx, fy)| (fx..fx + 3).contains(&x) && (fy..fy + 3).contains(&y));
+            let c = if tiny { [255, 0, 255] } else { band.1 };
+            data.extend_from_slice(&[c[0], c[1], c[2], 255]);
+        }
+    }
+    image::save_buffer(path, &data, w, h, image::ColorType::Rgba8).unwrap();
+}
+
+/// The robot in four labelled components (plus a tiny one when `finger`), optional extra
+/// TOML for the actor.
+fn four_component_scene(dir: &Path, finger: bool, extra: &str) -> PathBuf {
+    let scene = robot_scene(dir);
+    let spot = finger.then(|| opaque_spot(dir));
+    write_labels(&dir.join("labels_a.png"), spot);
+    write_labels(&dir.join("labels_b.png"), spot);
+    let mut components = String::from("components = { ");
+    for (name, c, _) in BANDS {
+        components += &format!("{name} = \"#{:02x}{:02x}{:02x}\", ", c[0], c[1], c[2]);
+    }
+    if finger {
+        components += "finger = \"#ff00ff\", ";
+    }
+    components.truncate(components.len() - 2);
+    components += " }\n";
+    let text = std::fs::read_to_string(&scene).unwrap()
+        + "labels = [\"labels_a.png\", \"labels_b.png\"]\n"
+        + &components
+        + extra;
+    std::fs::write(&scene, text).unwrap();
+    scene
+}
+
+#[test]
+fn a_four_component_scene_fits_every_component_and_reports_wall_time() {
+    let tmp = TempDir::new("fit-four").unwrap();
+    let scene = four_component_scene(tmp.path(), false, "");
+    let (code, out, err) = inbetween(&["fit", scene.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    for (name, _, _) in BANDS {
+        assert!(out.contains(&format!("robot/{name}")), "{out}");
+    }
+    assert!(
+        out.contains("4 component(s)") && out.contains("wall time"),
+        "{out}"
+    );
+    let png = tmp.path().join("mid.png");
+    let (code, _, err) = inbetween(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("using the fitted model"), "{err}");
+}
+
+#[test]
+fn a_component_with_too_few_anchors_is_a_clear_error() {
+    let tmp = TempDir::new("fit-finger").unwrap();
+    let scene = four_component_scene(tmp.path(), true, "");
+    let (code, _, err) = inbetween(&["fit", scene.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("anchor"), "{err}");
+}
+
+#[test]
+fn nan_in_a_skeleton_is_a_clear_error() {
+    let tmp = TempDir::new("fit-nan").unwrap();
+    let scene = robot_scene(tmp.path());
+    let text = std::fs::read_to_string(&scene).unwrap()
+        + "\n[actor.skeleton]\njoints = { hip = [[48, 70], [48, 70]], knee = [[48, nan], [50, 100]] }\n\
+           bones = [[\"hip\", \"knee\"]]\n";
+    std::fs::write(&scene, text).unwrap();
+    let (code, _, err) = inbetween(&["fit", scene.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("skeleton") && err.contains("knee"), "{err}");
+}

@@ -108,3 +108,16 @@ fn a_component_with_too_few_anchors_is_named() {
         "component `finger`: 5 anchors given; the regression needs at least 8"
     );
 }
+
+#[test]
+fn a_component_with_collinear_anchors_is_named() {
+    let mut flat = component("arm", Point2::new(40.0, 60.0), 20.0, 40);
+    for p in &mut flat.anchors {
+        p.y = 60.0;
+    }
+    let inputs = vec![component("body", Point2::new(40.0, 60.0), 20.0, 40), flat];
+    let err =
+        fit_components(&inputs, &settings(), Interpolation::Linear, 2, &|_, _| {}).unwrap_err();
+    assert_eq!(err.name, "arm");
+    assert!(err.to_string().contains("lie on a line"), "{err}");
+}

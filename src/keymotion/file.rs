@@ -293,6 +293,28 @@ mod tests {
     }
 
     #[test]
+    fn a_new_optional_section_needs_no_version_change() {
+        // A newer writer adds a section this reader does not know; an older file lacks
+        // `series`. Both read at the same version.
+        let m = model();
+        let mut body = serde_json::to_value(&m).unwrap();
+        body["added_later"] = serde_json::json!({"anything": [1, 2, 3]});
+        let frame = |body: &serde_json::Value| {
+            let body = serde_json::to_vec(body).unwrap();
+            let mut out =
+                format!("{MAGIC} {VERSION} {} {}\n", body.len(), checksum(&body)).into_bytes();
+            out.extend_from_slice(&body);
+            out
+        };
+        let read = KeyMotionModel::from_bytes(Path::new("m.model"), &frame(&body)).unwrap();
+        assert_eq!(read, m);
+        body.as_object_mut().unwrap().remove("series");
+        let read = KeyMotionModel::from_bytes(Path::new("m.model"), &frame(&body)).unwrap();
+        assert!(read.series.is_empty());
+        assert_eq!(read.components, m.components);
+    }
+
+    #[test]
     fn input_hash_depends_on_boundaries_and_content() {
         let h = |parts: &[(&str, &[u8])]| {
             let mut hasher = InputHasher::default();
