@@ -1,7 +1,9 @@
 //! Forecast step time: one frame of a BARMA trajectory (kernels over the lag vector's plane)
 //! and of the linear ARMA(10, 10), with innovations, as the producer thread runs it; plus a
 //! pendulum sway frame (8 RK4 substeps with wind, through the block wrapper). Target: a
-//! forecast step well under a microsecond.
+//! forecast step well under a microsecond. `barma_plain_predict` evaluates the model's plain
+//! definition (`ArmaModel::predict`, what a step computed before the forecaster compiled
+//! its model) on the same lags, for a before/after comparison in one run.
 
 use std::hint::black_box;
 
@@ -27,8 +29,13 @@ fn forecast_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("trajectory");
     for (name, model) in [("barma_step", &barma), ("linear_step", &linear)] {
         let mut f = Forecaster::new(model, &series[..10], model.innovation_scale, 1);
-        group.bench_function(name, |b| b.iter(|| black_box(f.step(black_box(model)))));
+        group.bench_function(name, |b| b.iter(|| black_box(f.step())));
     }
+    let lags = series[..10].to_vec();
+    let innovations = vec![0.0; barma.q()];
+    group.bench_function("barma_plain_predict", |b| {
+        b.iter(|| black_box(barma.predict(black_box(&lags), black_box(&innovations))))
+    });
     let mut sway = PendulumSway::new(SwaySettings::default()).expect("sway");
     let mut n = 0u64;
     group.bench_function("pendulum_sway_frame", |b| {

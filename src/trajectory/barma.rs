@@ -27,7 +27,7 @@ use crate::regress::{
 };
 
 use super::fit::{ArmaOrders, FitError, LagDesign};
-use super::model::{ArmaModel, PlaneKernel};
+use super::model::{ArmaModel, MAX_KERNELS, PlaneKernel};
 
 /// Linear directions whose eigenvalue (of the column-normalised Gram matrix) is below this
 /// fraction of the largest are dropped: the data do not determine them.
@@ -60,7 +60,7 @@ pub struct BarmaSettings {
     pub axis_prior: AxisPrior,
     /// Kernels the chain starts from (k-means of the kernel-plane points).
     pub initial_kernels: usize,
-    /// Most kernels kept in the compact fitted form.
+    /// Most kernels kept in the compact fitted form (at most [`MAX_KERNELS`]).
     pub compact_kernels: usize,
 }
 
@@ -147,7 +147,7 @@ pub fn fit_barma(series: &[f64], settings: &BarmaSettings) -> Result<BarmaFit, B
     ranked.sort_by(|a, b| b.0.total_cmp(&a.0));
     let kept: Vec<usize> = ranked
         .iter()
-        .take(settings.compact_kernels)
+        .take(settings.compact_kernels.min(MAX_KERNELS))
         .filter(|(c, _)| *c > 0.0)
         .map(|&(_, j)| j)
         .collect();

@@ -100,7 +100,7 @@ impl PendulumExperiment {
             let p = model.p().min(frames);
             let mut f = Forecaster::new(model, &exact[..p], 0.0, 0);
             let mut out: Vec<f64> = exact[..p].to_vec();
-            out.extend((p..frames).map(|_| f.step(model)));
+            out.extend((p..frames).map(|_| f.step()));
             out.into_iter().map(f64::to_degrees).collect::<Vec<_>>()
         };
         ReleaseForecast {

@@ -43,7 +43,7 @@ pub use csv_series::read_csv_column;
 pub use experiment::{PendulumExperiment, ReleaseForecast};
 pub use fit::{ArmaOrders, FitError, LagDesign, fit_linear, ridge_solve};
 pub use forecast::{Forecaster, GUARD_MARGIN, Guard};
-pub use model::{ArmaModel, KernelPlane, MAX_ORDER, PlaneKernel, series_amplitude};
+pub use model::{ArmaModel, KernelPlane, MAX_KERNELS, MAX_ORDER, PlaneKernel, series_amplitude};
 pub use pendulum::{GRAVITY, Pendulum, PendulumState, SUBSTEPS_PER_FRAME, Wind};
 pub use phase::{CharacterPhase, PhaseSettings, base_timing_series};
 pub use plot::{Curve, PlotError, write_trajectory_plot};

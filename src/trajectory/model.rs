@@ -12,6 +12,10 @@ use serde::{Deserialize, Serialize};
 /// The largest AR or MA order a forecaster can hold (its buffers are fixed arrays).
 pub const MAX_ORDER: usize = 32;
 
+/// The most kernels a forecaster evaluates (its compiled model is fixed arrays); fits keep
+/// at most this many.
+pub const MAX_KERNELS: usize = 64;
+
 /// An elliptic Gaussian over the kernel plane: `w exp(-0.5 (z - v)^T Q (z - v))`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PlaneKernel {
@@ -96,7 +100,9 @@ impl ArmaModel {
     }
 
     /// The one-step prediction (without the new innovation) from the last p values and
-    /// the last q innovations, both newest first.
+    /// the last q innovations, both newest first: the model's definition, written plainly.
+    /// [`super::Forecaster`] steps a compiled copy that computes the same to within a few
+    /// units in the last place.
     #[inline]
     pub fn predict(&self, lags: &[f64], innovations: &[f64]) -> f64 {
         let mut d = self.intercept;

@@ -65,7 +65,7 @@ pub fn free_run_rms(model: &ArmaModel, series: &[f64]) -> f64 {
     let p = model.p().min(series.len());
     let mut f = Forecaster::new(model, &series[..p], 0.0, 0);
     let rest = &series[p..];
-    let s: f64 = rest.iter().map(|x| (f.step(model) - x).powi(2)).sum();
+    let s: f64 = rest.iter().map(|x| (f.step() - x).powi(2)).sum();
     (s / rest.len().max(1) as f64).sqrt()
 }
 

@@ -233,12 +233,12 @@ impl BlockGenerator for ForecastGenerator {
             seed,
         );
         for _ in 0..self.warmup {
-            self.forecaster.step(&self.model);
+            self.forecaster.step();
         }
     }
 
     fn next_value(&mut self) -> f64 {
-        self.forecaster.step(&self.model)
+        self.forecaster.step()
     }
 }
 

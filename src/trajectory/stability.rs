@@ -96,7 +96,7 @@ pub fn check(
         max_excursion,
     };
     for step in 0..steps {
-        let x = f.step(model);
+        let x = f.step();
         if !x.is_finite() {
             return done(
                 step,
