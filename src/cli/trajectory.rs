@@ -8,8 +8,8 @@ use anyhow::Context;
 use clap::{Args, Subcommand};
 use inbetween::error::InputError;
 use inbetween::trajectory::{
-    ArmaOrders, Curve, MAX_ORDER, Pendulum, PendulumExperiment, SettleSettings,
-    write_trajectory_plot,
+    ArmaOrders, Curve, MAX_ORDER, Pendulum, PendulumExperiment, SettleSettings, StoredSeries,
+    store_series, write_trajectory_plot,
 };
 
 /// Trajectory subcommands.
@@ -65,6 +65,13 @@ struct PendulumArgs {
     /// PNG output: spatio-temporal and spatial diagrams (paper A, Figure 8).
     #[arg(long)]
     plot: Option<PathBuf>,
+    /// Store the fitted BARMA (and its training swing, in radians) in this model file, e.g.
+    /// scenes/garden/scene.model, so a retarget can sway a prop with `barma:NAME`.
+    #[arg(long, requires = "name", value_name = "MODEL")]
+    store: Option<PathBuf>,
+    /// The series' name in the model file (with --store).
+    #[arg(long, requires = "store")]
+    name: Option<String>,
 }
 
 fn check(flag: &str, value: f64, ok: bool, what: &str) -> Result<(), InputError> {
@@ -136,6 +143,15 @@ fn pendulum(a: PendulumArgs) -> anyhow::Result<()> {
         )
         .into());
     }
+    if let Some(name) = &a.name
+        && (name.is_empty() || name.chars().any(char::is_whitespace))
+    {
+        return Err(InputError::value(
+            "--name",
+            format!("{name:?}: a series name is one word (a retarget writes barma:NAME)"),
+        )
+        .into());
+    }
     let fit_frames = (a.fit_seconds * a.fps).round() as usize;
     let pendulum = Pendulum {
         length_m: a.length_m,
@@ -185,6 +201,14 @@ fn pendulum(a: PendulumArgs) -> anyhow::Result<()> {
     }
 
     let settled = experiment.barma.as_ref().context("BARMA model missing")?;
+    if let (Some(model_file), Some(name)) = (&a.store, &a.name) {
+        let stored = StoredSeries {
+            model: settled.model.clone(),
+            history: experiment.series.clone(),
+        };
+        store_series(model_file, name, &stored)?;
+        println!("stored series `{name}` in {}", model_file.display());
+    }
     let mut out = std::io::stdout().lock();
     writeln!(
         out,

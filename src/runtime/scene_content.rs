@@ -34,6 +34,8 @@ pub struct SceneContent {
     scene_motions: Arc<[ActorMotion]>,
     /// The motions playing: the scene's, with a retarget applied.
     motions: Vec<ActorMotion>,
+    /// The scene's model file (`barma:NAME` retargets read their series from it).
+    model_file: Arc<Path>,
 }
 
 /// Per-playback state: the actors' motion sources (and blends after a retarget) and the
@@ -68,16 +70,18 @@ impl SceneContent {
             names: scene.actors.iter().map(|a| a.name.clone()).collect(),
             scene_motions: motions.clone().into(),
             motions,
+            model_file: model.into(),
         })
     }
 
     /// The same scene and pictures with the retargets of `path` applied on top of the
     /// scene's own motions (an earlier retarget is replaced, not added to). Reads the
-    /// retarget file and its CSV sources; prepares nothing.
+    /// retarget file, its CSV sources and the model file's series; prepares nothing.
     pub fn retargeted(&self, path: &Path) -> Result<Self, InputError> {
         let retargets = load_retargets(path)?;
         let motions = retargeted(
             path,
+            &self.model_file,
             &retargets,
             &self.prepared,
             &self.names,
@@ -88,6 +92,7 @@ impl SceneContent {
             names: self.names.clone(),
             scene_motions: self.scene_motions.clone(),
             motions,
+            model_file: self.model_file.clone(),
         })
     }
 
@@ -387,5 +392,65 @@ mod tests {
             let want = (10.0 * (k as f64 * 0.2).sin()).to_radians();
             assert!((poses[0] - want).abs() < 1e-12, "frame {k}");
         }
+    }
+
+    #[test]
+    fn a_barma_retarget_forecasts_the_series_stored_in_the_model_file() {
+        use crate::trajectory::{ArmaModel, ForecastSource, StoredSeries, store_series};
+        let dir = demo_copy(None);
+        let scene_file = dir.path().join("scene.toml");
+        let content = SceneLoader::default().load(&scene_file).unwrap();
+        let retarget = dir.path().join(RETARGET_FILE);
+        let text = "[bush]\ncomponent = \"bush\"\nsource = \"barma:osc\"\nseed = 4\nnoise = 0.5\n";
+        std::fs::write(&retarget, text).unwrap();
+        let err = SceneLoader::default()
+            .apply_side_file(&content, &retarget)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            err.contains("key `bush.source`") && err.contains("no series `osc`"),
+            "{err}"
+        );
+        // d_t = 2 cos(w) d_{t-1} - d_{t-2}: a sinusoid of 0.1 rad.
+        let w: f64 = 0.2;
+        let model = ArmaModel {
+            intercept: 0.0,
+            phi: vec![2.0 * w.cos(), -1.0],
+            kappa: vec![],
+            plane: None,
+            kernels: vec![],
+            innovation_scale: 0.002,
+            range: [-0.1, 0.1],
+            amplitude: 0.1,
+        };
+        let history: Vec<f64> = (0..60).map(|n| 0.1 * (w * n as f64).sin()).collect();
+        let stored = StoredSeries {
+            model: model.clone(),
+            history: history.clone(),
+        };
+        store_series(&default_model_path(&scene_file), "osc", &stored).unwrap();
+        let swayed = SceneLoader::default()
+            .apply_side_file(&content, &retarget)
+            .unwrap();
+        let mut state = swayed.new_state(0, swayed.canvas_size());
+        let mut direct = ForecastSource::new(
+            Arc::new(model),
+            Arc::new(history),
+            0.5 * 0.002,
+            4,
+            60,
+            Some([-1.5, 1.5]),
+        );
+        use crate::motion::MotionSource;
+        let mut peak: f64 = 0.0;
+        for n in 0..200u64 {
+            let (poses, _) = state.motion.sample(&swayed.motions, n);
+            assert_eq!(poses[0], direct.sample(n), "frame {n}");
+            peak = peak.max(poses[0].abs());
+        }
+        assert!(peak > 0.05 && peak < 0.2, "it sways about 0.1 rad: {peak}");
+        // The key-motions in the model file are still there: the scene loads without a refit.
+        assert!(SceneLoader::default().load(&scene_file).is_ok());
     }
 }

@@ -18,15 +18,20 @@ use crate::motion::{MotionSource, PingPong};
 use crate::render::{PreparedActor, PreparedScene, PreparedSway, reach};
 use crate::scene::{ActorKind, Scene};
 use crate::trajectory::{
-    LoopedSeries, PendulumSway, Retarget, RetargetSource, SwaySettings, block_seed, read_csv_column,
+    ArmaModel, ForecastSource, LoopedSeries, PendulumSway, Retarget, RetargetSource, SwaySettings,
+    block_seed, load_series, read_csv_column,
 };
 
 /// Frames over which a retarget swap blends a prop from its old sway into the new one
 /// (half a second at 30 fps): short enough to feel immediate, long enough not to jump.
 pub const RETARGET_BLEND_FRAMES: u64 = 15;
 
-/// The largest sway angle a recorded series may hold (as for a pendulum): 1.5 rad.
+/// The largest sway angle a recorded or forecast series may show (as for a pendulum):
+/// 1.5 rad.
 const MAX_SERIES_ANGLE_RAD: f64 = 1.5;
+
+/// Frames each forecast block runs before it is shown (forgets its starting window).
+const FORECAST_WARMUP_FRAMES: u64 = 60;
 
 /// How one actor moves (immutable; a fresh source is built from it per playback).
 #[derive(Clone, Debug)]
@@ -40,6 +45,17 @@ pub enum Motion {
     Sway(SwaySettings),
     /// A prop following a recorded series of angles (radians, one per frame), looped.
     Series(Arc<[f64]>),
+    /// A prop swaying from a fitted (B)ARMA series forecast with innovations (radians).
+    Forecast {
+        /// The fitted model.
+        model: Arc<ArmaModel>,
+        /// The series it was fitted on (forecast blocks start from it).
+        history: Arc<Vec<f64>>,
+        /// Innovation standard deviation.
+        noise_scale: f64,
+        /// Seed of the innovations.
+        seed: u64,
+    },
     /// A prop that stands still.
     Still,
 }
@@ -51,6 +67,20 @@ impl PartialEq for Motion {
             (Motion::Cycle { period: a }, Motion::Cycle { period: b }) => a == b,
             (Motion::Sway(a), Motion::Sway(b)) => a == b,
             (Motion::Series(a), Motion::Series(b)) => Arc::ptr_eq(a, b),
+            (
+                Motion::Forecast {
+                    model: a,
+                    noise_scale: na,
+                    seed: sa,
+                    ..
+                },
+                Motion::Forecast {
+                    model: b,
+                    noise_scale: nb,
+                    seed: sb,
+                    ..
+                },
+            ) => Arc::ptr_eq(a, b) && na == nb && sa == sb,
             (Motion::Still, Motion::Still) => true,
             _ => false,
         }
@@ -66,6 +96,19 @@ impl Motion {
                 .ok()
                 .map(|s| Box::new(s) as Box<dyn MotionSource>),
             Motion::Series(values) => Some(Box::new(LoopedSeries::new(values.clone()))),
+            Motion::Forecast {
+                model,
+                history,
+                noise_scale,
+                seed,
+            } => Some(Box::new(ForecastSource::new(
+                model.clone(),
+                history.clone(),
+                *noise_scale,
+                *seed,
+                FORECAST_WARMUP_FRAMES,
+                Some([-MAX_SERIES_ANGLE_RAD, MAX_SERIES_ANGLE_RAD]),
+            ))),
             Motion::Still => None,
         }
     }
@@ -124,9 +167,11 @@ pub fn scene_motions(
 /// The motions after applying `retargets` (read from `path`) to `base`, the scene's own:
 /// each retarget replaces the motion and sway geometry of the prop it names; every other
 /// actor keeps its scene motion. `names` are the actors' names in scene order. Reads CSV
-/// sources. Errors name the retarget file and key.
+/// sources, and `model_file` for `barma:NAME` sources. Errors name the retarget file and
+/// key.
 pub fn retargeted(
     path: &Path,
+    model_file: &Path,
     retargets: &[Retarget],
     prepared: &PreparedScene,
     names: &[String],
@@ -201,14 +246,15 @@ pub fn retargeted(
                 series_angles(csv, column)
                     .map_err(|e| InputError::key(path, key("source"), e.to_string()))?,
             ),
-            RetargetSource::Barma { name, .. } => {
-                return Err(InputError::key(
-                    path,
-                    key("source"),
-                    format!(
-                        "barma:{name}: forecast series come from the model file, which this build does not read yet"
-                    ),
-                ));
+            RetargetSource::Barma { name, noise } => {
+                let stored = load_series(model_file, name)
+                    .map_err(|e| InputError::key(path, key("source"), e.to_string()))?;
+                Motion::Forecast {
+                    noise_scale: noise * stored.model.innovation_scale,
+                    model: Arc::new(stored.model.clone()),
+                    history: Arc::new(stored.history.clone()),
+                    seed,
+                }
             }
         };
         out[i] = ActorMotion {

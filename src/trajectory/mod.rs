@@ -20,6 +20,7 @@
 //! - `plot`: the spatio-temporal and spatial diagrams (paper A, Figure 8) as a PNG.
 //! - `retarget`: `retarget.toml` (which source sways which component about which pivot);
 //!   `csv_series`: a column of a CSV file as a series, for CSV-driven retargets.
+//! - `stored`: fitted series kept by name in the scene's model file (`barma:NAME`).
 //! - `experiment`: the pendulum benchmark (fit one release, forecast fresh ones).
 
 mod barma;
@@ -36,6 +37,7 @@ mod retarget;
 mod settle;
 mod sources;
 mod stability;
+mod stored;
 
 pub use barma::{BarmaError, BarmaFit, BarmaSettings, LINEAR_RANK_TOLERANCE, fit_barma};
 pub use blocks::{BlockGenerator, Blocked};
@@ -59,3 +61,4 @@ pub use sources::{
 pub use stability::{
     ALIVE_FRACTION, ALIVE_WINDOW, CHECK_STEPS, RANGE_MARGIN, StabilityReport, Verdict, check,
 };
+pub use stored::{StoredSeries, load_series, store_series};
