@@ -20,6 +20,7 @@
 //! - `plot`: the spatio-temporal and spatial diagrams (paper A, Figure 8) as a PNG.
 //! - `retarget`: `retarget.toml` (which source sways which component about which pivot);
 //!   `csv_series`: a column of a CSV file as a series, for CSV-driven retargets.
+//! - `stored`: fitted series kept by name in the scene's model file (`barma:NAME`).
 //! - `experiment`: the pendulum benchmark (fit one release, forecast fresh ones).
 
 mod barma;
@@ -36,6 +37,7 @@ mod retarget;
 mod settle;
 mod sources;
 mod stability;
+mod stored;
 
 pub use barma::{BarmaError, BarmaFit, BarmaSettings, LINEAR_RANK_TOLERANCE, fit_barma};
 pub use blocks::{BlockGenerator, Blocked};
@@ -43,7 +45,7 @@ pub use csv_series::read_csv_column;
 pub use experiment::{PendulumExperiment, ReleaseForecast};
 pub use fit::{ArmaOrders, FitError, LagDesign, fit_linear, ridge_solve};
 pub use forecast::{Forecaster, GUARD_MARGIN, Guard};
-pub use model::{ArmaModel, KernelPlane, MAX_ORDER, PlaneKernel, series_amplitude};
+pub use model::{ArmaModel, KernelPlane, MAX_KERNELS, MAX_ORDER, PlaneKernel, series_amplitude};
 pub use pendulum::{GRAVITY, Pendulum, PendulumState, SUBSTEPS_PER_FRAME, Wind};
 pub use phase::{CharacterPhase, PhaseSettings, base_timing_series};
 pub use plot::{Curve, PlotError, write_trajectory_plot};
@@ -59,3 +61,4 @@ pub use sources::{
 pub use stability::{
     ALIVE_FRACTION, ALIVE_WINDOW, CHECK_STEPS, RANGE_MARGIN, StabilityReport, Verdict, check,
 };
+pub use stored::{StoredSeries, load_series, store_series};
