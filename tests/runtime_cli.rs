@@ -26,14 +26,51 @@ fn scratch(name: &str) -> PathBuf {
 fn bad_values_exit_2_with_a_message_naming_the_flag() {
     let busy = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let busy_addr = busy.local_addr().unwrap().to_string();
-    let cases: [(&[&str], &str); 7] = [
+    let dir = scratch("bad");
+    let broken = dir.join("broken-scene.toml");
+    std::fs::write(&broken, "[scene]\nsize = [480, \n").unwrap();
+    let broken = broken.to_str().unwrap();
+    let cases: [(&[&str], &str); 27] = [
         (&["play", "--sink", "vga"], "--sink"),
+        (&["play", "--sink", "png:"], "--sink"),
+        // No display in these tests (DISPLAY is empty).
+        (&["play", "--sink", "window"], "--sink"),
+        (
+            &["play", "--sink", "gif:/no/such/folder/a.gif"],
+            "/no/such/folder",
+        ),
         (&["play", "--size", "0x0"], "--size"),
         (&["play", "--size", "wide"], "--size"),
+        (&["play", "--size", "100000x10"], "--size"),
         (&["play", "no-such-scene.toml"], "no-such-scene.toml"),
+        (&["play", broken], "broken-scene.toml"),
+        (
+            &["play", "--retarget", "no-such-retarget.toml"],
+            "no-such-retarget.toml",
+        ),
         (&["play", "--metrics", &busy_addr], "--metrics"),
+        (&["play", "--metrics", "localhost"], "--metrics"),
+        (&["play", "--metrics", "8.8.8.8:9090"], "--metrics"),
         (&["play", "--rotate", "45"], "--rotate"),
+        (&["play", "--fps", "0"], "--fps"),
+        (&["play", "--fps", "1000"], "--fps"),
+        (&["play", "--seconds", "-1"], "--seconds"),
+        (&["play", "--seconds", "nan"], "--seconds"),
+        (&["play", "--frames", "0"], "--frames"),
+        (&["play", "--seed", "many"], "--seed"),
+        (&["play", "--epoch", "99999999999"], "--epoch"),
+        (
+            &["play", "--crossfade-frames", "100000"],
+            "--crossfade-frames",
+        ),
+        (&["play", "--stats", "/no/such/folder/s.json"], "--stats"),
+        (
+            &["play", "--screenshot-dir", "/no/such/folder"],
+            "--screenshot-dir",
+        ),
         (&["bench", "--seconds=0"], "--seconds"),
+        (&["bench", "--size", "0x0"], "--size"),
+        (&["bench", "--json", "/no/such/folder/b.json"], "--json"),
     ];
     for (args, needle) in cases {
         let out = inbetween(args);
@@ -45,6 +82,88 @@ fn bad_values_exit_2_with_a_message_naming_the_flag() {
         );
         println!("{args:?} -> {}", err.trim());
     }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Starts a 3 s headless run of the demo with `seed` on `epoch`, writing PNGs into `dir`.
+fn start_demo(dir: &std::path::Path, seed: &str, epoch: u64) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_inbetween"))
+        .args([
+            "play",
+            "--seconds",
+            "3",
+            "--size",
+            "240x135",
+            "--seed",
+            seed,
+        ])
+        .args(["--epoch", &epoch.to_string(), "--sink"])
+        .arg(format!("png:{}", dir.display()))
+        .env("DISPLAY", "")
+        .spawn()
+        .unwrap()
+}
+
+/// The PNGs in `dir`, by file name.
+fn frames_in(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            let name = e.file_name().to_string_lossy().into_owned();
+            (name, std::fs::read(e.path()).unwrap())
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn the_seed_flag_reaches_the_scene_motion() {
+    let dir = scratch("seed");
+    // Three daemons on one clock whose frame 0 was 100 s ago: the sways are well under way
+    // (at frame 0 every sway is at rest, whatever the seed), and the runs share frames.
+    let epoch = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs()
+        - 100;
+    let runs = [("one", "1"), ("again", "1"), ("two", "2")];
+    let children: Vec<_> = runs
+        .iter()
+        .map(|(name, seed)| start_demo(&dir.join(name), seed, epoch))
+        .collect();
+    for mut child in children {
+        assert!(child.wait().unwrap().success());
+    }
+    let [one, again, two] = runs.map(|(name, _)| frames_in(&dir.join(name)));
+    let (mut same, mut differ) = (0, 0);
+    for (name, bytes) in &one {
+        if let Some((_, b)) = again.iter().find(|(n, _)| n == name) {
+            assert!(bytes == b, "seed 1 twice: {name} differs");
+            same += 1;
+        }
+        if let Some((_, b)) = two.iter().find(|(n, _)| n == name) {
+            assert!(bytes != b, "seeds 1 and 2 draw {name} alike");
+            differ += 1;
+        }
+    }
+    println!("{same} frames equal under one seed, {differ} differ between two");
+    assert!(
+        same >= 10 && differ >= 10,
+        "{same} and {differ} frames compared"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A daemon that must not outlive a failed test (it plays until told to stop).
+struct KillOnDrop(std::process::Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
 }
 
 #[test]
@@ -53,10 +172,10 @@ fn sigterm_finishes_writes_stats_and_exits_0_and_systemd_hears_about_it() {
     let socket_path = dir.join("notify.sock");
     let socket = UnixDatagram::bind(&socket_path).unwrap();
     socket
-        .set_read_timeout(Some(Duration::from_secs(10)))
+        .set_read_timeout(Some(Duration::from_secs(30)))
         .unwrap();
     let stats = dir.join("stats.json");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_inbetween"))
+    let child = Command::new(env!("CARGO_BIN_EXE_inbetween"))
         .args(["play", "--sink", "null", "--stats"])
         .arg(&stats)
         .env("DISPLAY", "")
@@ -64,24 +183,25 @@ fn sigterm_finishes_writes_stats_and_exits_0_and_systemd_hears_about_it() {
         .env("WATCHDOG_USEC", "200000")
         .spawn()
         .unwrap();
+    let mut child = KillOnDrop(child);
     let mut heard = Vec::new();
     let mut buf = [0u8; 256];
     while heard.len() < 3 {
-        let n = socket.recv(&mut buf).unwrap();
+        let n = socket.recv(&mut buf).expect("a notification within 30 s");
         heard.push(String::from_utf8_lossy(&buf[..n]).into_owned());
     }
     assert_eq!(heard[0], "READY=1");
     assert!(heard[1..].iter().all(|m| m == "WATCHDOG=1"), "{heard:?}");
     std::thread::sleep(Duration::from_millis(500));
     let killed = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
+        .args(["-TERM", &child.0.id().to_string()])
         .status()
         .unwrap();
     assert!(killed.success());
-    let status = child.wait().unwrap();
+    let status = child.0.wait().unwrap();
     assert_eq!(status.code(), Some(0), "{status}");
     let last = loop {
-        let n = socket.recv(&mut buf).unwrap();
+        let n = socket.recv(&mut buf).expect("a notification within 30 s");
         let m = String::from_utf8_lossy(&buf[..n]).into_owned();
         if m != "WATCHDOG=1" {
             break m;

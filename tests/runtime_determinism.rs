@@ -1,64 +1,117 @@
 //! Determinism of playback: the picture of frame n is a function of the content, the seed
-//! and n. Frames drawn straight through equal frames drawn with skips (also when the real
-//! runtime skips because the producer fell behind), a frame near n = 10^8 drawn directly
-//! equals the one stepped to from its block start, and two daemons on the same `--epoch`
-//! started 3 s apart write identical PNGs for the same frame indices.
+//! and n, for the test pattern and for the demo scene. Frames drawn straight through equal
+//! frames drawn with skips (also when the real runtime skips because the producer fell
+//! behind), a frame near n = 10^8 drawn directly equals the one stepped to from its block
+//! start, the seed (the scene's own, or `--seed`) decides the motion, and two daemons on the
+//! same `--epoch` started 3 s apart write identical PNGs for the same frame indices.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::Arc;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use inbetween::raster::{Pixmap, load_straight_rgba};
+use inbetween::runtime::scene_content::{SceneContent, SceneLoader};
 use inbetween::runtime::sink::PngDirSink;
-use inbetween::runtime::{Content, Options, Playback, Rotation, Runtime, TestPattern, View};
+use inbetween::runtime::{
+    Content, Loader, Options, Playback, Rotation, Runtime, TestPattern, View,
+};
 
 const SIZE: (u32, u32) = (320, 180);
 
-fn playback(content: Arc<TestPattern>) -> Playback<TestPattern> {
-    Playback::new(content, 42, SIZE, Rotation::None, 0)
+/// Block length of every blocked motion (60 s at 30 fps) and the fade into the next block.
+const BLOCK: u64 = 1800;
+const FADE: u64 = 30;
+
+fn demo() -> Arc<SceneContent> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/demo/scene.toml");
+    SceneLoader::default().load(&path).unwrap()
 }
 
-fn frame(p: &mut Playback<TestPattern>, n: u64) -> Pixmap {
+fn playback<C: Content>(content: Arc<C>, seed: Option<u64>) -> Playback<C> {
+    Playback::new(content, seed, SIZE, Rotation::None, 0)
+}
+
+fn frame<C: Content>(p: &mut Playback<C>, n: u64) -> Pixmap {
     let mut out = Pixmap::new(SIZE.0, SIZE.1);
     p.render(n, &mut out);
     out
 }
 
-#[test]
-fn straight_through_and_skipping_draw_identical_frames() {
-    let content = TestPattern::default().shared();
-    let mut straight = playback(content.clone());
+fn straight_equals_skipping<C: Content>(content: Arc<C>) {
+    let mut straight = playback(content.clone(), Some(42));
     let all: Vec<Pixmap> = (0..2000).map(|n| frame(&mut straight, n)).collect();
-    let mut skipping = playback(content);
+    let mut skipping = playback(content, Some(42));
     for n in [0u64, 1, 2, 50, 51, 1769, 1770, 1799, 1800, 1801, 300, 1999] {
-        assert_eq!(frame(&mut skipping, n), all[n as usize], "frame {n}");
+        assert!(frame(&mut skipping, n) == all[n as usize], "frame {n}");
     }
 }
 
 #[test]
-fn frame_near_1e8_drawn_directly_equals_stepping_from_its_block_start() {
-    let content = TestPattern::default().shared();
+fn straight_through_and_skipping_draw_identical_frames() {
+    straight_equals_skipping(TestPattern::default().shared());
+}
+
+#[test]
+fn straight_through_and_skipping_draw_identical_frames_of_the_demo() {
+    straight_equals_skipping(demo());
+}
+
+fn near_1e8_equals_stepping<C: Content>(content: Arc<C>) {
     let n = 100_000_017u64;
-    let direct = frame(&mut playback(content.clone()), n);
-    let mut stepped = playback(content);
-    let block_start = (n / 1800) * 1800 - 30;
+    let direct = frame(&mut playback(content.clone(), Some(42)), n);
+    let mut stepped = playback(content, Some(42));
+    let block_start = (n / BLOCK) * BLOCK - FADE;
     let mut last = None;
     for k in block_start..=n {
         last = Some(frame(&mut stepped, k));
     }
-    assert_eq!(last.unwrap(), direct);
+    assert!(last.unwrap() == direct);
 }
 
-/// The test pattern, slow to draw on some frames, so the real producer falls behind.
-struct Sluggish(TestPattern);
+#[test]
+fn frame_near_1e8_drawn_directly_equals_stepping_from_its_block_start() {
+    near_1e8_equals_stepping(TestPattern::default().shared());
+}
 
-impl Content for Sluggish {
-    type State = <TestPattern as Content>::State;
+#[test]
+fn demo_frame_near_1e8_drawn_directly_equals_stepping_from_its_block_start() {
+    near_1e8_equals_stepping(demo());
+}
+
+#[test]
+fn the_seed_decides_the_demo_motion_and_defaults_to_the_scene_seed() {
+    let content = demo();
+    let frames = [0u64, 45, 900, 5000];
+    let draw = |seed: Option<u64>| -> Vec<Pixmap> {
+        let mut p = playback(content.clone(), seed);
+        frames.iter().map(|&n| frame(&mut p, n)).collect()
+    };
+    let (one, one_again, two) = (draw(Some(1)), draw(Some(1)), draw(Some(2)));
+    for (k, n) in frames.iter().enumerate() {
+        assert!(one[k] == one_again[k], "seed 1 twice, frame {n}");
+        if *n > 0 {
+            // Frame 0 may agree: each sway starts from its own warm-up, but the gusts
+            // differ from then on.
+            assert!(one[k] != two[k], "seeds 1 and 2 draw frame {n} alike");
+        }
+    }
+    // The demo's scene.toml says `seed = 2026`: no seed means that one.
+    assert!(
+        draw(None) == draw(Some(2026)),
+        "the scene's seed is the default"
+    );
+}
+
+/// A content slow to draw on some frames, so the real producer falls behind.
+struct Sluggish<C>(Arc<C>);
+
+impl<C: Content> Content for Sluggish<C> {
+    type State = C::State;
     fn canvas_size(&self) -> (u32, u32) {
         self.0.canvas_size()
     }
-    fn new_state(&self, seed: u64, out: (u32, u32)) -> Self::State {
+    fn new_state(&self, seed: Option<u64>, out: (u32, u32)) -> Self::State {
         self.0.new_state(seed, out)
     }
     fn render(&self, state: &mut Self::State, n: u64, view: &View, out: &mut Pixmap) {
@@ -69,35 +122,47 @@ impl Content for Sluggish {
     }
 }
 
-#[test]
-fn frames_the_runtime_presents_after_skipping_equal_straight_through_frames() {
-    let dir = std::env::temp_dir().join(format!("inbetween-skips-{}", std::process::id()));
+fn presented_after_skips_equal_straight<C: Content>(content: Arc<C>, name: &str) {
+    let dir = std::env::temp_dir().join(format!("inbetween-skips-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let runtime = Runtime::new(
-        Arc::new(Sluggish(TestPattern::default())),
+        Arc::new(Sluggish(content.clone())),
         Options {
-            seed: 42,
+            seed: Some(42),
             out_size: Some(SIZE),
             frames: Some(90),
             ..Options::default()
         },
     );
     let (_, stats) = runtime.run(&mut PngDirSink::create(&dir).unwrap()).unwrap();
-    println!("{} misses, {} skipped", stats.misses, stats.frames_skipped);
+    println!(
+        "{name}: {} misses, {} skipped",
+        stats.misses, stats.frames_skipped
+    );
     assert!(stats.frames_skipped > 0, "the producer skipped frames");
-    let mut straight = playback(TestPattern::default().shared());
+    let mut straight = playback(content, Some(42));
     let mut compared = 0;
     for n in 0..200u64 {
         let path = PngDirSink::frame_path(&dir, n);
         let want = frame(&mut straight, n);
         if path.exists() {
             let got = load_straight_rgba(&path).unwrap().into_raw();
-            assert_eq!(got, want.to_straight(), "frame {n}");
+            assert!(got == want.to_straight(), "frame {n}");
             compared += 1;
         }
     }
     assert!(compared > 30, "compared {compared} frames");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn frames_the_runtime_presents_after_skipping_equal_straight_through_frames() {
+    presented_after_skips_equal_straight(TestPattern::default().shared(), "pattern");
+}
+
+#[test]
+fn demo_frames_the_runtime_presents_after_skipping_equal_straight_through_frames() {
+    presented_after_skips_equal_straight(demo(), "demo");
 }
 
 fn pngs(dir: &Path) -> Vec<String> {
@@ -109,8 +174,23 @@ fn pngs(dir: &Path) -> Vec<String> {
     v
 }
 
+/// `inbetween play` (the embedded demo: no file) for 7 s on `epoch` into a PNG folder,
+/// small frames so that a loaded machine still writes most of them.
+fn start_daemon(base: &Path, name: &str, epoch: u64) -> (std::process::Child, PathBuf) {
+    let dir = base.join(name);
+    let child = Command::new(env!("CARGO_BIN_EXE_inbetween"))
+        .args(["play", "--seconds", "7", "--size", "160x90", "--epoch"])
+        .arg(epoch.to_string())
+        .arg("--sink")
+        .arg(format!("png:{}", dir.display()))
+        .env("DISPLAY", "")
+        .spawn()
+        .unwrap();
+    (child, dir)
+}
+
 #[test]
-fn two_daemons_on_one_epoch_started_3_s_apart_write_identical_frames() {
+fn two_daemons_on_one_epoch_started_3_s_apart_write_identical_frames_of_the_demo() {
     let base = std::env::temp_dir().join(format!("inbetween-epoch-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&base);
     let epoch = SystemTime::now()
@@ -118,20 +198,9 @@ fn two_daemons_on_one_epoch_started_3_s_apart_write_identical_frames() {
         .unwrap()
         .as_secs()
         - 10;
-    let start = |name: &str| {
-        let dir = base.join(name);
-        let child = Command::new(env!("CARGO_BIN_EXE_inbetween"))
-            .args(["play", "--seconds", "5", "--size", "320x180", "--epoch"])
-            .arg(epoch.to_string())
-            .arg("--sink")
-            .arg(format!("png:{}", dir.display()))
-            .spawn()
-            .unwrap();
-        (child, dir)
-    };
-    let (mut first, dir_a) = start("a");
+    let (mut first, dir_a) = start_daemon(&base, "a", epoch);
     std::thread::sleep(Duration::from_secs(3));
-    let (mut second, dir_b) = start("b");
+    let (mut second, dir_b) = start_daemon(&base, "b", epoch);
     assert!(first.wait().unwrap().success());
     assert!(second.wait().unwrap().success());
     let (a, b) = (pngs(&dir_a), pngs(&dir_b));

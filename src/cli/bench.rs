@@ -20,7 +20,7 @@ use inbetween::runtime::show::{ShowLoader, is_show_file};
 use inbetween::runtime::test_pattern::{TestPatternLoader, is_test_pattern_file};
 use inbetween::runtime::{Content, Loader, NullSink, Options, Playback, Rotation, Runtime, Swap};
 
-use super::play::parse_size;
+use super::play::{check_writable_file, parse_size};
 
 /// Arguments of `inbetween bench`.
 #[derive(Args, Debug)]
@@ -29,7 +29,7 @@ pub struct BenchArgs {
     /// embedded demo.
     pub file: Option<PathBuf>,
     /// Seconds of real-time playback to measure.
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
     pub seconds: f64,
     /// Output size WxH (default: the content's canvas size).
     #[arg(long)]
@@ -81,6 +81,9 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             InputError::value("--fps", format!("{} is out of range 1..=240", args.fps)).into(),
         );
     }
+    if let Some(json) = &args.json {
+        check_writable_file("--json", json)?;
+    }
     let size = args
         .size
         .as_deref()
@@ -127,7 +130,7 @@ fn sustained_fps<C: Content>(
         if let Some(c) = core {
             core_affinity::set_for_current(c);
         }
-        let mut playback = Playback::new(content, 0, size, Rotation::None, 0);
+        let mut playback = Playback::new(content, None, size, Rotation::None, 0);
         let mut out = inbetween::raster::Pixmap::new(size.0, size.1);
         for n in 0..10 {
             playback.render(n, &mut out);

@@ -38,7 +38,7 @@ pub struct PlayArgs {
     #[arg(long)]
     pub kiosk: bool,
     /// Stop after this many seconds of deadlines.
-    #[arg(long, conflicts_with = "frames")]
+    #[arg(long, conflicts_with = "frames", allow_negative_numbers = true)]
     pub seconds: Option<f64>,
     /// Stop after this many deadlines.
     #[arg(long)]
@@ -46,14 +46,15 @@ pub struct PlayArgs {
     /// Frames per second.
     #[arg(long, default_value_t = 30)]
     pub fps: u32,
-    /// Seed of every random motion.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// Seed of every random motion (wind gusts, innovations); default: the scene's
+    /// `[scene] seed`.
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Cross-fade over this many frames when a reload swaps content in (0: cut).
     #[arg(long, default_value_t = 0)]
     pub crossfade_frames: u64,
     /// Pin frame 0 to this Unix time so synchronised screens show the same frame together;
-    /// reloads then take effect at the next whole second.
+    /// reloads then take effect at the next whole second. At most a day ahead.
     #[arg(long)]
     pub epoch: Option<u64>,
     /// Write the playback statistics as JSON here at exit.
@@ -110,6 +111,55 @@ pub fn parse_size(flag: &str, text: &str) -> Result<(u32, u32), InputError> {
     Ok((w, h))
 }
 
+/// The longest cross-fade a reload may take (two minutes at 30 fps).
+const MAX_CROSSFADE_FRAMES: u64 = 3600;
+
+/// How far ahead `--epoch` may start the clock: a day (a later start is a typo, and the
+/// daemon would sit silent until then).
+const MAX_EPOCH_AHEAD_S: u64 = 86_400;
+
+fn check_epoch(epoch: u64) -> Result<(), InputError> {
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    if epoch > now + MAX_EPOCH_AHEAD_S {
+        return Err(InputError::value(
+            "--epoch",
+            format!(
+                "{epoch} is {} s from now; frame 0 may be at most {MAX_EPOCH_AHEAD_S} s (a day) ahead",
+                epoch - now
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A file the program writes at exit must have an existing folder to go in: found out now,
+/// not after weeks of playback.
+pub fn check_writable_file(flag: &str, path: &Path) -> Result<(), InputError> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if path.is_dir() {
+        return Err(InputError::value(
+            flag,
+            format!("{} is a folder, not a file", path.display()),
+        ));
+    }
+    if !dir.is_dir() {
+        return Err(InputError::value(
+            flag,
+            format!(
+                "{}: the folder {} does not exist",
+                path.display(),
+                dir.display()
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Every command-line value checked before anything starts.
 struct Settings {
     sink: Option<SinkSpec>,
@@ -137,13 +187,44 @@ impl Settings {
             Some(s) => Some((s * a.fps as f64).round().max(1.0) as u64),
             None => a.frames,
         };
-        if let Some(f) = &a.file
-            && !f.is_file()
-        {
-            return Err(InputError::file(f, "file not found"));
+        if a.frames == Some(0) {
+            return Err(InputError::value("--frames", "must be at least 1"));
+        }
+        if a.crossfade_frames > MAX_CROSSFADE_FRAMES {
+            return Err(InputError::value(
+                "--crossfade-frames",
+                format!(
+                    "{} is too long; at most {MAX_CROSSFADE_FRAMES} frames",
+                    a.crossfade_frames
+                ),
+            ));
+        }
+        if let Some(epoch) = a.epoch {
+            check_epoch(epoch)?;
+        }
+        for f in a.file.iter().chain(&a.retarget) {
+            if !f.is_file() {
+                return Err(InputError::file(f, "file not found"));
+            }
+        }
+        if !a.screenshot_dir.is_dir() {
+            return Err(InputError::value(
+                "--screenshot-dir",
+                format!("{} is not a folder", a.screenshot_dir.display()),
+            ));
+        }
+        if let Some(stats) = &a.stats {
+            check_writable_file("--stats", stats)?;
+        }
+        let sink: Option<SinkSpec> = a.sink.as_deref().map(str::parse).transpose()?;
+        if sink == Some(SinkSpec::Window) && screen_size().is_none() {
+            return Err(InputError::value(
+                "--sink",
+                "window: no display (DISPLAY unset or the X server unreachable); use a headless sink such as null or png:DIR",
+            ));
         }
         Ok(Settings {
-            sink: a.sink.as_deref().map(str::parse).transpose()?,
+            sink,
             size: a
                 .size
                 .as_deref()
@@ -188,9 +269,8 @@ pub fn run(args: PlayArgs) -> anyhow::Result<()> {
                 "no scene given: playing the embedded demo ({})",
                 demo.display()
             );
-            let mut loader = SceneLoader::default();
-            let content = loader.load(&demo)?;
-            play(content, None::<(SceneLoader, &Path, _)>, &args, settings)
+            let side = retarget_beside(&demo);
+            play_file(SceneLoader::default(), &demo, Some(side), &args, settings)
         }
     }
 }

@@ -25,7 +25,10 @@ pub trait Content: Send + Sync + 'static {
 
     /// A fresh playback state for `seed` drawing into outputs of `out_size`. May allocate
     /// (it runs once per swap, not per frame).
-    fn new_state(&self, seed: u64, out_size: (u32, u32)) -> Self::State;
+    ///
+    /// `seed` keys every random motion (wind gusts, innovations); `None` means the
+    /// content's own (a scene's `[scene] seed`), so `--seed` overrides the file.
+    fn new_state(&self, seed: Option<u64>, out_size: (u32, u32)) -> Self::State;
 
     /// Draws frame `n` into `out`, painting every pixel (letterbox bars included).
     ///

@@ -53,7 +53,8 @@ pub struct DisplayParts {
     pub notifier: Option<Notifier>,
 }
 
-/// How long to wait for the very first frame before giving up (the producer died).
+/// How long after the first deadline to wait for its frame before giving up (the producer
+/// died).
 const FIRST_FRAME_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// Runs the display loop until a limit, a quit key or the stop flag.
@@ -69,7 +70,7 @@ pub fn run_display<S: Sink>(sink: &mut S, mut parts: DisplayParts) -> anyhow::Re
 }
 
 fn wait_first_frame(parts: &mut DisplayParts) -> anyhow::Result<Option<Frame>> {
-    let since = Instant::now();
+    let give_up = parts.clock.deadline(0).max(Instant::now()) + FIRST_FRAME_TIMEOUT;
     loop {
         if parts.shared.stop.load(Ordering::Relaxed) {
             return Ok(None);
@@ -77,7 +78,7 @@ fn wait_first_frame(parts: &mut DisplayParts) -> anyhow::Result<Option<Frame>> {
         if let Some(f) = parts.rings.take_newest_due(u64::MAX) {
             return Ok(Some(f));
         }
-        if since.elapsed() > FIRST_FRAME_TIMEOUT {
+        if Instant::now() > give_up {
             anyhow::bail!("the producer drew no frame in {FIRST_FRAME_TIMEOUT:?}");
         }
         std::thread::sleep(Duration::from_millis(1));

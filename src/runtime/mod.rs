@@ -13,7 +13,6 @@
 //! Nothing is allocated per frame in steady state. The runtime is generic over what it plays:
 //! scenes, shows and the [`TestPattern`] all implement [`Content`].
 
-pub mod blocks;
 pub mod clock;
 pub mod content;
 pub mod display;
@@ -54,8 +53,8 @@ use producer::{Pacing, ProducerParts, Shared};
 pub struct Options {
     /// Frames per second.
     pub fps: u32,
-    /// Seed of every random motion.
-    pub seed: u64,
+    /// Seed of every random motion; `None`: the content's own (a scene's `[scene] seed`).
+    pub seed: Option<u64>,
     /// Output size; `None` means the content's canvas size.
     pub out_size: Option<(u32, u32)>,
     /// Quarter-turn rotation of the content on the output.
@@ -79,7 +78,7 @@ impl Default for Options {
     fn default() -> Self {
         Options {
             fps: 30,
-            seed: 0,
+            seed: None,
             out_size: None,
             rotation: Rotation::None,
             crossfade_frames: 0,
@@ -244,7 +243,7 @@ mod tests {
         fn canvas_size(&self) -> (u32, u32) {
             self.0.canvas_size()
         }
-        fn new_state(&self, seed: u64, out: (u32, u32)) -> Self::State {
+        fn new_state(&self, seed: Option<u64>, out: (u32, u32)) -> Self::State {
             self.0.new_state(seed, out)
         }
         fn render(&self, state: &mut Self::State, n: u64, view: &View, out: &mut Pixmap) {

@@ -20,7 +20,7 @@ pub struct Playback<C: Content> {
     content: Arc<C>,
     state: C::State,
     view: View,
-    seed: u64,
+    seed: Option<u64>,
     out_size: (u32, u32),
     rotation: Rotation,
     crossfade_frames: u64,
@@ -29,11 +29,11 @@ pub struct Playback<C: Content> {
 }
 
 impl<C: Content> Playback<C> {
-    /// Starts playing `content` with `seed` into outputs of `out_size`; swaps cross-fade
-    /// over `crossfade_frames` frames (0: cut).
+    /// Starts playing `content` with `seed` (`None`: each content's own) into outputs of
+    /// `out_size`; swaps cross-fade over `crossfade_frames` frames (0: cut).
     pub fn new(
         content: Arc<C>,
-        seed: u64,
+        seed: Option<u64>,
         out_size: (u32, u32),
         rotation: Rotation,
         crossfade_frames: u64,

@@ -63,6 +63,10 @@ pub struct Pacing {
     pub lead: Option<Duration>,
 }
 
+/// The longest the producer waits without looking at the stop flag (a clock whose epoch is
+/// hours ahead must still stop at once).
+const MAX_WAIT: Duration = Duration::from_millis(100);
+
 /// Frames of production-time history the adaptive lead looks at.
 const LEAD_HISTORY: usize = 64;
 
@@ -188,7 +192,7 @@ pub fn run_producer<C: Content>(parts: ProducerParts<C>) {
                 }
                 continue;
             }
-            default(wake.saturating_duration_since(Instant::now())) => {}
+            default(wake.saturating_duration_since(Instant::now()).min(MAX_WAIT)) => {}
         }
         if idle || Instant::now() < start_at {
             continue;

@@ -91,9 +91,10 @@ impl Content for SceneContent {
         self.prepared.size
     }
 
-    fn new_state(&self, _seed: u64, _out_size: (u32, u32)) -> SceneState {
+    fn new_state(&self, seed: Option<u64>, _out_size: (u32, u32)) -> SceneState {
+        let seed = seed.unwrap_or(self.prepared.seed);
         SceneState {
-            motion: MotionState::new(&self.motions, self.prepared.fps),
+            motion: MotionState::new(&self.motions, self.prepared.fps, seed),
             renderer: Renderer::new(),
         }
     }
@@ -181,8 +182,8 @@ mod tests {
         let content = SceneContent::new(&demo()).unwrap();
         let (w, h) = content.canvas_size();
         let view = View::identity((w, h));
-        let mut straight = content.new_state(1, (w, h));
-        let mut skipping = content.new_state(1, (w, h));
+        let mut straight = content.new_state(Some(1), (w, h));
+        let mut skipping = content.new_state(Some(1), (w, h));
         let (mut a, mut b) = (Pixmap::new(w, h), Pixmap::new(w, h));
         for n in 0..40 {
             content.render(&mut straight, n, &view, &mut a);
@@ -196,7 +197,7 @@ mod tests {
     #[test]
     fn the_robot_cycles_and_the_plants_sway() {
         let content = SceneContent::new(&demo()).unwrap();
-        let mut state = content.new_state(0, content.canvas_size());
+        let mut state = content.new_state(None, content.canvas_size());
         let names: Vec<bool> = content
             .prepared
             .actors
@@ -286,7 +287,7 @@ mod tests {
         let bush_only = loader.apply_side_file(&calm, &other).unwrap();
         assert!((amplitude_deg(&bush_only, 1) - 9.0).abs() < 1e-9);
         // Playback takes over in place: the robot's source keeps running.
-        let mut state = content.new_state(0, content.canvas_size());
+        let mut state = content.new_state(None, content.canvas_size());
         assert!(calm.take_over(&content, &mut state, 10));
         let reloaded = loader.load(&scene_file).unwrap();
         assert!(
@@ -363,7 +364,7 @@ mod tests {
         let content = SceneLoader::default()
             .load(&dir.path().join("scene.toml"))
             .unwrap();
-        let mut state = content.new_state(0, content.canvas_size());
+        let mut state = content.new_state(None, content.canvas_size());
         for k in 0..100u64 {
             let (poses, _) = state.motion.sample(&content.motions, k);
             let want = (10.0 * (k as f64 * 0.2).sin()).to_radians();

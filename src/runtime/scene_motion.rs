@@ -78,6 +78,24 @@ pub struct ActorMotion {
     pub motion: Motion,
     /// Pivot, reach and bend of a prop's sway (`None`: characters, still props).
     pub sway: Option<PreparedSway>,
+    /// `Some(k)`: a sway's gusts are seeded by the playback seed and stream `k` (the
+    /// actor's index), so `--seed` re-rolls them; `None`: by the seed the motion carries
+    /// (a retarget's explicit `seed` pins its component).
+    pub seed_stream: Option<u64>,
+}
+
+impl ActorMotion {
+    /// A fresh source for this motion at `fps` under the playback `seed`.
+    fn source(&self, fps: u32, seed: u64) -> Option<Box<dyn MotionSource>> {
+        match (&self.motion, self.seed_stream) {
+            (Motion::Sway(settings), Some(stream)) => Motion::Sway(SwaySettings {
+                seed: block_seed(seed, stream),
+                ..*settings
+            })
+            .source(fps),
+            (motion, _) => motion.source(fps),
+        }
+    }
 }
 
 /// The motions the scene file gives its actors (sway seeds derived from the scene seed).
@@ -116,7 +134,11 @@ pub fn scene_motions(
                 PreparedActor::Prop(p) => p.sway,
                 PreparedActor::Character(_) => None,
             };
-            Ok(ActorMotion { motion, sway })
+            Ok(ActorMotion {
+                motion,
+                sway,
+                seed_stream: Some(i as u64),
+            })
         })
         .collect()
 }
@@ -218,6 +240,7 @@ pub fn retargeted(
                 reach,
                 bend: r.bend,
             }),
+            seed_stream: r.seed.is_none().then_some(i as u64),
         };
     }
     Ok(out)
@@ -249,6 +272,7 @@ struct Fade {
 /// Per-playback motion state: one source per actor, blends in progress after a retarget,
 /// and the poses and sway geometry of the current frame.
 pub struct MotionState {
+    seed: u64,
     sources: Vec<Option<Box<dyn MotionSource>>>,
     fades: Vec<Option<Fade>>,
     poses: Vec<f64>,
@@ -256,10 +280,11 @@ pub struct MotionState {
 }
 
 impl MotionState {
-    /// Fresh sources for `motions` at `fps`.
-    pub fn new(motions: &[ActorMotion], fps: u32) -> MotionState {
+    /// Fresh sources for `motions` at `fps` under the playback `seed`.
+    pub fn new(motions: &[ActorMotion], fps: u32, seed: u64) -> MotionState {
         MotionState {
-            sources: motions.iter().map(|m| m.motion.source(fps)).collect(),
+            seed,
+            sources: motions.iter().map(|m| m.source(fps, seed)).collect(),
             fades: motions.iter().map(|_| None).collect(),
             poses: vec![0.0; motions.len()],
             sways: motions.iter().map(|m| m.sway).collect(),
@@ -277,7 +302,7 @@ impl MotionState {
             if was == now {
                 continue;
             }
-            let source = std::mem::replace(&mut self.sources[i], now.motion.source(fps));
+            let source = std::mem::replace(&mut self.sources[i], now.source(fps, self.seed));
             self.fades[i] = Some(Fade {
                 source,
                 sway: was.sway,
@@ -352,6 +377,7 @@ mod tests {
                 reach: 100.0,
                 bend: 1.5,
             }),
+            seed_stream: Some(1),
         }
     }
 
@@ -360,13 +386,14 @@ mod tests {
         let still = ActorMotion {
             motion: Motion::Cycle { period: 1.0 },
             sway: None,
+            seed_stream: Some(0),
         };
         let old = vec![still.clone(), sway(4.0)];
         let mut new = vec![still, sway(12.0)];
         new[1].sway.as_mut().unwrap().pivot = Vec2::new(30.0, 100.0);
-        let mut state = MotionState::new(&old, 30);
-        let mut reference_old = MotionState::new(&old, 30);
-        let mut reference_new = MotionState::new(&new, 30);
+        let mut state = MotionState::new(&old, 30, 7);
+        let mut reference_old = MotionState::new(&old, 30, 7);
+        let mut reference_new = MotionState::new(&new, 30, 7);
         let swap_at = 100;
         for n in 0..swap_at {
             state.sample(&old, n);

@@ -1,20 +1,18 @@
 //! A procedural test pattern: content with a known answer for the runtime's tests, the bench,
 //! and `inbetween play --test-pattern`. A bar sweeps left to right once per `sweep_frames`
-//! and bobs vertically with a blocked [`Resonator`] sway, over a solid canvas; everything
-//! outside the canvas is black letterbox. [`TestPatternLoader`] reads it from a small TOML
-//! file.
+//! and bobs vertically with a noise-driven resonator run by blocks ([`Blocked`], the same
+//! machinery as the trajectory sources), over a solid canvas; everything outside the canvas
+//! is black letterbox. [`TestPatternLoader`] reads it from a small TOML file.
 
 use std::path::Path;
 use std::sync::Arc;
 
 use glam::Vec2;
 
-use crate::error::InputError;
-use crate::motion::MotionSource;
-use crate::raster::{MAX_PICTURE_SIDE, Pixmap};
-
-use super::blocks::{BlockTiming, Blocked, Resonator};
 use super::content::{Content, Loader, View, read_file, utf8};
+use crate::error::InputError;
+use crate::raster::{MAX_PICTURE_SIDE, Pixmap};
+use crate::trajectory::{BLOCK_FRAMES, BlockGenerator, Blocked, FADE_FRAMES, block_seed};
 
 /// The test pattern's parameters (all of its picture follows from these, the seed and n).
 #[derive(Clone, Debug, PartialEq)]
@@ -43,9 +41,57 @@ impl Default for TestPattern {
     }
 }
 
-/// The test pattern's playback state: its sway.
+/// The bar's bob: a lightly damped resonator, `x' = 2 r cos(w) x - r^2 x_prev + g u`,
+/// driven by noise `u` in [-1, 1) keyed by (seed, frame), so any block computes the same
+/// steps; each block starts from rest after a warm-up keyed by (seed, block).
+#[derive(Debug)]
+struct Bob {
+    seed: u64,
+    state: [f64; 2],
+    frame: u64,
+}
+
+impl Bob {
+    /// Pole radius (damping), below 1.
+    const RADIUS: f64 = 0.97;
+    /// Angular frequency in radians per frame.
+    const OMEGA: f64 = 0.15;
+    /// Noise gain.
+    const GAIN: f64 = 0.02;
+    /// Steps of warm-up before a block (forgets the start from rest: 0.97^200 < 0.3%).
+    const WARMUP: u64 = 200;
+
+    fn step(&mut self, key: u64, index: u64) {
+        let u = (block_seed(key, index) >> 11) as f64 / (1u64 << 52) as f64 - 1.0;
+        let [x, x_prev] = self.state;
+        let next = 2.0 * Self::RADIUS * Self::OMEGA.cos() * x
+            - Self::RADIUS * Self::RADIUS * x_prev
+            + Self::GAIN * u;
+        self.state = [next, x];
+    }
+}
+
+impl BlockGenerator for Bob {
+    fn start(&mut self, block: u64, first_frame: u64) {
+        self.state = [0.0, 0.0];
+        let warmup_key = block_seed(self.seed ^ u64::MAX, block);
+        for i in 0..Self::WARMUP {
+            self.step(warmup_key, i);
+        }
+        self.frame = first_frame;
+    }
+
+    fn next_value(&mut self) -> f64 {
+        let value = self.state[0];
+        self.frame += 1;
+        self.step(self.seed, self.frame);
+        value
+    }
+}
+
+/// The test pattern's playback state: its bob.
 pub struct TestPatternState {
-    sway: Blocked<Resonator>,
+    sway: Blocked<Bob>,
 }
 
 impl TestPattern {
@@ -104,21 +150,15 @@ impl Content for TestPattern {
         self.canvas
     }
 
-    fn new_state(&self, seed: u64, _out_size: (u32, u32)) -> TestPatternState {
+    fn new_state(&self, seed: Option<u64>, _out_size: (u32, u32)) -> TestPatternState {
+        let seed = seed.unwrap_or(0);
+        let bob = || Bob {
+            seed,
+            state: [0.0; 2],
+            frame: 0,
+        };
         TestPatternState {
-            sway: Blocked::new(
-                Resonator {
-                    radius: 0.97,
-                    omega: 0.15,
-                    gain: 0.04,
-                },
-                seed,
-                BlockTiming {
-                    block_frames: 1800,
-                    warmup_steps: 200,
-                    fade_frames: 30,
-                },
-            ),
+            sway: Blocked::new(bob, BLOCK_FRAMES, FADE_FRAMES),
         }
     }
 
@@ -131,7 +171,7 @@ impl Content for TestPattern {
         fill_rect(out, 0, y0, x0, y1, [0; 4]);
         fill_rect(out, x1, y0, w, y1, [0; 4]);
         fill_rect(out, x0, y0, x1, y1, opaque(self.background));
-        let origin = self.bar_origin(n, state.sway.sample(n));
+        let origin = self.bar_origin(n, state.sway.value(n));
         let size = Vec2::new(self.bar_size.0, self.bar_size.1);
         let (x0, y0, x1, y1) = rect_bounds(view, origin, origin + size);
         fill_rect(out, x0, y0, x1, y1, opaque(self.bar));
@@ -257,14 +297,14 @@ mod tests {
     #[test]
     fn pattern_letterboxes_and_draws_the_bar_where_predicted() {
         let pat = TestPattern::default();
-        let mut st = pat.new_state(1, (1280, 1280));
+        let mut st = pat.new_state(Some(1), (1280, 1280));
         let view = View::fit(pat.canvas, (1280, 1280), Rotation::None);
         let mut out = Pixmap::new(1280, 1280);
         pat.render(&mut st, 45, &view, &mut out);
         // 640x360 scaled x2 into 1280x1280: bars of 280 px above and below.
         assert_eq!(out.pixel(5, 100), [0, 0, 0, 0]);
         assert_eq!(out.pixel(5, 300), [32, 48, 96, 255]);
-        let sway = pat.new_state(1, (1, 1)).sway.sample(45);
+        let sway = pat.new_state(Some(1), (1, 1)).sway.value(45);
         let o = view.apply(pat.bar_origin(45, sway) + Vec2::new(20.0, 60.0));
         assert_eq!(out.pixel(o.x as u32, o.y as u32), [240, 200, 64, 255]);
     }
@@ -296,5 +336,19 @@ mod tests {
         let recoloured = TestPatternLoader.apply_side_file(&p, &side).unwrap();
         assert_eq!((recoloured.canvas, recoloured.bar), ((320, 200), [9, 9, 9]));
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_bob_moves_and_follows_its_seed() {
+        let pat = TestPattern::default();
+        let mut a = pat.new_state(Some(3), (1, 1)).sway;
+        let values: Vec<f64> = (0..600).map(|n| a.value(n)).collect();
+        let peak = values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(
+            peak > 0.05 && peak < 1.0,
+            "the bar bobs within the canvas: {peak}"
+        );
+        let mut b = pat.new_state(Some(4), (1, 1)).sway;
+        assert_ne!(a.value(5000), b.value(5000));
     }
 }
