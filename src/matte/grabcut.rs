@@ -62,7 +62,7 @@ impl Default for GrabCutParams {
             tolerance: 0.0005,
             max_outside_samples: 150_000,
             coarse_pixels: 40_000,
-            refine_iterations: 2,
+            refine_iterations: 8,
         }
     }
 }
