@@ -193,3 +193,38 @@ fn nan_in_a_skeleton_is_a_clear_error() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("skeleton") && err.contains("knee"), "{err}");
 }
+
+#[test]
+fn a_refit_keeps_other_stages_series() {
+    use inbetween::keymotion::file::KeyMotionModel;
+    let tmp = TempDir::new("fit-series").unwrap();
+    let scene = robot_scene(tmp.path());
+    let s = scene.to_str().unwrap();
+    assert_eq!(inbetween(&["fit", s]).0, 0);
+    let path = tmp.path().join("scene.model");
+    let mut model = KeyMotionModel::load(&path).unwrap();
+    model
+        .series
+        .insert("sway".into(), serde_json::json!({"phi": [0.5]}));
+    model.save(&path).unwrap();
+    // An edit makes the model stale: render refits and keeps the series.
+    let text = std::fs::read_to_string(&scene).unwrap();
+    std::fs::write(&scene, format!("# edited\n{text}")).unwrap();
+    let png = tmp.path().join("mid.png");
+    let (code, _, err) = inbetween(&["render", s, "-o", png.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("fitted 1 component"), "{err}");
+    assert!(
+        KeyMotionModel::load(&path)
+            .unwrap()
+            .series
+            .contains_key("sway")
+    );
+    assert_eq!(inbetween(&["fit", s]).0, 0);
+    assert!(
+        KeyMotionModel::load(&path)
+            .unwrap()
+            .series
+            .contains_key("sway")
+    );
+}

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use inbetween::error::InputError;
+use inbetween::keymotion::file::KeyMotionModel;
 use inbetween::keymotion::fit::ComponentResult;
 use inbetween::render::{
     FitOptions, Motion, PrepareSettings, PreparedScene, default_model_path, fit_model,
@@ -86,7 +87,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let fitted = fit_model(&prepared, hash, &options, &args.scene, &on_done);
     bar.finish_and_clear();
-    let (model, results) = fitted?;
+    let (mut model, results) = fitted?;
+    // Other stages' sections (the trajectory stage's named series) survive a refit; a
+    // corrupt old file is simply replaced.
+    if let Ok(old) = KeyMotionModel::load(&output) {
+        model.series = old.series;
+    }
     model.save(&output)?;
     print!("{}", summary_table(&results));
     println!(

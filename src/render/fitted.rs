@@ -364,11 +364,17 @@ pub fn prepare_fitted(
         return Ok((prepared, ModelOutcome::NotNeeded));
     }
     let hash = scene_inputs_hash(scene, &prepared, settings, options)?;
-    if let Some(model) = KeyMotionModel::load_if_current(model_path, &hash)? {
-        prepared.attach_model(&model, model_path)?;
+    let previous = match model_path.exists() {
+        true => Some(KeyMotionModel::load(model_path)?),
+        false => None,
+    };
+    if let Some(model) = previous.as_ref().filter(|m| m.inputs_hash == hash) {
+        prepared.attach_model(model, model_path)?;
         return Ok((prepared, ModelOutcome::Loaded(model_path.to_path_buf())));
     }
-    let (model, results) = fit_model(&prepared, hash, options, &scene.path, on_done)?;
+    let (mut model, results) = fit_model(&prepared, hash, options, &scene.path, on_done)?;
+    // Other stages' sections (the trajectory stage's named series) survive a refit.
+    model.series = previous.map(|m| m.series).unwrap_or_default();
     prepared.attach_model(&model, model_path)?;
     let saved = model.save(model_path).map(|()| model_path.to_path_buf());
     Ok((
