@@ -155,3 +155,78 @@ fn the_shipped_cat_scene_tilts_her_face_over_its_clean_plate() {
     });
     assert!(eyes > 5.0, "the face hardly moved: {eyes:.2}");
 }
+
+/// A toon frame composited onto an opaque ground: a picture with no alpha to matte.
+fn opaque_toon(path: &Path, out: &Path) {
+    let sprite = inbetween::raster::load_straight_rgba(path).expect("sprite loads");
+    let (w, h) = (sprite.width() + 40, sprite.height() + 40);
+    let mut data = Vec::with_capacity((w * h * 4) as usize);
+    for y in 0..h {
+        for x in 0..w {
+            let ground = [
+                70.0 + (x % 7) as f32 * 3.0,
+                110.0,
+                160.0 - (y % 5) as f32 * 4.0,
+            ];
+            let s = if (20..w - 20).contains(&x) && (20..h - 20).contains(&y) {
+                sprite.get_pixel(x - 20, y - 20).0
+            } else {
+                [0; 4]
+            };
+            let a = s[3] as f32 / 255.0;
+            for c in 0..3 {
+                data.push((a * s[c] as f32 + (1.0 - a) * ground[c]).round() as u8);
+            }
+            data.push(255);
+        }
+    }
+    Pixmap::from_premultiplied(w, h, data)
+        .unwrap()
+        .save_png(out)
+        .unwrap();
+}
+
+#[test]
+fn a_character_without_alpha_gets_mattes_and_an_aligned_skeleton() {
+    let Some(data) = shared_data() else {
+        return;
+    };
+    let dir = TempDir::new("matte-character").unwrap();
+    let toon = data.join("registry/toon/robot");
+    opaque_toon(&toon.join("robot_walk0.png"), &dir.path().join("a.png"));
+    opaque_toon(&toon.join("robot_walk2.png"), &dir.path().join("b.png"));
+    let scene_path = dir.path().join("scene.toml");
+    std::fs::write(
+        &scene_path,
+        "[scene]\nsize = [136, 168]\n\n[[actor]]\nname = \"robot\"\nposes = [\"a.png\", \"b.png\"]\n\
+         at = [0, 0]\nmatte = { rect = [10, 10, 116, 148], skeleton = \"biped\" }\n",
+    )
+    .unwrap();
+    let scene = scene::load(&scene_path).expect("the scene loads");
+    let matted = MattedPictures::build(&scene).expect("both poses matte");
+    let skeleton = matted.skeleton(0).expect("the biped fits both mattes");
+    assert!(skeleton.joints.iter().any(|(n, _)| n == "head"));
+    // The cut-outs are the robot: opaque at its middle, transparent in the corners.
+    let cut = matted.picture(0, 0).unwrap();
+    assert_eq!(cut.alpha(2, 2), 0);
+    assert_eq!(cut.alpha(68, 84), 255);
+    let prepared =
+        PreparedScene::prepare(&scene, &PrepareSettings::default()).expect("it prepares");
+    let mut frame = Pixmap::new(136, 168);
+    Renderer::new().render(
+        &prepared,
+        &[0.5],
+        &View::identity((136, 168)),
+        [0, 0, 0, 0],
+        &mut frame,
+    );
+    let opaque = frame.data().chunks_exact(4).filter(|p| p[3] >= 128).count();
+    let truth = (0..cut.height())
+        .flat_map(|y| (0..cut.width()).map(move |x| (x, y)))
+        .filter(|&(x, y)| cut.alpha(x, y) >= 128)
+        .count();
+    assert!(
+        opaque as f64 > 0.8 * truth as f64 && (opaque as f64) < 1.25 * truth as f64,
+        "the in-between covers {opaque} px, the matte {truth}"
+    );
+}
