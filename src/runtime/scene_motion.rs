@@ -121,22 +121,34 @@ pub struct ActorMotion {
     pub motion: Motion,
     /// Pivot, reach and bend of a prop's sway (`None`: characters, still props).
     pub sway: Option<PreparedSway>,
-    /// `Some(k)`: a sway's gusts are seeded by the playback seed and stream `k` (the
-    /// actor's index), so `--seed` re-rolls them; `None`: by the seed the motion carries
-    /// (a retarget's explicit `seed` pins its component).
+    /// `Some(k)`: a sway's gusts (a forecast's innovations) are seeded by the playback seed
+    /// and stream `k` (the actor's index), so `--seed` re-rolls them; `None`: by the seed
+    /// the motion carries (a retarget's explicit `seed` pins its component).
     pub seed_stream: Option<u64>,
 }
 
 impl ActorMotion {
     /// A fresh source for this motion at `fps` under the playback `seed`.
     fn source(&self, fps: u32, seed: u64) -> Option<Box<dyn MotionSource>> {
-        match (&self.motion, self.seed_stream) {
-            (Motion::Sway(settings), Some(stream)) => Motion::Sway(SwaySettings {
-                seed: block_seed(seed, stream),
-                ..*settings
-            })
+        let Some(stream) = self.seed_stream else {
+            return self.motion.source(fps);
+        };
+        let seed = block_seed(seed, stream);
+        match &self.motion {
+            Motion::Sway(settings) => Motion::Sway(SwaySettings { seed, ..*settings }).source(fps),
+            Motion::Forecast {
+                model,
+                history,
+                noise_scale,
+                ..
+            } => Motion::Forecast {
+                model: model.clone(),
+                history: history.clone(),
+                noise_scale: *noise_scale,
+                seed,
+            }
             .source(fps),
-            (motion, _) => motion.source(fps),
+            motion => motion.source(fps),
         }
     }
 }
