@@ -434,7 +434,7 @@ mod tests {
         let swayed = SceneLoader::default()
             .apply_side_file(&content, &retarget)
             .unwrap();
-        let mut state = swayed.new_state(0, swayed.canvas_size());
+        let mut state = swayed.new_state(None, swayed.canvas_size());
         let mut direct = ForecastSource::new(
             Arc::new(model),
             Arc::new(history),

@@ -121,7 +121,7 @@ pub struct ActorMotion {
     pub motion: Motion,
     /// Pivot, reach and bend of a prop's sway (`None`: characters, still props).
     pub sway: Option<PreparedSway>,
-    /// `Some(k)`: a sway's gusts are seeded by the playback seed and stream `k` (the
+    /// `Some(k)`: a sway's gusts (a forecast's innovations) are seeded by the playback seed and stream `k` (the
     /// actor's index), so `--seed` re-rolls them; `None`: by the seed the motion carries
     /// (a retarget's explicit `seed` pins its component).
     pub seed_stream: Option<u64>,
@@ -135,6 +135,21 @@ impl ActorMotion {
                 seed: block_seed(seed, stream),
                 ..*settings
             })
+            .source(fps),
+            (
+                Motion::Forecast {
+                    model,
+                    history,
+                    noise_scale,
+                    ..
+                },
+                Some(stream),
+            ) => Motion::Forecast {
+                model: model.clone(),
+                history: history.clone(),
+                noise_scale: *noise_scale,
+                seed: block_seed(seed, stream),
+            }
             .source(fps),
             (motion, _) => motion.source(fps),
         }
