@@ -47,6 +47,13 @@ pub trait Content: Send + Sync + 'static {
         let _ = (previous, state, n);
         false
     }
+
+    /// Moves reusable buffers (a renderer's frame-sized scratch) from a state that is
+    /// being dropped into a fresh one, so a swap does not allocate and fault in tens of
+    /// megabytes of 1080p buffers on the producer's frame. The default drops `old`.
+    fn recycle(&self, old: Self::State, fresh: &mut Self::State) {
+        let _ = (old, fresh);
+    }
 }
 
 /// Turns a file into prepared content: parse, validate, prepare. Runs on the watcher thread.

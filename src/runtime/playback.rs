@@ -77,7 +77,12 @@ impl<C: Content> Playback<C> {
         let old_content = std::mem::replace(&mut self.content, content);
         let old_state = std::mem::replace(&mut self.state, state);
         let old_view = std::mem::replace(&mut self.view, view);
-        self.fading_out = (self.crossfade_frames > 0).then_some(FadingOut {
+        if self.crossfade_frames == 0 {
+            self.content.recycle(old_state, &mut self.state);
+            self.fading_out = None;
+            return;
+        }
+        self.fading_out = Some(FadingOut {
             content: old_content,
             state: old_state,
             view: old_view,

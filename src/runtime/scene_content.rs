@@ -129,6 +129,10 @@ impl Content for SceneContent {
             .render_swayed(&self.prepared, poses, sways, view, [0, 0, 0, 255], out);
     }
 
+    fn recycle(&self, old: SceneState, fresh: &mut SceneState) {
+        fresh.renderer = old.renderer;
+    }
+
     fn take_over(&self, previous: &Self, state: &mut SceneState, n: u64) -> bool {
         Arc::ptr_eq(&self.prepared, &previous.prepared)
             && state
