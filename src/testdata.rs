@@ -5,6 +5,7 @@
 //! there, so its absence is a wrong path and a failure.
 
 use std::path::PathBuf;
+use std::process::{Command, Output};
 
 /// The `../shared/data` folder relative to the crate root, or `None` (after printing why)
 /// when it is absent outside CI. Panics in CI when it is absent: a skip there hides a bug.
@@ -55,4 +56,28 @@ impl Drop for TempDir {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.0);
     }
+}
+
+/// The five real drawn sequences the in-between quality is measured on (foundation and
+/// regression acceptance alike): a folder under the shared data and the glob of its frames.
+pub const WALK_SEQUENCES: [(&str, &str); 5] = [
+    ("registry/toon/robot", "*walk*"),
+    ("registry/toon/zombie", "*walk*"),
+    ("registry/toon/female_adventurer", "*walk*"),
+    ("registry/toon/male_adventurer", "*walk*"),
+    ("public/alien", "*.png"),
+];
+
+/// Runs `command` and returns its output, failing the test with the command's standard
+/// error when it cannot start or does not succeed: what every command-line test checks first.
+pub fn run_ok(command: &mut Command) -> Output {
+    let out = command
+        .output()
+        .unwrap_or_else(|e| panic!("cannot start {command:?}: {e}"));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
 }

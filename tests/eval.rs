@@ -4,37 +4,25 @@
 
 use std::process::Command;
 
-use inbetween::testdata::{TempDir, shared_data};
+use inbetween::testdata::{TempDir, WALK_SEQUENCES, run_ok, shared_data};
 
 #[test]
 fn in_betweens_beat_the_baselines_on_real_walk_cycles() {
     let Some(data) = shared_data() else { return };
-    let sequences = [
-        ("registry/toon/robot", "*walk*"),
-        ("registry/toon/zombie", "*walk*"),
-        ("registry/toon/female_adventurer", "*walk*"),
-        ("registry/toon/male_adventurer", "*walk*"),
-        ("public/alien", "*.png"),
-    ];
     let tmp = TempDir::new("eval").unwrap();
     let mut wins = 0;
-    for (dir, glob) in sequences {
+    for (dir, glob) in WALK_SEQUENCES {
         let json = tmp.path().join("report.json");
-        let out = Command::new(env!("CARGO_BIN_EXE_inbetween"))
-            .args([
-                "eval",
-                data.join(dir).to_str().unwrap(),
-                "--glob",
-                glob,
-                "--json",
-            ])
-            .arg(&json)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
+        let out = run_ok(
+            Command::new(env!("CARGO_BIN_EXE_inbetween"))
+                .args([
+                    "eval",
+                    data.join(dir).to_str().unwrap(),
+                    "--glob",
+                    glob,
+                    "--json",
+                ])
+                .arg(&json),
         );
         print!("{}", String::from_utf8_lossy(&out.stdout));
         let report: serde_json::Value =

@@ -8,36 +8,24 @@
 
 use std::process::Command;
 
-use inbetween::testdata::{TempDir, shared_data};
+use inbetween::testdata::{TempDir, WALK_SEQUENCES, run_ok, shared_data};
 
 #[test]
 fn regression_in_betweens_beat_direct_interpolation_on_psnr() {
     let Some(data) = shared_data() else { return };
-    let sequences = [
-        ("registry/toon/robot", "*walk*"),
-        ("registry/toon/zombie", "*walk*"),
-        ("registry/toon/female_adventurer", "*walk*"),
-        ("registry/toon/male_adventurer", "*walk*"),
-        ("public/alien", "*.png"),
-    ];
     let tmp = TempDir::new("regress-eval").unwrap();
     let mut psnr_wins = 0;
     println!(
         "{:<32} {:>22} {:>22} {:>22}",
         "sequence (IoU / PSNR dB)", "direct", "linear", "rigid"
     );
-    for (dir, glob) in sequences {
+    for (dir, glob) in WALK_SEQUENCES {
         let json = tmp.path().join("report.json");
-        let out = Command::new(env!("CARGO_BIN_EXE_inbetween"))
-            .args(["eval", data.join(dir).to_str().unwrap(), "--glob", glob])
-            .args(["--motion", "direct,linear,rigid", "--json"])
-            .arg(&json)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
+        run_ok(
+            Command::new(env!("CARGO_BIN_EXE_inbetween"))
+                .args(["eval", data.join(dir).to_str().unwrap(), "--glob", glob])
+                .args(["--motion", "direct,linear,rigid", "--json"])
+                .arg(&json),
         );
         let report: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();

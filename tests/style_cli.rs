@@ -5,6 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use inbetween::testdata::run_ok;
+
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_inbetween"))
 }
@@ -85,20 +87,15 @@ fn fit_eval_and_headless_play() {
     }
     std::fs::write(&path, csv).unwrap();
     let frames = dir.join("frames");
-    let out = bin()
-        .args(["style", "play"])
-        .arg(&model)
-        .arg("--path")
-        .arg(&path)
-        .arg("--sink")
-        .arg(format!("png:{}", frames.display()))
-        .args(["--size", "480x320"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    run_ok(
+        bin()
+            .args(["style", "play"])
+            .arg(&model)
+            .arg("--path")
+            .arg(&path)
+            .arg("--sink")
+            .arg(format!("png:{}", frames.display()))
+            .args(["--size", "480x320"]),
     );
     let mut pngs: Vec<_> = std::fs::read_dir(&frames)
         .unwrap()
@@ -178,25 +175,20 @@ fn boxer_height_becomes_a_sway_angle_csv() {
     };
     let dir = scratch("trajectory");
     let csv = dir.join("height.csv");
-    let out = bin()
-        .args(["style", "trajectory"])
-        .arg(data.join("public/mocap/Boxing_Toes.bvh"))
-        .args([
-            "--style",
-            "height",
-            "--fps",
-            "30",
-            "--amplitude-deg",
-            "8",
-            "-o",
-        ])
-        .arg(&csv)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    run_ok(
+        bin()
+            .args(["style", "trajectory"])
+            .arg(data.join("public/mocap/Boxing_Toes.bvh"))
+            .args([
+                "--style",
+                "height",
+                "--fps",
+                "30",
+                "--amplitude-deg",
+                "8",
+                "-o",
+            ])
+            .arg(&csv),
     );
     let text = std::fs::read_to_string(&csv).unwrap();
     let angles: Vec<f64> = text.lines().skip(1).map(|l| l.parse().unwrap()).collect();

@@ -2,6 +2,8 @@
 
 use std::process::Command;
 
+use inbetween::testdata::run_ok;
+
 fn inbetween() -> Command {
     Command::new(env!("CARGO_BIN_EXE_inbetween"))
 }
@@ -12,33 +14,28 @@ fn pendulum_writes_csv_and_plot() {
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("out.csv");
     let png = dir.join("out.png");
-    let out = inbetween()
-        .args([
-            "trajectory",
-            "pendulum",
-            "--fit-theta0-deg",
-            "85",
-            "--theta0-deg",
-            "60",
-        ])
-        .args([
-            "--damping",
-            "0.15",
-            "--length-m",
-            "1.0",
-            "--fit-seconds",
-            "30",
-        ])
-        .args(["--frames", "300", "--csv"])
-        .arg(&csv)
-        .arg("--plot")
-        .arg(&png)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    run_ok(
+        inbetween()
+            .args([
+                "trajectory",
+                "pendulum",
+                "--fit-theta0-deg",
+                "85",
+                "--theta0-deg",
+                "60",
+            ])
+            .args([
+                "--damping",
+                "0.15",
+                "--length-m",
+                "1.0",
+                "--fit-seconds",
+                "30",
+            ])
+            .args(["--frames", "300", "--csv"])
+            .arg(&csv)
+            .arg("--plot")
+            .arg(&png),
     );
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
