@@ -4,7 +4,7 @@
 //! is absent and the test skips with a printed reason; in CI (`CI=true`) the folder is always
 //! there, so its absence is a wrong path and a failure.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// The `../shared/data` folder relative to the crate root, or `None` (after printing why)
@@ -80,4 +80,18 @@ pub fn run_ok(command: &mut Command) -> Output {
         String::from_utf8_lossy(&out.stderr)
     );
     out
+}
+
+/// Writes the whole of `bytes` to `path` at once, either by a rename over it (from
+/// `path` + `.tmp`, what editors and deploy tools do) or in place: the two ways a watched
+/// file changes under a running daemon, which the reload tests alternate.
+pub fn write_whole(path: &Path, bytes: &[u8], by_rename: bool) {
+    if by_rename {
+        let mut tmp = path.as_os_str().to_owned();
+        tmp.push(".tmp");
+        std::fs::write(&tmp, bytes).unwrap();
+        std::fs::rename(&tmp, path).unwrap();
+    } else {
+        std::fs::write(path, bytes).unwrap();
+    }
 }

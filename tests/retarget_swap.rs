@@ -19,6 +19,7 @@ use inbetween::runtime::pool::Frame;
 use inbetween::runtime::scene_content::{RETARGET_FILE, SceneLoader};
 use inbetween::runtime::scene_motion::RETARGET_BLEND_FRAMES;
 use inbetween::runtime::{Loader, Options, Rotation, Runtime, Sink, StopReason, watcher};
+use inbetween::testdata::write_whole;
 use inbetween::trajectory::{PendulumSway, SwaySettings};
 
 /// Output size: the garden's canvas (so the read-back sees every pixel the warp moved).
@@ -110,16 +111,6 @@ fn copy_garden() -> PathBuf {
     dir.join("scene.toml")
 }
 
-fn write(path: &Path, bytes: &[u8], atomic: bool) {
-    if atomic {
-        let tmp = path.with_extension("toml.tmp");
-        std::fs::write(&tmp, bytes).unwrap();
-        std::fs::rename(&tmp, path).unwrap();
-    } else {
-        std::fs::write(path, bytes).unwrap();
-    }
-}
-
 /// The mean angle about the bush's pivot of its green pixels in [`BUSH_REGION`] (hills
 /// and sky are told apart by their blue), each weighted by how green it is (so an edge
 /// pixel moving a fraction of a pixel changes the mean smoothly) and by its distance from
@@ -208,7 +199,7 @@ impl Sink for Recorder {
 fn twenty_retarget_swaps_half_broken_follow_the_new_amplitude_within_the_blend() {
     let scene = copy_garden();
     let retarget = scene.with_file_name(RETARGET_FILE);
-    write(&retarget, valid(4.0).as_bytes(), true);
+    write_whole(&retarget, valid(4.0).as_bytes(), true);
     let calibration = Calibration::new(&scene);
     let initial = SceneLoader::default().load(&scene).unwrap();
     let runtime = Runtime::new(
@@ -248,7 +239,7 @@ fn twenty_retarget_swaps_half_broken_follow_the_new_amplitude_within_the_blend()
                 broken[i / 2].0.clone()
             };
             let written = Instant::now();
-            write(&retarget, &bytes, (i / 2) % 2 == 0);
+            write_whole(&retarget, &bytes, (i / 2) % 2 == 0);
             // Wait for the outcome (the watcher debounces, then the producer swaps).
             loop {
                 let s = metrics.snapshot();

@@ -181,13 +181,7 @@ fn hundred_reloads_of_the_demo_leave_the_heap_where_the_first_left_it() {
             // The same scene each time (only a comment differs, so it is a new version),
             // written alternately by a rename over the file and in place.
             let text = format!("{demo}\n# reload {n}\n");
-            if n % 2 == 0 {
-                let tmp = file.with_extension("toml.tmp");
-                std::fs::write(&tmp, &text).unwrap();
-                std::fs::rename(&tmp, &file).unwrap();
-            } else {
-                std::fs::write(&file, &text).unwrap();
-            }
+            inbetween::testdata::write_whole(&file, text.as_bytes(), n % 2 == 0);
             wait_applied(n);
             live_out
                 .lock()

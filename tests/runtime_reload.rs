@@ -10,6 +10,7 @@ use std::time::Duration;
 
 use inbetween::runtime::scene_content::SceneLoader;
 use inbetween::runtime::{Loader, NullSink, Options, Runtime, StopReason, watcher};
+use inbetween::testdata::write_whole;
 
 /// A fresh copy of `scenes/demo/` in `demo/` of a new temporary folder; returns its scene
 /// file.
@@ -30,17 +31,6 @@ fn copy_demo(name: &str) -> PathBuf {
 fn edit(text: &str, from: &str, to: &str) -> String {
     assert!(text.contains(from), "the demo scene has `{from}`");
     text.replacen(from, to, 1)
-}
-
-/// Writes the whole file at once: by a rename over it, or in place.
-fn write(path: &Path, bytes: &[u8], atomic: bool) {
-    if atomic {
-        let tmp = path.with_extension("toml.tmp");
-        std::fs::write(&tmp, bytes).unwrap();
-        std::fs::rename(&tmp, path).unwrap();
-    } else {
-        std::fs::write(path, bytes).unwrap();
-    }
 }
 
 /// The `k`-th broken rewrite of the demo text (four kinds in turn); files it needs beside
@@ -115,7 +105,7 @@ fn thirty_rewrites_of_the_demo_half_broken_never_stop_playback() {
             } else {
                 broken(&demo, &writer_dir, i / 2)
             };
-            write(&writer_file, text.as_bytes(), (i / 2) % 2 == 0);
+            write_whole(&writer_file, text.as_bytes(), (i / 2) % 2 == 0);
             std::thread::sleep(Duration::from_millis(550));
         }
     });
