@@ -57,6 +57,33 @@ fn straight_through_and_skipping_draw_identical_frames_of_the_demo() {
     straight_equals_skipping(demo());
 }
 
+/// A frame pool hands the renderer the same few buffers again and again; it then restores
+/// only what the actors covered. The frames must equal frames drawn into fresh buffers,
+/// also after someone else wrote into a buffer and after a frame was skipped.
+#[test]
+fn reused_pool_buffers_draw_the_same_frames_as_fresh_ones_on_the_demo() {
+    let mut fresh = playback(demo(), Some(7));
+    let mut pooled = playback(demo(), Some(7));
+    let mut pool: Vec<Pixmap> = (0..3).map(|_| Pixmap::new(SIZE.0, SIZE.1)).collect();
+    let mut changed = 0;
+    let mut previous = frame(&mut fresh, 0);
+    for n in (0..240u64).filter(|n| n % 37 != 36) {
+        let buffer = &mut pool[n as usize % 3];
+        if n % 50 == 49 {
+            buffer.data_mut()[..4000].fill(200);
+        }
+        pooled.render(n, buffer);
+        let expected = frame(&mut fresh, n);
+        assert!(*buffer == expected, "frame {n}");
+        changed += usize::from(expected != previous);
+        previous = expected;
+    }
+    assert!(
+        changed > 150,
+        "the demo moves: {changed} frames differ from the one before"
+    );
+}
+
 fn near_1e8_equals_stepping<C: Content>(content: Arc<C>) {
     let n = 100_000_017u64;
     let direct = frame(&mut playback(content.clone(), Some(42)), n);

@@ -1,4 +1,5 @@
 use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::error::InputError;
 
@@ -6,12 +7,34 @@ use crate::error::InputError;
 ///
 /// Premultiplied so that compositing (`dst = src + dst * (1 - src.a)`) and bilinear
 /// filtering are plain weighted sums.
-#[derive(Clone, Debug, PartialEq, Eq)]
+///
+/// Every picture carries an edit [`stamp`](Self::stamp) that changes whenever its pixels
+/// may change, so a renderer that reuses output buffers can tell that a buffer still holds
+/// exactly what it drew there and redraw only what moved.
+#[derive(Clone, Debug)]
 pub struct Pixmap {
     width: u32,
     height: u32,
     data: Vec<u8>,
+    stamp: u64,
 }
+
+/// The source of edit stamps: each mutable access takes the next value, so two pictures
+/// share a stamp only when one is an unedited clone of the other (same pixels).
+static NEXT_STAMP: AtomicU64 = AtomicU64::new(1);
+
+fn next_stamp() -> u64 {
+    NEXT_STAMP.fetch_add(1, Ordering::Relaxed)
+}
+
+/// Pictures are equal when their sizes and pixels are (the edit stamp is bookkeeping).
+impl PartialEq for Pixmap {
+    fn eq(&self, other: &Self) -> bool {
+        (self.width, self.height) == (other.width, other.height) && self.data == other.data
+    }
+}
+
+impl Eq for Pixmap {}
 
 impl Pixmap {
     /// A fully transparent picture of the given size.
@@ -20,15 +43,17 @@ impl Pixmap {
             width,
             height,
             data: vec![0; width as usize * height as usize * 4],
+            stamp: next_stamp(),
         }
     }
 
     /// Wraps premultiplied RGBA8 bytes; `None` if the length does not match the size.
     pub fn from_premultiplied(width: u32, height: u32, data: Vec<u8>) -> Option<Self> {
-        (data.len() == width as usize * height as usize * 4).then_some(Pixmap {
+        (data.len() == width as usize * height as usize * 4).then(|| Pixmap {
             width,
             height,
             data,
+            stamp: next_stamp(),
         })
     }
 
@@ -47,6 +72,7 @@ impl Pixmap {
             width,
             height,
             data,
+            stamp: next_stamp(),
         })
     }
 
@@ -65,9 +91,17 @@ impl Pixmap {
         &self.data
     }
 
-    /// The premultiplied bytes, mutable, for renderers that draw in place.
+    /// The premultiplied bytes, mutable, for renderers that draw in place. Gives the
+    /// picture a new [`stamp`](Self::stamp).
     pub fn data_mut(&mut self) -> &mut [u8] {
+        self.stamp = next_stamp();
         &mut self.data
+    }
+
+    /// Identifies the pixels' current state: it changes with every mutable access, and is
+    /// copied by `clone`, so an unchanged stamp means unchanged pixels.
+    pub fn stamp(&self) -> u64 {
+        self.stamp
     }
 
     /// The premultiplied pixel at (x, y); panics outside the picture (a caller bug).
@@ -88,7 +122,7 @@ impl Pixmap {
 
     /// Makes every pixel transparent, keeping the allocation (for reuse per frame).
     pub fn clear(&mut self) {
-        self.data.fill(0);
+        self.data_mut().fill(0);
     }
 
     /// Straight (non-premultiplied) RGBA8 bytes, as written to files.

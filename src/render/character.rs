@@ -99,20 +99,24 @@ impl Renderer {
             let single = c.blend == Blend::SingleSource;
             if single || s <= 0.0 {
                 self.move_side(layer, 0, s, c, view);
+                self.note_vertices(out);
                 warp::warp(&a.source, &self.vertices, warp::Blend::Over(out));
             } else if s >= 1.0 {
                 self.move_side(layer, 1, s, c, view);
+                self.note_vertices(out);
                 warp::warp(&b.source, &self.vertices, warp::Blend::Over(out));
             } else {
                 let mut acc = self.take_accum(out.width(), out.height());
                 acc.clear();
                 self.move_side(layer, 0, s, c, view);
+                self.note_vertices(out);
                 let into = warp::Blend::Accumulate {
                     buffer: &mut acc,
                     weight: 1.0 - s,
                 };
                 warp::warp(&a.source, &self.vertices, into);
                 self.move_side(layer, 1, s, c, view);
+                self.note_vertices(out);
                 let into = warp::Blend::Accumulate {
                     buffer: &mut acc,
                     weight: s,

@@ -13,6 +13,7 @@ mod fitted;
 mod overlay;
 mod paths;
 mod prepare;
+mod retained;
 mod sway;
 mod view;
 
@@ -30,6 +31,7 @@ use glam::Vec2;
 
 use crate::raster::Pixmap;
 use crate::warp::{self, AccumBuffer};
+use retained::{Footprint, Rect, RetainedFrames};
 
 /// Reusable buffers for drawing frames: sized on first use, then reused.
 #[derive(Debug, Default)]
@@ -40,6 +42,10 @@ pub struct Renderer {
     vertices: Vec<Vec2>,
     accum: Option<AccumBuffer>,
     base: Option<BaseFrame>,
+    /// The output buffers drawn lately and where their actors went.
+    retained: RetainedFrames<BaseKey>,
+    /// Where this frame's actors go, gathered while drawing.
+    footprint: Footprint,
 }
 
 /// What every frame starts from before its actors are drawn (the cleared output, the
@@ -95,6 +101,10 @@ impl Renderer {
     /// [`Renderer::render`] with the sway geometry of some props replaced: `sways[i]`, when
     /// given, is used for prop `scene.actors[i]` instead of its scene sway (a retarget moves
     /// the pivot or the bend without re-preparing the picture).
+    ///
+    /// When `out` is a buffer this renderer drew lately and nobody changed since (a frame
+    /// pool's buffer coming round again), only the rectangles its actors covered are
+    /// restored from the base; any other buffer gets the whole base.
     pub fn render_swayed(
         &mut self,
         scene: &PreparedScene,
@@ -123,8 +133,13 @@ impl Renderer {
                 BaseFrame { key, pixels }
             }
         };
-        out.data_mut().copy_from_slice(base.pixels.data());
+        let old_stamp = out.stamp();
+        match self.retained.footprint(old_stamp, &key) {
+            Some(drawn) => restore(&base.pixels, drawn.rects(), out),
+            None => out.data_mut().copy_from_slice(base.pixels.data()),
+        }
         self.base = Some(base);
+        self.footprint = Footprint::default();
         for (i, actor) in scene.actors.iter().enumerate() {
             let pose = poses.get(i).copied().unwrap_or(0.0);
             match actor {
@@ -135,6 +150,15 @@ impl Renderer {
                 }
             }
         }
+        self.retained
+            .record(old_stamp, out.stamp(), key, self.footprint);
+    }
+
+    /// Adds the pixels a warp to `self.vertices` can touch in `out` to this frame's
+    /// footprint.
+    fn note_vertices(&mut self, out: &Pixmap) {
+        let rect = Rect::covering(&self.vertices, out.width(), out.height());
+        self.footprint.add(rect);
     }
 
     /// Draws what [`BaseFrame`] keeps: `clear`, the background colour, the background.
@@ -194,7 +218,21 @@ impl Renderer {
         for v in &mut self.vertices {
             *v = view.apply(prop.at + *v * prop.scale);
         }
+        self.note_vertices(out);
         warp::warp(&prop.source, &self.vertices, warp::Blend::Over(out));
+    }
+}
+
+/// Copies the rectangles `rects` of `base` into `out` (same size).
+fn restore(base: &Pixmap, rects: &[Rect], out: &mut Pixmap) {
+    let w = out.width() as usize;
+    let (from, to) = (base.data(), out.data_mut());
+    for r in rects {
+        let (x0, x1) = (r.x0 as usize * 4, r.x1 as usize * 4);
+        for y in r.y0 as usize..r.y1 as usize {
+            let row = y * w * 4;
+            to[row + x0..row + x1].copy_from_slice(&from[row + x0..row + x1]);
+        }
     }
 }
 
