@@ -9,9 +9,11 @@ mod animation;
 mod draw;
 mod load;
 mod pixmap;
+mod rows;
 
 pub use animation::write_gif;
 pub use draw::{draw_closed_polyline, draw_dot, draw_line};
 pub use load::{MAX_PICTURE_PIXELS, MAX_PICTURE_SIDE, load_picture, load_straight_rgba};
 pub use pixmap::Pixmap;
 pub(crate) use pixmap::mul_div_255;
+pub use rows::RowsMut;

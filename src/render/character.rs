@@ -161,7 +161,7 @@ impl Renderer {
 
     fn take_accum(&mut self, w: u32, h: u32) -> AccumBuffer {
         match self.accum.take() {
-            Some(a) if a.width() == w && a.height() == h => a,
+            Some(a) if a.width() == w && a.rows() == (0..h) => a,
             _ => AccumBuffer::new(w, h),
         }
     }

@@ -1,12 +1,14 @@
 //! Where warped pixels go: premultiplied "over" into a canvas, or a weighted sum into an
 //! [`AccumBuffer`] that is later composited over a canvas.
 
+use std::ops::Range;
+
 use glam::{Affine2, Vec2};
 
 use super::fill::{SpanSampler, SpanWriter, prefetch_bytes, rasterize};
 use super::source::{CellKind, WarpSource};
 use super::texel::{alpha, over, pack, spread, unweight};
-use crate::raster::Pixmap;
+use crate::raster::{Pixmap, RowsMut};
 
 /// A premultiplied sum of weighted warped layers, 16 bits per channel.
 ///
@@ -22,7 +24,8 @@ use crate::raster::Pixmap;
 #[derive(Clone, Debug)]
 pub struct AccumBuffer {
     width: u32,
-    height: u32,
+    /// The rows of the frame the buffer holds (all of them, or one thread's band).
+    rows: Range<u32>,
     data: Vec<u64>,
     weight_used: u64,
     dirty: Dirty,
@@ -65,10 +68,16 @@ impl Dirty {
 impl AccumBuffer {
     /// An empty (all zero) buffer of the given size.
     pub fn new(width: u32, height: u32) -> AccumBuffer {
+        AccumBuffer::for_rows(width, 0..height)
+    }
+
+    /// An empty buffer for rows `rows` of a frame `width` pixels wide: one band of a frame
+    /// drawn by two threads. Warps into it keep frame coordinates and draw only its rows.
+    pub fn for_rows(width: u32, rows: Range<u32>) -> AccumBuffer {
         AccumBuffer {
             width,
-            height,
-            data: vec![0; width as usize * height as usize],
+            data: vec![0; width as usize * rows.len()],
+            rows,
             weight_used: 0,
             dirty: Dirty::EMPTY,
         }
@@ -79,17 +88,22 @@ impl AccumBuffer {
         self.width
     }
 
-    /// Height in pixels.
-    pub fn height(&self) -> u32 {
-        self.height
+    /// The rows of the frame it holds.
+    pub fn rows(&self) -> Range<u32> {
+        self.rows.clone()
+    }
+
+    /// Index of the first pixel of frame row `y` in `data`.
+    fn row_start(&self, y: usize) -> usize {
+        (y - self.rows.start as usize) * self.width as usize
     }
 
     /// Empties the buffer for the next frame, keeping its allocation (only the rectangle
     /// written since the last clear is zeroed: everything else is still zero).
     pub fn clear(&mut self) {
-        let w = self.width as usize;
         for (y, cols) in self.dirty.rows() {
-            self.data[y * w + cols.start..y * w + cols.end].fill(0);
+            let at = self.row_start(y);
+            self.data[at + cols.start..at + cols.end].fill(0);
         }
         self.dirty = Dirty::EMPTY;
         self.weight_used = 0;
@@ -99,16 +113,22 @@ impl AccumBuffer {
     ///
     /// Panics when the sizes differ (a caller bug).
     pub fn composite_onto(&self, canvas: &mut Pixmap) {
+        self.composite_onto_rows(&mut canvas.rows_mut());
+    }
+
+    /// Composites the accumulated sum over a band of a frame (same width and rows).
+    ///
+    /// Panics when the band differs (a caller bug).
+    pub fn composite_onto_rows(&self, canvas: &mut RowsMut) {
         assert_eq!(
-            (self.width, self.height),
-            (canvas.width(), canvas.height()),
+            (self.width, self.rows.clone()),
+            (canvas.width(), canvas.rows()),
             "accumulation buffer and canvas differ in size"
         );
-        let w = self.width as usize;
-        let pixels = canvas.data_mut();
         for (y, cols) in self.dirty.rows() {
-            let sums = &self.data[y * w + cols.start..y * w + cols.end];
-            let row = &mut pixels[(y * w + cols.start) * 4..(y * w + cols.end) * 4];
+            let at = self.row_start(y);
+            let sums = &self.data[at + cols.start..at + cols.end];
+            let row = canvas.row_mut(y as u32, cols.start as u32..cols.end as u32);
             for (acc, px) in sums.iter().zip(row.chunks_exact_mut(4)) {
                 over_pixel(unweight(*acc), px);
             }
@@ -121,6 +141,8 @@ impl AccumBuffer {
 pub enum Blend<'a> {
     /// Premultiplied "over" onto a canvas (a layer drawn in painter's order).
     Over(&'a mut Pixmap),
+    /// [`Blend::Over`] onto a band of a frame: only the band's rows are drawn.
+    OverRows(RowsMut<'a>),
     /// Adds `weight` (in 0..=1) times the warped layer into an accumulation buffer.
     Accumulate {
         /// The buffer summed into.
@@ -218,11 +240,14 @@ fn draw(source: &WarpSource, vertex: impl Fn(usize) -> Vec2, into: Blend) {
 fn draw_with(source: &WarpSource, vertex: impl Fn(usize) -> Vec2, into: Blend, kernel: Kernel) {
     match into {
         Blend::Over(canvas) => {
-            let (w, h) = (canvas.width() as usize, canvas.height() as usize);
+            draw_with(source, vertex, Blend::OverRows(canvas.rows_mut()), kernel)
+        }
+        Blend::OverRows(mut canvas) => {
+            let (width, rows) = (canvas.width() as usize, canvas.rows());
             let mut writer = OverWriter {
                 data: canvas.data_mut(),
-                width: w,
-                height: h,
+                width,
+                rows: rows.start as usize..rows.end as usize,
                 kernel,
             };
             run(source, vertex, &mut writer, kernel);
@@ -237,7 +262,7 @@ fn draw_with(source: &WarpSource, vertex: impl Fn(usize) -> Vec2, into: Blend, k
             let mut writer = AccumWriter {
                 data: &mut buffer.data,
                 width: buffer.width as usize,
-                height: buffer.height as usize,
+                rows: buffer.rows.start as usize..buffer.rows.end as usize,
                 weight,
                 kernel,
                 dirty: buffer.dirty,
@@ -267,21 +292,23 @@ fn run<W: SpanWriter>(
 }
 
 struct OverWriter<'a> {
+    /// The rows `rows` of the canvas.
     data: &'a mut [u8],
     width: usize,
-    height: usize,
+    rows: Range<usize>,
     /// Which span kernels run (always one this CPU has).
     kernel: Kernel,
 }
 
 impl SpanWriter for OverWriter<'_> {
-    fn size(&self) -> (usize, usize) {
-        (self.width, self.height)
+    fn bounds(&self) -> (usize, Range<usize>) {
+        (self.width, self.rows.clone())
     }
 
     #[inline(always)]
     fn span(&mut self, y: usize, x0: usize, x1: usize, s: &mut SpanSampler, kind: CellKind) {
-        let row = &mut self.data[(y * self.width + x0) * 4..(y * self.width + x1) * 4];
+        let at = (y - self.rows.start) * self.width;
+        let row = &mut self.data[(at + x0) * 4..(at + x1) * 4];
         let opaque = kind == CellKind::Opaque;
         // SAFETY: a vector kernel is only chosen when this CPU runs it, and then spans are
         // drawn from within the rasterizer compiled for it (see `run`).
@@ -301,7 +328,8 @@ impl SpanWriter for OverWriter<'_> {
     #[inline(always)]
     fn prefetch(&self, y0: usize, y1: usize, x0: usize, x1: usize) {
         for y in y0..y1 {
-            prefetch_bytes(&self.data[(y * self.width + x0) * 4..(y * self.width + x1) * 4]);
+            let at = (y - self.rows.start) * self.width;
+            prefetch_bytes(&self.data[(at + x0) * 4..(at + x1) * 4]);
         }
     }
 }
@@ -337,9 +365,10 @@ fn over_pixel(src: u64, px: &mut [u8]) {
 const FULL_WEIGHT_ALPHA: u64 = 255 * 256;
 
 struct AccumWriter<'a> {
+    /// The rows `rows` of the buffer.
     data: &'a mut [u64],
     width: usize,
-    height: usize,
+    rows: Range<usize>,
     weight: u64,
     /// As in [`OverWriter`].
     kernel: Kernel,
@@ -348,14 +377,15 @@ struct AccumWriter<'a> {
 }
 
 impl SpanWriter for AccumWriter<'_> {
-    fn size(&self) -> (usize, usize) {
-        (self.width, self.height)
+    fn bounds(&self) -> (usize, Range<usize>) {
+        (self.width, self.rows.clone())
     }
 
     #[inline(always)]
     fn span(&mut self, y: usize, x0: usize, x1: usize, s: &mut SpanSampler, _kind: CellKind) {
         self.dirty.add_span(y, x0, x1);
-        let row = &mut self.data[y * self.width + x0..y * self.width + x1];
+        let at = (y - self.rows.start) * self.width;
+        let row = &mut self.data[at + x0..at + x1];
         // SAFETY: as in `OverWriter::span`.
         #[cfg(target_arch = "x86_64")]
         match self.kernel {
@@ -375,7 +405,8 @@ impl SpanWriter for AccumWriter<'_> {
     #[inline(always)]
     fn prefetch(&self, y0: usize, y1: usize, x0: usize, x1: usize) {
         for y in y0..y1 {
-            prefetch_bytes(&self.data[y * self.width + x0..y * self.width + x1]);
+            let at = (y - self.rows.start) * self.width;
+            prefetch_bytes(&self.data[at + x0..at + x1]);
         }
     }
 }
@@ -769,6 +800,43 @@ mod tests {
             // in accumulation differs, and this swirl does not fold.
             assert_eq!(over, scalar_over, "{kernel:?} over differs");
             assert_eq!(sum, scalar_sum, "{kernel:?} accumulation differs");
+        }
+    }
+
+    #[test]
+    fn bands_drawn_apart_make_the_same_frame_as_one_whole_draw() {
+        let src = pattern(150, 110, false);
+        let background = pattern(170, 130, true);
+        let grid = Grid::over_alpha(&src, 9, 7, Grid::DEFAULT_MARGIN).unwrap();
+        let source = WarpSource::new(&src, grid, Edges::Transparent);
+        let field = swirl(Vec2::new(80.0, 60.0), 50.0, 0.7);
+        let dst = moved(&grid, |v| field(v) + Vec2::new(6.3, 4.1));
+        for kernel in kernels() {
+            let mut whole = background.clone();
+            warp_with(&source, &dst, Blend::Over(&mut whole), kernel);
+            let mut acc = AccumBuffer::new(170, 130);
+            let into = Blend::Accumulate {
+                buffer: &mut acc,
+                weight: 0.6,
+            };
+            warp_with(&source, &dst, into, kernel);
+            acc.composite_onto(&mut whole);
+            for split in [0, 1, 47, 64, 129, 130] {
+                let mut banded = background.clone();
+                let (top, bottom) = banded.rows_mut().split_at(split);
+                for mut band in [top, bottom] {
+                    let rows = band.rows();
+                    warp_with(&source, &dst, Blend::OverRows(band.reborrow()), kernel);
+                    let mut acc = AccumBuffer::for_rows(170, rows);
+                    let into = Blend::Accumulate {
+                        buffer: &mut acc,
+                        weight: 0.6,
+                    };
+                    warp_with(&source, &dst, into, kernel);
+                    acc.composite_onto_rows(&mut band);
+                }
+                assert!(banded == whole, "{kernel:?}, split at row {split}");
+            }
         }
     }
 

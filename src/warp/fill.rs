@@ -7,6 +7,8 @@
 //! endpoints ordered by y, identically in both triangles that share it, so shared edges
 //! have neither seams nor pixels drawn twice.
 
+use std::ops::Range;
+
 use glam::{DVec2, Vec2};
 
 use super::source::{CellKind, WarpSource};
@@ -105,8 +107,9 @@ impl SpanSampler<'_> {
 
 /// Where spans go: a blend mode over some destination buffer.
 pub(crate) trait SpanWriter {
-    /// Destination size in pixels.
-    fn size(&self) -> (usize, usize);
+    /// Destination width in pixels and the rows it holds (all of a frame's, or one band's:
+    /// nothing is drawn outside them).
+    fn bounds(&self) -> (usize, Range<usize>);
     /// Fills pixels `x0..x1` of row `y`, drawing samples from `s` in order.
     fn span(&mut self, y: usize, x0: usize, x1: usize, s: &mut SpanSampler, kind: CellKind);
     /// Hints that pixels `x0..x1` of rows `y0..y1` (already clipped) are drawn next.
@@ -147,6 +150,7 @@ pub(crate) fn rasterize<W: SpanWriter>(
     let grid = source.grid();
     let per_row = grid.vertices_per_row();
     let to_texel = source.origin.as_dvec2() + 0.5;
+    let (_, rows) = out.bounds();
     for row in 0..grid.rows() {
         for col in 0..grid.cols() {
             let kind = source.cells[(row * grid.cols() + col) as usize];
@@ -163,6 +167,9 @@ pub(crate) fn rasterize<W: SpanWriter>(
             }
             let corners = [i00, i00 + 1, i00 + per_row + 1, i00 + per_row];
             let dst = corners.map(|i| vertex(i).as_dvec2());
+            if outside_rows(&dst, &rows) {
+                continue;
+            }
             let src = [(0, 0), (1, 0), (1, 1), (0, 1)]
                 .map(|(dc, dr)| grid.vertex(col + dc, row + dr).as_dvec2() - to_texel);
             let [bx0, by0, bx1, by1] = source.sample_box(col, row);
@@ -182,6 +189,16 @@ pub(crate) fn rasterize<W: SpanWriter>(
             cell.triangle([dst[0], dst[2], dst[3]], [src[0], src[2], src[3]], out);
         }
     }
+}
+
+/// Whether a cell with corners `dst` covers no pixel centre of rows `rows`: every corner is
+/// above the first row's centre or below the last one's (a band drawn by another thread).
+/// NaN corners are left to the triangle setup, which skips them.
+#[inline(always)]
+fn outside_rows(dst: &[DVec2; 4], rows: &Range<usize>) -> bool {
+    let above = dst.iter().all(|p| p.y - 0.5 <= rows.start as f64);
+    let below = dst.iter().all(|p| p.y - 0.5 > rows.end as f64 - 1.0);
+    above || below
 }
 
 /// Asks the cache for the texels of cell `(col, row)` while the previous cell is drawn:
@@ -213,17 +230,19 @@ fn prefetch_cell(source: &WarpSource, col: u32, row: u32) {
 /// Hints the writer about the destination box of the cell with corners `corners`.
 #[inline(always)]
 fn prefetch_destination<W: SpanWriter>(out: &W, corners: [Vec2; 4]) {
-    let (w, h) = out.size();
+    let (w, rows) = out.bounds();
     let lo = corners.iter().fold(Vec2::INFINITY, |m, c| m.min(*c));
     let hi = corners.iter().fold(Vec2::NEG_INFINITY, |m, c| m.max(*c));
     // `as` saturates (NaN gives 0), so wild corners give an empty or clipped box.
     let (x0, y0) = (
         (lo.x.max(0.0) as usize).min(w),
-        (lo.y.max(0.0) as usize).min(h),
+        (lo.y.max(0.0) as usize).clamp(rows.start, rows.end),
     );
     let (x1, y1) = (
         (hi.x.max(0.0) as usize).saturating_add(1).min(w),
-        (hi.y.max(0.0) as usize).saturating_add(1).min(h),
+        (hi.y.max(0.0) as usize)
+            .saturating_add(1)
+            .clamp(rows.start, rows.end),
     );
     if x0 < x1 && y0 < y1 {
         out.prefetch(y0, y1, x0, x1);
@@ -263,9 +282,9 @@ impl Cell<'_> {
 
         let mut v = dst;
         v.sort_by(|a, b| a.y.total_cmp(&b.y));
-        let (w, h) = out.size();
-        let y_start = ceil_to_int(v[0].y - 0.5).max(0) as usize;
-        let y_end = ceil_to_int(v[2].y - 0.5).clamp(0, h as i64) as usize;
+        let (w, rows) = out.bounds();
+        let y_start = ceil_to_int(v[0].y - 0.5).max(rows.start as i64) as usize;
+        let y_end = ceil_to_int(v[2].y - 0.5).clamp(rows.start as i64, rows.end as i64) as usize;
         let long = Edge::new(v[0], v[2]);
         let (upper, lower) = (Edge::new(v[0], v[1]), Edge::new(v[1], v[2]));
         for y in y_start..y_end {
