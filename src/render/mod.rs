@@ -8,6 +8,7 @@
 //! so steady-state rendering allocates nothing. Neither sees a thread or a clock: the
 //! runtime decides which poses to draw when.
 
+mod band_worker;
 mod character;
 mod fitted;
 mod overlay;
