@@ -1,14 +1,17 @@
 //! A character between its two poses: per layer, the in-between contour at phase s comes
 //! from the layer's [`PointPaths`] (straight lines or fitted key-motions); pose A's texture
 //! is warped onto it and so is pose B's, blended by s (or pose A alone, single-source).
+//! Each side's grid vertices along the paths are precomputed ([`VertexPaths`]), so a frame
+//! only interpolates them.
 
 use glam::Vec2;
 
 use crate::keymotion::AttachedBone;
 use crate::raster::Pixmap;
-use crate::warp::{self, AccumBuffer, BloessWeights, WarpSource};
+use crate::warp::{self, AccumBuffer, BloessParams, BloessWeights, WarpSource};
 
 use super::paths::PointPaths;
+use super::vertex_paths::VertexPaths;
 use super::{Renderer, View};
 
 /// How the two warped poses make one in-between.
@@ -36,17 +39,66 @@ pub struct PoseSide {
 }
 
 /// A group of components drawn together, in painter's order within its character.
+///
+/// Its sides and paths are read-only: each side's grid vertices are precomputed along the
+/// paths ([`VertexPaths`]), and [`PreparedLayer::follow`] is the one way to change them
+/// that keeps the two in step.
 #[derive(Clone, Debug)]
 pub struct PreparedLayer {
     /// Names of the components in this layer (for summaries and debugging).
     pub components: Vec<String>,
     /// Indices into [`PreparedCharacter::components`] of this layer's components; their
-    /// points follow each other in this order in both sides and in `paths`.
+    /// points follow each other in this order in both sides and in the paths.
     pub members: Vec<usize>,
+    sides: [PoseSide; 2],
+    paths: PointPaths,
+    vertex_paths: [VertexPaths; 2],
+}
+
+impl PreparedLayer {
+    /// A layer whose contour points follow `paths` (one per point of each side, in the
+    /// same order), with both sides' grid vertices precomputed along them.
+    pub fn new(
+        components: Vec<String>,
+        members: Vec<usize>,
+        sides: [PoseSide; 2],
+        paths: PointPaths,
+    ) -> Self {
+        let vertex_paths = [0, 1].map(|p| VertexPaths::new(&paths, &sides[p]));
+        PreparedLayer {
+            components,
+            members,
+            sides,
+            paths,
+            vertex_paths,
+        }
+    }
+
+    /// Makes the layer follow `paths` with pose B's side re-anchored on `b_points` (actor
+    /// coordinates, one per path): B's BLOESS weights are rebuilt with `bloess`, and both
+    /// sides' vertex paths.
+    pub fn follow(&mut self, paths: PointPaths, b_points: &[Vec2], bloess: &BloessParams) {
+        let side = &mut self.sides[1];
+        side.points = b_points.iter().map(|p| *p - side.origin).collect();
+        side.weights = BloessWeights::build(side.source.grid(), &side.points, bloess);
+        self.vertex_paths = [0, 1].map(|p| VertexPaths::new(&paths, &self.sides[p]));
+        self.paths = paths;
+    }
+
     /// Pose A (index 0) and pose B (index 1).
-    pub sides: [PoseSide; 2],
+    pub fn sides(&self) -> &[PoseSide; 2] {
+        &self.sides
+    }
+
     /// Where the layer's contour points are at each phase (actor coordinates).
-    pub paths: PointPaths,
+    pub fn paths(&self) -> &PointPaths {
+        &self.paths
+    }
+
+    /// Where side `p`'s grid vertices are at each phase (actor coordinates).
+    pub(super) fn vertex_paths(&self, p: usize) -> &VertexPaths {
+        &self.vertex_paths[p]
+    }
 }
 
 /// One component's anchor correspondences, the input of its regression.
@@ -78,7 +130,7 @@ pub struct PreparedCharacter {
     /// Every component's correspondences, in scene order.
     pub components: Vec<ComponentPairs>,
     /// BLOESS localisation of the layers' weights (rebuilt when a model is attached).
-    pub bloess: crate::warp::BloessParams,
+    pub bloess: BloessParams,
     /// Seconds per A -> B -> A cycle.
     pub period: f64,
     /// How the two poses are blended.
@@ -135,24 +187,8 @@ impl Renderer {
         c: &PreparedCharacter,
         view: &View,
     ) {
-        let side = &layer.sides[p];
-        layer.paths.at(s, &mut self.point_target);
-        self.point_disp.clear();
-        self.point_disp.extend(
-            side.points
-                .iter()
-                .zip(&self.point_target)
-                .map(|(point, target)| *target - side.origin - *point),
-        );
-        let grid = side.source.grid();
-        self.vertex_disp.resize(grid.vertex_count(), Vec2::ZERO);
-        side.weights.apply(&self.point_disp, &mut self.vertex_disp);
-        self.vertices.clear();
-        self.vertices.extend(
-            grid.vertices()
-                .zip(&self.vertex_disp)
-                .map(|(v, d)| view.apply(c.at + (side.origin + v + *d) * c.scale)),
-        );
+        let to_out = |v: Vec2| view.apply(c.at + v * c.scale);
+        layer.vertex_paths(p).at(s, to_out, &mut self.vertices);
     }
 
     fn take_accum(&mut self, w: u32, h: u32) -> AccumBuffer {

@@ -21,7 +21,6 @@ use crate::keymotion::fit::{ComponentInput, ComponentResult, fit_components};
 use crate::keymotion::{ClosedSpline, Interpolation, KEY_MOTIONS, key_phase};
 use crate::regress::FieldSettings;
 use crate::scene::{ActorKind, Scene};
-use crate::warp::BloessWeights;
 
 use super::paths::PointPaths;
 use super::{PrepareSettings, PreparedActor, PreparedCharacter, PreparedScene};
@@ -275,9 +274,6 @@ impl PreparedScene {
                     .iter()
                     .flat_map(|&ci| knots_per_component[ci][KEY_MOTIONS + 1].iter().copied())
                     .collect();
-                let side = &mut layer.sides[1];
-                side.points = b_smooth.iter().map(|p| *p - side.origin).collect();
-                side.weights = BloessWeights::build(side.source.grid(), &side.points, &c.bloess);
                 let knots: Vec<Vec<Vec2>> = (0..phases.len())
                     .map(|k| {
                         layer
@@ -287,8 +283,9 @@ impl PreparedScene {
                             .collect()
                     })
                     .collect();
-                layer.paths = PointPaths::through(&phases, &knots)
+                let paths = PointPaths::through(&phases, &knots)
                     .ok_or_else(|| mismatch("its key-motions differ in shape".into()))?;
+                layer.follow(paths, &b_smooth, &c.bloess);
             }
         }
         Ok(())

@@ -14,6 +14,7 @@ mod overlay;
 mod paths;
 mod prepare;
 mod sway;
+mod vertex_paths;
 mod view;
 
 pub use character::{Blend, ComponentPairs, PreparedCharacter, PreparedLayer};
@@ -35,7 +36,6 @@ use crate::warp::{self, AccumBuffer};
 #[derive(Debug, Default)]
 pub struct Renderer {
     point_target: Vec<Vec2>,
-    point_disp: Vec<Vec2>,
     vertex_disp: Vec<Vec2>,
     vertices: Vec<Vec2>,
     accum: Option<AccumBuffer>,

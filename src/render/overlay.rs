@@ -46,30 +46,16 @@ impl Renderer {
         overlay: Overlay,
         out: &mut Pixmap,
     ) {
-        let to_out = |side: &PoseSide, p: Vec2| view.apply(c.at + (side.origin + p) * c.scale);
+        let actor_to_out = |v: Vec2| view.apply(c.at + v * c.scale);
+        let to_out = |side: &PoseSide, p: Vec2| actor_to_out(side.origin + p);
         for layer in &c.layers {
-            let [a, b] = &layer.sides;
-            layer.paths.at(s, &mut self.point_target);
+            let [a, b] = layer.sides();
             if overlay.grid {
-                self.point_disp.clear();
-                self.point_disp.extend(
-                    a.points
-                        .iter()
-                        .zip(&self.point_target)
-                        .map(|(p, t)| *t - a.origin - *p),
-                );
-                self.vertex_disp
-                    .resize(a.source.grid().vertex_count(), Vec2::ZERO);
-                a.weights.apply(&self.point_disp, &mut self.vertex_disp);
+                layer
+                    .vertex_paths(0)
+                    .at(s, actor_to_out, &mut self.vertices);
                 let per_row = a.source.grid().vertices_per_row();
-                let moved = |i: usize, v: Vec2| to_out(a, v + self.vertex_disp[i]);
-                let verts: Vec<Vec2> = a
-                    .source
-                    .grid()
-                    .vertices()
-                    .enumerate()
-                    .map(|(i, v)| moved(i, v))
-                    .collect();
+                let verts = &self.vertices;
                 for (i, &v) in verts.iter().enumerate() {
                     if (i + 1) % per_row != 0 {
                         draw_line(out, v, verts[i + 1], GRID);
@@ -80,8 +66,9 @@ impl Renderer {
                 }
             }
             if overlay.contours {
+                layer.paths().at(s, &mut self.point_target);
                 for target in &self.point_target {
-                    draw_dot(out, view.apply(c.at + *target * c.scale), 0, POINT_A);
+                    draw_dot(out, actor_to_out(*target), 0, POINT_A);
                 }
                 for (k, (pa, pb)) in a.points.iter().zip(&b.points).enumerate() {
                     draw_dot(out, to_out(b, *pb), 0, POINT_B);

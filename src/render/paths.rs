@@ -77,18 +77,36 @@ impl PointPaths {
     /// Every point's position at phase `s`, written over `out` (no allocation once `out`
     /// has the capacity).
     pub fn at(&self, s: f32, out: &mut Vec<Vec2>) {
-        let segments = self.phases.len() - 1;
-        let k = self.phases[1..segments]
-            .iter()
-            .take_while(|&&p| p <= s)
-            .count();
-        let (p0, p1) = (self.phases[k], self.phases[k + 1]);
-        let t = (s - p0) / (p1 - p0);
-        let from = &self.knots[k * self.count..(k + 1) * self.count];
-        let to = &self.knots[(k + 1) * self.count..(k + 2) * self.count];
+        let (k, t) = segment(&self.phases, s);
         out.clear();
-        out.extend(from.iter().zip(to).map(|(a, b)| *a + (*b - *a) * t));
+        out.extend(
+            self.knot(k)
+                .iter()
+                .zip(self.knot(k + 1))
+                .map(|(a, b)| *a + (*b - *a) * t),
+        );
     }
+
+    /// The knot phases, increasing from 0 to 1.
+    pub(super) fn phases(&self) -> &[f32] {
+        &self.phases
+    }
+
+    /// Every point's position at knot `k` (at `phases()[k]`).
+    pub(super) fn knot(&self, k: usize) -> &[Vec2] {
+        &self.knots[k * self.count..(k + 1) * self.count]
+    }
+}
+
+/// The segment of piecewise-linear paths with knots at `phases` (increasing, at least two)
+/// that phase `s` falls in, and how far along it `s` is (0 at its start knot, 1 at its end).
+/// A phase exactly at an inner knot starts the segment after it; phases outside the knots
+/// extend the first or last segment.
+pub(super) fn segment(phases: &[f32], s: f32) -> (usize, f32) {
+    let segments = phases.len() - 1;
+    let k = phases[1..segments].iter().take_while(|&&p| p <= s).count();
+    let (p0, p1) = (phases[k], phases[k + 1]);
+    (k, (s - p0) / (p1 - p0))
 }
 
 #[cfg(test)]

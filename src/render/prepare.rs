@@ -201,8 +201,8 @@ impl PreparedScene {
             .iter()
             .map(|a| match a {
                 PreparedActor::Character(c) => {
-                    let pairs: usize = c.layers.iter().map(|l| l.sides[0].points.len()).sum();
-                    let grid = c.layers[0].sides[0].source.grid();
+                    let pairs: usize = c.layers.iter().map(|l| l.sides()[0].points.len()).sum();
+                    let grid = c.layers[0].sides()[0].source.grid();
                     format!(
                         "{} layer(s), {pairs} anchor correspondences, {} x {} grid",
                         c.layers.len(),
@@ -373,12 +373,8 @@ impl PosePair<'_> {
                 })
                 .try_map_all()?;
             let (a, b) = layer_points(&components, members);
-            layers.push(PreparedLayer {
-                components: names,
-                members: members.clone(),
-                sides,
-                paths: PointPaths::direct(&a, &b),
-            });
+            let paths = PointPaths::direct(&a, &b);
+            layers.push(PreparedLayer::new(names, members.clone(), sides, paths));
         }
         Ok((layers, components))
     }
