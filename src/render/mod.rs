@@ -16,6 +16,7 @@ mod paths;
 mod prepare;
 mod retained;
 mod sway;
+mod vertex_paths;
 mod view;
 
 pub use character::{Blend, ComponentPairs, PreparedCharacter, PreparedLayer};
@@ -38,7 +39,6 @@ use retained::{Footprint, Rect, RetainedFrames};
 #[derive(Debug, Default)]
 pub struct Renderer {
     point_target: Vec<Vec2>,
-    point_disp: Vec<Vec2>,
     vertex_disp: Vec<Vec2>,
     vertices: Vec<Vec2>,
     accum: Option<AccumBuffer>,
