@@ -11,6 +11,7 @@ use std::sync::Arc;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use inbetween::raster::{Pixmap, load_straight_rgba};
+use inbetween::render::Renderer;
 use inbetween::runtime::scene_content::{SceneContent, SceneLoader};
 use inbetween::runtime::sink::PngDirSink;
 use inbetween::runtime::{
@@ -82,6 +83,27 @@ fn reused_pool_buffers_draw_the_same_frames_as_fresh_ones_on_the_demo() {
         changed > 150,
         "the demo moves: {changed} frames differ from the one before"
     );
+}
+
+/// A frame drawn in two bands on two threads is byte for byte the frame drawn whole, at
+/// every split the renderer picks as the actors move, letterboxed and turned.
+#[test]
+fn frames_drawn_in_two_bands_equal_frames_drawn_on_one_thread() {
+    let content = demo();
+    let scene = content.prepared();
+    let (mut one, mut two) = (Renderer::new(), Renderer::parallel());
+    let mut pool: Vec<Pixmap> = (0..2).map(|_| Pixmap::new(1280, 720)).collect();
+    for (k, rotation) in (0..60).zip([Rotation::None, Rotation::Cw90].iter().cycle()) {
+        let view = View::fit(scene.size, (1280, 720), *rotation);
+        let poses: Vec<f64> = (0..scene.actors.len())
+            .map(|i| (k as f64 * 0.21 + i as f64).sin() * 0.7 + 0.3)
+            .collect();
+        let mut whole = Pixmap::new(1280, 720);
+        one.render(scene, &poses, &view, [0, 0, 0, 255], &mut whole);
+        let banded = &mut pool[k % 2];
+        two.render(scene, &poses, &view, [0, 0, 0, 255], banded);
+        assert!(*banded == whole, "frame {k}");
+    }
 }
 
 fn near_1e8_equals_stepping<C: Content>(content: Arc<C>) {

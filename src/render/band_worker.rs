@@ -92,7 +92,10 @@ impl BandWorker {
         let theirs = shared.clone();
         let thread = std::thread::Builder::new()
             .name("render-band".into())
-            .spawn(move || work(&theirs))?;
+            .spawn(move || {
+                run_on_any_core();
+                work(&theirs)
+            })?;
         Ok(BandWorker {
             shared,
             thread: Some(thread),
@@ -117,7 +120,10 @@ impl BandWorker {
         let finish = Finish(&self.shared);
         self.shared.take_bands(draw, count);
         let panicked = finish.wait();
-        assert!(!panicked, "a band of the frame panicked on the render-band thread");
+        assert!(
+            !panicked,
+            "a band of the frame panicked on the render-band thread"
+        );
     }
 }
 
@@ -165,6 +171,31 @@ impl Drop for BandWorker {
         self.shared.changed.notify_all();
         if let Some(thread) = self.thread.take() {
             let _ = thread.join();
+        }
+    }
+}
+
+/// Lets the calling thread run on every core. A new thread inherits its parent's
+/// affinity, and the runtime pins its producer to one core: a worker started from it would
+/// share that core and draw nothing in parallel.
+fn run_on_any_core() {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: `cpu_set_t` is plain data, zeroed is the empty set, and CPU_SET and
+        // sched_setaffinity only read and write the set they are given (CPUs that do not
+        // exist are ignored by the kernel).
+        let ok = unsafe {
+            let mut all: libc::cpu_set_t = std::mem::zeroed();
+            for cpu in 0..libc::CPU_SETSIZE as usize {
+                libc::CPU_SET(cpu, &mut all);
+            }
+            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &all) == 0
+        };
+        if !ok {
+            tracing::warn!(
+                "render-band thread: cannot widen its core affinity: {}",
+                std::io::Error::last_os_error()
+            );
         }
     }
 }

@@ -7,12 +7,10 @@
 use glam::Vec2;
 
 use crate::keymotion::AttachedBone;
-use crate::raster::Pixmap;
-use crate::warp::{self, AccumBuffer, BloessParams, BloessWeights, WarpSource};
+use crate::warp::{BloessParams, BloessWeights, WarpSource};
 
 use super::paths::PointPaths;
 use super::vertex_paths::VertexPaths;
-use super::{Renderer, View};
 
 /// How the two warped poses make one in-between.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -135,70 +133,4 @@ pub struct PreparedCharacter {
     pub period: f64,
     /// How the two poses are blended.
     pub blend: Blend,
-}
-
-impl Renderer {
-    /// Draws `c` at phase `s` (0 is pose A, 1 is pose B; values outside extrapolate).
-    pub(super) fn draw_character(
-        &mut self,
-        c: &PreparedCharacter,
-        s: f32,
-        view: &View,
-        out: &mut Pixmap,
-    ) {
-        for layer in &c.layers {
-            let [a, b] = &layer.sides;
-            let single = c.blend == Blend::SingleSource;
-            if single || s <= 0.0 {
-                self.move_side(layer, 0, s, c, view);
-                self.note_vertices(out);
-                warp::warp(&a.source, &self.vertices, warp::Blend::Over(out));
-            } else if s >= 1.0 {
-                self.move_side(layer, 1, s, c, view);
-                self.note_vertices(out);
-                warp::warp(&b.source, &self.vertices, warp::Blend::Over(out));
-            } else {
-                let mut acc = self.take_accum(out.width(), out.height());
-                acc.clear();
-                self.move_side(layer, 0, s, c, view);
-                self.note_vertices(out);
-                let into = warp::Blend::Accumulate {
-                    buffer: &mut acc,
-                    weight: 1.0 - s,
-                };
-                warp::warp(&a.source, &self.vertices, into);
-                self.move_side(layer, 1, s, c, view);
-                self.note_vertices(out);
-                let into = warp::Blend::Accumulate {
-                    buffer: &mut acc,
-                    weight: s,
-                };
-                warp::warp(&b.source, &self.vertices, into);
-                acc.composite_onto(out);
-                self.accum = Some(acc);
-            }
-        }
-    }
-
-    /// Moves the grid vertices of side `p` (0 is pose A, 1 pose B) of `layer` so that its
-    /// contour points land on the layer's in-between contour at phase `s`, into
-    /// `self.vertices`, in output pixels.
-    fn move_side(
-        &mut self,
-        layer: &PreparedLayer,
-        p: usize,
-        s: f32,
-        c: &PreparedCharacter,
-        view: &View,
-    ) {
-        let to_out = |v: Vec2| view.apply(c.at + v * c.scale);
-        layer.vertex_paths(p).at(s, to_out, &mut self.vertices);
-    }
-
-    fn take_accum(&mut self, w: u32, h: u32) -> AccumBuffer {
-        match self.accum.take() {
-            Some(a) if a.width() == w && a.rows() == (0..h) => a,
-            _ => AccumBuffer::new(w, h),
-        }
-    }
 }

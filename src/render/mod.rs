@@ -8,6 +8,7 @@
 //! so steady-state rendering allocates nothing. Neither sees a thread or a clock: the
 //! runtime decides which poses to draw when.
 
+mod band;
 mod band_worker;
 mod character;
 mod fitted;
@@ -31,23 +32,40 @@ pub use view::{Rotation, View};
 
 use glam::Vec2;
 
+use std::sync::Mutex;
+
 use crate::raster::Pixmap;
-use crate::warp::{self, AccumBuffer};
-use retained::{Footprint, Rect, RetainedFrames};
+use crate::warp;
+use band::{Band, Frame};
+use band_worker::BandWorker;
+use retained::{Footprint, RetainedFrames};
 
 /// Reusable buffers for drawing frames: sized on first use, then reused.
+///
+/// A renderer made with [`Renderer::parallel`] draws each frame in two bands of rows at
+/// once, on the calling thread and a worker thread of its own, byte for byte the frame
+/// [`Renderer::new`] draws on one thread.
 #[derive(Debug, Default)]
 pub struct Renderer {
+    /// Background and overlay scratch.
     point_target: Vec<Vec2>,
-    vertex_disp: Vec<Vec2>,
     vertices: Vec<Vec2>,
-    accum: Option<AccumBuffer>,
     base: Option<BaseFrame>,
     /// The output buffers drawn lately and where their actors went.
     retained: RetainedFrames<BaseKey>,
-    /// Where this frame's actors go, gathered while drawing.
-    footprint: Footprint,
+    /// Scratch of the top band (the whole frame on one thread) and of the bottom band.
+    bands: [Band; 2],
+    /// Whether to draw frames in two bands on two threads.
+    split: bool,
+    /// Draws one of the two bands while the caller draws the other (started with the
+    /// first split frame, so a renderer that never draws starts no thread).
+    worker: Option<BandWorker>,
+    /// Where the last frame's actors went: the bands are split so each gets half of it.
+    last_footprint: Footprint,
 }
+
+/// Fewest rows of a frame worth splitting into two bands.
+const MIN_SPLIT_ROWS: u32 = 64;
 
 /// What every frame starts from before its actors are drawn (the cleared output, the
 /// background colour and the background picture through the view), kept between frames:
@@ -83,6 +101,33 @@ impl Renderer {
     /// A renderer with empty scratch buffers.
     pub fn new() -> Self {
         Renderer::default()
+    }
+
+    /// A renderer that draws each frame in two bands at once, on the calling thread and a
+    /// worker thread it starts with its first frame, when this machine has two cores or
+    /// more (else, or when the thread cannot be started, it draws like [`Renderer::new`]).
+    /// For real-time output at high resolution: a 1080p frame then costs about half its
+    /// single-core time.
+    pub fn parallel() -> Self {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        Renderer {
+            split: cores >= 2,
+            ..Renderer::default()
+        }
+    }
+
+    /// Starts the band worker on first use; whether there is one.
+    fn start_worker(&mut self) -> bool {
+        if self.split && self.worker.is_none() {
+            match BandWorker::spawn() {
+                Ok(worker) => self.worker = Some(worker),
+                Err(e) => {
+                    tracing::warn!("drawing frames on one thread: cannot start a worker: {e}");
+                    self.split = false;
+                }
+            }
+        }
+        self.worker.is_some()
     }
 
     /// Draws `scene` with one pose per actor (`poses[i]` for `scene.actors[i]`: a phase for
@@ -135,31 +180,35 @@ impl Renderer {
             }
         };
         let old_stamp = out.stamp();
-        match self.retained.footprint(old_stamp, &key) {
-            Some(drawn) => restore(&base.pixels, drawn.rects(), out),
-            None => out.data_mut().copy_from_slice(base.pixels.data()),
-        }
-        self.base = Some(base);
-        self.footprint = Footprint::default();
-        for (i, actor) in scene.actors.iter().enumerate() {
-            let pose = poses.get(i).copied().unwrap_or(0.0);
-            match actor {
-                PreparedActor::Character(c) => self.draw_character(c, pose as f32, view, out),
-                PreparedActor::Prop(p) => {
-                    let sway = sways.get(i).copied().flatten().or(p.sway);
-                    self.draw_prop(p, sway, pose as f32, view, out)
-                }
+        let restore = self.retained.footprint(old_stamp, &key);
+        let frame = Frame {
+            scene,
+            poses,
+            sways,
+            view,
+            base: &base.pixels,
+            restore: restore.as_ref(),
+        };
+        let height = out.height();
+        let split = self.last_footprint.balanced_split(height);
+        let two_bands = height >= MIN_SPLIT_ROWS && self.start_worker();
+        let [top, bottom] = &mut self.bands;
+        match self.worker.as_mut().filter(|_| two_bands) {
+            Some(worker) => {
+                let (upper, lower) = out.rows_mut().split_at(split);
+                let parts = [Mutex::new((top, upper)), Mutex::new((bottom, lower))];
+                worker.run(parts.len(), &|i| {
+                    let mut part = parts[i].lock().unwrap_or_else(|e| e.into_inner());
+                    let (band, rows) = &mut *part;
+                    band.draw(&frame, rows);
+                });
             }
+            _ => top.draw(&frame, &mut out.rows_mut()),
         }
+        self.last_footprint = self.bands[0].footprint;
+        self.base = Some(base);
         self.retained
-            .record(old_stamp, out.stamp(), key, self.footprint);
-    }
-
-    /// Adds the pixels a warp to `self.vertices` can touch in `out` to this frame's
-    /// footprint.
-    fn note_vertices(&mut self, out: &Pixmap) {
-        let rect = Rect::covering(&self.vertices, out.width(), out.height());
-        self.footprint.add(rect);
+            .record(old_stamp, out.stamp(), key, self.last_footprint);
     }
 
     /// Draws what [`BaseFrame`] keeps: `clear`, the background colour, the background.
@@ -191,49 +240,6 @@ impl Renderer {
                 .map(|v| view.apply(Vec2::new(v.x * sx, v.y * sy))),
         );
         warp::warp(bg, &self.vertices, warp::Blend::Over(out));
-    }
-
-    fn draw_prop(
-        &mut self,
-        prop: &PreparedProp,
-        sway: Option<PreparedSway>,
-        theta: f32,
-        view: &View,
-        out: &mut Pixmap,
-    ) {
-        let grid = prop.source.grid();
-        self.vertices.clear();
-        self.vertices.extend(grid.vertices());
-        if let Some(sway) = sway.filter(|_| theta != 0.0) {
-            self.vertex_disp.clear();
-            self.vertex_disp.extend(grid.vertices());
-            sway_vertices(
-                &self.vertex_disp,
-                sway.pivot,
-                sway.reach,
-                sway.bend,
-                theta,
-                &mut self.vertices,
-            );
-        }
-        for v in &mut self.vertices {
-            *v = view.apply(prop.at + *v * prop.scale);
-        }
-        self.note_vertices(out);
-        warp::warp(&prop.source, &self.vertices, warp::Blend::Over(out));
-    }
-}
-
-/// Copies the rectangles `rects` of `base` into `out` (same size).
-fn restore(base: &Pixmap, rects: &[Rect], out: &mut Pixmap) {
-    let w = out.width() as usize;
-    let (from, to) = (base.data(), out.data_mut());
-    for r in rects {
-        let (x0, x1) = (r.x0 as usize * 4, r.x1 as usize * 4);
-        for y in r.y0 as usize..r.y1 as usize {
-            let row = y * w * 4;
-            to[row + x0..row + x1].copy_from_slice(&from[row + x0..row + x1]);
-        }
     }
 }
 

@@ -122,6 +122,33 @@ impl Footprint {
     pub fn rects(&self) -> &[Rect] {
         &self.rects[..self.len]
     }
+
+    /// The row that splits a frame of `height` rows so that about half of the footprint's
+    /// area lies above it: where two threads should split a frame whose actors are where
+    /// these were (the middle row when the footprint is empty).
+    pub fn balanced_split(&self, height: u32) -> u32 {
+        let above = |y: u32| -> u64 {
+            self.rects()
+                .iter()
+                .map(|r| (r.x1 - r.x0) as u64 * (y.clamp(r.y0, r.y1) - r.y0) as u64)
+                .sum()
+        };
+        let total = above(u32::MAX);
+        if total == 0 {
+            return height / 2;
+        }
+        // The first row with at least half the area above it.
+        let (mut lo, mut hi) = (0, height);
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            if above(mid) * 2 >= total {
+                hi = mid;
+            } else {
+                lo = mid + 1;
+            }
+        }
+        lo
+    }
 }
 
 /// Output buffers remembered: more than any frame pool holds.
@@ -216,6 +243,17 @@ mod tests {
         f.add(rect(305, 0, 320, 10));
         assert_eq!(f.rects().len(), MAX_RECTS);
         assert_eq!(f.rects()[3], rect(300, 0, 320, 10));
+    }
+
+    #[test]
+    fn the_balanced_split_halves_the_area() {
+        let mut f = Footprint::default();
+        assert_eq!(f.balanced_split(1080), 540, "nothing drawn: the middle");
+        f.add(rect(0, 100, 10, 300));
+        assert_eq!(f.balanced_split(1080), 200);
+        f.add(rect(0, 900, 30, 1000));
+        // 2000 px in rows 100..300, 3000 px in rows 900..1000: half (2500) at row 900 + 500/30.
+        assert_eq!(f.balanced_split(1080), 917);
     }
 
     #[test]

@@ -118,7 +118,7 @@ impl Content for SceneContent {
         let seed = seed.unwrap_or(self.prepared.seed);
         SceneState {
             motion: MotionState::new(&self.motions, self.prepared.fps, seed),
-            renderer: Renderer::new(),
+            renderer: Renderer::parallel(),
         }
     }
 

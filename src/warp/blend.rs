@@ -24,7 +24,8 @@ use crate::raster::{Pixmap, RowsMut};
 #[derive(Clone, Debug)]
 pub struct AccumBuffer {
     width: u32,
-    /// The rows of the frame the buffer holds (all of them, or one thread's band).
+    height: u32,
+    /// The rows warps draw into: all of them, or one thread's band of the frame.
     rows: Range<u32>,
     data: Vec<u64>,
     weight_used: u64,
@@ -68,16 +69,11 @@ impl Dirty {
 impl AccumBuffer {
     /// An empty (all zero) buffer of the given size.
     pub fn new(width: u32, height: u32) -> AccumBuffer {
-        AccumBuffer::for_rows(width, 0..height)
-    }
-
-    /// An empty buffer for rows `rows` of a frame `width` pixels wide: one band of a frame
-    /// drawn by two threads. Warps into it keep frame coordinates and draw only its rows.
-    pub fn for_rows(width: u32, rows: Range<u32>) -> AccumBuffer {
         AccumBuffer {
             width,
-            data: vec![0; width as usize * rows.len()],
-            rows,
+            height,
+            data: vec![0; width as usize * height as usize],
+            rows: 0..height,
             weight_used: 0,
             dirty: Dirty::EMPTY,
         }
@@ -88,14 +84,19 @@ impl AccumBuffer {
         self.width
     }
 
-    /// The rows of the frame it holds.
+    /// Height in pixels.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// The rows warps draw into.
     pub fn rows(&self) -> Range<u32> {
         self.rows.clone()
     }
 
-    /// Index of the first pixel of frame row `y` in `data`.
+    /// Index of the first pixel of row `y` in `data`.
     fn row_start(&self, y: usize) -> usize {
-        (y - self.rows.start as usize) * self.width as usize
+        y * self.width as usize
     }
 
     /// Empties the buffer for the next frame, keeping its allocation (only the rectangle
@@ -109,6 +110,14 @@ impl AccumBuffer {
         self.weight_used = 0;
     }
 
+    /// [`clear`](Self::clear), then limits the next warps to rows `rows` (clamped to the
+    /// buffer): one band of a frame drawn by two threads, each with its own buffer.
+    pub fn clear_for_rows(&mut self, rows: Range<u32>) {
+        self.clear();
+        let end = rows.end.min(self.height);
+        self.rows = rows.start.min(end)..end;
+    }
+
     /// Composites the accumulated sum over `canvas` (same size).
     ///
     /// Panics when the sizes differ (a caller bug).
@@ -116,7 +125,8 @@ impl AccumBuffer {
         self.composite_onto_rows(&mut canvas.rows_mut());
     }
 
-    /// Composites the accumulated sum over a band of a frame (same width and rows).
+    /// Composites the accumulated sum over a band of a frame (same width, and the rows
+    /// warps were limited to).
     ///
     /// Panics when the band differs (a caller bug).
     pub fn composite_onto_rows(&self, canvas: &mut RowsMut) {
@@ -365,7 +375,7 @@ fn over_pixel(src: u64, px: &mut [u8]) {
 const FULL_WEIGHT_ALPHA: u64 = 255 * 256;
 
 struct AccumWriter<'a> {
-    /// The rows `rows` of the buffer.
+    /// The whole buffer (warps draw only rows `rows` of it).
     data: &'a mut [u64],
     width: usize,
     rows: Range<usize>,
@@ -384,7 +394,7 @@ impl SpanWriter for AccumWriter<'_> {
     #[inline(always)]
     fn span(&mut self, y: usize, x0: usize, x1: usize, s: &mut SpanSampler, _kind: CellKind) {
         self.dirty.add_span(y, x0, x1);
-        let at = (y - self.rows.start) * self.width;
+        let at = y * self.width;
         let row = &mut self.data[at + x0..at + x1];
         // SAFETY: as in `OverWriter::span`.
         #[cfg(target_arch = "x86_64")]
@@ -405,7 +415,7 @@ impl SpanWriter for AccumWriter<'_> {
     #[inline(always)]
     fn prefetch(&self, y0: usize, y1: usize, x0: usize, x1: usize) {
         for y in y0..y1 {
-            let at = (y - self.rows.start) * self.width;
+            let at = y * self.width;
             prefetch_bytes(&self.data[at + x0..at + x1]);
         }
     }
@@ -827,7 +837,8 @@ mod tests {
                 for mut band in [top, bottom] {
                     let rows = band.rows();
                     warp_with(&source, &dst, Blend::OverRows(band.reborrow()), kernel);
-                    let mut acc = AccumBuffer::for_rows(170, rows);
+                    let mut acc = AccumBuffer::new(170, 130);
+                    acc.clear_for_rows(rows);
                     let into = Blend::Accumulate {
                         buffer: &mut acc,
                         weight: 0.6,

@@ -1,0 +1,180 @@
+//! One band of a frame's rows and the scratch buffers to draw it. A frame is one band on
+//! one thread, or two bands drawn at once by the caller and a [`BandWorker`]
+//! (super::band_worker::BandWorker); a band draws every actor clipped to its rows, so the
+//! bands together are byte for byte the frame drawn whole.
+
+use glam::Vec2;
+
+use crate::raster::{Pixmap, RowsMut};
+use crate::warp::{self, AccumBuffer};
+
+use super::character::{Blend, PreparedCharacter, PreparedLayer};
+use super::retained::{Footprint, Rect};
+use super::sway::sway_vertices;
+use super::{PreparedActor, PreparedProp, PreparedScene, PreparedSway, View};
+
+/// Everything a band needs to know about the frame, shared read-only by both threads.
+pub(super) struct Frame<'a> {
+    /// What to draw.
+    pub scene: &'a PreparedScene,
+    /// One pose per actor (see `Renderer::render`).
+    pub poses: &'a [f64],
+    /// Sway geometry replacing a prop's own (see `Renderer::render_swayed`).
+    pub sways: &'a [Option<PreparedSway>],
+    /// Canvas to output.
+    pub view: &'a View,
+    /// The frame before its actors (clear colour, background).
+    pub base: &'a Pixmap,
+    /// Where the actors were in the output buffer when it was last drawn, if that buffer
+    /// holds the base elsewhere (restore only these); `None`: restore the whole band.
+    pub restore: Option<&'a Footprint>,
+}
+
+/// A band's scratch buffers, reused frame after frame.
+#[derive(Debug, Default)]
+pub(super) struct Band {
+    vertices: Vec<Vec2>,
+    rest: Vec<Vec2>,
+    accum: Option<AccumBuffer>,
+    /// Where this frame's actors go in the whole output (not clipped to the band).
+    pub footprint: Footprint,
+}
+
+impl Band {
+    /// Draws rows `out.rows()` of `frame`: the base, then every actor in painter's order.
+    pub(super) fn draw(&mut self, frame: &Frame, out: &mut RowsMut) {
+        restore_rows(frame.base, frame.restore, out);
+        self.footprint = Footprint::default();
+        let size = (frame.base.width(), frame.base.height());
+        for (i, actor) in frame.scene.actors.iter().enumerate() {
+            let pose = frame.poses.get(i).copied().unwrap_or(0.0) as f32;
+            match actor {
+                PreparedActor::Character(c) => self.draw_character(c, pose, frame.view, size, out),
+                PreparedActor::Prop(p) => {
+                    let sway = frame.sways.get(i).copied().flatten().or(p.sway);
+                    self.draw_prop(p, sway, pose, frame.view, size, out);
+                }
+            }
+        }
+    }
+
+    /// Adds the pixels a warp to `self.vertices` can touch in a frame of `size` to the
+    /// footprint.
+    fn note_vertices(&mut self, size: (u32, u32)) {
+        let rect = Rect::covering(&self.vertices, size.0, size.1);
+        self.footprint.add(rect);
+    }
+
+    fn draw_prop(
+        &mut self,
+        prop: &PreparedProp,
+        sway: Option<PreparedSway>,
+        theta: f32,
+        view: &View,
+        size: (u32, u32),
+        out: &mut RowsMut,
+    ) {
+        let grid = prop.source.grid();
+        self.vertices.clear();
+        self.vertices.extend(grid.vertices());
+        if let Some(sway) = sway.filter(|_| theta != 0.0) {
+            self.rest.clear();
+            self.rest.extend(grid.vertices());
+            sway_vertices(
+                &self.rest,
+                sway.pivot,
+                sway.reach,
+                sway.bend,
+                theta,
+                &mut self.vertices,
+            );
+        }
+        for v in &mut self.vertices {
+            *v = view.apply(prop.at + *v * prop.scale);
+        }
+        self.note_vertices(size);
+        let into = warp::Blend::OverRows(out.reborrow());
+        warp::warp(&prop.source, &self.vertices, into);
+    }
+
+    /// Draws `c` at phase `s` (0 is pose A, 1 is pose B; values outside extrapolate).
+    fn draw_character(
+        &mut self,
+        c: &PreparedCharacter,
+        s: f32,
+        view: &View,
+        size: (u32, u32),
+        out: &mut RowsMut,
+    ) {
+        for layer in &c.layers {
+            let [a, b] = layer.sides();
+            if c.blend == Blend::SingleSource || s <= 0.0 {
+                self.move_side(layer, 0, s, c, view, size);
+                warp::warp(
+                    &a.source,
+                    &self.vertices,
+                    warp::Blend::OverRows(out.reborrow()),
+                );
+            } else if s >= 1.0 {
+                self.move_side(layer, 1, s, c, view, size);
+                warp::warp(
+                    &b.source,
+                    &self.vertices,
+                    warp::Blend::OverRows(out.reborrow()),
+                );
+            } else {
+                let mut acc = match self.accum.take() {
+                    Some(a) if (a.width(), a.height()) == size => a,
+                    _ => AccumBuffer::new(size.0, size.1),
+                };
+                acc.clear_for_rows(out.rows());
+                for (p, source, weight) in [(0, &a.source, 1.0 - s), (1, &b.source, s)] {
+                    self.move_side(layer, p, s, c, view, size);
+                    let into = warp::Blend::Accumulate {
+                        buffer: &mut acc,
+                        weight,
+                    };
+                    warp::warp(source, &self.vertices, into);
+                }
+                acc.composite_onto_rows(out);
+                self.accum = Some(acc);
+            }
+        }
+    }
+
+    /// Puts the grid vertices of side `p` (0 is pose A, 1 pose B) of `layer` at phase `s`
+    /// into `self.vertices`, in output pixels, and notes where they go.
+    fn move_side(
+        &mut self,
+        layer: &PreparedLayer,
+        p: usize,
+        s: f32,
+        c: &PreparedCharacter,
+        view: &View,
+        size: (u32, u32),
+    ) {
+        let to_out = |v: Vec2| view.apply(c.at + v * c.scale);
+        layer.vertex_paths(p).at(s, to_out, &mut self.vertices);
+        self.note_vertices(size);
+    }
+}
+
+/// Copies the band's rows of `base` into `out`: only the parts of `restore`'s rectangles
+/// in the band when given, else all of them.
+fn restore_rows(base: &Pixmap, restore: Option<&Footprint>, out: &mut RowsMut) {
+    let rows = out.rows();
+    let w = base.width() as usize * 4;
+    let from = base.data();
+    let Some(footprint) = restore else {
+        let whole = &from[rows.start as usize * w..rows.end as usize * w];
+        out.data_mut().copy_from_slice(whole);
+        return;
+    };
+    for r in footprint.rects() {
+        for y in r.y0.max(rows.start)..r.y1.min(rows.end) {
+            let at = y as usize * w;
+            let cols = at + r.x0 as usize * 4..at + r.x1 as usize * 4;
+            out.row_mut(y, r.x0..r.x1).copy_from_slice(&from[cols]);
+        }
+    }
+}
