@@ -3,7 +3,9 @@
 //! presentation jitter, misses, the highest frame rate the producer sustains, and control
 //! latency (a content swap every half second, timed to the first presented frame showing it).
 //! Fails (exit 1) when a budget is missed: any miss, p99 production over 8 ms, or control
-//! latency over two frame periods.
+//! latency over two frame periods. Next to the pipeline it reports what the machine does
+//! to a constant workload ([`host_noise`](super::host_noise)), so a missed budget on a
+//! shared machine can be told apart from a slow renderer.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -20,6 +22,7 @@ use inbetween::runtime::show::{ShowLoader, is_show_file};
 use inbetween::runtime::test_pattern::{TestPatternLoader, is_test_pattern_file};
 use inbetween::runtime::{Content, Loader, NullSink, Options, Playback, Rotation, Runtime, Swap};
 
+use super::host_noise::{self, CpuTimes, HostNoise};
 use super::play::{check_writable_file, parse_size};
 
 /// Arguments of `inbetween bench`.
@@ -64,8 +67,13 @@ struct Report {
     control_latency: Summary,
     control_latency_periods_max: f64,
     sustained_fps: f64,
+    host_reference: HostNoise,
+    cpu_steal_percent: Option<f64>,
     budgets_met: bool,
 }
+
+/// Seconds of the host reference measurement (at most the bench's own duration).
+const HOST_REFERENCE_SECONDS: f64 = 5.0;
 
 /// Runs `inbetween bench`.
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
@@ -157,6 +165,12 @@ fn bench<C: Content>(
     let out_size = size.unwrap_or_else(|| content.canvas_size());
     let sustained = sustained_fps(&content, out_size, cores.as_ref().map(|c| c[1]));
     let frames = (args.seconds * args.fps as f64).round().max(1.0) as u64;
+    let host_reference = host_noise::measure(
+        cores.as_ref().map(|c| c[1]),
+        args.fps,
+        frames.min((HOST_REFERENCE_SECONDS * args.fps as f64) as u64),
+        Duration::from_secs_f64(P99_BUDGET_MS / 1e3),
+    );
     let runtime = Runtime::new(
         content.clone(),
         Options {
@@ -187,7 +201,11 @@ fn bench<C: Content>(
             }
         }
     });
+    let cpu_before = CpuTimes::now();
     let (_, stats) = runtime.run(&mut NullSink)?;
+    let cpu_steal_percent = CpuTimes::now()
+        .zip(cpu_before)
+        .and_then(|(after, before)| after.steal_percent_since(&before));
     let _ = injector.join();
     let period_ms = 1e3 / args.fps as f64;
     let latency_periods = stats.control_latency.max_ms / period_ms;
@@ -210,6 +228,8 @@ fn bench<C: Content>(
         control_latency: stats.control_latency,
         control_latency_periods_max: latency_periods,
         sustained_fps: sustained,
+        host_reference,
+        cpu_steal_percent,
         budgets_met,
     };
     print_table(&report);
@@ -252,7 +272,35 @@ fn print_table(r: &Report) {
         "control latency max     {:>9.2} periods",
         r.control_latency_periods_max
     );
+    let h = &r.host_reference;
+    println!(
+        "host reference: a {:.2} ms unit of arithmetic each period on the producer's core",
+        h.unit_ms
+    );
+    println!(
+        "{:<24} {:>9.3} {:>9.3} {:>9.3} {:>9}",
+        "  unit time",
+        h.unit_time.p50_ms,
+        h.unit_time.p99_ms,
+        h.unit_time.max_ms,
+        h.unit_time.count
+    );
+    println!(
+        "  units over {P99_BUDGET_MS} ms       {:>9}",
+        h.units_over_budget
+    );
+    match r.cpu_steal_percent {
+        Some(p) => println!("cpu stolen (hypervisor) {:>8.1} %", p),
+        None => println!("cpu stolen (hypervisor)   unknown"),
+    }
     println!("budgets met             {:>9}", r.budgets_met);
+    if h.unit_time.p99_ms > P99_BUDGET_MS {
+        println!(
+            "note: {} of {} constant {:.1} ms units took over {P99_BUDGET_MS} ms: this machine \
+             itself does not hold the p99 budget for a constant workload",
+            h.units_over_budget, h.unit_time.count, h.unit_ms
+        );
+    }
 }
 
 fn write_json(r: &Report, path: &Path) -> anyhow::Result<()> {

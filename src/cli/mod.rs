@@ -5,6 +5,7 @@ mod check;
 mod demo;
 mod eval;
 mod fit;
+mod host_noise;
 mod matte;
 mod play;
 mod render;

@@ -58,7 +58,9 @@ pub struct Summary {
 }
 
 impl Summary {
-    fn of(h: &Histogram<u64>) -> Self {
+    /// Summarises a histogram of nanoseconds (the bench summarises its own measurements
+    /// with it too).
+    pub fn of(h: &Histogram<u64>) -> Self {
         let ms = |ns: u64| ns as f64 / 1e6;
         if h.is_empty() {
             return Summary {
