@@ -169,7 +169,6 @@ fn bench<C: Content>(
         cores.as_ref().map(|c| c[1]),
         args.fps,
         frames.min((HOST_REFERENCE_SECONDS * args.fps as f64) as u64),
-        Duration::from_secs_f64(P99_BUDGET_MS / 1e3),
     );
     let runtime = Runtime::new(
         content.clone(),
@@ -272,33 +271,35 @@ fn print_table(r: &Report) {
         "control latency max     {:>9.2} periods",
         r.control_latency_periods_max
     );
-    let h = &r.host_reference;
-    println!(
-        "host reference: a {:.2} ms unit of arithmetic each period on the producer's core",
-        h.unit_ms
-    );
-    println!(
-        "{:<24} {:>9.3} {:>9.3} {:>9.3} {:>9}",
-        "  unit time",
-        h.unit_time.p50_ms,
-        h.unit_time.p99_ms,
-        h.unit_time.max_ms,
-        h.unit_time.count
-    );
-    println!(
-        "  units over {P99_BUDGET_MS} ms       {:>9}",
-        h.units_over_budget
-    );
+    println!("host reference, each period on the producer's core:");
+    for (label, u) in [
+        ("  arithmetic unit", &r.host_reference.arithmetic),
+        ("  memory unit", &r.host_reference.memory),
+    ] {
+        println!(
+            "{label:<24} {:>9.3} {:>9.3} {:>9.3} {:>9}   ({:.2} ms undisturbed, p99 {:.1}x)",
+            u.time.p50_ms,
+            u.time.p99_ms,
+            u.time.max_ms,
+            u.time.count,
+            u.unit_ms,
+            u.p99_slowdown()
+        );
+    }
     match r.cpu_steal_percent {
         Some(p) => println!("cpu stolen (hypervisor) {:>8.1} %", p),
         None => println!("cpu stolen (hypervisor)   unknown"),
     }
     println!("budgets met             {:>9}", r.budgets_met);
-    if h.unit_time.p99_ms > P99_BUDGET_MS {
+    let worst = r
+        .host_reference
+        .arithmetic
+        .p99_slowdown()
+        .max(r.host_reference.memory.p99_slowdown());
+    if worst >= 2.0 {
         println!(
-            "note: {} of {} constant {:.1} ms units took over {P99_BUDGET_MS} ms: this machine \
-             itself does not hold the p99 budget for a constant workload",
-            h.units_over_budget, h.unit_time.count, h.unit_ms
+            "note: constant work took {worst:.1}x its undisturbed time at the 99th percentile: \
+             on this machine a frame of half the budget can miss it"
         );
     }
 }

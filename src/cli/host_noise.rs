@@ -2,9 +2,9 @@
 //!
 //! On a shared or virtual machine a frame can take several times its usual time because
 //! another tenant holds the physical core, not because the renderer did more work. A
-//! missed budget means something different in the two cases, so the bench times a fixed
-//! piece of arithmetic at the frame rhythm on the producer's core, and reads how much CPU
-//! time the hypervisor stole while the pipeline ran.
+//! missed budget means something different in the two cases, so the bench times fixed
+//! units of arithmetic and of memory copying at the frame rhythm on the producer's core,
+//! and reads how much CPU time the hypervisor stole while the pipeline ran.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -14,37 +14,50 @@ use serde::Serialize;
 
 use inbetween::runtime::metrics::Summary;
 
-/// How long one unit of the reference workload takes on an undisturbed core: half the
-/// production budget, the size of a frame that should comfortably meet it.
-pub const UNIT: Duration = Duration::from_millis(4);
+/// How long each unit of the reference workload takes on an undisturbed core. An
+/// arithmetic unit and a memory unit run back to back each period: 4 ms together, half
+/// the production budget, the size of a frame that should comfortably meet it.
+pub const UNIT: Duration = Duration::from_millis(2);
+
+/// Bytes of one 1920 x 1080 RGBA frame: what the memory unit copies, as a renderer does.
+const FRAME_BYTES: usize = 1920 * 1080 * 4;
 
 /// The reference workload's timings at the frame rhythm.
 #[derive(Serialize)]
 pub struct HostNoise {
+    /// Dependent integer arithmetic, no memory traffic: time lost to other tenants and
+    /// frequency changes.
+    pub arithmetic: UnitTimes,
+    /// Copies of a 1080p frame between two buffers: also memory bandwidth and cache lost
+    /// to other tenants.
+    pub memory: UnitTimes,
+}
+
+/// How long one kind of unit took, undisturbed and at the frame rhythm.
+#[derive(Serialize)]
+pub struct UnitTimes {
     /// The unit's calibrated duration (the fastest of several trial runs), in ms.
     pub unit_ms: f64,
     /// Time each unit took at the frame rhythm.
-    pub unit_time: Summary,
-    /// Units that took longer than the production budget.
-    pub units_over_budget: u64,
+    pub time: Summary,
 }
 
-/// Times [`UNIT`] of arithmetic once per frame period for `frames` frames on `core`.
-pub fn measure(
-    core: Option<core_affinity::CoreId>,
-    fps: u32,
-    frames: u64,
-    budget: Duration,
-) -> HostNoise {
+impl UnitTimes {
+    /// How many times its undisturbed duration the unit took at the 99th percentile.
+    pub fn p99_slowdown(&self) -> f64 {
+        self.time.p99_ms / self.unit_ms
+    }
+}
+
+/// Runs one arithmetic and one memory unit once per frame period for `frames` frames on
+/// `core`, timing each.
+pub fn measure(core: Option<core_affinity::CoreId>, fps: u32, frames: u64) -> HostNoise {
     std::thread::spawn(move || {
         if let Some(c) = core {
             core_affinity::set_for_current(c);
         }
-        let rounds = calibrate(UNIT);
-        let unit_ms = fastest_of(5, rounds).as_secs_f64() * 1e3;
-        let mut histogram = Histogram::<u64>::new_with_bounds(1_000, 10_000_000_000, 3)
-            .expect("static histogram bounds are valid");
-        let mut over_budget = 0;
+        let mut arithmetic = Unit::new(Arithmetic);
+        let mut memory = Unit::new(Memory::new());
         let period = Duration::from_secs_f64(1.0 / fps as f64);
         let start = Instant::now();
         for n in 0..frames {
@@ -52,58 +65,139 @@ pub fn measure(
             if let Some(wait) = due.checked_duration_since(Instant::now()) {
                 std::thread::sleep(wait);
             }
-            let took = time_rounds(rounds);
-            over_budget += u64::from(took > budget);
-            histogram.saturating_record(took.as_nanos() as u64);
+            arithmetic.run_timed();
+            memory.run_timed();
         }
         HostNoise {
-            unit_ms,
-            unit_time: Summary::of(&histogram),
-            units_over_budget: over_budget,
+            arithmetic: arithmetic.times(),
+            memory: memory.times(),
         }
     })
     .join()
     .expect("the reference workload does not panic")
 }
 
-/// The number of rounds of [`work`] that take about `unit` on this core.
-fn calibrate(unit: Duration) -> u64 {
-    let mut rounds = 1_000u64;
-    loop {
-        let took = fastest_of(3, rounds);
-        if took >= unit / 4 {
-            let scaled = rounds as f64 * unit.as_secs_f64() / took.as_secs_f64();
-            return scaled.round().max(1.0) as u64;
+/// A workload whose amount is set in rounds, the same instructions every time.
+trait Work {
+    fn run(&mut self, rounds: u64);
+}
+
+/// One kind of unit, calibrated to [`UNIT`], with the histogram of its timings.
+struct Unit<W> {
+    work: W,
+    rounds: u64,
+    unit: Duration,
+    histogram: Histogram<u64>,
+}
+
+impl<W: Work> Unit<W> {
+    fn new(mut work: W) -> Self {
+        let rounds = calibrate(&mut work, UNIT);
+        let unit = fastest_of(&mut work, 5, rounds);
+        Unit {
+            work,
+            rounds,
+            unit,
+            histogram: Histogram::new_with_bounds(1_000, 10_000_000_000, 3)
+                .expect("static histogram bounds are valid"),
         }
-        rounds *= 4;
+    }
+
+    fn run_timed(&mut self) {
+        let took = time_rounds(&mut self.work, self.rounds);
+        self.histogram.saturating_record(took.as_nanos() as u64);
+    }
+
+    fn times(&self) -> UnitTimes {
+        UnitTimes {
+            unit_ms: self.unit.as_secs_f64() * 1e3,
+            time: Summary::of(&self.histogram),
+        }
     }
 }
 
+/// The number of rounds of `work` that take about `unit` on this core: scaled from a
+/// first estimate, then checked and scaled once more (a trial slowed by a neighbour would
+/// otherwise leave the unit short).
+fn calibrate(work: &mut impl Work, unit: Duration) -> u64 {
+    let mut rounds = 1u64;
+    let mut took = fastest_of(work, 3, rounds);
+    while took < unit / 8 {
+        rounds *= 4;
+        took = fastest_of(work, 3, rounds);
+    }
+    for _ in 0..2 {
+        let scaled = rounds as f64 * unit.as_secs_f64() / took.as_secs_f64();
+        rounds = scaled.round().max(1.0) as u64;
+        took = fastest_of(work, 5, rounds);
+    }
+    rounds
+}
+
 /// The shortest of `trials` timings of `rounds` rounds: the undisturbed speed.
-fn fastest_of(trials: usize, rounds: u64) -> Duration {
+fn fastest_of(work: &mut impl Work, trials: usize, rounds: u64) -> Duration {
     (0..trials)
-        .map(|_| time_rounds(rounds))
+        .map(|_| time_rounds(work, rounds))
         .min()
         .unwrap_or_default()
 }
 
-fn time_rounds(rounds: u64) -> Duration {
+fn time_rounds(work: &mut impl Work, rounds: u64) -> Duration {
     let t = Instant::now();
-    black_box(work(black_box(rounds)));
+    work.run(black_box(rounds));
     t.elapsed()
 }
 
-/// A dependent chain of integer arithmetic: the same instructions every time, no memory
-/// traffic, nothing the compiler can fold away.
-fn work(rounds: u64) -> u64 {
-    let mut x = 0x9e37_79b9_7f4a_7c15u64;
-    for i in 0..rounds {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
-        x = x.wrapping_add(i);
+/// A dependent chain of integer arithmetic, 1000 steps a round: the same instructions
+/// every time, no memory traffic, nothing the compiler can fold away.
+struct Arithmetic;
+
+impl Work for Arithmetic {
+    fn run(&mut self, rounds: u64) {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        for i in 0..rounds * 1000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x = x.wrapping_add(i);
+        }
+        black_box(x);
     }
-    x
+}
+
+/// Copies a 1080p frame between two buffers, a sixteenth of it a round (so a unit of a
+/// few ms can be sized finely), walking on through the frame.
+struct Memory {
+    from: Vec<u8>,
+    to: Vec<u8>,
+    next: usize,
+}
+
+impl Memory {
+    const CHUNK: usize = FRAME_BYTES / 16;
+
+    /// Both buffers, with every page already faulted in (one whole copy), so that no
+    /// trial pays for first touches.
+    fn new() -> Self {
+        let mut memory = Memory {
+            from: vec![1; FRAME_BYTES],
+            to: vec![0; FRAME_BYTES],
+            next: 0,
+        };
+        memory.run(16);
+        memory
+    }
+}
+
+impl Work for Memory {
+    fn run(&mut self, rounds: u64) {
+        for _ in 0..rounds {
+            let at = self.next * Self::CHUNK;
+            self.to[at..at + Self::CHUNK].copy_from_slice(&self.from[at..at + Self::CHUNK]);
+            self.next = (self.next + 1) % 16;
+        }
+        black_box(&self.to);
+    }
 }
 
 /// CPU time counters of the whole machine, to tell how much the hypervisor took.
@@ -164,8 +258,12 @@ mod tests {
 
     #[test]
     fn calibrated_rounds_scale_with_the_unit() {
-        let short = calibrate(Duration::from_millis(1));
-        let long = calibrate(Duration::from_millis(4));
+        let short = calibrate(&mut Arithmetic, Duration::from_millis(1));
+        let long = calibrate(&mut Arithmetic, Duration::from_millis(4));
         assert!(long > short, "{long} rounds for 4 ms, {short} for 1 ms");
+        let mut memory = Memory::new();
+        let short = calibrate(&mut memory, Duration::from_millis(1));
+        let long = calibrate(&mut memory, Duration::from_millis(4));
+        assert!(long > short, "{long} copies for 4 ms, {short} for 1 ms");
     }
 }
