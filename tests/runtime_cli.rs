@@ -1,6 +1,7 @@
 //! `inbetween play` as a process: bad flag values exit with code 2 and a clear message,
 //! SIGTERM finishes the frame, writes the stats and exits 0, systemd gets READY, WATCHDOG
-//! and STOPPING notifications, and the headless file sinks write well-formed files.
+//! and STOPPING notifications, the headless file sinks write well-formed files, and `bench`
+//! writes its report with the host reference.
 
 use std::os::unix::net::UnixDatagram;
 use std::path::PathBuf;
@@ -262,4 +263,45 @@ fn y4m_and_gif_sinks_write_well_formed_files() {
     }
     assert_eq!(frames, 8);
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bench_reports_the_pipeline_and_the_host_reference_as_json() {
+    let dir = scratch("bench");
+    let json = dir.join("bench.json");
+    let out = inbetween(&[
+        "bench",
+        "--seconds",
+        "1",
+        "--size",
+        "320x180",
+        "--no-assert",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("arithmetic unit") && stdout.contains("memory unit"),
+        "{stdout}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(report["frames_presented"], 30, "{report}");
+    assert_eq!(report["size"], serde_json::json!([320, 180]));
+    // The first control swap is sent 0.7 s in, so one second shows at least one.
+    assert!(
+        report["control_latency"]["count"].as_u64().unwrap() >= 1,
+        "{report}"
+    );
+    for unit in ["arithmetic", "memory"] {
+        let times = &report["host_reference"][unit];
+        assert!(times["unit_ms"].as_f64().unwrap() > 0.5, "{unit}: {times}");
+        // One unit each period for the whole (one second) run.
+        assert_eq!(times["time"]["count"], 30, "{unit}: {times}");
+    }
 }
