@@ -304,4 +304,5 @@ fn bench_reports_the_pipeline_and_the_host_reference_as_json() {
         // One unit each period for the whole (one second) run.
         assert_eq!(times["time"]["count"], 30, "{unit}: {times}");
     }
+    std::fs::remove_dir_all(&dir).unwrap();
 }

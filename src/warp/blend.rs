@@ -776,6 +776,17 @@ mod tests {
         }
     }
 
+    /// A patterned picture on a larger opaque background, with its grid moved by a swirl
+    /// and a fractional shift: the kernel and band comparisons draw it.
+    fn swirled_pattern() -> (Pixmap, WarpSource, Vec<Vec2>) {
+        let src = pattern(150, 110, false);
+        let grid = Grid::over_alpha(&src, 9, 7, Grid::DEFAULT_MARGIN).unwrap();
+        let source = WarpSource::new(&src, grid, Edges::Transparent);
+        let field = swirl(Vec2::new(80.0, 60.0), 50.0, 0.7);
+        let dst = moved(&grid, |v| field(v) + Vec2::new(6.3, 4.1));
+        (pattern(170, 130, true), source, dst)
+    }
+
     #[test]
     fn vector_and_scalar_kernels_agree_on_a_swirl() {
         let kernels = kernels();
@@ -783,12 +794,7 @@ mod tests {
             eprintln!("skipping: this CPU runs only the scalar kernels");
             return;
         }
-        let src = pattern(150, 110, false);
-        let background = pattern(170, 130, true);
-        let grid = Grid::over_alpha(&src, 9, 7, Grid::DEFAULT_MARGIN).unwrap();
-        let source = WarpSource::new(&src, grid, Edges::Transparent);
-        let field = swirl(Vec2::new(80.0, 60.0), 50.0, 0.7);
-        let dst = moved(&grid, |v| field(v) + Vec2::new(6.3, 4.1));
+        let (background, source, dst) = swirled_pattern();
         let mut results = Vec::new();
         for &kernel in &kernels {
             let mut canvas = background.clone();
@@ -815,12 +821,7 @@ mod tests {
 
     #[test]
     fn bands_drawn_apart_make_the_same_frame_as_one_whole_draw() {
-        let src = pattern(150, 110, false);
-        let background = pattern(170, 130, true);
-        let grid = Grid::over_alpha(&src, 9, 7, Grid::DEFAULT_MARGIN).unwrap();
-        let source = WarpSource::new(&src, grid, Edges::Transparent);
-        let field = swirl(Vec2::new(80.0, 60.0), 50.0, 0.7);
-        let dst = moved(&grid, |v| field(v) + Vec2::new(6.3, 4.1));
+        let (background, source, dst) = swirled_pattern();
         for kernel in kernels() {
             let mut whole = background.clone();
             warp_with(&source, &dst, Blend::Over(&mut whole), kernel);
