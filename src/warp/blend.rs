@@ -231,7 +231,7 @@ impl Kernel {
     fn best() -> Kernel {
         #[cfg(target_arch = "x86_64")]
         {
-            if super::simd512::available() {
+            if super::simd512::preferred() {
                 return Kernel::Avx512;
             }
             if super::simd::available() {

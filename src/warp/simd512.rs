@@ -14,6 +14,34 @@ pub(crate) fn available() -> bool {
     is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512bw")
 }
 
+/// Whether the AVX-512 kernels are also the faster choice here. Intel's Skylake-SP
+/// generation (family 6, model 0x55: Skylake-SP, Cascade Lake, Cooper Lake Xeons) lowers
+/// a core's clock while it runs 512-bit instructions, and its 16-lane gathers are no
+/// faster than two 8-lane ones: on such a Xeon the demo sustained 64 frames per second
+/// with these kernels and 78 with the AVX2 ones (four alternating runs, medians).
+pub(crate) fn preferred() -> bool {
+    available() && !lowers_clock_for_512_bit_work()
+}
+
+fn lowers_clock_for_512_bit_work() -> bool {
+    // CPUID leaves 0 (vendor) and 1 (family and model) exist on every x86-64 CPU.
+    let (vendor, signature) = (__cpuid(0), __cpuid(1));
+    is_skylake_sp_generation([vendor.ebx, vendor.edx, vendor.ecx], signature.eax)
+}
+
+/// "GenuineIntel" as CPUID leaf 0 returns it, in EBX, EDX, ECX (four bytes each, little
+/// endian).
+const GENUINE_INTEL: [u32; 3] = [0x756e_6547, 0x4965_6e69, 0x6c65_746e];
+
+/// Decodes CPUID: the vendor string's three registers (leaf 0) and the signature (leaf 1
+/// EAX) name an Intel family 6 model 0x55 CPU.
+fn is_skylake_sp_generation(vendor: [u32; 3], signature: u32) -> bool {
+    let intel = vendor == GENUINE_INTEL;
+    let family = (signature >> 8) & 0xf;
+    let model = ((signature >> 4) & 0xf) | (((signature >> 16) & 0xf) << 4);
+    intel && family == 6 && model == 0x55
+}
+
 /// [`rasterize`] compiled for AVX-512, so span setup and the kernels inline into one loop.
 ///
 /// # Safety
@@ -240,5 +268,25 @@ pub(crate) unsafe fn accumulate_span(acc: &mut [u64], s: &SpanSampler, weight: u
             }
             x += count;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn skylake_sp_generation_is_told_from_its_cpuid_signature() {
+        let name: Vec<u8> = GENUINE_INTEL.iter().flat_map(|r| r.to_le_bytes()).collect();
+        assert_eq!(name, b"GenuineIntel");
+        // Skylake-SP stepping 4 and Cascade Lake stepping 7: family 6, model 0x55.
+        assert!(is_skylake_sp_generation(GENUINE_INTEL, 0x0005_0654));
+        assert!(is_skylake_sp_generation(GENUINE_INTEL, 0x0005_0657));
+        // Ice Lake-SP (model 0x6a) and Skylake client (model 0x5e) keep the AVX-512 choice.
+        assert!(!is_skylake_sp_generation(GENUINE_INTEL, 0x0006_06a6));
+        assert!(!is_skylake_sp_generation(GENUINE_INTEL, 0x0005_06e3));
+        // The same signature from another vendor is another CPU.
+        let amd = [0x6874_7541, 0x6974_6e65, 0x444d_4163];
+        assert!(!is_skylake_sp_generation(amd, 0x0005_0654));
     }
 }
