@@ -47,8 +47,9 @@ use retained::{Footprint, RetainedFrames};
 /// [`Renderer::new`] draws on one thread.
 #[derive(Debug, Default)]
 pub struct Renderer {
-    /// Background and overlay scratch.
+    /// The debug overlay's contour points (scratch).
     point_target: Vec<Vec2>,
+    /// The background's grid vertices in output pixels (scratch).
     vertices: Vec<Vec2>,
     base: Option<BaseFrame>,
     /// The output buffers drawn lately and where their actors went.

@@ -89,11 +89,6 @@ impl AccumBuffer {
         self.height
     }
 
-    /// The rows warps draw into.
-    pub fn rows(&self) -> Range<u32> {
-        self.rows.clone()
-    }
-
     /// Index of the first pixel of row `y` in `data`.
     fn row_start(&self, y: usize) -> usize {
         y * self.width as usize
