@@ -6,8 +6,8 @@ use anyhow::Context;
 use inbetween::error::InputError;
 use inbetween::raster::{Pixmap, load_picture};
 use inbetween::render::{
-    Blend, FitOptions, ModelOutcome, Motion, Overlay, PrepareSettings, PreparedActor,
-    PreparedScene, Renderer, View, default_model_path, fit_in_place, prepare_fitted,
+    Blend, DEFAULT_COLOUR_TOLERANCE, FitOptions, ModelOutcome, Motion, Overlay, PrepareSettings,
+    PreparedActor, PreparedScene, Renderer, View, default_model_path, fit_in_place, prepare_fitted,
 };
 use inbetween::scene;
 
@@ -37,9 +37,16 @@ pub struct Args {
     /// Overlay contours, correspondences and the warped grid.
     #[arg(long)]
     pub debug: bool,
-    /// Warp pose A alone instead of blending A and B.
-    #[arg(long)]
-    pub single_source: bool,
+    /// How the two warped poses make the in-between: morph (one shape between the two,
+    /// never a double exposure), dissolve (a cross-dissolve of the two warps) or single
+    /// (pose A warped alone).
+    #[arg(long, default_value_t = Blend::default())]
+    pub blend: Blend,
+    /// With `--blend morph`: colours of the two warps closer than this (largest channel
+    /// difference, 0-255) are mixed by the phase; farther apart the in-between shows one
+    /// of them (pose A's up to phase 0.5, then pose B's), so no feature shows twice.
+    #[arg(long, default_value_t = DEFAULT_COLOUR_TOLERANCE, value_name = "0-255")]
+    pub colour_tolerance: f32,
     /// How contour points travel: direct (straight lines between corresponding anchors),
     /// linear or rigid (the regression's key-motions, fitted on demand).
     #[arg(long, default_value_t = Motion::default())]
@@ -59,6 +66,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         )
         .into());
     }
+    if !(0.0..=255.0).contains(&args.colour_tolerance) {
+        return Err(InputError::value("--colour-tolerance", "must be between 0 and 255").into());
+    }
     if !args.phase.is_finite() {
         return Err(InputError::value("--phase", "must be a number").into());
     }
@@ -66,11 +76,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return Err(InputError::value("--frames", "needs at least 2 frames").into());
     }
     let settings = PrepareSettings {
-        blend: if args.single_source {
-            Blend::SingleSource
-        } else {
-            Blend::TwoSource
-        },
+        blend: args.blend,
+        colour_tolerance: args.colour_tolerance,
         ..PrepareSettings::default()
     };
     let options = FitOptions {

@@ -35,7 +35,9 @@ pub(super) struct Frame<'a> {
 pub(super) struct Band {
     vertices: Vec<Vec2>,
     rest: Vec<Vec2>,
-    accum: Option<AccumBuffer>,
+    /// Accumulation buffers: a dissolve sums both warps into the first; a morph warps
+    /// each pose's shape field into its own.
+    accum: [Option<AccumBuffer>; 2],
     /// Where this frame's actors go in the whole output (not clipped to the band).
     pub footprint: Footprint,
 }
@@ -108,7 +110,7 @@ impl Band {
     ) {
         for layer in &c.layers {
             let [a, b] = layer.sides();
-            if c.blend == Blend::SingleSource || s <= 0.0 {
+            if c.blend == Blend::Single || s <= 0.0 {
                 self.move_side(layer, 0, s, c, view, size);
                 warp::warp(
                     &a.source,
@@ -122,24 +124,53 @@ impl Band {
                     &self.vertices,
                     warp::Blend::OverRows(out.reborrow()),
                 );
-            } else {
-                let mut acc = match self.accum.take() {
-                    Some(a) if (a.width(), a.height()) == size => a,
-                    _ => AccumBuffer::new(size.0, size.1),
-                };
-                acc.clear_for_rows(out.rows());
-                for (p, source, weight) in [(0, &a.source, 1.0 - s), (1, &b.source, s)] {
+            } else if c.blend == Blend::Dissolve {
+                let mut acc = self.take_accum(0, size, out.rows());
+                for (p, side, weight) in [(0, a, 1.0 - s), (1, b, s)] {
                     self.move_side(layer, p, s, c, view, size);
                     let into = warp::Blend::Accumulate {
                         buffer: &mut acc,
                         weight,
                     };
-                    warp::warp(source, &self.vertices, into);
+                    warp::warp(&side.source, &self.vertices, into);
                 }
                 acc.composite_onto_rows(out);
-                self.accum = Some(acc);
+                self.accum[0] = Some(acc);
+            } else {
+                let mut fields = [0, 1].map(|p| self.take_accum(p, size, out.rows()));
+                for (p, side) in [a, b].into_iter().enumerate() {
+                    self.move_side(layer, p, s, c, view, size);
+                    let into = warp::Blend::Accumulate {
+                        buffer: &mut fields[p],
+                        weight: 1.0,
+                    };
+                    warp::warp(&side.field, &self.vertices, into);
+                }
+                let morph = warp::Morph {
+                    phase: s,
+                    out_px_per_field_px: c.scale * view.scale(),
+                    colour_tolerance: c.colour_tolerance,
+                };
+                warp::composite_morph_onto_rows(&fields[0], &fields[1], &morph, out);
+                let [fa, fb] = fields;
+                self.accum = [Some(fa), Some(fb)];
             }
         }
+    }
+
+    /// Accumulation buffer `i` of this band, the size of the frame and cleared for `rows`.
+    fn take_accum(
+        &mut self,
+        i: usize,
+        size: (u32, u32),
+        rows: std::ops::Range<u32>,
+    ) -> AccumBuffer {
+        let mut acc = match self.accum[i].take() {
+            Some(a) if (a.width(), a.height()) == size => a,
+            _ => AccumBuffer::new(size.0, size.1),
+        };
+        acc.clear_for_rows(rows);
+        acc
     }
 
     /// Puts the grid vertices of side `p` (0 is pose A, 1 pose B) of `layer` at phase `s`

@@ -1,13 +1,15 @@
 //! A character between its two poses: per layer, the in-between contour at phase s comes
 //! from the layer's [`PointPaths`] (straight lines or fitted key-motions); pose A's texture
-//! is warped onto it and so is pose B's, blended by s (or pose A alone, single-source).
+//! is warped onto it and so is pose B's, morphed (or blended) by s, or pose A alone.
 //! Each side's grid vertices along the paths are precomputed ([`VertexPaths`]), so a frame
 //! only interpolates them.
 
 use glam::Vec2;
 
 use crate::keymotion::AttachedBone;
-use crate::warp::{BloessParams, BloessWeights, WarpSource};
+use crate::raster::Pixmap;
+use crate::shape;
+use crate::warp::{BloessParams, BloessWeights, Edges, Grid, WarpSource};
 
 use super::paths::PointPaths;
 use super::vertex_paths::VertexPaths;
@@ -15,12 +17,48 @@ use super::vertex_paths::VertexPaths;
 /// How the two warped poses make one in-between.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Blend {
-    /// Warp A forward by s and B backward by 1 - s, blend by s (the default: each pose's
-    /// own texture dominates near its own end).
+    /// Warp A forward by s and B backward by 1 - s and morph one shape into the other: the
+    /// in-between's outline is where the two warps' signed distances, mixed by s, cross
+    /// zero, and its colour is theirs mixed by s. Where the warps disagree (a limb the
+    /// correspondence did not follow) this draws one opaque shape between them, never two
+    /// half-transparent ones (the default).
     #[default]
-    TwoSource,
+    Morph,
+    /// Warp A forward by s and B backward by 1 - s and cross-dissolve them by s: where the
+    /// warps disagree, both show half transparent (a double exposure).
+    Dissolve,
     /// Warp pose A alone: no ghosting, but B's texture is never seen.
-    SingleSource,
+    Single,
+}
+
+impl Blend {
+    /// Every blend, in the order `--help` lists them.
+    pub const ALL: [Blend; 3] = [Blend::Morph, Blend::Dissolve, Blend::Single];
+
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Blend::Morph => "morph",
+            Blend::Dissolve => "dissolve",
+            Blend::Single => "single",
+        }
+    }
+}
+
+impl std::str::FromStr for Blend {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Blend::ALL
+            .into_iter()
+            .find(|b| b.name() == s)
+            .ok_or_else(|| format!("`{s}` is not a blend (use morph, dissolve or single)"))
+    }
+}
+
+impl std::fmt::Display for Blend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// One side (pose A or pose B) of a layer, ready to warp.
@@ -28,12 +66,37 @@ pub enum Blend {
 pub struct PoseSide {
     /// The layer's pixels in this pose with their grid over the opaque area, ready to warp.
     pub source: WarpSource,
+    /// The same pixels as a shape field (signed distance to the outline, colours spread
+    /// outward) on the same grid, for [`Blend::Morph`].
+    pub field: WarpSource,
     /// BLOESS coefficients from contour points to grid vertices.
     pub weights: BloessWeights,
     /// Contour points of this pose (picture coordinates), where correspondences sit.
     pub points: Vec<Vec2>,
     /// Where this pose's picture origin sits in actor coordinates (pose A's picture frame).
     pub origin: Vec2,
+}
+
+impl PoseSide {
+    /// The side of a layer whose pixels in this pose are `texture` (picture coordinates),
+    /// cut by `grid`: its warp source and its shape field on that grid.
+    pub fn new(
+        texture: &Pixmap,
+        grid: Grid,
+        weights: BloessWeights,
+        points: Vec<Vec2>,
+        origin: Vec2,
+    ) -> Self {
+        let field = shape::shape_field(texture);
+        let size = (field.width, field.height);
+        PoseSide {
+            source: WarpSource::new(texture, grid, Edges::Transparent),
+            field: WarpSource::shape_field(size, &field.colour, &field.distance, grid),
+            weights,
+            points,
+            origin,
+        }
+    }
 }
 
 /// A group of components drawn together, in painter's order within its character.
@@ -133,4 +196,6 @@ pub struct PreparedCharacter {
     pub period: f64,
     /// How the two poses are blended.
     pub blend: Blend,
+    /// [`crate::warp::Morph::colour_tolerance`] of this character's morphs.
+    pub colour_tolerance: f32,
 }

@@ -26,7 +26,10 @@ pub use fitted::{
     prepare_fitted, scene_inputs_hash,
 };
 pub use paths::PointPaths;
-pub use prepare::{PrepareSettings, PreparedActor, PreparedProp, PreparedScene, PreparedSway};
+pub use prepare::{
+    DEFAULT_COLOUR_TOLERANCE, PrepareSettings, PreparedActor, PreparedProp, PreparedScene,
+    PreparedSway,
+};
 pub use sway::{BEND_EXPONENT, reach, sway_vertices};
 pub use view::{Rotation, View};
 

@@ -18,6 +18,10 @@ use super::character::{Blend, ComponentPairs, PoseSide, PreparedCharacter, Prepa
 use super::paths::PointPaths;
 use super::{BEND_EXPONENT, reach};
 
+/// Default [`PrepareSettings::colour_tolerance`], chosen by leave-one-sequence-out over the
+/// shared walk cycles (`tests/inbetween_defaults.rs`).
+pub const DEFAULT_COLOUR_TOLERANCE: f32 = 48.0;
+
 /// Knobs of preparation; the defaults are what scenes get.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PrepareSettings {
@@ -32,6 +36,9 @@ pub struct PrepareSettings {
     pub bloess: BloessParams,
     /// How the two poses are blended.
     pub blend: Blend,
+    /// [`crate::warp::Morph::colour_tolerance`]: colours of the two warps closer than this
+    /// are mixed, farther ones switched.
+    pub colour_tolerance: f32,
 }
 
 impl Default for PrepareSettings {
@@ -41,7 +48,8 @@ impl Default for PrepareSettings {
             anchor_spacing: 2.0,
             displacement_smoothing: 24.0,
             bloess: BloessParams::default(),
-            blend: Blend::TwoSource,
+            blend: Blend::Morph,
+            colour_tolerance: DEFAULT_COLOUR_TOLERANCE,
         }
     }
 }
@@ -184,6 +192,7 @@ impl PreparedScene {
             bloess: settings.bloess,
             period: 1.0,
             blend: settings.blend,
+            colour_tolerance: settings.colour_tolerance,
         };
         Ok(PreparedScene {
             size,
@@ -272,6 +281,7 @@ fn prepare_character(
         bloess: settings.bloess,
         period: c.period,
         blend: settings.blend,
+        colour_tolerance: settings.colour_tolerance,
     })
 }
 
@@ -364,12 +374,7 @@ impl PosePair<'_> {
                         points.extend_from_slice(if p == 0 { a } else { b });
                     }
                     let weights = BloessWeights::build(&grid, &points, &settings.bloess);
-                    Ok(PoseSide {
-                        source: WarpSource::new(&texture, grid, Edges::Transparent),
-                        weights,
-                        points,
-                        origin: origins[p],
-                    })
+                    Ok(PoseSide::new(&texture, grid, weights, points, origins[p]))
                 })
                 .try_map_all()?;
             let (a, b) = layer_points(&components, members);

@@ -73,7 +73,7 @@ impl VertexPaths {
 mod tests {
     use super::*;
     use crate::raster::Pixmap;
-    use crate::warp::{BloessParams, BloessWeights, Edges, Grid, WarpSource};
+    use crate::warp::{BloessParams, BloessWeights, Grid};
 
     /// Points on an ellipse inside a 120 x 90 picture, like a traced contour.
     fn contour(n: usize, centre: Vec2, radii: Vec2) -> Vec<Vec2> {
@@ -89,12 +89,8 @@ mod tests {
     fn side(points: Vec<Vec2>, origin: Vec2) -> PoseSide {
         let picture = Pixmap::new(120, 90);
         let grid = Grid::new(Vec2::ZERO, Vec2::new(120.0, 90.0), 20, 15).unwrap();
-        PoseSide {
-            source: WarpSource::new(&picture, grid, Edges::Transparent),
-            weights: BloessWeights::build(&grid, &points, &BloessParams::default()),
-            points,
-            origin,
-        }
+        let weights = BloessWeights::build(&grid, &points, &BloessParams::default());
+        PoseSide::new(&picture, grid, weights, points, origin)
     }
 
     /// What the renderer computed every frame before the vertices were precomputed: the

@@ -194,7 +194,7 @@ impl Matte {
 
 /// Exact Euclidean distance from every pixel to the nearest of `seeds` (row-major), by two
 /// passes of the lower envelope of parabolas (Felzenszwalb and Huttenlocher).
-fn distance_field(seeds: &[(u32, u32)], width: u32, height: u32) -> Vec<f64> {
+pub(super) fn distance_field(seeds: &[(u32, u32)], width: u32, height: u32) -> Vec<f64> {
     let (w, h) = (width as usize, height as usize);
     let far = 1e20;
     let mut grid = vec![far; w * h];

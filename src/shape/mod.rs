@@ -28,6 +28,7 @@ mod anchor;
 mod component;
 mod contour;
 mod error;
+mod field;
 mod fill;
 mod matte;
 
@@ -35,5 +36,6 @@ pub use anchor::{Anchor, AnchorSpacing, MIN_ANCHORS, component_anchors, sample_c
 pub use component::{Component, extract_components, label_colours};
 pub use contour::{ArcWalker, Contour, ISO_LEVEL, MIN_PIECE_AREA, outer_contours};
 pub use error::ShapeError;
+pub use field::{ShapeField, shape_field};
 pub use fill::fill_polygons;
 pub use matte::{MATTE_THRESHOLD, Matte, Regions};

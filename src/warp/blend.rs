@@ -59,6 +59,16 @@ impl Dirty {
         self.y1 = self.y1.max(y + 1);
     }
 
+    /// The smallest rectangle holding both.
+    fn union(&self, other: &Dirty) -> Dirty {
+        Dirty {
+            x0: self.x0.min(other.x0),
+            y0: self.y0.min(other.y0),
+            x1: self.x1.max(other.x1),
+            y1: self.y1.max(other.y1),
+        }
+    }
+
     /// Each written row's index and its written column range.
     fn rows(&self) -> impl Iterator<Item = (usize, std::ops::Range<usize>)> {
         let cols = self.x0..self.x1;
@@ -139,6 +149,104 @@ impl AccumBuffer {
             }
         }
     }
+}
+
+/// How [`composite_morph_onto_rows`] turns two warped shape fields into one in-between.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Morph {
+    /// Phase of the in-between: 0 is pose A's warp, 1 is pose B's.
+    pub phase: f32,
+    /// How many output pixels one pixel of the fields' pictures spans (the layer's scale
+    /// times the view's), so edges stay one output pixel wide at any size.
+    pub out_px_per_field_px: f32,
+    /// Colours of the two warps closer than this (largest channel difference, 0..=255)
+    /// are mixed by the phase; farther apart they are two different features (an eye that
+    /// the correspondence put in two places) and the in-between shows one of them,
+    /// switching from A's to B's over [`MORPH_SWITCH_SPAN`] of phase from 0.5.
+    pub colour_tolerance: f32,
+}
+
+/// How far outside its own outline (field pixels) a warp's spread colour still takes part
+/// in a morph's colour mix: its own edge colour, a pixel or two past where it was drawn.
+pub const MORPH_MIX_BAND: f32 = 2.0;
+
+/// The span of phase over which a morph switches from pose A's colour to pose B's where
+/// the two disagree: about two frames of a 0.9 s walk cycle at 30 fps.
+pub const MORPH_SWITCH_SPAN: f32 = 0.15;
+
+/// Composites the in-between of two warped shape fields ([`WarpSource::shape_field`]),
+/// each accumulated alone at full weight into its own buffer (`a` for pose A, `b` for
+/// pose B), over a band of a frame.
+///
+/// The outline is where the two signed distances, mixed by the phase, cross zero: one
+/// opaque shape between the two warps wherever they disagree, never two half-transparent
+/// ones. Inside it a pixel takes the colour of the warp it lies inside (both: their mix,
+/// or where their colours are far apart the one [`Morph::colour_tolerance`] picks), so
+/// no feature is double exposed either. A warp that did not reach a pixel counts as far
+/// outside there.
+///
+/// Panics when the buffers and the band differ in size (a caller bug).
+pub fn composite_morph_onto_rows(
+    a: &AccumBuffer,
+    b: &AccumBuffer,
+    morph: &Morph,
+    canvas: &mut RowsMut,
+) {
+    for buffer in [a, b] {
+        assert_eq!(
+            (buffer.width, buffer.rows.clone()),
+            (canvas.width(), canvas.rows()),
+            "accumulation buffer and canvas differ in size"
+        );
+    }
+    let s = morph.phase.clamp(0.0, 1.0);
+    let switch = ((s - 0.5) / MORPH_SWITCH_SPAN).clamp(0.0, 1.0);
+    let union = a.dirty.union(&b.dirty);
+    for (y, cols) in union.rows() {
+        let span = a.row_start(y) + cols.start..a.row_start(y) + cols.end;
+        let (row_a, row_b) = (&a.data[span.clone()], &b.data[span]);
+        let out = canvas.row_mut(y as u32, cols.start as u32..cols.end as u32);
+        for ((&ta, &tb), px) in row_a.iter().zip(row_b).zip(out.chunks_exact_mut(4)) {
+            if let Some(src) = morph_pixel(unweight(ta), unweight(tb), s, switch, morph) {
+                over_pixel(src, px);
+            }
+        }
+    }
+}
+
+/// One pixel of [`composite_morph_onto_rows`] from the two warped field texels (spread:
+/// straight colour lanes, coded distance in the alpha lane); `None` when it is outside.
+#[inline(always)]
+fn morph_pixel(ta: u64, tb: u64, s: f32, switch: f32, morph: &Morph) -> Option<u64> {
+    let da = super::shape_code::decode_distance(alpha(ta) as f32);
+    let db = super::shape_code::decode_distance(alpha(tb) as f32);
+    let outside = ((1.0 - s) * da + s * db) * morph.out_px_per_field_px;
+    let coverage = (0.5 - outside).clamp(0.0, 1.0);
+    if coverage <= 0.0 {
+        return None;
+    }
+    let lane = |t: u64, k: u32| ((t >> (16 * k)) & 0xFF) as f32;
+    // Inside both (or both near): mix; else the colour of the warp the pixel is in.
+    let weight_b = if da <= MORPH_MIX_BAND && db <= MORPH_MIX_BAND {
+        let differ = (0..3)
+            .map(|k| (lane(ta, k) - lane(tb, k)).abs())
+            .fold(0.0, f32::max);
+        if differ <= morph.colour_tolerance {
+            s
+        } else {
+            switch
+        }
+    } else if da < db {
+        0.0
+    } else {
+        1.0
+    };
+    let a = (coverage * 255.0).round();
+    let channel = |k: u32| {
+        let straight = lane(ta, k) + (lane(tb, k) - lane(ta, k)) * weight_b;
+        ((straight * coverage).round().min(a) as u64) << (16 * k)
+    };
+    Some(channel(0) | channel(1) | channel(2) | ((a as u64) << 48))
 }
 
 /// How a warp combines its pixels with the destination.
@@ -663,6 +771,126 @@ mod tests {
             }
             assert_eq!(c, w, "warping by the identity composites the same");
         }
+    }
+
+    /// A `w` x `h` picture with an opaque disc of radius `r` at `centre`, its edge
+    /// antialiased by coverage.
+    fn disc(w: u32, h: u32, centre: Vec2, r: f32, rgb: [u8; 3]) -> Pixmap {
+        let mut data = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                let d = (Vec2::new(x as f32 + 0.5, y as f32 + 0.5) - centre).length() - r;
+                let a = ((0.5 - d).clamp(0.0, 1.0) * 255.0).round() as u8;
+                data.extend_from_slice(&[rgb[0], rgb[1], rgb[2], a]);
+            }
+        }
+        Pixmap::from_straight(w, h, data).unwrap()
+    }
+
+    /// The morph at `phase` of two pictures drawn where they are (identity warps).
+    fn morph_of(a: &Pixmap, b: &Pixmap, phase: f32, colour_tolerance: f32) -> Pixmap {
+        let (w, h) = (a.width(), a.height());
+        let mut buffers = [a, b].map(|p| {
+            let field = crate::shape::shape_field(p);
+            let source =
+                WarpSource::shape_field((w, h), &field.colour, &field.distance, full_grid(p, 4));
+            let dst: Vec<Vec2> = source.grid().vertices().collect();
+            let mut acc = AccumBuffer::new(w, h);
+            let into = Blend::Accumulate {
+                buffer: &mut acc,
+                weight: 1.0,
+            };
+            warp(&source, &dst, into);
+            acc
+        });
+        let mut out = Pixmap::new(w, h);
+        let morph = Morph {
+            phase,
+            out_px_per_field_px: 1.0,
+            colour_tolerance,
+        };
+        let [fa, fb] = &mut buffers;
+        composite_morph_onto_rows(fa, fb, &morph, &mut out.rows_mut());
+        out
+    }
+
+    #[test]
+    fn a_morph_of_two_discs_is_one_opaque_shape_between_them() {
+        // Two discs of radius 10 whose centres are 12 px apart: halfway, the points whose
+        // mean distance to the two centres is below 10 (an ellipse with the centres as
+        // foci), opaque inside, an antialiased pixel wide at its outline; a dissolve shows
+        // each disc's crescent that the other lacks at half alpha instead.
+        let (w, h, r) = (64, 40, 10.0);
+        let (ca, cb) = (Vec2::new(24.0, 20.0), Vec2::new(36.0, 20.0));
+        let a = disc(w, h, ca, r, [200, 30, 30]);
+        let b = disc(w, h, cb, r, [30, 30, 200]);
+        let morph = morph_of(&a, &b, 0.5, 255.0);
+        let mut half = 0usize;
+        for y in 0..h {
+            for x in 0..w {
+                let p = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                let mean = 0.5 * ((p - ca).length() + (p - cb).length());
+                let alpha = morph.alpha(x, y);
+                if mean < r - 1.5 {
+                    assert_eq!(alpha, 255, "inside at ({x}, {y})");
+                } else if mean > r + 1.5 {
+                    assert_eq!(alpha, 0, "outside at ({x}, {y})");
+                }
+                half += (32..=223).contains(&alpha) as usize;
+            }
+        }
+        // Colours mix by the phase where both discs are.
+        let [r0, _, b0, _] = morph.pixel(30, 20);
+        assert!(r0.abs_diff(115) <= 3 && b0.abs_diff(115) <= 3, "{r0} {b0}");
+        // The dissolve of the same pair: the crescents show at half alpha.
+        let mut dissolve = AccumBuffer::new(w, h);
+        for p in [&a, &b] {
+            let source = WarpSource::new(p, full_grid(p, 4), Edges::Transparent);
+            let dst: Vec<Vec2> = source.grid().vertices().collect();
+            let into = Blend::Accumulate {
+                buffer: &mut dissolve,
+                weight: 0.5,
+            };
+            warp(&source, &dst, into);
+        }
+        let mut out = Pixmap::new(w, h);
+        dissolve.composite_onto(&mut out);
+        assert!(
+            (120..=135).contains(&out.alpha(15, 20)),
+            "{}",
+            out.alpha(15, 20)
+        );
+        let dissolve_half = out
+            .data()
+            .chunks_exact(4)
+            .filter(|px| (32..=223).contains(&px[3]))
+            .count();
+        assert!(
+            dissolve_half > 2 * half,
+            "dissolve {dissolve_half}, morph {half}"
+        );
+    }
+
+    #[test]
+    fn a_morph_shows_one_of_two_far_apart_colours_and_switches_after_half_way() {
+        let (w, h) = (40, 40);
+        let centre = Vec2::new(20.0, 20.0);
+        let a = disc(w, h, centre, 12.0, [220, 20, 20]);
+        let b = disc(w, h, centre, 12.0, [20, 20, 220]);
+        for (phase, want) in [
+            (0.3, [220, 20, 20]),
+            (0.5, [220, 20, 20]),
+            (0.7, [20, 20, 220]),
+        ] {
+            let px = morph_of(&a, &b, phase, 48.0).pixel(20, 20);
+            assert_eq!(px, [want[0], want[1], want[2], 255], "phase {phase}");
+        }
+        // Within the tolerance they mix.
+        let px = morph_of(&a, &b, 0.25, 255.0).pixel(20, 20);
+        assert!(
+            px[0].abs_diff(170) <= 2 && px[2].abs_diff(70) <= 2,
+            "{px:?}"
+        );
     }
 
     #[test]

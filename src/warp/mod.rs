@@ -24,6 +24,7 @@ mod blend;
 mod bloess;
 mod fill;
 mod grid;
+mod shape_code;
 #[cfg(target_arch = "x86_64")]
 mod simd;
 #[cfg(target_arch = "x86_64")]
@@ -31,7 +32,11 @@ mod simd512;
 mod source;
 mod texel;
 
-pub use blend::{AccumBuffer, Blend, composite_over, warp, warp_affine};
+pub use blend::{
+    AccumBuffer, Blend, MORPH_SWITCH_SPAN, Morph, composite_morph_onto_rows, composite_over, warp,
+    warp_affine,
+};
 pub use bloess::{BloessParams, BloessWeights};
 pub use grid::Grid;
+pub use shape_code::SHAPE_FIELD_RANGE;
 pub use source::{Edges, WarpSource};

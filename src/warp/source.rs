@@ -59,13 +59,46 @@ impl WarpSource {
     /// Prepares `picture` for warping through `grid` (whose rectangle may reach beyond the
     /// picture; `edges` says what lies there).
     pub fn new(picture: &Pixmap, grid: Grid, edges: Edges) -> WarpSource {
+        WarpSource::from_rgba_bytes(
+            (picture.width(), picture.height()),
+            picture.data(),
+            grid,
+            edges,
+        )
+    }
+
+    /// A shape field (signed distances and spread colours of a picture's pixels, see
+    /// [`crate::shape::shape_field`]) prepared for warping through `grid` like the picture
+    /// itself: its texels hold the colour and, in place of alpha, the coded distance, so
+    /// only an [`AccumBuffer`](super::AccumBuffer) sum of such warps, read by
+    /// [`composite_morph_onto_rows`](super::composite_morph_onto_rows),
+    /// means anything. Outside the field everything is far outside.
+    ///
+    /// Panics when `colour` and `distance` do not both hold `size` pixels (a caller bug).
+    pub fn shape_field(
+        size: (u32, u32),
+        colour: &[[u8; 3]],
+        distance: &[f32],
+        grid: Grid,
+    ) -> WarpSource {
+        let pixels = size.0 as usize * size.1 as usize;
+        assert!(
+            colour.len() == pixels && distance.len() == pixels,
+            "field and size differ"
+        );
+        let texels = super::shape_code::shape_texels(colour, distance);
+        WarpSource::from_rgba_bytes(size, &texels, grid, Edges::Transparent)
+    }
+
+    /// [`WarpSource::new`] over four bytes per pixel of a `size` image, row-major.
+    fn from_rgba_bytes(size: (u32, u32), bytes: &[u8], grid: Grid, edges: Edges) -> WarpSource {
         let x0 = grid.min().x.floor() as i64 - BORDER;
         let y0 = grid.min().y.floor() as i64 - BORDER;
         let x1 = grid.max().x.ceil() as i64 + BORDER;
         let y1 = grid.max().y.ceil() as i64 + BORDER;
         let (stride, rows) = ((x1 - x0) as usize, (y1 - y0) as usize);
-        let (pw, ph) = (picture.width() as i64, picture.height() as i64);
-        let data = picture.data();
+        let (pw, ph) = (size.0 as i64, size.1 as i64);
+        let data = bytes;
         let mut texels = vec![0u32; stride * rows];
         for (ty, row) in texels.chunks_exact_mut(stride).enumerate() {
             let py = y0 + ty as i64;
