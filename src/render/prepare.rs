@@ -20,7 +20,7 @@ use super::{BEND_EXPONENT, reach};
 
 /// Default [`PrepareSettings::colour_tolerance`], chosen by leave-one-sequence-out over the
 /// shared walk cycles (`tests/inbetween_defaults.rs`).
-pub const DEFAULT_COLOUR_TOLERANCE: f32 = 48.0;
+pub const DEFAULT_COLOUR_TOLERANCE: f32 = 160.0;
 
 /// Knobs of preparation; the defaults are what scenes get.
 #[derive(Clone, Copy, Debug, PartialEq)]

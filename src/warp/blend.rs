@@ -199,54 +199,95 @@ pub fn composite_morph_onto_rows(
             "accumulation buffer and canvas differ in size"
         );
     }
-    let s = morph.phase.clamp(0.0, 1.0);
-    let switch = ((s - 0.5) / MORPH_SWITCH_SPAN).clamp(0.0, 1.0);
+    let pixel = MorphPixel::new(morph);
     let union = a.dirty.union(&b.dirty);
     for (y, cols) in union.rows() {
         let span = a.row_start(y) + cols.start..a.row_start(y) + cols.end;
         let (row_a, row_b) = (&a.data[span.clone()], &b.data[span]);
         let out = canvas.row_mut(y as u32, cols.start as u32..cols.end as u32);
         for ((&ta, &tb), px) in row_a.iter().zip(row_b).zip(out.chunks_exact_mut(4)) {
-            if let Some(src) = morph_pixel(unweight(ta), unweight(tb), s, switch, morph) {
+            if ta | tb == 0 {
+                continue;
+            }
+            if let Some(src) = pixel.of(unweight(ta), unweight(tb)) {
                 over_pixel(src, px);
             }
         }
     }
 }
 
-/// One pixel of [`composite_morph_onto_rows`] from the two warped field texels (spread:
-/// straight colour lanes, coded distance in the alpha lane); `None` when it is outside.
-#[inline(always)]
-fn morph_pixel(ta: u64, tb: u64, s: f32, switch: f32, morph: &Morph) -> Option<u64> {
-    let da = super::shape_code::decode_distance(alpha(ta) as f32);
-    let db = super::shape_code::decode_distance(alpha(tb) as f32);
-    let outside = ((1.0 - s) * da + s * db) * morph.out_px_per_field_px;
-    let coverage = (0.5 - outside).clamp(0.0, 1.0);
-    if coverage <= 0.0 {
-        return None;
-    }
-    let lane = |t: u64, k: u32| ((t >> (16 * k)) & 0xFF) as f32;
-    // Inside both (or both near): mix; else the colour of the warp the pixel is in.
-    let weight_b = if da <= MORPH_MIX_BAND && db <= MORPH_MIX_BAND {
-        let differ = (0..3)
-            .map(|k| (lane(ta, k) - lane(tb, k)).abs())
-            .fold(0.0, f32::max);
-        if differ <= morph.colour_tolerance {
-            s
-        } else {
-            switch
+/// The per-pixel arithmetic of [`composite_morph_onto_rows`], its constants worked out once
+/// per composite: coverage is linear in the mixed distance code.
+struct MorphPixel {
+    /// Weight of pose B in the mixed distance and in agreeing colours.
+    s: f32,
+    /// Weight of pose B's colour where the two disagree beyond the tolerance.
+    switch: f32,
+    /// Coverage of a mixed code `c` is `offset + slope * c`, clamped to 0..=1.
+    offset: f32,
+    slope: f32,
+    /// Codes at or above this are within [`MORPH_MIX_BAND`] of their warp's outline.
+    near_code: u64,
+    colour_tolerance: f32,
+}
+
+impl MorphPixel {
+    fn new(morph: &Morph) -> Self {
+        let s = morph.phase.clamp(0.0, 1.0);
+        // outside = (127.5 - code) * RANGE / 127.5 * scale; coverage = 0.5 - outside.
+        let slope = super::shape_code::SHAPE_FIELD_RANGE / 127.5 * morph.out_px_per_field_px;
+        MorphPixel {
+            s,
+            switch: ((s - 0.5) / MORPH_SWITCH_SPAN).clamp(0.0, 1.0),
+            offset: 0.5 - 127.5 * slope,
+            slope,
+            near_code: super::shape_code::encode_distance(MORPH_MIX_BAND) as u64,
+            colour_tolerance: morph.colour_tolerance,
         }
-    } else if da < db {
-        0.0
-    } else {
-        1.0
-    };
-    let a = (coverage * 255.0).round();
-    let channel = |k: u32| {
-        let straight = lane(ta, k) + (lane(tb, k) - lane(ta, k)) * weight_b;
-        ((straight * coverage).round().min(a) as u64) << (16 * k)
-    };
-    Some(channel(0) | channel(1) | channel(2) | ((a as u64) << 48))
+    }
+
+    /// One pixel from the two warped field texels (spread: straight colour lanes, coded
+    /// distance in the alpha lane); `None` when it is outside the in-between.
+    #[inline(always)]
+    fn of(&self, ta: u64, tb: u64) -> Option<u64> {
+        let (code_a, code_b) = (alpha(ta), alpha(tb));
+        let code = code_a as f32 + (code_b as f32 - code_a as f32) * self.s;
+        let coverage = (self.offset + self.slope * code).clamp(0.0, 1.0);
+        if coverage <= 0.0 {
+            return None;
+        }
+        const COLOUR: u64 = 0x0000_FFFF_FFFF_FFFF;
+        let (colour_a, colour_b) = (ta & COLOUR, tb & COLOUR);
+        // Inside both (or both near): mix; else the colour of the warp the pixel is in.
+        let weight_b = if colour_a == colour_b {
+            0.0
+        } else if code_a >= self.near_code && code_b >= self.near_code {
+            let lane = |t: u64, k: u32| ((t >> (16 * k)) & 0xFF) as f32;
+            let differ = (0..3)
+                .map(|k| (lane(ta, k) - lane(tb, k)).abs())
+                .fold(0.0, f32::max);
+            if differ <= self.colour_tolerance {
+                self.s
+            } else {
+                self.switch
+            }
+        } else if code_a > code_b {
+            0.0
+        } else {
+            1.0
+        };
+        if coverage >= 1.0 && (weight_b == 0.0 || weight_b == 1.0) {
+            let colour = if weight_b == 0.0 { colour_a } else { colour_b };
+            return Some(colour | (255 << 48));
+        }
+        let a = (coverage * 255.0).round();
+        let channel = |k: u32| {
+            let (ca, cb) = (((ta >> (16 * k)) & 0xFF) as f32, ((tb >> (16 * k)) & 0xFF) as f32);
+            let straight = ca + (cb - ca) * weight_b;
+            ((straight * coverage).round().min(a) as u64) << (16 * k)
+        };
+        Some(channel(0) | channel(1) | channel(2) | ((a as u64) << 48))
+    }
 }
 
 /// How a warp combines its pixels with the destination.

@@ -5,10 +5,12 @@
 
 /// Distances are clamped to this many source pixels on either side of the outline.
 ///
-/// A byte codes `-RANGE..RANGE` in steps of `RANGE / 127.5` pixels: 8 pixels gives
-/// sixteenth-pixel edges at 1:1 and still opaque interiors where two warps of a limb
-/// disagree by up to twice the range.
-pub const SHAPE_FIELD_RANGE: f32 = 8.0;
+/// A byte codes `-RANGE..RANGE` in steps of `RANGE / 127.5` pixels: 4 pixels gives
+/// thirtieth-pixel edges at 1:1 (a few steps per output pixel when a picture is drawn
+/// eight times its size) and opaque interiors where two warps of a limb disagree by up to
+/// twice the range. Every texel within the range outside an outline is drawn by the warp,
+/// so a wider range costs frame time.
+pub const SHAPE_FIELD_RANGE: f32 = 4.0;
 
 /// The code of signed distance `d` (source pixels, positive outside): 255 deep inside,
 /// 127.5 on the outline, 0 at [`SHAPE_FIELD_RANGE`] outside and beyond, which is also what
@@ -16,12 +18,6 @@ pub const SHAPE_FIELD_RANGE: f32 = 8.0;
 pub(crate) fn encode_distance(d: f32) -> u8 {
     let unit = 127.5 / SHAPE_FIELD_RANGE;
     (127.5 - d * unit).round().clamp(0.0, 255.0) as u8
-}
-
-/// The signed distance (source pixels, positive outside) of a code, inverse of
-/// [`encode_distance`] up to rounding; fractional codes come from summing weighted fields.
-pub(crate) fn decode_distance(code: f32) -> f32 {
-    (127.5 - code) * (SHAPE_FIELD_RANGE / 127.5)
 }
 
 /// RGBA texels of a shape field: straight colour, then the coded distance.
@@ -37,10 +33,18 @@ pub(crate) fn shape_texels(colour: &[[u8; 3]], distance: &[f32]) -> Vec<u8> {
 mod tests {
     use super::*;
 
+/// The signed distance (source pixels, positive outside) of a code, inverse of
+/// [`encode_distance`] up to rounding.
+fn decode_distance(code: f32) -> f32 {
+    (127.5 - code) * (SHAPE_FIELD_RANGE / 127.5)
+}
+
+
     #[test]
     fn codes_round_trip_within_their_step() {
         let step = SHAPE_FIELD_RANGE / 127.5;
-        for d in [-7.9f32, -3.0, -0.2, 0.0, 0.3, 2.5, 7.9] {
+        for f in [-0.99f32, -0.4, -0.05, 0.0, 0.1, 0.6, 0.99] {
+            let d = f * SHAPE_FIELD_RANGE;
             let back = decode_distance(encode_distance(d) as f32);
             assert!((back - d).abs() <= step / 2.0 + 1e-6, "{d} -> {back}");
         }
