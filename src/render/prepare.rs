@@ -18,9 +18,11 @@ use super::character::{Blend, ComponentPairs, PoseSide, PreparedCharacter, Prepa
 use super::paths::PointPaths;
 use super::{BEND_EXPONENT, reach};
 
-/// Default [`PrepareSettings::colour_tolerance`], chosen by leave-one-sequence-out over the
-/// shared walk cycles (`tests/inbetween_defaults.rs`).
-pub const DEFAULT_COLOUR_TOLERANCE: f32 = 160.0;
+/// Default [`PrepareSettings::colour_tolerance`]: chosen by leave-one-sequence-out over the
+/// five shared walk cycles among 64, 112, 160 and 208 (the tolerances that still switch
+/// colours that differ a lot; 255 would mix everything), by mean PSNR of the in-between at
+/// phase 0.5 (the outline, and so IoU, does not depend on it): every fold chose 208.
+pub const DEFAULT_COLOUR_TOLERANCE: f32 = 208.0;
 
 /// Knobs of preparation; the defaults are what scenes get.
 #[derive(Clone, Copy, Debug, PartialEq)]

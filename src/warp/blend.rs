@@ -282,7 +282,10 @@ impl MorphPixel {
         }
         let a = (coverage * 255.0).round();
         let channel = |k: u32| {
-            let (ca, cb) = (((ta >> (16 * k)) & 0xFF) as f32, ((tb >> (16 * k)) & 0xFF) as f32);
+            let (ca, cb) = (
+                ((ta >> (16 * k)) & 0xFF) as f32,
+                ((tb >> (16 * k)) & 0xFF) as f32,
+            );
             let straight = ca + (cb - ca) * weight_b;
             ((straight * coverage).round().min(a) as u64) << (16 * k)
         };
@@ -857,12 +860,12 @@ mod tests {
 
     #[test]
     fn a_morph_of_two_discs_is_one_opaque_shape_between_them() {
-        // Two discs of radius 10 whose centres are 12 px apart: halfway, the points whose
+        // Two discs of radius 10 whose centres are 6 px apart: halfway, the points whose
         // mean distance to the two centres is below 10 (an ellipse with the centres as
         // foci), opaque inside, an antialiased pixel wide at its outline; a dissolve shows
         // each disc's crescent that the other lacks at half alpha instead.
         let (w, h, r) = (64, 40, 10.0);
-        let (ca, cb) = (Vec2::new(24.0, 20.0), Vec2::new(36.0, 20.0));
+        let (ca, cb) = (Vec2::new(27.0, 20.0), Vec2::new(33.0, 20.0));
         let a = disc(w, h, ca, r, [200, 30, 30]);
         let b = disc(w, h, cb, r, [30, 30, 200]);
         let morph = morph_of(&a, &b, 0.5, 255.0);
@@ -897,9 +900,9 @@ mod tests {
         let mut out = Pixmap::new(w, h);
         dissolve.composite_onto(&mut out);
         assert!(
-            (120..=135).contains(&out.alpha(15, 20)),
+            (120..=135).contains(&out.alpha(18, 20)),
             "{}",
-            out.alpha(15, 20)
+            out.alpha(18, 20)
         );
         let dissolve_half = out
             .data()

@@ -33,12 +33,11 @@ pub(crate) fn shape_texels(colour: &[[u8; 3]], distance: &[f32]) -> Vec<u8> {
 mod tests {
     use super::*;
 
-/// The signed distance (source pixels, positive outside) of a code, inverse of
-/// [`encode_distance`] up to rounding.
-fn decode_distance(code: f32) -> f32 {
-    (127.5 - code) * (SHAPE_FIELD_RANGE / 127.5)
-}
-
+    /// The signed distance (source pixels, positive outside) of a code, inverse of
+    /// [`encode_distance`] up to rounding.
+    fn decode_distance(code: f32) -> f32 {
+        (127.5 - code) * (SHAPE_FIELD_RANGE / 127.5)
+    }
 
     #[test]
     fn codes_round_trip_within_their_step() {
