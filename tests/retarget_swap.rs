@@ -17,7 +17,7 @@ use inbetween::raster::Pixmap;
 use inbetween::render::{Renderer, View};
 use inbetween::runtime::pool::Frame;
 use inbetween::runtime::scene_content::{RETARGET_FILE, SceneLoader};
-use inbetween::runtime::scene_motion::RETARGET_BLEND_FRAMES;
+use inbetween::runtime::scene_motion::RETARGET_BLEND_SECONDS;
 use inbetween::runtime::{Loader, Options, Rotation, Runtime, Sink, StopReason, watcher};
 use inbetween::testdata::write_whole;
 use inbetween::trajectory::{PendulumSway, SwaySettings};
@@ -306,7 +306,7 @@ fn twenty_retarget_swaps_half_broken_follow_the_new_amplitude_within_the_blend()
         let measured = calibration.angle(centroid.expect("the bush is drawn in every frame"));
         let want = sources[k as usize].sample(n);
         let start = first_frame[k as usize].unwrap();
-        if k == 0 || n >= start + RETARGET_BLEND_FRAMES {
+        if k == 0 || n >= start + (RETARGET_BLEND_SECONDS * 30.0) as u64 {
             // The blend is over: the new pendulum alone.
             let err = (measured - want).abs();
             worst = worst.max(err);

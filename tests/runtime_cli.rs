@@ -234,7 +234,7 @@ fn y4m_and_gif_sinks_write_well_formed_files() {
         String::from_utf8_lossy(&out.stderr)
     );
     let bytes = std::fs::read(&y4m).unwrap();
-    let header = b"YUV4MPEG2 W160 H90 F30:1 Ip A1:1 C420jpeg\n";
+    let header = b"YUV4MPEG2 W160 H90 F30:1 Ip A1:1 C420jpeg XYSCSS=420JPEG XCOLORRANGE=FULL\n";
     assert!(bytes.starts_with(header));
     let frame = 6 + 160 * 90 + 2 * 80 * 45;
     assert_eq!(bytes.len(), header.len() + 12 * frame);
@@ -262,6 +262,83 @@ fn y4m_and_gif_sinks_write_well_formed_files() {
         frames += 1;
     }
     assert_eq!(frames, 8);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Whether `ffmpeg` can be run; outside CI a missing one skips the test that needs it.
+fn ffmpeg_or_skip() -> bool {
+    let found = Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !found {
+        assert!(
+            !std::env::var("CI").is_ok_and(|v| v == "true"),
+            "CI=true but ffmpeg is not installed (.ci/run installs it)"
+        );
+        eprintln!("skipping: ffmpeg not installed (apt-get install ffmpeg)");
+    }
+    found
+}
+
+/// Mean absolute difference per RGB channel (0..=255) of two PNG files of one size.
+fn png_difference(a: &std::path::Path, b: &std::path::Path) -> f64 {
+    let (a, b) = (
+        image::open(a).unwrap().to_rgb8(),
+        image::open(b).unwrap().to_rgb8(),
+    );
+    assert_eq!(a.dimensions(), b.dimensions());
+    let total: u64 = a
+        .as_raw()
+        .iter()
+        .zip(b.as_raw())
+        .map(|(x, y)| x.abs_diff(*y) as u64)
+        .sum();
+    total as f64 / a.as_raw().len() as f64
+}
+
+#[test]
+fn ffmpeg_decodes_the_y4m_stream_to_the_png_sinks_colours() {
+    if !ffmpeg_or_skip() {
+        return;
+    }
+    let dir = scratch("y4m-colours");
+    let y4m = dir.join("out.y4m");
+    let pngs = dir.join("png");
+    for sink in [
+        format!("y4m:{}", y4m.display()),
+        format!("png:{}", pngs.display()),
+    ] {
+        let out = inbetween(&["play", "--frames", "12", "--sink", &sink]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    // The y4m stream's 12th frame is frame 11 unless the producer missed a deadline (then
+    // it repeats an earlier one): compare it with the PNG sink's frame that matches best.
+    let decoded = dir.join("decoded.png");
+    let out = Command::new("ffmpeg")
+        .args(["-v", "error", "-f", "yuv4mpegpipe", "-i"])
+        .arg(&y4m)
+        .args(["-vf", "select=eq(n\\,11)", "-frames:v", "1", "-y"])
+        .arg(&decoded)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let difference = std::fs::read_dir(&pngs)
+        .unwrap()
+        .map(|e| png_difference(&decoded, &e.unwrap().path()))
+        .fold(f64::INFINITY, f64::min);
+    eprintln!(
+        "ffmpeg's decoding of the y4m frame differs from the PNG sink's by {difference:.2} of 255"
+    );
+    assert!(difference <= 3.0, "mean difference {difference} of 255");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -30,7 +30,7 @@ fn demo() -> Arc<SceneContent> {
 }
 
 fn playback<C: Content>(content: Arc<C>, seed: Option<u64>) -> Playback<C> {
-    Playback::new(content, seed, SIZE, Rotation::None, 0)
+    Playback::new(content, seed, SIZE, 30, Rotation::None, 0)
 }
 
 fn frame<C: Content>(p: &mut Playback<C>, n: u64) -> Pixmap {
@@ -160,8 +160,8 @@ impl<C: Content> Content for Sluggish<C> {
     fn canvas_size(&self) -> (u32, u32) {
         self.0.canvas_size()
     }
-    fn new_state(&self, seed: Option<u64>, out: (u32, u32)) -> Self::State {
-        self.0.new_state(seed, out)
+    fn new_state(&self, seed: Option<u64>, out: (u32, u32), fps: u32) -> Self::State {
+        self.0.new_state(seed, out, fps)
     }
     fn render(&self, state: &mut Self::State, n: u64, view: &View, out: &mut Pixmap) {
         if n % 9 == 4 {

@@ -131,6 +131,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
 fn sustained_fps<C: Content>(
     content: &Arc<C>,
     size: (u32, u32),
+    fps: u32,
     core: Option<core_affinity::CoreId>,
 ) -> f64 {
     let content = content.clone();
@@ -138,7 +139,7 @@ fn sustained_fps<C: Content>(
         if let Some(c) = core {
             core_affinity::set_for_current(c);
         }
-        let mut playback = Playback::new(content, None, size, Rotation::None, 0);
+        let mut playback = Playback::new(content, None, size, fps, Rotation::None, 0);
         let mut out = inbetween::raster::Pixmap::new(size.0, size.1);
         for n in 0..10 {
             playback.render(n, &mut out);
@@ -163,7 +164,7 @@ fn bench<C: Content>(
 ) -> anyhow::Result<()> {
     let cores = core_affinity::get_core_ids().filter(|c| c.len() >= 2);
     let out_size = size.unwrap_or_else(|| content.canvas_size());
-    let sustained = sustained_fps(&content, out_size, cores.as_ref().map(|c| c[1]));
+    let sustained = sustained_fps(&content, out_size, args.fps, cores.as_ref().map(|c| c[1]));
     let frames = (args.seconds * args.fps as f64).round().max(1.0) as u64;
     let host_reference = host_noise::measure(
         cores.as_ref().map(|c| c[1]),

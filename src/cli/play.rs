@@ -43,7 +43,8 @@ pub struct PlayArgs {
     /// Stop after this many deadlines.
     #[arg(long)]
     pub frames: Option<u64>,
-    /// Frames per second.
+    /// Frames drawn per second. Motion keeps wall time at any rate: a scene's own `fps` is
+    /// the rate of its recorded and fitted series, which are resampled to this clock.
     #[arg(long, default_value_t = 30)]
     pub fps: u32,
     /// Seed of every random motion (wind gusts, innovations); default: the scene's

@@ -27,7 +27,7 @@ pub use fitted::{
 };
 pub use paths::PointPaths;
 pub use prepare::{PrepareSettings, PreparedActor, PreparedProp, PreparedScene, PreparedSway};
-pub use sway::{BEND_EXPONENT, reach, sway_vertices};
+pub use sway::{reach, sway_vertices};
 pub use view::{Rotation, View};
 
 use glam::Vec2;

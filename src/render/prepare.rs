@@ -12,11 +12,12 @@ use crate::matte::MattedPictures;
 use crate::raster::{Pixmap, load_picture};
 use crate::scene::{ActorKind, Character, CorrespondenceMode, Scene, SkeletonSpec};
 use crate::shape::{self, AnchorSpacing, Component};
+use crate::trajectory::BEND_EXPONENT;
 use crate::warp::{BloessParams, BloessWeights, Edges, Grid, WarpSource};
 
 use super::character::{Blend, ComponentPairs, PoseSide, PreparedCharacter, PreparedLayer};
 use super::paths::PointPaths;
-use super::{BEND_EXPONENT, reach};
+use super::reach;
 
 /// Knobs of preparation; the defaults are what scenes get.
 #[derive(Clone, Copy, Debug, PartialEq)]

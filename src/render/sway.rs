@@ -3,11 +3,6 @@
 
 use glam::Vec2;
 
-/// The default growth of the bend angle with normalised distance `d` (0 at the pivot, 1 at
-/// the reach): `angle(d) = theta * d^BEND_EXPONENT`. Above 1 the root stays stiff and the
-/// top does most of the bending, as a stem does; 0 turns the picture rigidly.
-pub const BEND_EXPONENT: f32 = 1.5;
-
 /// Writes the swayed position of every grid vertex for a sway angle `theta` (radians,
 /// positive turns the top clockwise on screen): each vertex turns about `pivot` by
 /// `theta * min(d / reach, 1)^bend`, where d is its distance from the pivot. `reach` is
@@ -42,6 +37,7 @@ pub fn reach(rest: &[Vec2], pivot: Vec2) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::trajectory::BEND_EXPONENT;
 
     #[test]
     fn pivot_stays_and_top_turns_by_theta() {

@@ -23,12 +23,14 @@ pub trait Content: Send + Sync + 'static {
     /// The size of the content's own canvas in pixels, which the [`View`] fits to the output.
     fn canvas_size(&self) -> (u32, u32);
 
-    /// A fresh playback state for `seed` drawing into outputs of `out_size`. May allocate
-    /// (it runs once per swap, not per frame).
+    /// A fresh playback state for `seed` drawing into outputs of `out_size` for a clock at
+    /// `fps` frames per second. May allocate (it runs once per swap, not per frame).
     ///
     /// `seed` keys every random motion (wind gusts, innovations); `None` means the
-    /// content's own (a scene's `[scene] seed`), so `--seed` overrides the file.
-    fn new_state(&self, seed: Option<u64>, out_size: (u32, u32)) -> Self::State;
+    /// content's own (a scene's `[scene] seed`), so `--seed` overrides the file. Frame `n`
+    /// is shown at `n / fps` seconds: motion steps in those seconds, so `--fps` changes how
+    /// often frames are drawn, never how fast things move.
+    fn new_state(&self, seed: Option<u64>, out_size: (u32, u32), fps: u32) -> Self::State;
 
     /// Draws frame `n` into `out`, painting every pixel (letterbox bars included).
     ///

@@ -167,6 +167,7 @@ impl<C: Content> Runtime<C> {
             self.content.clone(),
             o.seed,
             self.out_size,
+            o.fps,
             o.rotation,
             o.crossfade_frames,
         );
@@ -243,8 +244,8 @@ mod tests {
         fn canvas_size(&self) -> (u32, u32) {
             self.0.canvas_size()
         }
-        fn new_state(&self, seed: Option<u64>, out: (u32, u32)) -> Self::State {
-            self.0.new_state(seed, out)
+        fn new_state(&self, seed: Option<u64>, out: (u32, u32), fps: u32) -> Self::State {
+            self.0.new_state(seed, out, fps)
         }
         fn render(&self, state: &mut Self::State, n: u64, view: &View, out: &mut Pixmap) {
             assert!(n < 20, "a renderer bug at frame {n}");

@@ -22,6 +22,7 @@ pub struct Playback<C: Content> {
     view: View,
     seed: Option<u64>,
     out_size: (u32, u32),
+    fps: u32,
     rotation: Rotation,
     crossfade_frames: u64,
     fading_out: Option<FadingOut<C>>,
@@ -30,15 +31,17 @@ pub struct Playback<C: Content> {
 
 impl<C: Content> Playback<C> {
     /// Starts playing `content` with `seed` (`None`: each content's own) into outputs of
-    /// `out_size`; swaps cross-fade over `crossfade_frames` frames (0: cut).
+    /// `out_size` for a clock at `fps`; swaps cross-fade over `crossfade_frames` frames
+    /// (0: cut).
     pub fn new(
         content: Arc<C>,
         seed: Option<u64>,
         out_size: (u32, u32),
+        fps: u32,
         rotation: Rotation,
         crossfade_frames: u64,
     ) -> Self {
-        let state = content.new_state(seed, out_size);
+        let state = content.new_state(seed, out_size, fps);
         let view = View::fit(content.canvas_size(), out_size, rotation);
         let scratch = if crossfade_frames > 0 {
             Pixmap::new(out_size.0, out_size.1)
@@ -51,6 +54,7 @@ impl<C: Content> Playback<C> {
             view,
             seed,
             out_size,
+            fps,
             rotation,
             crossfade_frames,
             fading_out: None,
@@ -72,7 +76,7 @@ impl<C: Content> Playback<C> {
             self.content = content;
             return;
         }
-        let state = content.new_state(self.seed, self.out_size);
+        let state = content.new_state(self.seed, self.out_size, self.fps);
         let view = View::fit(content.canvas_size(), self.out_size, self.rotation);
         let old_content = std::mem::replace(&mut self.content, content);
         let old_state = std::mem::replace(&mut self.state, state);

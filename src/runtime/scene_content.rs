@@ -20,7 +20,7 @@ use crate::scene::{self, ActorKind, Scene};
 use crate::trajectory::load_retargets;
 
 use super::content::{Content, Loader, View, utf8};
-use super::scene_motion::{ActorMotion, MotionState, retargeted, scene_motions};
+use super::scene_motion::{ActorMotion, MotionState, Rates, retargeted, scene_motions};
 
 /// The retarget file a scene picks up from its own folder.
 pub const RETARGET_FILE: &str = "retarget.toml";
@@ -114,10 +114,14 @@ impl Content for SceneContent {
         self.prepared.size
     }
 
-    fn new_state(&self, seed: Option<u64>, _out_size: (u32, u32)) -> SceneState {
+    fn new_state(&self, seed: Option<u64>, _out_size: (u32, u32), fps: u32) -> SceneState {
         let seed = seed.unwrap_or(self.prepared.seed);
+        let rates = Rates {
+            scene: self.prepared.fps,
+            play: fps,
+        };
         SceneState {
-            motion: MotionState::new(&self.motions, self.prepared.fps, seed),
+            motion: MotionState::new(&self.motions, rates, seed),
             renderer: Renderer::parallel(),
         }
     }
@@ -135,9 +139,7 @@ impl Content for SceneContent {
 
     fn take_over(&self, previous: &Self, state: &mut SceneState, n: u64) -> bool {
         Arc::ptr_eq(&self.prepared, &previous.prepared)
-            && state
-                .motion
-                .retarget(&previous.motions, &self.motions, self.prepared.fps, n)
+            && state.motion.retarget(&previous.motions, &self.motions, n)
     }
 }
 
@@ -209,8 +211,8 @@ mod tests {
         let content = SceneContent::new(&demo()).unwrap();
         let (w, h) = content.canvas_size();
         let view = View::identity((w, h));
-        let mut straight = content.new_state(Some(1), (w, h));
-        let mut skipping = content.new_state(Some(1), (w, h));
+        let mut straight = content.new_state(Some(1), (w, h), 30);
+        let mut skipping = content.new_state(Some(1), (w, h), 30);
         let (mut a, mut b) = (Pixmap::new(w, h), Pixmap::new(w, h));
         for n in 0..40 {
             content.render(&mut straight, n, &view, &mut a);
@@ -224,7 +226,7 @@ mod tests {
     #[test]
     fn the_robot_cycles_and_the_plants_sway() {
         let content = SceneContent::new(&demo()).unwrap();
-        let mut state = content.new_state(None, content.canvas_size());
+        let mut state = content.new_state(None, content.canvas_size(), 30);
         let names: Vec<bool> = content
             .prepared
             .actors
@@ -314,7 +316,7 @@ mod tests {
         let bush_only = loader.apply_side_file(&calm, &other).unwrap();
         assert!((amplitude_deg(&bush_only, 1) - 9.0).abs() < 1e-9);
         // Playback takes over in place: the robot's source keeps running.
-        let mut state = content.new_state(None, content.canvas_size());
+        let mut state = content.new_state(None, content.canvas_size(), 30);
         assert!(calm.take_over(&content, &mut state, 10));
         let reloaded = loader.load(&scene_file).unwrap();
         assert!(
@@ -391,7 +393,7 @@ mod tests {
         let content = SceneLoader::default()
             .load(&dir.path().join("scene.toml"))
             .unwrap();
-        let mut state = content.new_state(None, content.canvas_size());
+        let mut state = content.new_state(None, content.canvas_size(), 30);
         for k in 0..100u64 {
             let (poses, _) = state.motion.sample(&content.motions, k);
             let want = (10.0 * (k as f64 * 0.2).sin()).to_radians();
@@ -438,7 +440,7 @@ mod tests {
         let swayed = SceneLoader::default()
             .apply_side_file(&content, &retarget)
             .unwrap();
-        let mut state = swayed.new_state(None, swayed.canvas_size());
+        let mut state = swayed.new_state(None, swayed.canvas_size(), 30);
         let mut direct = ForecastSource::new(
             Arc::new(model),
             Arc::new(history),

@@ -6,7 +6,7 @@
 //! props it names, resolved here against the prepared scene (actor names, picture grids) on
 //! the watcher thread. At the swap the producer keeps every source whose motion did not
 //! change and blends each changed actor from its old source and geometry into the new one
-//! over [`RETARGET_BLEND_FRAMES`] frames ([`MotionState`]), without touching the pictures.
+//! over [`RETARGET_BLEND_SECONDS`] ([`MotionState`]), without touching the pictures.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -14,7 +14,7 @@ use std::sync::Arc;
 use glam::Vec2;
 
 use crate::error::InputError;
-use crate::motion::{MotionSource, PingPong};
+use crate::motion::{MotionSource, PingPong, Resampled};
 use crate::render::{PreparedActor, PreparedScene, PreparedSway, reach};
 use crate::scene::{ActorKind, Scene};
 use crate::trajectory::{
@@ -22,9 +22,26 @@ use crate::trajectory::{
     block_seed, load_series, read_csv_column,
 };
 
-/// Frames over which a retarget swap blends a prop from its old sway into the new one
-/// (half a second at 30 fps): short enough to feel immediate, long enough not to jump.
-pub const RETARGET_BLEND_FRAMES: u64 = 15;
+/// Seconds over which a retarget swap blends a prop from its old sway into the new one:
+/// short enough to feel immediate, long enough not to jump.
+pub const RETARGET_BLEND_SECONDS: f64 = 0.5;
+
+/// The two clocks a scene's motion is built for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Rates {
+    /// The scene's `fps`: the rate of recorded series (one CSV row per frame) and of
+    /// fitted forecasts (one step per frame).
+    pub scene: u32,
+    /// The playback clock's rate (`--fps`): how often frames are drawn.
+    pub play: u32,
+}
+
+impl Rates {
+    /// Playback frames of a retarget blend ([`RETARGET_BLEND_SECONDS`], at least one).
+    pub fn blend_frames(self) -> u64 {
+        (RETARGET_BLEND_SECONDS * self.play as f64).round().max(1.0) as u64
+    }
+}
 
 /// The largest sway angle a recorded or forecast series may show (as for a pendulum):
 /// 1.5 rad.
@@ -88,26 +105,39 @@ impl PartialEq for Motion {
 }
 
 impl Motion {
-    /// A fresh source for this motion at `fps`, or `None` for no motion.
-    fn source(&self, fps: u32) -> Option<Box<dyn MotionSource>> {
+    /// A fresh source for this motion sampled at `rates.play`, or `None` for no motion.
+    /// Timing and pendulums are computed at the playback rate; recorded and fitted series
+    /// step at the scene's rate and are resampled, so every source keeps wall time.
+    fn source(&self, rates: Rates) -> Option<Box<dyn MotionSource>> {
         match self {
-            Motion::Cycle { period } => Some(Box::new(PingPong::new(*period, fps))),
-            Motion::Sway(settings) => PendulumSway::new(*settings)
-                .ok()
-                .map(|s| Box::new(s) as Box<dyn MotionSource>),
-            Motion::Series(values) => Some(Box::new(LoopedSeries::new(values.clone()))),
+            Motion::Cycle { period } => Some(Box::new(PingPong::new(*period, rates.play))),
+            Motion::Sway(settings) => PendulumSway::new(SwaySettings {
+                fps: rates.play as f64,
+                ..*settings
+            })
+            .ok()
+            .map(|s| Box::new(s) as Box<dyn MotionSource>),
+            Motion::Series(values) => Some(Box::new(Resampled::new(
+                LoopedSeries::new(values.clone()),
+                rates.scene,
+                rates.play,
+            ))),
             Motion::Forecast {
                 model,
                 history,
                 noise_scale,
                 seed,
-            } => Some(Box::new(ForecastSource::new(
-                model.clone(),
-                history.clone(),
-                *noise_scale,
-                *seed,
-                FORECAST_WARMUP_FRAMES,
-                Some([-MAX_SERIES_ANGLE_RAD, MAX_SERIES_ANGLE_RAD]),
+            } => Some(Box::new(Resampled::new(
+                ForecastSource::new(
+                    model.clone(),
+                    history.clone(),
+                    *noise_scale,
+                    *seed,
+                    FORECAST_WARMUP_FRAMES,
+                    Some([-MAX_SERIES_ANGLE_RAD, MAX_SERIES_ANGLE_RAD]),
+                ),
+                rates.scene,
+                rates.play,
             ))),
             Motion::Still => None,
         }
@@ -128,14 +158,16 @@ pub struct ActorMotion {
 }
 
 impl ActorMotion {
-    /// A fresh source for this motion at `fps` under the playback `seed`.
-    fn source(&self, fps: u32, seed: u64) -> Option<Box<dyn MotionSource>> {
+    /// A fresh source for this motion at `rates` under the playback `seed`.
+    fn source(&self, rates: Rates, seed: u64) -> Option<Box<dyn MotionSource>> {
         let Some(stream) = self.seed_stream else {
-            return self.motion.source(fps);
+            return self.motion.source(rates);
         };
         let seed = block_seed(seed, stream);
         match &self.motion {
-            Motion::Sway(settings) => Motion::Sway(SwaySettings { seed, ..*settings }).source(fps),
+            Motion::Sway(settings) => {
+                Motion::Sway(SwaySettings { seed, ..*settings }).source(rates)
+            }
             Motion::Forecast {
                 model,
                 history,
@@ -147,8 +179,8 @@ impl ActorMotion {
                 noise_scale: *noise_scale,
                 seed,
             }
-            .source(fps),
-            motion => motion.source(fps),
+            .source(rates),
+            motion => motion.source(rates),
         }
     }
 }
@@ -331,6 +363,7 @@ struct Fade {
 /// and the poses and sway geometry of the current frame.
 pub struct MotionState {
     seed: u64,
+    rates: Rates,
     sources: Vec<Option<Box<dyn MotionSource>>>,
     fades: Vec<Option<Fade>>,
     poses: Vec<f64>,
@@ -338,11 +371,12 @@ pub struct MotionState {
 }
 
 impl MotionState {
-    /// Fresh sources for `motions` at `fps` under the playback `seed`.
-    pub fn new(motions: &[ActorMotion], fps: u32, seed: u64) -> MotionState {
+    /// Fresh sources for `motions` at `rates` under the playback `seed`.
+    pub fn new(motions: &[ActorMotion], rates: Rates, seed: u64) -> MotionState {
         MotionState {
             seed,
-            sources: motions.iter().map(|m| m.source(fps, seed)).collect(),
+            rates,
+            sources: motions.iter().map(|m| m.source(rates, seed)).collect(),
             fades: motions.iter().map(|_| None).collect(),
             poses: vec![0.0; motions.len()],
             sways: motions.iter().map(|m| m.sway).collect(),
@@ -352,7 +386,7 @@ impl MotionState {
     /// Switches from `old` to `new` motions (same actors) at frame `n`: unchanged actors
     /// keep their running source, changed ones start a blend. Returns false (changing
     /// nothing) when the actor lists differ.
-    pub fn retarget(&mut self, old: &[ActorMotion], new: &[ActorMotion], fps: u32, n: u64) -> bool {
+    pub fn retarget(&mut self, old: &[ActorMotion], new: &[ActorMotion], n: u64) -> bool {
         if old.len() != new.len() || new.len() != self.sources.len() {
             return false;
         }
@@ -360,7 +394,7 @@ impl MotionState {
             if was == now {
                 continue;
             }
-            let source = std::mem::replace(&mut self.sources[i], now.source(fps, self.seed));
+            let source = std::mem::replace(&mut self.sources[i], now.source(self.rates, self.seed));
             self.fades[i] = Some(Fade {
                 source,
                 sway: was.sway,
@@ -373,16 +407,17 @@ impl MotionState {
     /// Samples every actor at frame `n` under `motions`; returns the poses and the sway
     /// geometry to draw them with. No allocation (a finished blend frees its old source).
     pub fn sample(&mut self, motions: &[ActorMotion], n: u64) -> (&[f64], &[Option<PreparedSway>]) {
+        let blend_frames = self.rates.blend_frames();
         for i in 0..self.poses.len() {
             let value = self.sources[i].as_mut().map_or(0.0, |s| s.sample(n));
             let target = motions.get(i).and_then(|m| m.sway);
             let fade = self.fades[i]
                 .as_mut()
-                .filter(|f| n >= f.start && n - f.start < RETARGET_BLEND_FRAMES);
+                .filter(|f| n >= f.start && n - f.start < blend_frames);
             match fade {
                 Some(f) => {
                     let old = f.source.as_mut().map_or(0.0, |s| s.sample(n));
-                    let w = blend_weight(n - f.start);
+                    let w = blend_weight(n - f.start, blend_frames);
                     self.poses[i] = old + (value - old) * w;
                     self.sways[i] = blend_sway(f.sway, target, w as f32);
                 }
@@ -397,10 +432,10 @@ impl MotionState {
     }
 }
 
-/// Weight of the new motion `k` frames into a blend: a smoothstep from just above 0 to just
-/// below 1 over [`RETARGET_BLEND_FRAMES`] frames (the next frame is all new).
-fn blend_weight(k: u64) -> f64 {
-    let t = (k + 1) as f64 / (RETARGET_BLEND_FRAMES + 1) as f64;
+/// Weight of the new motion `k` frames into a blend of `frames`: a smoothstep from just
+/// above 0 to just below 1 (the next frame is all new).
+fn blend_weight(k: u64, frames: u64) -> f64 {
+    let t = (k + 1) as f64 / (frames + 1) as f64;
     t * t * (3.0 - 2.0 * t)
 }
 
@@ -449,15 +484,20 @@ mod tests {
         let old = vec![still.clone(), sway(4.0)];
         let mut new = vec![still, sway(12.0)];
         new[1].sway.as_mut().unwrap().pivot = Vec2::new(30.0, 100.0);
-        let mut state = MotionState::new(&old, 30, 7);
-        let mut reference_old = MotionState::new(&old, 30, 7);
-        let mut reference_new = MotionState::new(&new, 30, 7);
+        let rates = Rates {
+            scene: 30,
+            play: 30,
+        };
+        let blend = rates.blend_frames();
+        let mut state = MotionState::new(&old, rates, 7);
+        let mut reference_old = MotionState::new(&old, rates, 7);
+        let mut reference_new = MotionState::new(&new, rates, 7);
         let swap_at = 100;
         for n in 0..swap_at {
             state.sample(&old, n);
         }
-        assert!(state.retarget(&old, &new, 30, swap_at));
-        for n in swap_at..swap_at + RETARGET_BLEND_FRAMES + 5 {
+        assert!(state.retarget(&old, &new, swap_at));
+        for n in swap_at..swap_at + blend + 5 {
             let (poses, sways) = state.sample(&new, n);
             let (poses, sways) = (poses.to_vec(), sways.to_vec());
             let (a, _) = reference_old.sample(&old, n);
@@ -465,8 +505,8 @@ mod tests {
             let (b, _) = reference_new.sample(&new, n);
             assert_eq!(poses[0], b[0], "the character's source kept running");
             let k = n - swap_at;
-            if k < RETARGET_BLEND_FRAMES {
-                let w = blend_weight(k);
+            if k < blend {
+                let w = blend_weight(k, blend);
                 assert!((poses[1] - (a[1] + (b[1] - a[1]) * w)).abs() < 1e-12);
                 let x = sways[1].unwrap().pivot.x;
                 assert!(x > 10.0 && x < 30.0, "the pivot moves over: {x}");
@@ -475,6 +515,6 @@ mod tests {
                 assert_eq!(sways[1], new[1].sway);
             }
         }
-        assert!(blend_weight(0) > 0.0 && blend_weight(RETARGET_BLEND_FRAMES - 1) < 1.0);
+        assert!(blend_weight(0, blend) > 0.0 && blend_weight(blend - 1, blend) < 1.0);
     }
 }

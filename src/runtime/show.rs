@@ -125,12 +125,12 @@ impl<C: Content> Content for Show<C> {
         self.entries[0].content.canvas_size()
     }
 
-    fn new_state(&self, seed: Option<u64>, out_size: (u32, u32)) -> Self::State {
+    fn new_state(&self, seed: Option<u64>, out_size: (u32, u32), fps: u32) -> Self::State {
         ShowState {
             states: self
                 .entries
                 .iter()
-                .map(|e| e.content.new_state(seed, out_size))
+                .map(|e| e.content.new_state(seed, out_size, fps))
                 .collect(),
             scratch: Pixmap::new(out_size.0, out_size.1),
         }
@@ -367,7 +367,7 @@ mod tests {
         assert_eq!(show.locate(10), (1, None));
         assert_eq!(show.locate(15), (0, None), "loops");
         let view = View::fit(show.canvas_size(), (64, 36), Rotation::None);
-        let mut st = show.new_state(None, (64, 36));
+        let mut st = show.new_state(None, (64, 36), 30);
         let mut out = Pixmap::new(64, 36);
         show.render(&mut st, 8, &view, &mut out);
         // Half-way through the dissolve: old red 200 * 128/256, new blue 200 * 128/256.

@@ -150,7 +150,7 @@ impl Content for TestPattern {
         self.canvas
     }
 
-    fn new_state(&self, seed: Option<u64>, _out_size: (u32, u32)) -> TestPatternState {
+    fn new_state(&self, seed: Option<u64>, _out_size: (u32, u32), _fps: u32) -> TestPatternState {
         let seed = seed.unwrap_or(0);
         let bob = || Bob {
             seed,
@@ -297,14 +297,14 @@ mod tests {
     #[test]
     fn pattern_letterboxes_and_draws_the_bar_where_predicted() {
         let pat = TestPattern::default();
-        let mut st = pat.new_state(Some(1), (1280, 1280));
+        let mut st = pat.new_state(Some(1), (1280, 1280), 30);
         let view = View::fit(pat.canvas, (1280, 1280), Rotation::None);
         let mut out = Pixmap::new(1280, 1280);
         pat.render(&mut st, 45, &view, &mut out);
         // 640x360 scaled x2 into 1280x1280: bars of 280 px above and below.
         assert_eq!(out.pixel(5, 100), [0, 0, 0, 0]);
         assert_eq!(out.pixel(5, 300), [32, 48, 96, 255]);
-        let sway = pat.new_state(Some(1), (1, 1)).sway.value(45);
+        let sway = pat.new_state(Some(1), (1, 1), 30).sway.value(45);
         let o = view.apply(pat.bar_origin(45, sway) + Vec2::new(20.0, 60.0));
         assert_eq!(out.pixel(o.x as u32, o.y as u32), [240, 200, 64, 255]);
     }
@@ -341,14 +341,14 @@ mod tests {
     #[test]
     fn the_bob_moves_and_follows_its_seed() {
         let pat = TestPattern::default();
-        let mut a = pat.new_state(Some(3), (1, 1)).sway;
+        let mut a = pat.new_state(Some(3), (1, 1), 30).sway;
         let values: Vec<f64> = (0..600).map(|n| a.value(n)).collect();
         let peak = values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         assert!(
             peak > 0.05 && peak < 1.0,
             "the bar bobs within the canvas: {peak}"
         );
-        let mut b = pat.new_state(Some(4), (1, 1)).sway;
+        let mut b = pat.new_state(Some(4), (1, 1), 30).sway;
         assert_ne!(a.value(5000), b.value(5000));
     }
 }

@@ -138,7 +138,7 @@ impl Content for StyleContent {
         self.size
     }
 
-    fn new_state(&self, _seed: Option<u64>, _out_size: (u32, u32)) -> StyleState {
+    fn new_state(&self, _seed: Option<u64>, _out_size: (u32, u32), _fps: u32) -> StyleState {
         StyleState {
             synth: Synthesiser::new(&self.model),
             theta: vec![0.0; self.model.style_dims()],

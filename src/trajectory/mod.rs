@@ -13,8 +13,9 @@
 //!   run-time guard.
 //! - `blocks` / `sources`: motion sources whose frame n is a function of (parameters, seed,
 //!   n): the pendulum sway and forecast series, by blocks with cross-fades.
-//! - `phase`: a character's phase along its key-motions, fitted on eased base-timing
-//!   cycles and forecast with innovations.
+//! - `phase`: a character layer's phase along its key-motions, fitted on eased base-timing
+//!   cycles, forecast with innovations held `variation` of the way from the base cycle, and
+//!   the bounded offset between joined layers.
 //! - `stability` / `settle`: the fit-time million-step check, and the fit-validate-adjust
 //!   loop that picks a model a kiosk can play for weeks.
 //! - `plot`: the spatio-temporal and spatial diagrams (paper A, Figure 8) as a PNG.
@@ -47,7 +48,10 @@ pub use fit::{ArmaOrders, FitError, LagDesign, fit_linear, ridge_solve};
 pub use forecast::{Forecaster, GUARD_MARGIN, Guard};
 pub use model::{ArmaModel, KernelPlane, MAX_KERNELS, MAX_ORDER, PlaneKernel, series_amplitude};
 pub use pendulum::{GRAVITY, Pendulum, PendulumState, SUBSTEPS_PER_FRAME, Wind};
-pub use phase::{CharacterPhase, PhaseSettings, base_timing_series};
+pub use phase::{
+    FittedPhase, LayerPhase, PHASE_BLOCK_SECONDS, PhasePlay, PhaseSettings, base_timing_series,
+    fit_phase, join_phase,
+};
 pub use plot::{Curve, PlotError, write_trajectory_plot};
 pub use retarget::{Retarget, RetargetSource, load_retargets, parse_retargets};
 pub use settle::{
@@ -55,8 +59,8 @@ pub use settle::{
     spectral_radius,
 };
 pub use sources::{
-    BLOCK_FRAMES, FADE_FRAMES, ForecastSource, LoopedSeries, PendulumSway, SwayError, SwaySettings,
-    block_seed,
+    BEND_EXPONENT, BLOCK_FRAMES, FADE_FRAMES, ForecastSource, LoopedSeries, PendulumSway,
+    SwayError, SwaySettings, block_seed,
 };
 pub use stability::{
     ALIVE_FRACTION, ALIVE_WINDOW, CHECK_STEPS, RANGE_MARGIN, StabilityReport, Verdict, check,

@@ -31,7 +31,7 @@ use glam::Vec2;
 
 use crate::error::InputError;
 
-use super::sources::{PendulumSway, SwaySettings};
+use super::sources::{BEND_EXPONENT, PendulumSway, SwaySettings};
 
 /// Where a component's sway angle comes from.
 #[derive(Debug, Clone, PartialEq)]
@@ -219,7 +219,7 @@ fn parse_one(
                 .ok_or_else(|| t.error("pivot", "must be [x, y] in pixels"))?,
         ),
     };
-    let bend = t.number("bend", crate::render::BEND_EXPONENT as f64)?;
+    let bend = t.number("bend", BEND_EXPONENT as f64)?;
     if !(0.0..=4.0).contains(&bend) {
         return Err(t.error("bend", format!("{bend}: must be in [0, 4]")));
     }
@@ -396,7 +396,7 @@ reach = 250
         assert_eq!(r.len(), 3);
         let flowers = r.iter().find(|r| r.name == "flowers").unwrap();
         assert_eq!(flowers.pivot, Some(Vec2::new(120.0, 410.5)));
-        assert_eq!(flowers.bend, crate::render::BEND_EXPONENT);
+        assert_eq!(flowers.bend, BEND_EXPONENT);
         assert_eq!(flowers.seed, Some(2));
         assert_eq!(flowers.reach, None);
         match &flowers.source {

@@ -19,6 +19,13 @@ pub const BLOCK_FRAMES: u64 = 1800;
 /// Cross-fade between blocks: one second at 30 fps.
 pub const FADE_FRAMES: u64 = 30;
 
+/// The default growth of a sway's bend angle with normalised distance `d` from its pivot
+/// (0 at the pivot, 1 at the reach): `angle(d) = theta * d^BEND_EXPONENT`. Above 1 the root
+/// stays stiff and the top does most of the bending, as a stem does; 0 turns the picture
+/// rigidly. It belongs to the sway (what a pendulum angle means for a picture): scenes and
+/// retargets default to it, and the renderer only applies the exponent it is given.
+pub const BEND_EXPONENT: f32 = 1.5;
+
 /// Mixes a seed and a block index into a new seed (SplitMix64 finaliser).
 pub fn block_seed(seed: u64, block: u64) -> u64 {
     let mut z = seed ^ block.wrapping_mul(0x9E37_79B9_7F4A_7C15);

@@ -1,5 +1,11 @@
 //! `y4m:-`: YUV4MPEG2 (4:2:0, full-range BT.601) to stdout or a file, one frame per
 //! deadline (repeats included, so the stream keeps the clock's rate), pipeable to ffmpeg.
+//!
+//! The header says what the samples are, so readers decode the right colours: `C420jpeg`
+//! (chroma sited at the centre of each 2 x 2 block, which is what averaging the block
+//! computes; ffmpeg's `yuv4mpegpipe` reads it as `AVCHROMA_LOC_CENTER`) and the
+//! `XCOLORRANGE=FULL` extension (0..255 luma, which ffmpeg reads as `AVCOL_RANGE_JPEG`;
+//! without it a reader assumes studio range 16..235 and stretches every colour).
 
 use std::io::{BufWriter, Write};
 use std::path::Path;
@@ -47,6 +53,14 @@ impl Y4mSink {
     }
 }
 
+/// The stream header: size, rate, progressive, square pixels, centre-sited 4:2:0 chroma and
+/// full range (see the module doc for what ffmpeg makes of each tag).
+pub fn header(width: u32, height: u32, fps: u32) -> String {
+    format!(
+        "YUV4MPEG2 W{width} H{height} F{fps}:1 Ip A1:1 C420jpeg XYSCSS=420JPEG XCOLORRANGE=FULL"
+    )
+}
+
 /// Converts premultiplied RGBA (composited over black) to planar Y, Cb, Cr 4:2:0.
 pub fn rgba_to_yuv420(p: &Pixmap, planes: &mut [u8]) {
     let (w, h) = (p.width() as usize, p.height() as usize);
@@ -85,11 +99,7 @@ pub fn rgba_to_yuv420(p: &Pixmap, planes: &mut [u8]) {
 impl Sink for Y4mSink {
     fn present(&mut self, frame: &Frame, _fresh: bool) -> anyhow::Result<()> {
         if !self.header_written {
-            writeln!(
-                self.out,
-                "YUV4MPEG2 W{} H{} F{}:1 Ip A1:1 C420jpeg",
-                self.width, self.height, self.fps
-            )?;
+            writeln!(self.out, "{}", header(self.width, self.height, self.fps))?;
             self.header_written = true;
         }
         rgba_to_yuv420(&frame.pixmap, &mut self.planes);
