@@ -1,7 +1,8 @@
 //! Forecast step time: one frame of a BARMA trajectory (kernels over the lag vector's plane)
 //! and of the linear ARMA(10, 10), with innovations, as the producer thread runs it; plus a
-//! pendulum sway frame (8 RK4 substeps with wind, through the block wrapper). Target: a
-//! forecast step well under a microsecond. `barma_plain_predict` evaluates the model's plain
+//! pendulum sway frame (8 RK4 substeps with wind, through the block wrapper) and one
+//! character layer's phase frame (`layer_phase_frame`). Target: a forecast step well under
+//! a microsecond per layer. `barma_plain_predict` evaluates the model's plain
 //! definition (`ArmaModel::predict`, what a step computed before the forecaster compiled
 //! its model) on the same lags, for a before/after comparison in one run.
 
@@ -10,8 +11,8 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use inbetween::motion::MotionSource;
 use inbetween::trajectory::{
-    ArmaOrders, Forecaster, Pendulum, PendulumSway, SettleSettings, SwaySettings, settle_barma,
-    settle_linear,
+    ArmaOrders, Forecaster, LayerPhase, Pendulum, PendulumSway, PhasePlay, PhaseSettings,
+    SettleSettings, SwaySettings, fit_phase, settle_barma, settle_linear,
 };
 
 fn forecast_step(c: &mut Criterion) {
@@ -35,6 +36,30 @@ fn forecast_step(c: &mut Criterion) {
     let innovations = vec![0.0; barma.q()];
     group.bench_function("barma_plain_predict", |b| {
         b.iter(|| black_box(barma.predict(black_box(&lags), black_box(&innovations))))
+    });
+    // One character layer's phase per frame as playback steps it: the forecast step, the
+    // pull toward the base cycle, the block's share of warm-up and cross-fade, the clamp.
+    let phase = fit_phase(&PhaseSettings {
+        period_s: 0.9,
+        ..PhaseSettings::default()
+    })
+    .expect("phase fit");
+    let mut layer = LayerPhase::new(
+        &phase.stored,
+        PhasePlay {
+            period_s: 0.9,
+            fps: 30,
+            variation: 1.0,
+            overshoot: 0.05,
+            seed: 3,
+        },
+    );
+    let mut k = 0u64;
+    group.bench_function("layer_phase_frame", |b| {
+        b.iter(|| {
+            k += 1;
+            black_box(layer.sample(k))
+        })
     });
     let mut sway = PendulumSway::new(SwaySettings::default()).expect("sway");
     let mut n = 0u64;

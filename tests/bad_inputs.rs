@@ -107,6 +107,32 @@ fn fully_transparent_picture() {
 }
 
 #[test]
+fn character_motion_keys_out_of_range_are_named() {
+    for (extra, key, needle) in [
+        (
+            "variation = 2",
+            "actor[0].variation",
+            "between 0 (the exact cycle) and 1",
+        ),
+        ("variation = -0.5", "actor[0].variation", "between 0"),
+        (
+            "overshoot = -0.1",
+            "actor[0].overshoot",
+            "between 0 and 0.5",
+        ),
+        ("overshoot = 3", "actor[0].overshoot", "between 0 and 0.5"),
+    ] {
+        let (_dir, scene) = scene_with(&format!("{SCENE}{extra}\n"));
+        let (code, err) = inbetween(&["check", &scene]);
+        assert_eq!(code, 2, "{extra}: {err}");
+        assert!(
+            err.contains("scene.toml") && err.contains(key) && err.contains(needle),
+            "{extra}: {err}"
+        );
+    }
+}
+
+#[test]
 fn path_escaping_the_scene_folder() {
     let (_dir, scene) = scene_with(&SCENE.replace("\"b.png\"", "\"../b.png\""));
     let (code, err) = inbetween(&["check", &scene]);

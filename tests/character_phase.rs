@@ -1,12 +1,19 @@
 //! A character's layers forecast by BARMA never repeat, keep the scene's period, stay within
 //! their overshoot and keep joined layers together, over a million frames computed by
-//! blocks; frame 10^8 drawn directly equals the one stepped to from its block start.
+//! blocks; frame 10^8 drawn directly equals the one stepped to from its block start. In
+//! playback, `variation = 0` draws the cycle's frames byte for byte, and the garden's
+//! adventurer (`variation = 1`) leaves the cycle.
 
 use std::collections::HashSet;
 use std::hash::{DefaultHasher, Hash, Hasher};
 use std::time::Instant;
 
 use inbetween::motion::MotionSource;
+use inbetween::raster::Pixmap;
+use inbetween::render::{Renderer, View};
+use inbetween::runtime::scene_content::SceneLoader;
+use inbetween::runtime::scene_motion::{MotionState, Rates};
+use inbetween::runtime::{Content, Loader};
 use inbetween::trajectory::{
     LayerPhase, PHASE_BLOCK_SECONDS, PhasePlay, PhaseSettings, StoredSeries, fit_phase, join_phase,
 };
@@ -156,4 +163,70 @@ fn a_million_frames_never_repeat_and_keep_the_period() {
     let start = n - n % block - 40;
     let last = (start..=n).map(|m| stepped.at(m)).last().unwrap();
     assert_eq!(direct, last);
+}
+
+/// Frames `ns` of `scene` as playback draws them (every layer its own phase) and as the
+/// cycle draws them (one pose per actor, the renderer's path before layers had phases).
+fn layered_and_cycle_frames(scene: &str, ns: &[u64]) -> Vec<(Pixmap, Pixmap)> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(scene);
+    let content = SceneLoader::default().load(&path).unwrap();
+    let prepared = content.prepared();
+    let size = content.canvas_size();
+    let view = View::identity(size);
+    let mut state = content.new_state(None, size, 30);
+    let rates = Rates {
+        scene: prepared.fps,
+        play: 30,
+    };
+    let cycle_motions: Vec<_> = content
+        .motions()
+        .iter()
+        .map(|m| inbetween::runtime::scene_motion::ActorMotion {
+            layers: Vec::new(),
+            joins: Vec::new(),
+            ..m.clone()
+        })
+        .collect();
+    let mut cycle = MotionState::new(&cycle_motions, rates, prepared.seed);
+    let mut renderer = Renderer::new();
+    ns.iter()
+        .map(|&n| {
+            let mut layered = Pixmap::new(size.0, size.1);
+            content.render(&mut state, n, &view, &mut layered);
+            let frame = cycle.sample(&cycle_motions, n);
+            let mut plain = Pixmap::new(size.0, size.1);
+            renderer.render_swayed(
+                prepared,
+                frame.poses,
+                frame.sways,
+                &view,
+                [0, 0, 0, 255],
+                &mut plain,
+            );
+            (layered, plain)
+        })
+        .collect()
+}
+
+#[test]
+fn variation_0_draws_the_cycle_byte_for_byte_and_variation_1_leaves_it() {
+    let ns = [0, 7, 13, 20, 41, 95, 400];
+    for (n, (layered, plain)) in ns
+        .iter()
+        .zip(layered_and_cycle_frames("scenes/demo/scene.toml", &ns))
+    {
+        assert!(layered == plain, "demo frame {n} differs from the cycle's");
+    }
+    let differ = layered_and_cycle_frames("scenes/garden/scene.toml", &ns)
+        .iter()
+        .filter(|(layered, plain)| layered != plain)
+        .count();
+    eprintln!(
+        "garden: {differ} of {} frames differ from the exact cycle",
+        ns.len()
+    );
+    assert!(
+        differ >= ns.len() - 2,
+        "the adventurer follows its forecast"
+    );
 }

@@ -72,8 +72,9 @@ impl Sink for Probe {
 
 /// Plays `content` for 240 deadlines and returns the allocations counted between
 /// presentation 60 and 230 (after warm-up: first frames, a cross-fade's first use).
-fn steady_state_allocations<C: Content>(content: Arc<C>, out_size: (u32, u32)) -> u64 {
+fn steady_state_allocations<C: Content>(content: Arc<C>, out_size: (u32, u32), fps: u32) -> u64 {
     let options = Options {
+        fps,
         frames: Some(240),
         out_size: Some(out_size),
         crossfade_frames: 8,
@@ -106,7 +107,7 @@ fn steady_state_allocations<C: Content>(content: Arc<C>, out_size: (u32, u32)) -
 fn steady_state_playback_allocates_nothing_per_frame() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     assert_eq!(
-        steady_state_allocations(TestPattern::default().shared(), (640, 480)),
+        steady_state_allocations(TestPattern::default().shared(), (640, 480), 30),
         0
     );
 }
@@ -120,7 +121,17 @@ fn steady_state_playback_of_the_demo_scene_allocates_nothing_per_frame() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let demo = SceneLoader::default().load(&demo_scene()).unwrap();
     let size = demo.canvas_size();
-    assert_eq!(steady_state_allocations(demo, size), 0);
+    assert_eq!(steady_state_allocations(demo, size, 30), 0);
+}
+
+#[test]
+fn steady_state_playback_of_the_garden_with_forecast_layers_allocates_nothing_per_frame() {
+    // The adventurer's layer is forecast by BARMA (variation = 1) and resampled when the
+    // clock is faster than the scene: 60 fps here.
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/garden/scene.toml");
+    let garden = SceneLoader::default().load(&path).unwrap();
+    assert_eq!(steady_state_allocations(garden, (480, 270), 60), 0);
 }
 
 /// A fresh copy of `scenes/demo/` in a temporary folder; returns its scene file.

@@ -29,6 +29,11 @@ fn demo() -> Arc<SceneContent> {
     SceneLoader::default().load(&path).unwrap()
 }
 
+fn garden() -> Arc<SceneContent> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/garden/scene.toml");
+    SceneLoader::default().load(&path).unwrap()
+}
+
 fn playback<C: Content>(content: Arc<C>, seed: Option<u64>) -> Playback<C> {
     Playback::new(content, seed, SIZE, 30, Rotation::None, 0)
 }
@@ -129,6 +134,12 @@ fn demo_frame_near_1e8_drawn_directly_equals_stepping_from_its_block_start() {
 }
 
 #[test]
+fn garden_frame_near_1e8_drawn_directly_equals_stepping_from_its_block_start() {
+    // The adventurer forecasts its layer by BARMA (variation = 1).
+    near_1e8_equals_stepping(garden());
+}
+
+#[test]
 fn the_seed_decides_the_demo_motion_and_defaults_to_the_scene_seed() {
     let content = demo();
     let frames = [0u64, 45, 900, 5000];
@@ -223,12 +234,19 @@ fn pngs(dir: &Path) -> Vec<String> {
     v
 }
 
-/// `inbetween play` (the embedded demo: no file) for 7 s on `epoch` into a PNG folder,
-/// small frames so that a loaded machine still writes most of them.
-fn start_daemon(base: &Path, name: &str, epoch: u64) -> (std::process::Child, PathBuf) {
+/// `inbetween play` of `scene` (the embedded demo when empty) for 7 s on `epoch` into a PNG
+/// folder, small frames so that a loaded machine still writes most of them.
+fn start_daemon(
+    base: &Path,
+    scene: &str,
+    name: &str,
+    epoch: u64,
+) -> (std::process::Child, PathBuf) {
     let dir = base.join(name);
     let child = Command::new(env!("CARGO_BIN_EXE_inbetween"))
-        .args(["play", "--seconds", "7", "--size", "160x90", "--epoch"])
+        .arg("play")
+        .args((!scene.is_empty()).then_some(scene))
+        .args(["--seconds", "7", "--size", "160x90", "--epoch"])
         .arg(epoch.to_string())
         .arg("--sink")
         .arg(format!("png:{}", dir.display()))
@@ -240,16 +258,29 @@ fn start_daemon(base: &Path, name: &str, epoch: u64) -> (std::process::Child, Pa
 
 #[test]
 fn two_daemons_on_one_epoch_started_3_s_apart_write_identical_frames_of_the_demo() {
-    let base = std::env::temp_dir().join(format!("inbetween-epoch-{}", std::process::id()));
+    two_daemons_3_s_apart_agree("", "demo");
+}
+
+#[test]
+fn two_daemons_on_one_epoch_started_3_s_apart_write_identical_frames_of_the_garden() {
+    // The adventurer's layer forecasts by BARMA: fit its model first (stored beside the
+    // scene), so both daemons start playing at once.
+    garden();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/garden/scene.toml");
+    two_daemons_3_s_apart_agree(scene.to_str().unwrap(), "garden");
+}
+
+fn two_daemons_3_s_apart_agree(scene: &str, name: &str) {
+    let base = std::env::temp_dir().join(format!("inbetween-epoch-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&base);
     let epoch = SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .unwrap()
         .as_secs()
         - 10;
-    let (mut first, dir_a) = start_daemon(&base, "a", epoch);
+    let (mut first, dir_a) = start_daemon(&base, scene, "a", epoch);
     std::thread::sleep(Duration::from_secs(3));
-    let (mut second, dir_b) = start_daemon(&base, "b", epoch);
+    let (mut second, dir_b) = start_daemon(&base, scene, "b", epoch);
     assert!(first.wait().unwrap().success());
     assert!(second.wait().unwrap().success());
     let (a, b) = (pngs(&dir_a), pngs(&dir_b));

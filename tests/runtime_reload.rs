@@ -33,10 +33,10 @@ fn edit(text: &str, from: &str, to: &str) -> String {
     text.replacen(from, to, 1)
 }
 
-/// The `k`-th broken rewrite of the demo text (four kinds in turn); files it needs beside
+/// The `k`-th broken rewrite of the demo text (six kinds in turn); files it needs beside
 /// the scene (a corrupt PNG) are written first, completely, under their final name.
 fn broken(demo: &str, dir: &Path, k: usize) -> String {
-    match k % 4 {
+    match k % 6 {
         // Truncated TOML: cut inside an inline table, at a different place each time.
         0 => {
             let cut = demo.find("sway = {").unwrap() + 12 + k;
@@ -52,7 +52,11 @@ fn broken(demo: &str, dir: &Path, k: usize) -> String {
             edit(demo, "\"plantPurple.png\"", &format!("\"{name}\""))
         }
         // A path leaving the scene's folder (to a file that exists there).
-        _ => edit(demo, "\"bush.png\"", "\"../outside-bush.png\""),
+        3 => edit(demo, "\"bush.png\"", "\"../outside-bush.png\""),
+        // The robot's motion keys out of range: more than the fitted innovations, or a
+        // negative overshoot.
+        4 => edit(demo, "period = 0.9", "period = 0.9\nvariation = 2"),
+        _ => edit(demo, "period = 0.9", "period = 0.9\novershoot = -0.1"),
     }
 }
 

@@ -71,7 +71,7 @@ fn one_second_is_one_second_at_30_and_60_fps() {
                 play,
             };
             let mut state = MotionState::new(content.motions(), rates, content.prepared().seed);
-            state.sample(content.motions(), n).0.to_vec()
+            state.sample(content.motions(), n).poses.to_vec()
         };
         let (p30, p60, half) = (poses(30, 30), poses(60, 60), poses(60, 30));
         for (i, actor) in content.prepared().actors.iter().enumerate() {

@@ -8,10 +8,12 @@ use inbetween::error::InputError;
 use inbetween::keymotion::file::KeyMotionModel;
 use inbetween::keymotion::fit::ComponentResult;
 use inbetween::render::{
-    FitOptions, Motion, PrepareSettings, PreparedScene, default_model_path, fit_model,
-    scene_inputs_hash,
+    FitOptions, Motion, PrepareSettings, PreparedActor, PreparedScene, default_model_path,
+    fit_model, scene_inputs_hash,
 };
-use inbetween::scene;
+use inbetween::runtime::scene_content::layer_phase_settings;
+use inbetween::scene::{self, ActorKind};
+use inbetween::trajectory::fit_phase;
 
 /// Arguments of `fit`.
 #[derive(clap::Args, Debug)]
@@ -21,7 +23,9 @@ use inbetween::scene;
     character's pose and label pictures and the settings. `render`, `eval` and `play` use \
     it while the hash matches and fit on demand otherwise, so running `fit` first only \
     saves time; run it again to rebuild a model file that is corrupt or of another \
-    version.\n\nExamples:\n  inbetween fit scenes/demo/scene.toml\n  \
+    version. For every character with `variation` above 0 it also fits the BARMA model \
+    of each layer's phase, stored under a hash of its settings (period, scene fps, seed).\
+    \n\nExamples:\n  inbetween fit scenes/demo/scene.toml\n  \
     inbetween fit scene.toml -o /tmp/scene.model --mode rigid --seed 7"
 )]
 pub struct Args {
@@ -89,12 +93,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let (mut model, results) = fitted?;
     // Other stages' sections (the trajectory stage's named series) survive a refit; a
-    // corrupt old file is simply replaced.
+    // corrupt old file is simply replaced. Layer phase models are refitted below, so an
+    // old one (of another period or program) does not linger.
     if let Ok(old) = KeyMotionModel::load(&output) {
         model.series = old.series;
+        model
+            .series
+            .retain(|name, _| !name.starts_with(PHASE_PREFIX));
+    }
+    print!("{}", summary_table(&results));
+    for line in fit_layer_phases(&scene, &prepared, &mut model)? {
+        println!("{line}");
     }
     model.save(&output)?;
-    print!("{}", summary_table(&results));
     println!(
         "{} component(s), {} mode, {} thread(s): wall time {:.2} s (preparation included); wrote {}",
         results.len(),
@@ -104,6 +115,49 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         output.display()
     );
     Ok(())
+}
+
+/// The name prefix of every layer phase model in the model file.
+const PHASE_PREFIX: &str = "phase:";
+
+/// Fits the BARMA phase model of every layer of every character that plays with
+/// variation into `model`'s series; one line per layer saying what was fitted.
+fn fit_layer_phases(
+    scene: &scene::Scene,
+    prepared: &PreparedScene,
+    model: &mut KeyMotionModel,
+) -> anyhow::Result<Vec<String>> {
+    let mut lines = Vec::new();
+    for (actor, ready) in scene.actors.iter().zip(&prepared.actors) {
+        let (ActorKind::Character(spec), PreparedActor::Character(c)) = (&actor.kind, ready) else {
+            continue;
+        };
+        if spec.variation == 0.0 {
+            continue;
+        }
+        for l in 0..c.layers.len() {
+            let settings = layer_phase_settings(scene, &actor.name, spec.period, l);
+            let started = Instant::now();
+            let fitted = fit_phase(&settings).map_err(|e| {
+                InputError::file(&scene.path, format!("cannot fit a layer's phase: {e}"))
+            })?;
+            let m = &fitted.stored.model;
+            lines.push(format!(
+                "{} layer {l}: phase BARMA ARMA({}, {}) with {} kernels, innovation scale {:.2e}, {:.1} s",
+                actor.name,
+                m.p(),
+                m.q(),
+                m.kernels.len(),
+                m.innovation_scale,
+                started.elapsed().as_secs_f64()
+            ));
+            let value = serde_json::to_value(&fitted.stored)?;
+            let key = settings.key();
+            debug_assert!(key.starts_with(PHASE_PREFIX));
+            model.series.insert(key, value);
+        }
+    }
+    Ok(lines)
 }
 
 /// One row per component: what the chain did and how long it took.

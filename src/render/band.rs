@@ -11,7 +11,7 @@ use crate::warp::{self, AccumBuffer};
 use super::character::{Blend, PreparedCharacter, PreparedLayer};
 use super::retained::{Footprint, Rect};
 use super::sway::sway_vertices;
-use super::{PreparedActor, PreparedProp, PreparedScene, PreparedSway, View};
+use super::{LayerPoses, PreparedActor, PreparedProp, PreparedScene, PreparedSway, View};
 
 /// Everything a band needs to know about the frame, shared read-only by both threads.
 pub(super) struct Frame<'a> {
@@ -21,6 +21,8 @@ pub(super) struct Frame<'a> {
     pub poses: &'a [f64],
     /// Sway geometry replacing a prop's own (see `Renderer::render_swayed`).
     pub sways: &'a [Option<PreparedSway>],
+    /// Every character layer's phase and every actor's offset (see [`super::LayerPoses`]).
+    pub layers: LayerPoses<'a>,
     /// Canvas to output.
     pub view: &'a View,
     /// The frame before its actors (clear colour, background).
@@ -46,13 +48,25 @@ impl Band {
         restore_rows(frame.base, frame.restore, out);
         self.footprint = Footprint::default();
         let size = (frame.base.width(), frame.base.height());
+        let mut first_layer = 0;
         for (i, actor) in frame.scene.actors.iter().enumerate() {
-            let pose = frame.poses.get(i).copied().unwrap_or(0.0) as f32;
+            let pose = frame.poses.get(i).copied().unwrap_or(0.0);
             match actor {
-                PreparedActor::Character(c) => self.draw_character(c, pose, frame.view, size, out),
+                PreparedActor::Character(c) => {
+                    let layers = first_layer..first_layer + c.layers.len();
+                    first_layer = layers.end;
+                    let phases = frame.layers.phases.get(layers).unwrap_or(&[]);
+                    let offset = frame.layers.offsets.get(i).copied().unwrap_or(Vec2::ZERO);
+                    let placed = Placed {
+                        pose,
+                        phases,
+                        offset,
+                    };
+                    self.draw_character(c, placed, frame.view, size, out)
+                }
                 PreparedActor::Prop(p) => {
                     let sway = frame.sways.get(i).copied().flatten().or(p.sway);
-                    self.draw_prop(p, sway, pose, frame.view, size, out);
+                    self.draw_prop(p, sway, pose as f32, frame.view, size, out);
                 }
             }
         }
@@ -97,26 +111,29 @@ impl Band {
         warp::warp(&prop.source, &self.vertices, into);
     }
 
-    /// Draws `c` at phase `s` (0 is pose A, 1 is pose B; values outside extrapolate).
+    /// Draws `c` with each layer at its phase (0 is pose A, 1 is pose B; values outside
+    /// extrapolate), moved by the character's offset.
     fn draw_character(
         &mut self,
         c: &PreparedCharacter,
-        s: f32,
+        placed: Placed,
         view: &View,
         size: (u32, u32),
         out: &mut RowsMut,
     ) {
-        for layer in &c.layers {
+        for (li, layer) in c.layers.iter().enumerate() {
+            let s = placed.phases.get(li).copied().unwrap_or(placed.pose) as f32;
+            let at = placed.offset;
             let [a, b] = layer.sides();
             if c.blend == Blend::SingleSource || s <= 0.0 {
-                self.move_side(layer, 0, s, c, view, size);
+                self.move_side(layer, 0, s, c, at, view, size);
                 warp::warp(
                     &a.source,
                     &self.vertices,
                     warp::Blend::OverRows(out.reborrow()),
                 );
             } else if s >= 1.0 {
-                self.move_side(layer, 1, s, c, view, size);
+                self.move_side(layer, 1, s, c, at, view, size);
                 warp::warp(
                     &b.source,
                     &self.vertices,
@@ -129,7 +146,7 @@ impl Band {
                 };
                 acc.clear_for_rows(out.rows());
                 for (p, source, weight) in [(0, &a.source, 1.0 - s), (1, &b.source, s)] {
-                    self.move_side(layer, p, s, c, view, size);
+                    self.move_side(layer, p, s, c, at, view, size);
                     let into = warp::Blend::Accumulate {
                         buffer: &mut acc,
                         weight,
@@ -143,20 +160,34 @@ impl Band {
     }
 
     /// Puts the grid vertices of side `p` (0 is pose A, 1 pose B) of `layer` at phase `s`
-    /// into `self.vertices`, in output pixels, and notes where they go.
+    /// into `self.vertices`, in output pixels, with the character moved by `offset` canvas
+    /// pixels, and notes where they go.
+    #[allow(clippy::too_many_arguments)]
     fn move_side(
         &mut self,
         layer: &PreparedLayer,
         p: usize,
         s: f32,
         c: &PreparedCharacter,
+        offset: Vec2,
         view: &View,
         size: (u32, u32),
     ) {
-        let to_out = |v: Vec2| view.apply(c.at + v * c.scale);
+        let to_out = |v: Vec2| view.apply(c.at + offset + v * c.scale);
         layer.vertex_paths(p).at(s, to_out, &mut self.vertices);
         self.note_vertices(size);
     }
+}
+
+/// Where a character's layers are this frame.
+#[derive(Clone, Copy)]
+struct Placed<'a> {
+    /// The character's pose (its layers' phase when `phases` is empty).
+    pose: f64,
+    /// One phase per layer, or empty.
+    phases: &'a [f64],
+    /// Canvas offset of the whole character.
+    offset: Vec2,
 }
 
 /// Copies the band's rows of `base` into `out`: only the parts of `restore`'s rectangles

@@ -89,6 +89,17 @@ struct BaseKey {
     background: Option<u64>,
 }
 
+/// What moves inside and with characters besides each actor's one pose.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LayerPoses<'a> {
+    /// Every character layer's phase: characters in scene order, each one's layers in
+    /// painter's order. Empty: every layer at its character's pose.
+    pub phases: &'a [f64],
+    /// Canvas pixels each actor is moved by (a character following a path), in scene
+    /// order. Empty: none moves.
+    pub offsets: &'a [Vec2],
+}
+
 /// Debug overlays drawn on top of a frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Overlay {
@@ -161,6 +172,24 @@ impl Renderer {
         clear: [u8; 4],
         out: &mut Pixmap,
     ) {
+        let layers = LayerPoses::default();
+        self.render_layered(scene, poses, sways, layers, view, clear, out);
+    }
+
+    /// [`Renderer::render_swayed`] with every character layer at its own phase and every
+    /// actor moved by an offset ([`LayerPoses`]): what playback draws when layers follow
+    /// their own trajectories and characters follow a path.
+    #[allow(clippy::too_many_arguments)]
+    pub fn render_layered(
+        &mut self,
+        scene: &PreparedScene,
+        poses: &[f64],
+        sways: &[Option<PreparedSway>],
+        layers: LayerPoses,
+        view: &View,
+        clear: [u8; 4],
+        out: &mut Pixmap,
+    ) {
         let key = BaseKey {
             out_size: (out.width(), out.height()),
             view: *view,
@@ -186,6 +215,7 @@ impl Renderer {
             scene,
             poses,
             sways,
+            layers,
             view,
             base: &base.pixels,
             restore: restore.as_ref(),

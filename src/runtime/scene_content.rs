@@ -11,13 +11,17 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use crate::error::InputError;
+use crate::keymotion::file::InputHasher;
 use crate::raster::Pixmap;
+use crate::render::PreparedActor;
 use crate::render::{
     FitOptions, ModelOutcome, PrepareSettings, PreparedScene, Renderer, default_model_path,
     prepare_fitted,
 };
 use crate::scene::{self, ActorKind, Scene};
-use crate::trajectory::load_retargets;
+use crate::trajectory::{
+    PhaseSettings, StoredSeries, block_seed, fit_phase, load_retargets, load_series, store_series,
+};
 
 use super::content::{Content, Loader, View, utf8};
 use super::scene_motion::{ActorMotion, MotionState, Rates, retargeted, scene_motions};
@@ -64,7 +68,8 @@ impl SceneContent {
         {
             tracing::warn!("fitted the scene's key-motions but could not save them: {e}");
         }
-        let motions = scene_motions(scene, &prepared)?;
+        let phase_models = phase_models(scene, &prepared, &model)?;
+        let motions = scene_motions(scene, &prepared, &phase_models)?;
         Ok(SceneContent {
             prepared: Arc::new(prepared),
             names: scene.actors.iter().map(|a| a.name.clone()).collect(),
@@ -127,10 +132,16 @@ impl Content for SceneContent {
     }
 
     fn render(&self, state: &mut SceneState, n: u64, view: &View, out: &mut Pixmap) {
-        let (poses, sways) = state.motion.sample(&self.motions, n);
-        state
-            .renderer
-            .render_swayed(&self.prepared, poses, sways, view, [0, 0, 0, 255], out);
+        let frame = state.motion.sample(&self.motions, n);
+        state.renderer.render_layered(
+            &self.prepared,
+            frame.poses,
+            frame.sways,
+            frame.layers,
+            view,
+            [0, 0, 0, 255],
+            out,
+        );
     }
 
     fn recycle(&self, old: SceneState, fresh: &mut SceneState) {
@@ -141,6 +152,71 @@ impl Content for SceneContent {
         Arc::ptr_eq(&self.prepared, &previous.prepared)
             && state.motion.retarget(&previous.motions, &self.motions, n)
     }
+}
+
+/// The settings of the phase model of layer `layer` of the character `name` in `scene`:
+/// the scene's period and rate, and a seed of its own for each layer, so every layer learns
+/// from (and forecasts) a timing of its own.
+pub fn layer_phase_settings(scene: &Scene, name: &str, period: f64, layer: usize) -> PhaseSettings {
+    let mut hasher = InputHasher::default();
+    hasher.add("actor", name.as_bytes());
+    let actor = u64::from_str_radix(&hasher.finish(), 16).unwrap_or(0);
+    PhaseSettings {
+        period_s: period,
+        fps: scene.fps,
+        seed: block_seed(scene.seed ^ actor, layer as u64),
+        ..PhaseSettings::default()
+    }
+}
+
+/// Every layer's fitted phase model for each character that plays with variation (`None`
+/// for the others and for props): read from the model file under its key, or fitted now
+/// and stored there (on the watcher thread; `inbetween fit` does it ahead of time).
+pub fn phase_models(
+    scene: &Scene,
+    prepared: &PreparedScene,
+    model_file: &Path,
+) -> Result<Vec<Option<Vec<Arc<StoredSeries>>>>, InputError> {
+    scene
+        .actors
+        .iter()
+        .zip(&prepared.actors)
+        .map(|(actor, ready)| {
+            let (ActorKind::Character(spec), PreparedActor::Character(c)) = (&actor.kind, ready)
+            else {
+                return Ok(None);
+            };
+            if spec.variation == 0.0 {
+                return Ok(None);
+            }
+            (0..c.layers.len())
+                .map(|l| {
+                    let settings = layer_phase_settings(scene, &actor.name, spec.period, l);
+                    stored_or_fitted(&settings, model_file, &scene.path)
+                })
+                .collect::<Result<Vec<_>, _>>()
+                .map(Some)
+        })
+        .collect()
+}
+
+/// The phase model for `settings` from `model_file`, or fitted and stored there. A model
+/// file that cannot be written costs the next load another fit, nothing more.
+fn stored_or_fitted(
+    settings: &PhaseSettings,
+    model_file: &Path,
+    scene: &Path,
+) -> Result<Arc<StoredSeries>, InputError> {
+    let key = settings.key();
+    if let Ok(stored) = load_series(model_file, &key) {
+        return Ok(stored);
+    }
+    let fitted = fit_phase(settings)
+        .map_err(|e| InputError::file(scene, format!("cannot fit a layer's phase: {e}")))?;
+    if let Err(e) = store_series(model_file, &key, &fitted.stored) {
+        tracing::warn!("fitted a layer's phase but could not save it: {e}");
+    }
+    Ok(Arc::new(fitted.stored))
 }
 
 /// The retarget file beside `scene` (which may not exist).
@@ -235,7 +311,7 @@ mod tests {
             .collect();
         let mut seen = vec![(f64::MAX, f64::MIN); names.len()];
         for n in 0..300 {
-            let (poses, _) = state.motion.sample(&content.motions, n);
+            let poses = state.motion.sample(&content.motions, n).poses;
             for (i, v) in poses.iter().enumerate() {
                 seen[i] = (seen[i].0.min(*v), seen[i].1.max(*v));
             }
@@ -395,7 +471,7 @@ mod tests {
             .unwrap();
         let mut state = content.new_state(None, content.canvas_size(), 30);
         for k in 0..100u64 {
-            let (poses, _) = state.motion.sample(&content.motions, k);
+            let poses = state.motion.sample(&content.motions, k).poses;
             let want = (10.0 * (k as f64 * 0.2).sin()).to_radians();
             assert!((poses[0] - want).abs() < 1e-12, "frame {k}");
         }
@@ -452,7 +528,7 @@ mod tests {
         use crate::motion::MotionSource;
         let mut peak: f64 = 0.0;
         for n in 0..200u64 {
-            let (poses, _) = state.motion.sample(&swayed.motions, n);
+            let poses = state.motion.sample(&swayed.motions, n).poses;
             assert_eq!(poses[0], direct.sample(n), "frame {n}");
             peak = peak.max(poses[0].abs());
         }

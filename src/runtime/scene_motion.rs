@@ -15,11 +15,14 @@ use glam::Vec2;
 
 use crate::error::InputError;
 use crate::motion::{MotionSource, PingPong, Resampled};
-use crate::render::{PreparedActor, PreparedScene, PreparedSway, reach};
+use crate::render::{
+    LayerPoses, PreparedActor, PreparedCharacter, PreparedScene, PreparedSway, reach,
+};
 use crate::scene::{ActorKind, Scene};
 use crate::trajectory::{
-    ArmaModel, ForecastSource, LoopedSeries, PendulumSway, Retarget, RetargetSource, SwaySettings,
-    block_seed, load_series, read_csv_column,
+    ArmaModel, ForecastSource, LayerPhase, LoopedSeries, PendulumSway, PhasePlay, Retarget,
+    RetargetSource, StoredSeries, SwaySettings, block_seed, join_phase, load_series,
+    read_csv_column,
 };
 
 /// Seconds over which a retarget swap blends a prop from its old sway into the new one:
@@ -50,6 +53,15 @@ const MAX_SERIES_ANGLE_RAD: f64 = 1.5;
 /// Frames each forecast block runs before it is shown (forgets its starting window).
 const FORECAST_WARMUP_FRAMES: u64 = 60;
 
+/// The largest phase offset between two joined layers of a character (a share of the way
+/// from pose A to pose B): each follows its own trajectory, but a limb never strays further
+/// than this from the body it hangs on ("constrained to the connection topology").
+pub const JOINED_LAYER_BOUND: f64 = 0.1;
+
+/// Two layers are joined when their pose-A outlines come this close (picture pixels):
+/// touching parts of one drawing trace outlines along the same edge.
+const JOIN_DISTANCE_PX: f32 = 3.0;
+
 /// How one actor moves (immutable; a fresh source is built from it per playback).
 #[derive(Clone, Debug)]
 pub enum Motion {
@@ -72,6 +84,13 @@ pub enum Motion {
         noise_scale: f64,
         /// Seed of the innovations.
         seed: u64,
+    },
+    /// A character layer's phase forecast by its fitted BARMA model.
+    Phase {
+        /// The fitted model and its training series (from the scene's model file).
+        model: Arc<StoredSeries>,
+        /// Timing, variation, overshoot and seed of the innovations.
+        play: PhasePlay,
     },
     /// A prop that stands still.
     Still,
@@ -98,6 +117,9 @@ impl PartialEq for Motion {
                     ..
                 },
             ) => Arc::ptr_eq(a, b) && na == nb && sa == sb,
+            (Motion::Phase { model: a, play: pa }, Motion::Phase { model: b, play: pb }) => {
+                Arc::ptr_eq(a, b) && pa == pb
+            }
             (Motion::Still, Motion::Still) => true,
             _ => false,
         }
@@ -139,9 +161,21 @@ impl Motion {
                 rates.scene,
                 rates.play,
             ))),
+            Motion::Phase { model, play } => Some(Box::new(Resampled::new(
+                LayerPhase::new(model, *play),
+                rates.scene,
+                rates.play,
+            ))),
             Motion::Still => None,
         }
     }
+}
+
+/// What drives one layer of a character.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LayerMotion {
+    /// The layer's phase: the character's cycle, or its own forecast.
+    pub phase: Motion,
 }
 
 /// One actor's motion and, for a swaying prop, the geometry of its sway.
@@ -155,6 +189,11 @@ pub struct ActorMotion {
     /// and stream `k` (the actor's index), so `--seed` re-rolls them; `None`: by the seed
     /// the motion carries (a retarget's explicit `seed` pins its component).
     pub seed_stream: Option<u64>,
+    /// A character's layers, one per prepared layer in painter's order (empty for props).
+    pub layers: Vec<LayerMotion>,
+    /// Joined layers of a character as (layer, the layer it is joined to), each after the
+    /// one it is joined to: a layer's phase stays within [`JOINED_LAYER_BOUND`] of it.
+    pub joins: Vec<(usize, usize)>,
 }
 
 impl ActorMotion {
@@ -183,12 +222,65 @@ impl ActorMotion {
             motion => motion.source(rates),
         }
     }
+
+    /// A fresh source for layer `l`'s phase under the playback `seed` (each layer's
+    /// innovations their own stream).
+    fn layer_source(&self, l: usize, rates: Rates, seed: u64) -> Option<Box<dyn MotionSource>> {
+        match (&self.layers[l].phase, self.seed_stream) {
+            (Motion::Phase { model, play }, Some(stream)) => Motion::Phase {
+                model: model.clone(),
+                play: PhasePlay {
+                    seed: block_seed(block_seed(seed, stream), l as u64 + 1),
+                    ..*play
+                },
+            }
+            .source(rates),
+            (motion, _) => motion.source(rates),
+        }
+    }
+}
+
+/// The joins between `c`'s layers, as [`ActorMotion::joins`] wants them: layers whose
+/// pose-A outlines touch are joined, walked breadth first from the layer with the longest
+/// outline (the body), so each layer follows the one it hangs on.
+pub fn layer_joins(c: &PreparedCharacter) -> Vec<(usize, usize)> {
+    let outline = |l: usize| {
+        let side = &c.layers[l].sides()[0];
+        side.points.iter().map(move |p| *p + side.origin)
+    };
+    let count = c.layers.len();
+    let touch = |a: usize, b: usize| {
+        outline(a).any(|p| outline(b).any(|q| p.distance_squared(q) <= JOIN_DISTANCE_PX.powi(2)))
+    };
+    let mut joins = Vec::new();
+    let mut seen = vec![false; count];
+    while let Some(root) = (0..count)
+        .filter(|&l| !seen[l])
+        .max_by_key(|&l| (c.layers[l].sides()[0].points.len(), std::cmp::Reverse(l)))
+    {
+        seen[root] = true;
+        let mut queue = std::collections::VecDeque::from([root]);
+        while let Some(parent) = queue.pop_front() {
+            let joined: Vec<usize> = (0..count)
+                .filter(|&l| !seen[l] && touch(parent, l))
+                .collect();
+            for l in joined {
+                seen[l] = true;
+                joins.push((l, parent));
+                queue.push_back(l);
+            }
+        }
+    }
+    joins
 }
 
 /// The motions the scene file gives its actors (sway seeds derived from the scene seed).
+/// `phase_models[i]` holds one fitted phase model per layer of actor `i` when that
+/// character plays with variation (see [`crate::runtime::scene_content`]).
 pub fn scene_motions(
     scene: &Scene,
     prepared: &PreparedScene,
+    phase_models: &[Option<Vec<Arc<StoredSeries>>>],
 ) -> Result<Vec<ActorMotion>, InputError> {
     scene
         .actors
@@ -217,14 +309,39 @@ pub fn scene_motions(
                     None => Motion::Still,
                 },
             };
-            let sway = match ready {
-                PreparedActor::Prop(p) => p.sway,
-                PreparedActor::Character(_) => None,
+            let (sway, layers, joins) = match (ready, &actor.kind) {
+                (PreparedActor::Character(c), ActorKind::Character(spec)) => {
+                    let models = phase_models.get(i).and_then(Option::as_ref);
+                    let layers = (0..c.layers.len())
+                        .map(|l| LayerMotion {
+                            phase: match models.and_then(|m| m.get(l)) {
+                                Some(model) if spec.variation > 0.0 => Motion::Phase {
+                                    model: model.clone(),
+                                    play: PhasePlay {
+                                        period_s: spec.period,
+                                        fps: scene.fps,
+                                        variation: spec.variation,
+                                        overshoot: spec.overshoot,
+                                        seed: 0,
+                                    },
+                                },
+                                _ => Motion::Cycle {
+                                    period: spec.period,
+                                },
+                            },
+                        })
+                        .collect();
+                    (None, layers, layer_joins(c))
+                }
+                (PreparedActor::Prop(p), _) => (p.sway, Vec::new(), Vec::new()),
+                (PreparedActor::Character(_), _) => (None, Vec::new(), Vec::new()),
             };
             Ok(ActorMotion {
                 motion,
                 sway,
                 seed_stream: Some(i as u64),
+                layers,
+                joins,
             })
         })
         .collect()
@@ -331,6 +448,8 @@ pub fn retargeted(
                 bend: r.bend,
             }),
             seed_stream: r.seed.is_none().then_some(i as u64),
+            layers: Vec::new(),
+            joins: Vec::new(),
         };
     }
     Ok(out)
@@ -359,8 +478,9 @@ struct Fade {
     start: u64,
 }
 
-/// Per-playback motion state: one source per actor, blends in progress after a retarget,
-/// and the poses and sway geometry of the current frame.
+/// Per-playback motion state: one source per actor and per character layer, blends in
+/// progress after a retarget, and the poses, layer phases and sway geometry of the current
+/// frame.
 pub struct MotionState {
     seed: u64,
     rates: Rates,
@@ -368,6 +488,20 @@ pub struct MotionState {
     fades: Vec<Option<Fade>>,
     poses: Vec<f64>,
     sways: Vec<Option<PreparedSway>>,
+    /// Every character layer's phase source, characters in scene order.
+    layer_sources: Vec<Option<Box<dyn MotionSource>>>,
+    /// Every character layer's phase this frame (what the renderer reads).
+    layer_phases: Vec<f64>,
+}
+
+/// One frame of motion: per actor a pose and sway geometry, per character layer a phase.
+pub struct FrameMotion<'a> {
+    /// One pose per actor (a character's cycle phase, a prop's sway angle).
+    pub poses: &'a [f64],
+    /// A prop's sway geometry (a retarget's), per actor.
+    pub sways: &'a [Option<PreparedSway>],
+    /// Every character layer's phase.
+    pub layers: LayerPoses<'a>,
 }
 
 impl MotionState {
@@ -380,6 +514,8 @@ impl MotionState {
             fades: motions.iter().map(|_| None).collect(),
             poses: vec![0.0; motions.len()],
             sways: motions.iter().map(|m| m.sway).collect(),
+            layer_sources: layer_sources(motions, rates, seed),
+            layer_phases: vec![0.0; motions.iter().map(|m| m.layers.len()).sum()],
         }
     }
 
@@ -389,6 +525,14 @@ impl MotionState {
     pub fn retarget(&mut self, old: &[ActorMotion], new: &[ActorMotion], n: u64) -> bool {
         if old.len() != new.len() || new.len() != self.sources.len() {
             return false;
+        }
+        if old
+            .iter()
+            .zip(new)
+            .any(|(a, b)| a.layers != b.layers || a.joins != b.joins)
+        {
+            self.layer_sources = layer_sources(new, self.rates, self.seed);
+            self.layer_phases = vec![0.0; new.iter().map(|m| m.layers.len()).sum()];
         }
         for (i, (was, now)) in old.iter().zip(new).enumerate() {
             if was == now {
@@ -404,9 +548,37 @@ impl MotionState {
         true
     }
 
-    /// Samples every actor at frame `n` under `motions`; returns the poses and the sway
-    /// geometry to draw them with. No allocation (a finished blend frees its old source).
-    pub fn sample(&mut self, motions: &[ActorMotion], n: u64) -> (&[f64], &[Option<PreparedSway>]) {
+    /// Samples every actor and character layer at frame `n` under `motions`: the poses,
+    /// layer phases and sway geometry to draw them with. No allocation (a finished blend
+    /// frees its old source).
+    pub fn sample(&mut self, motions: &[ActorMotion], n: u64) -> FrameMotion<'_> {
+        self.sample_actors(motions, n);
+        let mut first = 0;
+        for m in motions {
+            let layers = first..first + m.layers.len();
+            first = layers.end;
+            for (phase, source) in self.layer_phases[layers.clone()]
+                .iter_mut()
+                .zip(&mut self.layer_sources[layers.clone()])
+            {
+                *phase = source.as_mut().map_or(0.0, |s| s.sample(n));
+            }
+            let phases = &mut self.layer_phases[layers];
+            for &(layer, parent) in &m.joins {
+                phases[layer] = join_phase(phases[parent], phases[layer], JOINED_LAYER_BOUND);
+            }
+        }
+        FrameMotion {
+            poses: &self.poses,
+            sways: &self.sways,
+            layers: LayerPoses {
+                phases: &self.layer_phases,
+                offsets: &[],
+            },
+        }
+    }
+
+    fn sample_actors(&mut self, motions: &[ActorMotion], n: u64) {
         let blend_frames = self.rates.blend_frames();
         for i in 0..self.poses.len() {
             let value = self.sources[i].as_mut().map_or(0.0, |s| s.sample(n));
@@ -428,8 +600,19 @@ impl MotionState {
                 }
             }
         }
-        (&self.poses, &self.sways)
     }
+}
+
+/// A fresh phase source for every character layer of `motions`, in order.
+fn layer_sources(
+    motions: &[ActorMotion],
+    rates: Rates,
+    seed: u64,
+) -> Vec<Option<Box<dyn MotionSource>>> {
+    motions
+        .iter()
+        .flat_map(|m| (0..m.layers.len()).map(move |l| m.layer_source(l, rates, seed)))
+        .collect()
 }
 
 /// Weight of the new motion `k` frames into a blend of `frames`: a smoothstep from just
@@ -471,6 +654,8 @@ mod tests {
                 bend: 1.5,
             }),
             seed_stream: Some(1),
+            layers: Vec::new(),
+            joins: Vec::new(),
         }
     }
 
@@ -480,6 +665,8 @@ mod tests {
             motion: Motion::Cycle { period: 1.0 },
             sway: None,
             seed_stream: Some(0),
+            layers: Vec::new(),
+            joins: Vec::new(),
         };
         let old = vec![still.clone(), sway(4.0)];
         let mut new = vec![still, sway(12.0)];
@@ -498,11 +685,10 @@ mod tests {
         }
         assert!(state.retarget(&old, &new, swap_at));
         for n in swap_at..swap_at + blend + 5 {
-            let (poses, sways) = state.sample(&new, n);
-            let (poses, sways) = (poses.to_vec(), sways.to_vec());
-            let (a, _) = reference_old.sample(&old, n);
-            let a = a.to_vec();
-            let (b, _) = reference_new.sample(&new, n);
+            let frame = state.sample(&new, n);
+            let (poses, sways) = (frame.poses.to_vec(), frame.sways.to_vec());
+            let a = reference_old.sample(&old, n).poses.to_vec();
+            let b = reference_new.sample(&new, n).poses;
             assert_eq!(poses[0], b[0], "the character's source kept running");
             let k = n - swap_at;
             if k < blend {

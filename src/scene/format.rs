@@ -44,6 +44,8 @@ pub(super) struct RawActor {
     pub components: Option<BTreeMap<String, String>>,
     pub layers: Option<Vec<Vec<String>>>,
     pub period: Option<f64>,
+    pub variation: Option<f64>,
+    pub overshoot: Option<f64>,
     pub correspondence: Option<String>,
     pub skeleton: Option<RawSkeleton>,
     pub sway: Option<RawSway>,

@@ -12,6 +12,13 @@ use super::{
 use crate::error::InputError;
 use crate::matte::Template;
 
+/// How far past pose A or B a forecast phase may go unless the scene says otherwise.
+pub const DEFAULT_OVERSHOOT: f64 = 0.05;
+
+/// The most overshoot a scene may ask for: beyond half the way again the extrapolated
+/// key-motions stop looking like the character.
+pub const MAX_OVERSHOOT: f64 = 0.5;
+
 /// The largest canvas side we accept (a 16K wall is still inside).
 const MAX_CANVAS_SIDE: u32 = 16_384;
 
@@ -192,6 +199,8 @@ impl Ctx<'_> {
             ("layers", a.layers.is_some()),
             ("skeleton", a.skeleton.is_some()),
             ("period", a.period.is_some()),
+            ("variation", a.variation.is_some()),
+            ("overshoot", a.overshoot.is_some()),
             ("correspondence", a.correspondence.is_some()),
         ] {
             if present {
@@ -349,6 +358,24 @@ impl Ctx<'_> {
                 "must be between 0.05 and 3600 seconds",
             ));
         }
+        let variation = a.variation.unwrap_or(0.0);
+        if !(variation.is_finite() && (0.0..=1.0).contains(&variation)) {
+            return Err(self.key(
+                format!("{key}.variation"),
+                format!(
+                    "{variation}: must be between 0 (the exact cycle) and 1 (the fitted innovations)"
+                ),
+            ));
+        }
+        let overshoot = a.overshoot.unwrap_or(DEFAULT_OVERSHOOT);
+        if !(overshoot.is_finite() && (0.0..=MAX_OVERSHOOT).contains(&overshoot)) {
+            return Err(self.key(
+                format!("{key}.overshoot"),
+                format!(
+                    "{overshoot}: must be between 0 and {MAX_OVERSHOOT} (a share of the way from pose A to pose B)"
+                ),
+            ));
+        }
         Ok(Character {
             poses,
             labels,
@@ -356,6 +383,8 @@ impl Ctx<'_> {
             layers,
             skeleton,
             period,
+            variation,
+            overshoot,
             correspondence,
             matte,
         })

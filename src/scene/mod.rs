@@ -26,7 +26,7 @@ use std::path::PathBuf;
 
 use glam::Vec2;
 
-pub use load::{load, parse};
+pub use load::{DEFAULT_OVERSHOOT, MAX_OVERSHOOT, load, parse};
 
 /// A parsed and validated scene: paths resolved, values checked, pictures not yet read.
 #[derive(Clone, Debug, PartialEq)]
@@ -94,6 +94,11 @@ pub struct Character {
     pub skeleton: Option<SkeletonSpec>,
     /// Seconds for one A -> B -> A cycle in playback.
     pub period: f64,
+    /// How far each layer's phase may leave the exact cycle: 0 plays the eased cycle
+    /// exactly, 1 the BARMA forecast with its fitted innovations (each layer its own).
+    pub variation: f64,
+    /// How far past pose A (below phase 0) and pose B (above 1) a forecast phase may go.
+    pub overshoot: f64,
     /// How correspondences are found.
     pub correspondence: CorrespondenceMode,
     /// Automatic matte of both poses, when their pictures have no alpha.

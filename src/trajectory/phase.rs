@@ -107,20 +107,44 @@ pub struct FittedPhase {
     pub adjustments: Vec<String>,
 }
 
-/// Fits the phase model for `settings` (BARMA, settled to pass the million-step check).
+/// Training series tried before a phase fit gives up: the eased cycle's corners at pose A
+/// and pose B are hard for a linear part, and one jittered series in a few yields no
+/// model that passes the million-step check (its chains and the linear fallback all
+/// overshoot), while the next seed's does.
+const FIT_ATTEMPTS: u64 = 8;
+
+/// Fits the phase model for `settings` (BARMA, settled to pass the million-step check),
+/// trying the training series of the next seeds when one yields no stable model.
 pub fn fit_phase(settings: &PhaseSettings) -> Result<FittedPhase, BarmaError> {
-    let series = base_timing_series(settings);
-    let mut settle = SettleSettings::default();
-    settle.barma.orders = settings.orders;
-    settle.barma.sampler.seed = settings.seed;
-    let settled = settle_barma(&series, &settle)?;
-    Ok(FittedPhase {
-        stored: StoredSeries {
-            model: settled.model,
-            history: series,
-        },
-        adjustments: settled.adjustments,
-    })
+    let mut adjustments = Vec::new();
+    let mut last_error = None;
+    for attempt in 0..FIT_ATTEMPTS {
+        let seed = settings.seed.wrapping_add(attempt);
+        let series = base_timing_series(&PhaseSettings {
+            seed,
+            ..settings.clone()
+        });
+        let mut settle = SettleSettings::default();
+        settle.barma.orders = settings.orders;
+        settle.barma.sampler.seed = seed;
+        match settle_barma(&series, &settle) {
+            Ok(settled) => {
+                adjustments.extend(settled.adjustments);
+                return Ok(FittedPhase {
+                    stored: StoredSeries {
+                        model: settled.model,
+                        history: series,
+                    },
+                    adjustments,
+                });
+            }
+            Err(e) => {
+                adjustments.push(format!("training series of seed {seed}: {e}"));
+                last_error = Some(e);
+            }
+        }
+    }
+    Err(last_error.expect("at least one attempt"))
 }
 
 /// How a fitted phase plays.
