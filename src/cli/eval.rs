@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use inbetween::error::InputError;
-use inbetween::eval::{self, FloatFrame};
+use inbetween::eval::{self, FloatFrame, peer::FfmpegPeer};
 use inbetween::raster::Pixmap;
 use inbetween::render::{
     FitOptions, Motion, PrepareSettings, PreparedScene, Renderer, View, fit_in_place,
@@ -15,12 +15,20 @@ use inbetween::render::{
     after_help = "For every triplet of frames (i, i+2) -> i+1 (sorted by name, no \
     wrap-around) the in-between at phase 0.5 of frames i and i+2 is compared with the real \
     frame i+1: silhouette IoU (alpha >= 128), symmetric Chamfer distance between silhouette \
-    boundaries (px), and PSNR of RGB where both are opaque (99 dB when identical). Two \
-    baselines are scored the same way: a cross-dissolve of i and i+2, and copying frame i. \
-    With --motion linear or rigid every triplet's regression is fitted in memory (about \
-    0.3 s each in a release build); several motions are scored side by side.\n\n\
+    boundaries (px), and PSNR of RGB where both are opaque (99 dB when identical). The ghost \
+    column is the share of a synthesised frame's silhouette that is half transparent \
+    (count of 32 <= alpha <= 223 over count of alpha >= 32): double exposure; the last row \
+    gives the same share for the real middle frames, which have it only on antialiased \
+    edges. Two baselines are scored the same way: a cross-dissolve of i and i+2, and \
+    copying frame i. --peer ffmpeg adds ffmpeg's motion-compensated interpolation (ffmpeg \
+    must be on PATH): frames i and i+2 as a two-frame clip at 1 fps through \
+    minterpolate=fps=2:mi_mode=mci (in yuv444p, so any frame size works), the output frame \
+    at 0.5 s, rendered over black and over white to recover alpha. With --motion linear or \
+    rigid every triplet's regression is fitted in memory (about 0.3 s each in a release \
+    build); several motions are scored side by side.\n\n\
     Examples:\n  inbetween eval ../shared/data/registry/toon/robot --glob '*walk*'\n  \
-    inbetween eval ../shared/data/public/alien --motion direct,linear,rigid"
+    inbetween eval ../shared/data/public/alien --motion direct,linear,rigid\n  \
+    inbetween eval ../shared/data/registry/toon/robot --glob '*walk*' --peer ffmpeg"
 )]
 pub struct Args {
     /// Folder holding the frames of one sequence.
@@ -35,6 +43,16 @@ pub struct Args {
     /// each as its own method, `inbetween (MOTION)`.
     #[arg(long, value_delimiter = ',', default_values_t = [Motion::default()])]
     pub motion: Vec<Motion>,
+    /// Also score a program a user could pick instead, as the method after the in-betweens.
+    #[arg(long, value_enum)]
+    pub peer: Option<Peer>,
+}
+
+/// The peers `--peer` can run.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum Peer {
+    /// ffmpeg's motion-compensated interpolation (`minterpolate`, `mi_mode=mci`).
+    Ffmpeg,
 }
 
 /// One way of making the in-between of two frames.
@@ -43,6 +61,10 @@ type InBetween<'a> = Box<dyn Fn(&Pixmap, &Pixmap) -> anyhow::Result<FloatFrame> 
 /// Runs the evaluation and prints the table of means.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let seq = eval::load_sequence(&args.dir, &args.glob)?;
+    let peer = match args.peer {
+        Some(Peer::Ffmpeg) => Some(FfmpegPeer::find()?),
+        None => None,
+    };
     let settings = PrepareSettings::default();
     let inbetween = |a: &Pixmap, b: &Pixmap, motion: Motion| -> anyhow::Result<FloatFrame> {
         let mut scene = PreparedScene::from_two_pictures(
@@ -66,7 +88,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
         Ok(FloatFrame::from_pixmap(&out))
     };
-    let closures: Vec<(String, InBetween<'_>)> = args
+    let mut closures: Vec<(String, InBetween<'_>)> = args
         .motion
         .iter()
         .map(|&m| {
@@ -79,6 +101,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             (name, f)
         })
         .collect();
+    if let Some(peer) = &peer {
+        closures.push((
+            "ffmpeg mci".into(),
+            Box::new(|a, b| peer.middle_frame(a, b)),
+        ));
+    }
     let methods: Vec<eval::Method<'_>> = closures
         .iter()
         .map(|(name, f)| (name.as_str(), f.as_ref()))
@@ -89,7 +117,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         } else {
             eprintln!("\r{n} triplets done   ");
         }
-    })?;
+    })
+    // End the progress line so the error starts on its own.
+    .inspect_err(|_| eprintln!())?;
     println!(
         "{} ({} frames matching `{}`, {} triplets)",
         args.dir.display(),

@@ -7,6 +7,12 @@ use crate::shape::Matte;
 pub const SILHOUETTE_ALPHA: u8 = 128;
 /// PSNR reported for identical colours (an infinite ratio would not average).
 pub const PSNR_IDENTICAL_DB: f64 = 99.0;
+/// Alpha at or above this counts towards the silhouette's area in the ghost score.
+pub const GHOST_MIN_ALPHA: u8 = 32;
+/// Alpha at or below this (and at least [`GHOST_MIN_ALPHA`]) is "half transparent": a
+/// drawn frame has such pixels only on antialiased edges, a double exposure has them
+/// wherever the two poses disagree.
+pub const GHOST_MAX_ALPHA: u8 = 223;
 
 /// How well one synthesised frame matches the real one.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -18,6 +24,9 @@ pub struct FrameScore {
     pub chamfer: f64,
     /// PSNR of straight RGB over pixels opaque in both, in dB (higher is better).
     pub psnr: f64,
+    /// Ghost area of the synthesised frame alone ([`ghost_area`]); judged against the real
+    /// frame's, not as a distance to it.
+    pub ghost: f64,
 }
 
 /// A frame in floating point: premultiplied RGBA on the 0..=255 scale, row-major.
@@ -62,6 +71,27 @@ pub fn score(got: &FloatFrame, want: &FloatFrame) -> FrameScore {
         iou: a.iou(&b),
         chamfer: a.chamfer_distance(&b),
         psnr: psnr(got, want),
+        ghost: ghost_area(got),
+    }
+}
+
+/// The share of a frame's silhouette that is half transparent (DESIGN section 7):
+/// `count(32 <= alpha <= 223) / count(alpha >= 32)`, 0 for an empty frame. It measures
+/// double exposure, which IoU (a threshold at 128) does not see.
+pub fn ghost_area(p: &FloatFrame) -> f64 {
+    let (lo, hi) = (GHOST_MIN_ALPHA as f32, GHOST_MAX_ALPHA as f32);
+    let (mut half, mut area) = (0u64, 0u64);
+    for px in &p.pixels {
+        let a = px[3];
+        if a >= lo {
+            area += 1;
+            half += (a <= hi) as u64;
+        }
+    }
+    if area == 0 {
+        0.0
+    } else {
+        half as f64 / area as f64
     }
 }
 
@@ -139,6 +169,32 @@ mod tests {
         // Boundary points of a disc shifted by d are between 0 and d from the other boundary.
         assert!(s.chamfer > 1.0 && s.chamfer < 4.0, "{s:?}");
         assert!(s.iou > 0.5 && s.iou < 0.9, "{s:?}");
+    }
+
+    #[test]
+    fn ghost_area_counts_half_transparent_pixels_of_the_silhouette() {
+        // 10 x 10 frame: 40 opaque, 20 at alpha 128, 10 at alpha 32 and 10 at 223 (both
+        // ends of the half-transparent range count), 10 at 31 (outside the silhouette), 10 at
+        // 224 (opaque enough) and 0 elsewhere.
+        let mut alphas = vec![255u8; 40];
+        alphas.extend([128; 20]);
+        alphas.extend([32; 10]);
+        alphas.extend([223; 10]);
+        alphas.extend([31; 10]);
+        alphas.extend([224; 10]);
+        let data = alphas.iter().flat_map(|&a| [a, a, a, a]).collect();
+        let frame = FloatFrame::from_pixmap(&Pixmap::from_premultiplied(10, 10, data).unwrap());
+        // Half transparent: 20 + 10 + 10 = 40; silhouette: 40 + 40 + 10 = 90.
+        assert_eq!(ghost_area(&frame), 40.0 / 90.0);
+        // A 50/50 dissolve of two disjoint opaque discs is all ghost; each disc alone none.
+        let a = disc(60, 40, 15.0, 20.0, 8.0, [200, 100, 50]);
+        let b = disc(60, 40, 45.0, 20.0, 8.0, [200, 100, 50]);
+        let dissolve = super::super::cross_dissolve(&a, &b);
+        assert_eq!(ghost_area(&dissolve), 1.0);
+        assert_eq!(ghost_area(&FloatFrame::from_pixmap(&a)), 0.0);
+        assert_eq!(score(&dissolve, &FloatFrame::from_pixmap(&a)).ghost, 1.0);
+        let empty = FloatFrame::from_pixmap(&Pixmap::new(4, 4));
+        assert_eq!(ghost_area(&empty), 0.0);
     }
 
     #[test]

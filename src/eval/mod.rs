@@ -3,14 +3,21 @@
 //! Given the frames of one drawn sequence, every triplet (i, i+2) -> i+1 asks a method to
 //! synthesise phase 0.5 from frames i and i+2 and compares it with the real frame i+1:
 //! silhouette IoU (alpha >= 128), symmetric Chamfer distance between silhouette boundaries,
-//! and PSNR of RGB where both are opaque. Two baselines come built in: a floating-point
-//! cross-dissolve of i and i+2, and copying frame i. Frames of different sizes are placed on
-//! one canvas by their bottom centre (feet on the ground).
+//! and PSNR of RGB where both are opaque; beside them the ghost area of each synthesised
+//! frame and of the real one (the share of the silhouette that is half transparent, a
+//! measure of double exposure). Two baselines come built in: a floating-point
+//! cross-dissolve of i and i+2, and copying frame i; [`peer`] runs ffmpeg's
+//! motion-compensated interpolation as a method a user could pick instead. Frames of
+//! different sizes are placed on one canvas by their bottom centre (feet on the ground).
 
 mod metrics;
+pub mod peer;
 mod sequence;
 
-pub use metrics::{FloatFrame, FrameScore, PSNR_IDENTICAL_DB, SILHOUETTE_ALPHA, score, silhouette};
+pub use metrics::{
+    FloatFrame, FrameScore, GHOST_MAX_ALPHA, GHOST_MIN_ALPHA, PSNR_IDENTICAL_DB, SILHOUETTE_ALPHA,
+    ghost_area, score, silhouette,
+};
 pub use sequence::{Sequence, glob_match, load_sequence};
 
 use crate::raster::Pixmap;
@@ -26,6 +33,8 @@ pub struct TripletScores {
     pub last: String,
     /// One score per method, in the report's method order.
     pub scores: Vec<FrameScore>,
+    /// Ghost area of the real middle frame: what a method's `ghost` is judged against.
+    pub truth_ghost: f64,
 }
 
 /// A whole sequence's evaluation: per-triplet scores and per-method means.
@@ -37,6 +46,8 @@ pub struct Report {
     pub triplets: Vec<TripletScores>,
     /// Mean score per method.
     pub means: Vec<FrameScore>,
+    /// Mean ghost area of the real middle frames.
+    pub truth_ghost: f64,
 }
 
 /// A way of making the in-between at phase 0.5 from two canvas-aligned frames.
@@ -77,26 +88,27 @@ pub fn evaluate(
             middle: truth.0.clone(),
             last: b.0.clone(),
             scores,
+            truth_ghost: ghost_area(&want),
         });
     }
     progress(n - 2, n - 2);
+    let mean = |f: &dyn Fn(&TripletScores) -> f64| {
+        triplets.iter().map(f).sum::<f64>() / triplets.len() as f64
+    };
     let means = (0..names.len())
-        .map(|m| {
-            let k = triplets.len() as f64;
-            let sum = |f: fn(&FrameScore) -> f64| {
-                triplets.iter().map(|t| f(&t.scores[m])).sum::<f64>() / k
-            };
-            FrameScore {
-                iou: sum(|s| s.iou),
-                chamfer: sum(|s| s.chamfer),
-                psnr: sum(|s| s.psnr),
-            }
+        .map(|m| FrameScore {
+            iou: mean(&|t| t.scores[m].iou),
+            chamfer: mean(&|t| t.scores[m].chamfer),
+            psnr: mean(&|t| t.scores[m].psnr),
+            ghost: mean(&|t| t.scores[m].ghost),
         })
         .collect();
+    let truth_ghost = mean(&|t| t.truth_ghost);
     Ok(Report {
         methods: names,
         triplets,
         means,
+        truth_ghost,
     })
 }
 
@@ -116,25 +128,31 @@ pub fn cross_dissolve(a: &Pixmap, b: &Pixmap) -> FloatFrame {
 }
 
 impl Report {
-    /// A plain-text table of the means, one row per method.
+    /// A plain-text table of the means, one row per method, then the real middle frames'
+    /// ghost area (the level a method's ghost column is compared with).
     pub fn table(&self) -> String {
+        const TRUTH: &str = "real middle frame";
         let width = self
             .methods
             .iter()
             .map(|m| m.len())
+            .chain([TRUTH.len()])
             .max()
-            .unwrap_or(6)
-            .max(6);
+            .unwrap_or(0);
         let mut out = format!(
-            "{:<width$}  {:>8}  {:>10}  {:>9}\n",
-            "method", "IoU", "Chamfer px", "PSNR dB"
+            "{:<width$}  {:>8}  {:>10}  {:>9}  {:>7}\n",
+            "method", "IoU", "Chamfer px", "PSNR dB", "ghost"
         );
         for (m, s) in self.methods.iter().zip(&self.means) {
             out += &format!(
-                "{m:<width$}  {:>8.4}  {:>10.3}  {:>9.2}\n",
-                s.iou, s.chamfer, s.psnr
+                "{m:<width$}  {:>8.4}  {:>10.3}  {:>9.2}  {:>7.4}\n",
+                s.iou, s.chamfer, s.psnr, s.ghost
             );
         }
+        out += &format!(
+            "{TRUTH:<width$}  {:>8}  {:>10}  {:>9}  {:>7.4}\n",
+            "-", "-", "-", self.truth_ghost
+        );
         out
     }
 }
