@@ -113,11 +113,11 @@ pub struct FittedPhase {
 /// overshoot), while the next seed's does.
 const FIT_ATTEMPTS: u64 = 8;
 
-/// Fits the phase model for `settings` (BARMA, settled to pass the million-step check),
-/// trying the training series of the next seeds when one yields no stable model.
+/// Fits the phase model for `settings` (BARMA, settled to pass the million-step check, and
+/// whose free forecast keeps the period within [`PERIOD_TOLERANCE`]), trying the training
+/// series of the next seeds when one does not.
 pub fn fit_phase(settings: &PhaseSettings) -> Result<FittedPhase, BarmaError> {
     let mut adjustments = Vec::new();
-    let mut last_error = None;
     for attempt in 0..FIT_ATTEMPTS {
         let seed = settings.seed.wrapping_add(attempt);
         let series = base_timing_series(&PhaseSettings {
@@ -130,21 +130,61 @@ pub fn fit_phase(settings: &PhaseSettings) -> Result<FittedPhase, BarmaError> {
         match settle_barma(&series, &settle) {
             Ok(settled) => {
                 adjustments.extend(settled.adjustments);
-                return Ok(FittedPhase {
-                    stored: StoredSeries {
-                        model: settled.model,
-                        history: series,
-                    },
-                    adjustments,
-                });
+                let stored = StoredSeries {
+                    model: settled.model,
+                    history: series,
+                };
+                let period = free_period(&stored, settings);
+                if (period / settings.period_s - 1.0).abs() <= PERIOD_TOLERANCE {
+                    return Ok(FittedPhase {
+                        stored,
+                        adjustments,
+                    });
+                }
+                adjustments.push(format!(
+                    "training series of seed {seed}: the forecast cycles every {period:.3} s, \
+                     not every {:.3} s",
+                    settings.period_s
+                ));
             }
-            Err(e) => {
-                adjustments.push(format!("training series of seed {seed}: {e}"));
-                last_error = Some(e);
-            }
+            Err(e) => adjustments.push(format!("training series of seed {seed}: {e}")),
         }
     }
-    Err(last_error.expect("at least one attempt"))
+    Err(BarmaError::Unstable(format!(
+        "no training series of {FIT_ATTEMPTS} seeds gave a forecast that keeps the period: {}",
+        adjustments.join("; ")
+    )))
+}
+
+/// How far the free forecast's mean cycle may be from the scene's period. The million-step
+/// check only proves a model bounded and alive; a chain can also settle on a bounded
+/// oscillation at another frequency (one cycled three times too fast).
+const PERIOD_TOLERANCE: f64 = 0.02;
+
+/// Frames of free forecast (variation 1) over which a fitted model's period is measured.
+const PERIOD_CHECK_FRAMES: u64 = 60_000;
+
+/// The mean cycle, in seconds, of `stored`'s free forecast with its innovations: frames per
+/// upward crossing of phase 0.5.
+fn free_period(stored: &StoredSeries, settings: &PhaseSettings) -> f64 {
+    let mut phase = LayerPhase::new(
+        stored,
+        PhasePlay {
+            period_s: settings.period_s,
+            fps: settings.fps,
+            variation: 1.0,
+            overshoot: 0.05,
+            seed: settings.seed,
+        },
+    );
+    let mut last = phase.sample(0);
+    let mut crossings = 0u64;
+    for n in 1..PERIOD_CHECK_FRAMES {
+        let v = phase.sample(n);
+        crossings += (last < 0.5 && v >= 0.5) as u64;
+        last = v;
+    }
+    PERIOD_CHECK_FRAMES as f64 / crossings.max(1) as f64 / settings.fps.max(1) as f64
 }
 
 /// How a fitted phase plays.
