@@ -1,98 +1,268 @@
-//! Matte accuracy against known truth: cartoon walk frames (with their true alpha)
-//! composited onto crops of a painting and of a photo, matted from the rectangle of the
-//! frame's alpha bounding box grown by 10 px, scored by IoU of alpha >= 128.
+//! Matte accuracy on pictures the defaults were not tuned on: every shared cut-out composited
+//! over every shared photo, matted from the rectangle of the cut-out's true alpha grown by a
+//! margin, scored by IoU of alpha >= 128, with the settings chosen by leave-one-photo-out.
 //!
-//! Protocol (deterministic): each 96 x 128 frame is placed at (32, 32) on a 160 x 192 crop of
-//! the background. Frame `i` of the 32 (character-major: female adventurer, male adventurer,
-//! robot, zombie; walk0..7) takes the crop at grid cell `(i % 8, i / 8)` of an 8 x 4 grid of
-//! offsets spanning the background evenly: `ox = (i % 8) * (W - 160) / 7`,
-//! `oy = (i / 8) * (H - 192) / 3`. Compositing is straight alpha over the opaque crop,
-//! rounded to bytes.
+//! Protocol (deterministic):
+//! - Cut-outs: the four toon characters' walk frames (32), the foliage cut-outs (8) and the
+//!   platformer tiles (10).
+//! - Photos: every picture in `registry/photos/` (8: colour photos, a silhouette on white and
+//!   three grey textures).
+//! - Composite `k` (photo-major, cut-out-minor; every [`SUBSET`]-th pair) scales the cut-out by 0.8, 1.0 or 1.25
+//!   (`k % 3`; less when the photo is too small for it), pads it by [`PAD`] pixels on each
+//!   side and takes the crop of the photo at the point `k` of the R2 low-discrepancy sequence
+//!   over the photo's free range; straight alpha over the opaque crop, rounded to bytes.
+//! - The rectangle is the true alpha's bounding box (alpha > 0) grown by [`MARGIN`] pixels.
+//! - Each candidate setting in [`candidates`] mattes every composite. For each photo, the
+//!   setting with the best mean IoU on the other seven photos scores it (its held-out fold);
+//!   the assertions are on those held-out scores only.
+//!
+//! `MATTE_ACCURACY_OVERLAYS=DIR` writes the debug overlay and an error map (false
+//! foreground red, missed foreground blue) of every composite under the shipped default
+//! whose IoU is below 0.95.
 
 use std::path::{Path, PathBuf};
 
 use inbetween::matte::overlay::debug_overlay;
-use inbetween::matte::{ColorImage, Matte, MatteParams, Method, Rect, extract_matte};
+use inbetween::matte::{ColorImage, Matte, MatteParams, Rect, extract_matte};
 use inbetween::raster::{Pixmap, load_straight_rgba};
 
+/// Background pixels on each side of the cut-out in its crop.
 const PAD: usize = 32;
-const CHARACTERS: [(&str, &str); 4] = [
-    ("female_adventurer", "femaleAdventurer"),
-    ("male_adventurer", "maleAdventurer"),
-    ("robot", "robot"),
-    ("zombie", "zombie"),
-];
+/// Pixels the rectangle grows beyond the true alpha's bounding box.
+const MARGIN: u32 = 10;
+/// Composite `k` of the photo x cut-out pairs is used when `k % SUBSET == 0`: every cut-out
+/// over two or three photos and 16 or 17 cut-outs over every photo (134 composites), so the
+/// test takes minutes, not a quarter of an hour, on two cores.
+const SUBSET: usize = 3;
+/// The cut-out scales composite `k` uses, in turn.
+const SCALES: [f64; 3] = [0.8, 1.0, 1.25];
 
+/// A cut-out: straight RGBA.
+struct Cutout {
+    name: String,
+    width: usize,
+    height: usize,
+    rgba: Vec<[u8; 4]>,
+}
+
+/// One composite with its known matte.
 struct Case {
+    photo: usize,
+    name: String,
     picture: ColorImage,
     truth: Matte,
     rect: Rect,
 }
 
-fn cases(data: &Path, background: &Path) -> Vec<Case> {
-    let bg = load_straight_rgba(background).expect("background loads");
-    let (bw, bh) = (bg.width() as usize, bg.height() as usize);
+fn load_cutout(path: &Path) -> Cutout {
+    let img = load_straight_rgba(path).expect("cut-out loads");
+    Cutout {
+        name: path.file_stem().unwrap().to_string_lossy().into_owned(),
+        width: img.width() as usize,
+        height: img.height() as usize,
+        rgba: img.pixels().map(|p| p.0).collect(),
+    }
+}
+
+fn cutouts(data: &Path) -> Vec<Cutout> {
     let mut out = Vec::new();
-    for (ci, (folder, stem)) in CHARACTERS.iter().enumerate() {
+    for (folder, stem) in [
+        ("female_adventurer", "femaleAdventurer"),
+        ("male_adventurer", "maleAdventurer"),
+        ("robot", "robot"),
+        ("zombie", "zombie"),
+    ] {
         for frame in 0..8 {
-            let path = data.join(format!("registry/toon/{folder}/{stem}_walk{frame}.png"));
-            let sprite = load_straight_rgba(&path).expect("sprite loads");
-            let (sw, sh) = (sprite.width() as usize, sprite.height() as usize);
-            let (cw, ch) = (sw + 2 * PAD, sh + 2 * PAD);
-            let i = ci * 8 + frame;
-            let ox = (i % 8) * (bw - cw) / 7;
-            let oy = (i / 8) * (bh - ch) / 3;
-            let mut rgb = Vec::with_capacity(cw * ch);
-            let mut alpha = vec![0u8; cw * ch];
-            let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
-            for y in 0..ch {
-                for x in 0..cw {
-                    let b = bg.get_pixel((ox + x) as u32, (oy + y) as u32).0;
-                    let (sx, sy) = (x as isize - PAD as isize, y as isize - PAD as isize);
-                    let s = if sx >= 0 && sy >= 0 && (sx as usize) < sw && (sy as usize) < sh {
-                        sprite.get_pixel(sx as u32, sy as u32).0
-                    } else {
-                        [0, 0, 0, 0]
-                    };
-                    let a = s[3] as f32 / 255.0;
-                    rgb.push(std::array::from_fn(|k| {
-                        (a * s[k] as f32 + (1.0 - a) * b[k] as f32).round()
-                    }));
-                    alpha[y * cw + x] = s[3];
-                    if s[3] > 0 {
-                        x0 = x0.min(x);
-                        y0 = y0.min(y);
-                        x1 = x1.max(x);
-                        y1 = y1.max(y);
-                    }
-                }
-            }
-            let bbox = Rect {
-                x: x0 as u32,
-                y: y0 as u32,
-                w: (x1 - x0 + 1) as u32,
-                h: (y1 - y0 + 1) as u32,
-            };
-            out.push(Case {
-                picture: ColorImage::new(cw, ch, rgb).expect("sizes match"),
-                truth: Matte::new(cw, ch, alpha).expect("sizes match"),
-                rect: bbox.grown(10, cw, ch),
-            });
+            out.push(load_cutout(
+                &data.join(format!("registry/toon/{folder}/{stem}_walk{frame}.png")),
+            ));
         }
+    }
+    for folder in ["public/foliage", "registry/tiles"] {
+        let mut paths: Vec<PathBuf> = std::fs::read_dir(data.join(folder))
+            .expect("cut-out folder")
+            .map(|e| e.unwrap().path())
+            .filter(|p| {
+                p.extension().is_some_and(|e| e == "png")
+                    && !p.file_stem().is_some_and(|s| s == "Sample")
+            })
+            .collect();
+        paths.sort();
+        out.extend(paths.iter().map(|p| load_cutout(p)));
     }
     out
 }
 
-/// Mean and smallest IoU of `method` over `cases`. With `MATTE_ACCURACY_OVERLAYS=DIR` in
-/// the environment it also prints each frame's errors and writes two pictures per frame to
-/// `DIR`: the debug overlay (`<tag>_<frame>.png`) and an error map (`<tag>_<frame>_err.png`,
-/// false foreground red, missed foreground blue), to see where the errors are.
-/// Counts false-foreground and missed pixels of `matte` against the truth.
-fn errors(c: &Case, matte: &Matte) -> (usize, usize) {
-    let pairs = || matte.alpha().iter().zip(c.truth.alpha());
-    let false_fg = pairs().filter(|(a, t)| **a >= 128 && **t < 128).count();
-    let missed = pairs().filter(|(a, t)| **a < 128 && **t >= 128).count();
-    (false_fg, missed)
+fn photos(data: &Path) -> Vec<(String, image::RgbaImage)> {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(data.join("registry/photos"))
+        .expect("photo folder")
+        .map(|e| e.unwrap().path())
+        .collect();
+    paths.sort();
+    paths
+        .iter()
+        .map(|p| {
+            let name = p.file_stem().unwrap().to_string_lossy().into_owned();
+            (name, load_straight_rgba(p).expect("photo loads"))
+        })
+        .collect()
+}
+
+/// The cut-out resampled by `scale` (bilinear on premultiplied colour), straight RGBA.
+fn scaled(c: &Cutout, scale: f64) -> (usize, usize, Vec<[f32; 4]>) {
+    let w = ((c.width as f64 * scale).round() as usize).max(1);
+    let h = ((c.height as f64 * scale).round() as usize).max(1);
+    let at = |x: isize, y: isize| -> [f32; 4] {
+        if x < 0 || y < 0 || x >= c.width as isize || y >= c.height as isize {
+            return [0.0; 4];
+        }
+        let p = c.rgba[y as usize * c.width + x as usize];
+        let a = p[3] as f32 / 255.0;
+        [
+            p[0] as f32 * a,
+            p[1] as f32 * a,
+            p[2] as f32 * a,
+            p[3] as f32,
+        ]
+    };
+    let mut out = Vec::with_capacity(w * h);
+    for y in 0..h {
+        for x in 0..w {
+            let sx = (x as f64 + 0.5) / scale - 0.5;
+            let sy = (y as f64 + 0.5) / scale - 0.5;
+            let (x0, y0) = (sx.floor() as isize, sy.floor() as isize);
+            let (fx, fy) = ((sx - x0 as f64) as f32, (sy - y0 as f64) as f32);
+            let mut v = [0.0f32; 4];
+            for (dx, dy, wgt) in [
+                (0, 0, (1.0 - fx) * (1.0 - fy)),
+                (1, 0, fx * (1.0 - fy)),
+                (0, 1, (1.0 - fx) * fy),
+                (1, 1, fx * fy),
+            ] {
+                let p = at(x0 + dx, y0 + dy);
+                for k in 0..4 {
+                    v[k] += wgt * p[k];
+                }
+            }
+            let a = v[3] / 255.0;
+            out.push(if a > 0.0 {
+                [v[0] / a, v[1] / a, v[2] / a, v[3]]
+            } else {
+                [0.0; 4]
+            });
+        }
+    }
+    (w, h, out)
+}
+
+/// Point `k` of the R2 sequence in the unit square (even coverage for any number of points).
+fn r2(k: usize) -> (f64, f64) {
+    const A1: f64 = 0.754_877_666_246_692_8;
+    const A2: f64 = 0.569_840_290_998_053_3;
+    ((0.5 + A1 * k as f64).fract(), (0.5 + A2 * k as f64).fract())
+}
+
+fn composite(photo: usize, bg: &image::RgbaImage, cutout: &Cutout, k: usize) -> Case {
+    let (bw, bh) = (bg.width() as usize, bg.height() as usize);
+    let fit = ((bw - 2 * PAD) as f64 / cutout.width as f64)
+        .min((bh - 2 * PAD) as f64 / cutout.height as f64);
+    let (sw, sh, sprite) = scaled(cutout, SCALES[k % SCALES.len()].min(fit));
+    let (cw, ch) = (sw + 2 * PAD, sh + 2 * PAD);
+    let (u, v) = r2(k);
+    let ox = (u * (bw - cw) as f64) as usize;
+    let oy = (v * (bh - ch) as f64) as usize;
+    let mut rgb = Vec::with_capacity(cw * ch);
+    let mut alpha = vec![0u8; cw * ch];
+    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+    for y in 0..ch {
+        for x in 0..cw {
+            let b = bg.get_pixel((ox + x) as u32, (oy + y) as u32).0;
+            let inside = (PAD..PAD + sw).contains(&x) && (PAD..PAD + sh).contains(&y);
+            let s = if inside {
+                sprite[(y - PAD) * sw + x - PAD]
+            } else {
+                [0.0; 4]
+            };
+            let a8 = s[3].round().clamp(0.0, 255.0) as u8;
+            let a = a8 as f32 / 255.0;
+            rgb.push(std::array::from_fn(|c| {
+                (a * s[c] + (1.0 - a) * b[c] as f32)
+                    .round()
+                    .clamp(0.0, 255.0)
+            }));
+            alpha[y * cw + x] = a8;
+            if a8 > 0 {
+                x0 = x0.min(x);
+                y0 = y0.min(y);
+                x1 = x1.max(x);
+                y1 = y1.max(y);
+            }
+        }
+    }
+    let bbox = Rect {
+        x: x0 as u32,
+        y: y0 as u32,
+        w: (x1 - x0 + 1) as u32,
+        h: (y1 - y0 + 1) as u32,
+    };
+    Case {
+        photo,
+        name: cutout.name.clone(),
+        picture: ColorImage::new(cw, ch, rgb).expect("sizes match"),
+        truth: Matte::new(cw, ch, alpha).expect("sizes match"),
+        rect: bbox.grown(MARGIN, cw, ch),
+    }
+}
+
+/// The settings leave-one-photo-out chooses among: the shipped default and its neighbours
+/// along two knobs (a stronger level-set border prior; OpenCV's 5 foreground Gaussians). On
+/// a third of the composites, 0 for the prior scored 0.946 and 25 or 50 for the smoothness
+/// 0.937 and 0.904 (mean IoU), against 0.961 for the default, so they are not re-run here.
+fn candidates() -> Vec<(String, MatteParams)> {
+    let base = MatteParams::default();
+    let mut out = vec![("default".to_string(), base.clone())];
+    let mut p = base.clone();
+    p.level_set_prior = 6.0;
+    out.push(("level-set prior 6".to_string(), p));
+    let mut p = base.clone();
+    p.grabcut.fg_components = 5;
+    out.push(("5 foreground Gaussians".to_string(), p));
+    out
+}
+
+/// IoU of every case under `params`, on all cores.
+fn score_all(cases: &[Case], params: &MatteParams) -> Vec<f64> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut out = vec![0.0; cases.len()];
+    let results: Vec<Vec<(usize, f64)>> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(c) = cases.get(i) else {
+                            break done;
+                        };
+                        let out = extract_matte(&c.picture, c.rect, params, &mut |_| {})
+                            .expect("a matte of every composite");
+                        done.push((i, out.matte.iou(&c.truth)));
+                    }
+                })
+            })
+            .collect();
+        workers.into_iter().map(|w| w.join().unwrap()).collect()
+    });
+    for (i, iou) in results.into_iter().flatten() {
+        out[i] = iou;
+    }
+    out
+}
+
+fn mean(v: impl Iterator<Item = f64>) -> f64 {
+    let (sum, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    sum / n.max(1) as f64
 }
 
 /// The picture with false-foreground pixels red and missed ones blue.
@@ -112,72 +282,119 @@ fn error_map(c: &Case, matte: &Matte) -> Pixmap {
     Pixmap::from_premultiplied(w, h, data).expect("w*h*4 bytes")
 }
 
-fn mean_iou(cases: &[Case], method: Method, tag: &str) -> (f64, f64) {
-    let params = MatteParams {
-        method,
-        ..MatteParams::default()
-    };
-    let overlays = std::env::var_os("MATTE_ACCURACY_OVERLAYS").map(PathBuf::from);
-    let ious: Vec<f64> = cases
-        .iter()
-        .enumerate()
-        .map(|(i, c)| {
-            let out = extract_matte(&c.picture, c.rect, &params, &mut |_| {}).expect("matte");
-            let iou = out.matte.iou(&c.truth);
-            if let Some(dir) = &overlays {
-                let name = format!("{tag}_{i:02}");
-                debug_overlay(&c.picture, c.rect, &out.matte, out.partition.as_ref(), None)
-                    .save_png(&dir.join(format!("{name}.png")))
-                    .expect("overlay written");
-                let (false_fg, missed) = error_map(c, &out.matte)
-                    .save_png(&dir.join(format!("{name}_err.png")))
-                    .map(|()| errors(c, &out.matte))
-                    .expect("error map written");
-                println!("{name}: IoU {iou:.4}, {false_fg} false and {missed} missed pixels");
-            }
-            iou
-        })
-        .collect();
-    let mean = ious.iter().sum::<f64>() / ious.len() as f64;
-    let min = ious.iter().copied().fold(f64::INFINITY, f64::min);
-    (mean, min)
+fn write_overlays(dir: &Path, cases: &[Case], ious: &[f64], names: &[String]) {
+    std::fs::create_dir_all(dir).expect("overlay folder");
+    let params = MatteParams::default();
+    for (i, (c, &iou)) in cases.iter().zip(ious).enumerate() {
+        if iou >= 0.95 {
+            continue;
+        }
+        let out = extract_matte(&c.picture, c.rect, &params, &mut |_| {}).expect("matte");
+        let tag = format!("{i:03}_{}_{}", names[c.photo], c.name);
+        debug_overlay(&c.picture, c.rect, &out.matte, out.partition.as_ref(), None)
+            .save_png(&dir.join(format!("{tag}.png")))
+            .expect("overlay written");
+        error_map(c, &out.matte)
+            .save_png(&dir.join(format!("{tag}_err.png")))
+            .expect("error map written");
+        println!("{tag}: IoU {iou:.4}");
+    }
 }
 
 #[test]
-fn matte_iou_on_composited_walk_frames() {
+fn matte_iou_leave_one_photo_out() {
     let Some(data) = inbetween::testdata::shared_data() else {
         return;
     };
-    let backgrounds = [
-        ("harvesters", data.join("public/paintings/harvesters.jpeg")),
-        ("chelsea", data.join("registry/photos/chelsea.png")),
-    ];
-    let methods = [
-        ("level set alone", Method::LevelSet),
-        ("GrabCut alone", Method::GrabCut),
-        ("level set + GrabCut", Method::LevelSetGrabCut),
-    ];
-    println!("| background | method | mean IoU | min IoU |");
-    println!("|---|---|---|---|");
-    let mut combined = Vec::new();
-    for (name, path) in &backgrounds {
-        let cases = cases(&data, path);
-        assert_eq!(cases.len(), 32);
-        for (label, method) in methods {
-            let (mean, min) = mean_iou(&cases, method, &format!("{name}_{method:?}"));
-            println!("| {name} | {label} | {mean:.4} | {min:.4} |");
-            if method == Method::LevelSetGrabCut {
-                combined.push((name, mean));
-            }
-        }
+    let cutouts = cutouts(&data);
+    let photos = photos(&data);
+    assert_eq!(cutouts.len(), 50, "32 walk frames, 8 foliage, 10 tiles");
+    assert!(photos.len() >= 8, "{} photos", photos.len());
+    let cases: Vec<Case> = photos
+        .iter()
+        .enumerate()
+        .flat_map(|(p, (_, bg))| {
+            let base = p * cutouts.len();
+            cutouts
+                .iter()
+                .enumerate()
+                .filter(move |(i, _)| (base + i) % SUBSET == 0)
+                .map(move |(i, c)| composite(p, bg, c, base + i))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    assert!(cases.len() >= 100);
+
+    let candidates = candidates();
+    let scores: Vec<Vec<f64>> = candidates
+        .iter()
+        .map(|(_, params)| score_all(&cases, params))
+        .collect();
+    let names: Vec<String> = photos.iter().map(|(n, _)| n.clone()).collect();
+    let photo_mean = |c: usize, p: usize| {
+        mean(
+            cases
+                .iter()
+                .zip(&scores[c])
+                .filter(|(k, _)| k.photo == p)
+                .map(|(_, s)| *s),
+        )
+    };
+    let others_mean = |c: usize, p: usize| {
+        mean(
+            cases
+                .iter()
+                .zip(&scores[c])
+                .filter(|(k, _)| k.photo != p)
+                .map(|(_, s)| *s),
+        )
+    };
+
+    print!("| photo | held-out IoU | min | chosen |");
+    for (label, _) in &candidates {
+        print!(" {label} |");
     }
-    // Floors a little below what the combination measured (0.973 harvesters, 0.949
-    // chelsea); the target of 0.96 on both is not reached on chelsea yet.
-    for (name, mean) in combined {
-        let floor = if *name == "harvesters" { 0.965 } else { 0.94 };
-        assert!(
-            mean >= floor,
-            "{name}: mean IoU {mean:.4} below the floor {floor}"
-        );
+    println!();
+    println!("|---|---|---|---|{}", "---|".repeat(candidates.len()));
+    let mut held_out = Vec::new();
+    for (p, name) in names.iter().enumerate() {
+        let chosen = (0..candidates.len())
+            .max_by(|&a, &b| others_mean(a, p).total_cmp(&others_mean(b, p)))
+            .unwrap();
+        let ious: Vec<f64> = cases
+            .iter()
+            .zip(&scores[chosen])
+            .filter(|(k, _)| k.photo == p)
+            .map(|(_, s)| *s)
+            .collect();
+        let m = mean(ious.iter().copied());
+        let min = ious.iter().copied().fold(f64::INFINITY, f64::min);
+        print!("| {name} | {m:.4} | {min:.4} | {} |", candidates[chosen].0);
+        for c in 0..candidates.len() {
+            print!(" {:.4} |", photo_mean(c, p));
+        }
+        println!();
+        held_out.push((name.clone(), m, chosen));
+    }
+    let overall = mean(held_out.iter().map(|h| h.1));
+    println!(
+        "held-out mean IoU {overall:.4} over {} composites ({} photos, {} cut-outs)",
+        cases.len(),
+        names.len(),
+        cutouts.len()
+    );
+    if let Some(dir) = std::env::var_os("MATTE_ACCURACY_OVERLAYS") {
+        write_overlays(Path::new(&dir), &cases, &scores[0], &names);
+    }
+    // Floors a little below the held-out scores measured (mean 0.961, lowest photo chelsea
+    // 0.936); the targets (mean 0.97, every photo 0.95) are not reached yet: the
+    // misses are dark or textured parts of a cut-out (a zombie's dark hair on dark grass,
+    // a mushroom's cap on the orange suit) that the background model explains better.
+    assert!(
+        overall >= 0.955,
+        "held-out mean IoU {overall:.4} below 0.955"
+    );
+    for (name, m, _) in &held_out {
+        assert!(*m >= 0.93, "{name}: held-out mean IoU {m:.4} below 0.93");
     }
 }

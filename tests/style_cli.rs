@@ -33,7 +33,7 @@ fn fit_boxer(dir: &Path, mocap: &Path) -> PathBuf {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(
-        stdout.contains("<- BIC") && stdout.contains("PCA"),
+        stdout.contains("<- chosen") && stdout.contains("PCA"),
         "{stdout}"
     );
     model
@@ -74,7 +74,11 @@ fn fit_eval_and_headless_play() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("131_01.bvh"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("131_01.bvh") && err.contains("31 joints, the model's 21"),
+        "{err}"
+    );
 
     // A scripted crouch: height from high to low at a fixed reach, 30 frames.
     let ranges = loaded.style_ranges();
@@ -204,5 +208,117 @@ fn boxer_height_becomes_a_sway_angle_csv() {
     // Forward then back: the period ends where it started, with no jump.
     assert!((angles[0] - angles[angles.len() - 1]).abs() < 0.5);
     assert!(angles.windows(2).all(|w| (w[1] - w[0]).abs() < 3.0));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// 131_01.bvh with every bone offset and the root's translation scaled by `scale` (a taller
+/// performer doing the same walk), and the joint `rename` (old, new) renamed.
+fn scaled_take(text: &str, scale: f64, rename: Option<(&str, &str)>) -> String {
+    let mut out = String::new();
+    let mut in_motion = false;
+    let mut root_positions = 0;
+    for line in text.lines() {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        if words.first() == Some(&"MOTION") {
+            in_motion = true;
+        }
+        let scaled: Vec<String>;
+        let line = match words.first() {
+            Some(&"OFFSET") if !in_motion => {
+                scaled = words[1..]
+                    .iter()
+                    .map(|v| format!("{}", v.parse::<f64>().unwrap() * scale))
+                    .collect();
+                format!("OFFSET {}", scaled.join(" "))
+            }
+            Some(&"CHANNELS") if root_positions == 0 => {
+                root_positions = words.iter().filter(|w| w.ends_with("position")).count();
+                line.to_string()
+            }
+            Some(&("ROOT" | "JOINT")) if rename.is_some_and(|(old, _)| words[1] == old) => {
+                format!("{} {}", words[0], rename.unwrap().1)
+            }
+            Some(w) if in_motion && w.parse::<f64>().is_ok() => {
+                let mut values: Vec<String> = words.iter().map(|v| v.to_string()).collect();
+                for v in values.iter_mut().take(root_positions) {
+                    *v = format!("{}", v.parse::<f64>().unwrap() * scale);
+                }
+                values.join(" ")
+            }
+            _ => line.to_string(),
+        };
+        out.push_str(&line);
+        out.push('\n');
+    }
+    out
+}
+
+fn eval_error(model: &Path, bvh: &Path) -> f64 {
+    let out = bin()
+        .args(["style", "eval"])
+        .arg(model)
+        .arg(bvh)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let row = stdout
+        .lines()
+        .find(|l| l.starts_with("gated M="))
+        .unwrap_or_else(|| panic!("{stdout}"));
+    // `gated M=k form  error ...`: the first number after the two words of the method.
+    row.split_whitespace().nth(3).unwrap().parse().unwrap()
+}
+
+#[test]
+fn a_taller_performer_plays_on_the_model_skeleton_and_a_renamed_joint_is_named() {
+    let Some(data) = inbetween::testdata::shared_data() else {
+        return;
+    };
+    let bvh = data.join("public/mocap/131_01.bvh");
+    let dir = scratch("retarget");
+    let model = dir.join("walk.json");
+    run_ok(
+        bin()
+            .args(["style", "fit"])
+            .arg(&bvh)
+            .args(["--style", "height,stride", "--max-components", "2", "-o"])
+            .arg(&model),
+    );
+    let text = std::fs::read_to_string(&bvh).unwrap();
+    let taller = dir.join("taller.bvh");
+    std::fs::write(&taller, scaled_take(&text, 1.1, None)).unwrap();
+    let parsed = inbetween::style::bvh::load(&taller).unwrap();
+    let original = inbetween::style::bvh::load(&bvh).unwrap();
+    let j = parsed.skeleton.joints.len() - 1;
+    assert!(
+        (parsed.skeleton.joints[j].offset - original.skeleton.joints[j].offset * 1.1).norm() < 1e-6
+    );
+    let own = eval_error(&model, &bvh);
+    let other = eval_error(&model, &taller);
+    assert!(
+        (other - own).abs() <= 0.1 * own,
+        "error {other} on the taller take vs {own}"
+    );
+
+    let joint = &original.skeleton.joints[5].name;
+    let renamed = dir.join("renamed.bvh");
+    std::fs::write(&renamed, scaled_take(&text, 1.0, Some((joint, "Tentacle")))).unwrap();
+    let out = bin()
+        .args(["style", "eval"])
+        .arg(&model)
+        .arg(&renamed)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("renamed.bvh") && err.contains("`Tentacle`") && err.contains(joint.as_str()),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

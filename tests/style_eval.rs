@@ -1,46 +1,67 @@
-//! The acceptance measurement on real data (walking file, style height,stride): hold out every
-//! 4th one-second block, fit M = 1..8, and check that the default (gated) synthesis with M
-//! chosen by BIC keeps the error within 10% of M = 1 and is at least 10% more plausible.
-//! (`inbetween style eval --holdout` prints the full tables for both files.)
+//! The acceptance measurement on real data: on both shared takes, hold out every 4th
+//! one-second block, choose M and the covariance form by block cross-validation on the rest
+//! (joint fit, gated synthesis), and compare the chosen model with M = 1 (full covariance)
+//! on the held-out blocks. (`inbetween style eval --holdout` prints the full tables.)
 
 use inbetween::style::bvh;
 use inbetween::style::eval;
 use inbetween::style::model::{FitOptions, Prepared};
+use inbetween::style::pgmm::{CovarianceForm, Synthesis};
 use inbetween::style::values::StyleKind;
 
-#[test]
-fn gated_mixture_chosen_by_bic_is_as_accurate_and_more_plausible_than_one_gaussian() {
+fn check(file: &str, kinds: &[StyleKind], split: (usize, usize)) {
     let Some(data) = inbetween::testdata::shared_data() else {
         return;
     };
-    let motion = bvh::load(&data.join("public/mocap/131_01.bvh")).unwrap();
-    let prep = Prepared::new(motion, &[StyleKind::Height, StyleKind::Stride]).unwrap();
-    let h = eval::holdout(&prep, &FitOptions::default(), &|_| {});
-    assert_eq!(h.split, (754, 240));
-    let row = |name: String| {
-        h.rows
-            .iter()
-            .find(|r| r.method == name)
-            .unwrap()
-            .scores
-            .clone()
-    };
-    let one = row("gated M=1".into());
-    let best = row(format!("gated M={}", h.bic_joint));
+    let motion = bvh::load(&data.join("public/mocap").join(file)).unwrap();
+    let prep = Prepared::new(motion, kinds).unwrap();
+    let h = eval::holdout(&prep, &FitOptions::default(), false, &|_| {});
+    assert_eq!(h.split, split);
+    let one = h
+        .row(Synthesis::Gated, 1, CovarianceForm::Full)
+        .unwrap()
+        .scores
+        .clone();
+    let best = h.chosen(Synthesis::Gated).unwrap();
+    let (name, best) = (&best.method, best.scores.clone());
+    let ll = |s: &eval::Scores| s.heldout_log_likelihood.unwrap();
     assert!(
-        best.error <= 1.1 * one.error,
-        "error {} vs {}",
+        ll(&best) >= ll(&one),
+        "{file} {name}: held-out LL {} vs {}",
+        ll(&best),
+        ll(&one)
+    );
+    assert!(
+        best.error <= 1.05 * one.error,
+        "{file} {name}: error {} vs {}",
         best.error,
         one.error
     );
     assert!(
-        best.plausibility <= 0.9 * one.plausibility,
-        "plausibility {} vs {}",
-        best.plausibility,
-        one.plausibility
+        best.jump_ratio <= 3.0,
+        "{file} {name}: jump ratio {}",
+        best.jump_ratio
     );
     // The nearest training frame is plausible by construction but jumps along a curve.
     let nearest = h.rows.last().unwrap().scores.clone();
     assert_eq!(nearest.plausibility, 0.0);
     assert!(nearest.max_jump > 5.0 * best.max_jump);
+}
+
+#[test]
+fn chosen_walk_model_is_as_likely_and_accurate_as_one_gaussian_and_smooth() {
+    check(
+        "131_01.bvh",
+        &[StyleKind::Height, StyleKind::Stride],
+        (754, 240),
+    );
+}
+
+#[test]
+fn chosen_boxer_model_is_as_likely_and_accurate_as_one_gaussian_and_smooth() {
+    check(
+        "Boxing_Toes.bvh",
+        &[StyleKind::Height, StyleKind::Reach],
+        (2369, 700),
+    );
 }

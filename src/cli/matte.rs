@@ -11,10 +11,11 @@ use clap::{Args, ValueEnum};
 use inbetween::error::InputError;
 use inbetween::matte::overlay::debug_overlay;
 use inbetween::matte::{
-    ColorImage, Components, MatteParams, Method, NO_COMPONENT, Rect, StageTiming, Template,
-    clean_plate, extract_matte, skeleton,
+    ColorImage, Components, MatteParams, Method, NO_COMPONENT, Rect, StageTiming, clean_plate,
+    extract_matte, skeleton,
 };
 use inbetween::raster::{Pixmap, load_picture};
+use inbetween::scene::SkeletonTemplate;
 
 /// Arguments of `inbetween matte`.
 #[derive(Args, Debug)]
@@ -74,7 +75,7 @@ pub fn run(args: MatteArgs) -> anyhow::Result<()> {
         Some(text) => Rect::parse(text, "--rect")?.validate(w, h, "--rect")?,
         None => Rect::whole(w, h),
     };
-    let template = Template::parse(&args.template).ok_or_else(|| {
+    let template = SkeletonTemplate::parse(&args.template).ok_or_else(|| {
         InputError::value(
             "--template",
             format!(

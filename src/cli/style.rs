@@ -10,12 +10,13 @@ use clap::{Args, Subcommand};
 use inbetween::error::InputError;
 use inbetween::runtime::sink::{GifSink, PngDirSink, Y4mSink, screen_size};
 use inbetween::runtime::{NullSink, Options, Runtime, SinkSpec, Stats};
-use inbetween::style::bvh;
 use inbetween::style::eval::{self, Holdout, Row};
-use inbetween::style::model::{FitOptions, Prepared, StyleModel, fit_frames};
-use inbetween::style::pgmm::{BicRow, FitKind, Synthesis};
+use inbetween::style::model::{FitOptions, Prepared, StyleModel, fit_count, fit_frames};
+use inbetween::style::pgmm::{CovarianceForm, FitKind, Synthesis};
 use inbetween::style::play::{StyleContent, StyleWindowSink, read_style_path};
+use inbetween::style::select::{FOLDS, SelectionRow};
 use inbetween::style::values::StyleKind;
+use inbetween::style::{bvh, retarget};
 
 /// Arguments of `inbetween style`.
 #[derive(Args, Debug)]
@@ -26,10 +27,12 @@ pub struct StyleArgs {
 
 #[derive(Subcommand, Debug)]
 enum StyleCommand {
-    /// Fit a style model to a BVH file: features, PCA, PGMM by EM for M = 1..max, M by BIC.
+    /// Fit a style model to a BVH file: features, PCA, PGMM by EM, with M = 1..max and the
+    /// covariance form (full, diagonal, tied) chosen by block cross-validation.
     Fit(FitArgs),
-    /// Score a model on a BVH file of the same skeleton (error, plausibility, smoothness),
-    /// or with --holdout run the held-out-blocks evaluation of M = 1..8 on one file.
+    /// Score a model on a BVH file with the model's joint tree (error, plausibility,
+    /// smoothness; other bone lengths are played on the model's skeleton), or with
+    /// --holdout run the held-out-blocks evaluation on one file.
     Eval(EvalArgs),
     /// Show the figure and a style pad; press and drag in the pad to steer the pose.
     Play(PlayArgs),
@@ -65,7 +68,7 @@ struct FitSettings {
     /// PCA dimensions (default: the smallest keeping 95% of the variance, at most 20).
     #[arg(long)]
     dims: Option<usize>,
-    /// Largest number of mixture components BIC considers.
+    /// Largest number of mixture components model selection considers.
     #[arg(long, default_value_t = 8)]
     max_components: usize,
     /// Seed of the first EM restart.
@@ -93,10 +96,13 @@ struct EvalArgs {
     /// A model file, then a BVH file to score it on; with --holdout, only the BVH file.
     #[arg(num_args = 1..=2, required = true)]
     files: Vec<PathBuf>,
-    /// Hold out every 4th one-second block of the BVH file, fit M = 1..max on the rest with
-    /// both fits, and print the table.
+    /// Hold out every 4th one-second block of the BVH file, choose and fit the model on the
+    /// rest with both fits, and score the chosen models and M = 1 on the held-out blocks.
     #[arg(long)]
     holdout: bool,
+    /// With --holdout: also fit and score every candidate of the selection tables.
+    #[arg(long, requires = "holdout")]
+    every_candidate: bool,
     #[command(flatten)]
     settings: FitSettings,
 }
@@ -189,16 +195,20 @@ fn progress_bar(total: usize, what: &str) -> indicatif::ProgressBar {
     bar
 }
 
-fn print_bic(rows: &[BicRow], chosen: usize) {
-    println!(
-        "{:>3} {:>14} {:>7} {:>14} {:>6}",
-        "M", "log L", "K", "BIC", "iters"
-    );
+fn print_selection(rows: &[SelectionRow], chosen: &SelectionRow) {
+    println!("{:<9} {:>3} {:>7} {:>14}", "cov", "M", "K", "held-out LL");
     for r in rows {
-        let mark = if r.m == chosen { "  <- BIC" } else { "" };
+        let mark = if (r.m, r.form) == (chosen.m, chosen.form) {
+            "  <- chosen"
+        } else {
+            ""
+        };
         println!(
-            "{:>3} {:>14.1} {:>7} {:>14.1} {:>6}{mark}",
-            r.m, r.log_likelihood, r.parameters, r.bic, r.iterations
+            "{:<9} {:>3} {:>7} {:>14.2}{mark}",
+            r.form.name(),
+            r.m,
+            r.parameters,
+            r.heldout_log_likelihood
         );
     }
 }
@@ -219,23 +229,32 @@ fn fit(a: FitArgs) -> anyhow::Result<()> {
     };
     let prep = prepare(&a.bvh, &kinds)?;
     let frames: Vec<usize> = (0..prep.frames()).collect();
-    let bar = progress_bar(options.max_components, "EM");
+    let bar = progress_bar(fit_count(&options), "EM");
     let started = std::time::Instant::now();
     let fitted = fit_frames(&prep, &frames, &options, kind, &|_| bar.inc(1));
     bar.finish_and_clear();
     let elapsed = started.elapsed();
     let model = StyleModel::from_fit(&prep, &frames, fitted);
     println!(
-        "{}: {} frames, {} features -> PCA {} dims ({:.1}% variance); EM over M = 1..{} in {:.2} s",
+        "{}: {} frames, {} features -> PCA {} dims ({:.1}% variance); M = 1..{} x {} covariance forms, \
+         {FOLDS}-fold cross-validation over one-second blocks, in {:.2} s",
         a.bvh.display(),
         prep.frames(),
         prep.codec.dims(),
         model.pca.dims(),
         100.0 * model.pca.explained,
         options.max_components,
+        options.forms.len(),
         elapsed.as_secs_f64()
     );
-    print_bic(&model.bic, model.pgmm.components.len());
+    println!("mean held-out log P(x | style) per frame:");
+    let chosen = SelectionRow {
+        m: model.pgmm.components.len(),
+        form: model.pgmm.form,
+        parameters: 0,
+        heldout_log_likelihood: 0.0,
+    };
+    print_selection(&model.selection, &chosen);
     model.save(&a.output)?;
     println!("model written to {}", a.output.display());
     Ok(())
@@ -266,8 +285,8 @@ fn evaluate(a: EvalArgs) -> anyhow::Result<()> {
         let kinds = parse_kinds(&a.settings.style)?;
         let options = fit_options(&a.settings)?;
         let prep = prepare(bvh, &kinds)?;
-        let bar = progress_bar(2 * options.max_components, "EM (both fits)");
-        let h = eval::holdout(&prep, &options, &|_| bar.inc(1));
+        let bar = progress_bar(2 * fit_count(&options) + 2, "EM (both fits)");
+        let h = eval::holdout(&prep, &options, a.every_candidate, &|_| bar.inc(1));
         bar.finish_and_clear();
         print_holdout(bvh, &kinds, &h);
         return Ok(());
@@ -276,21 +295,9 @@ fn evaluate(a: EvalArgs) -> anyhow::Result<()> {
         return Err(InputError::value("FILES", "give MODEL BVH, or --holdout BVH").into());
     };
     let model = StyleModel::load(model_path)?;
-    let prep = prepare(bvh, &model.kinds)?;
-    let names = |sk: &inbetween::style::bvh::Skeleton| -> Vec<String> {
-        sk.joints.iter().map(|j| j.name.clone()).collect()
-    };
-    if names(&prep.motion.skeleton) != names(&model.skeleton) {
-        return Err(InputError::file(
-            bvh,
-            format!(
-                "its skeleton ({} joints) is not the model's ({} joints, same names in order)",
-                prep.motion.skeleton.joints.len(),
-                model.skeleton.joints.len()
-            ),
-        )
-        .into());
-    }
+    let motion = retarget::onto_model(&bvh::load(bvh)?, &model.skeleton)
+        .map_err(|e| InputError::file(bvh, e.to_string()))?;
+    let prep = Prepared::new(motion, &model.kinds).map_err(|e| InputError::file(bvh, e))?;
     let frames: Vec<usize> = (0..prep.frames()).collect();
     let test = eval::test_set(&prep, &model, &frames);
     println!(
@@ -318,27 +325,27 @@ fn print_holdout(bvh: &Path, kinds: &[StyleKind], h: &Holdout) {
         h.split.1,
         h.dims
     );
-    println!("{:>3} {:>16} {:>16}", "M", "BIC conditional", "BIC joint");
-    for (m, c, j) in &h.bic {
-        println!("{m:>3} {c:>16.1} {j:>16.1}");
+    for (name, sel) in [
+        ("conditional fit (paper mode)", &h.conditional),
+        ("joint fit (gated mode)", &h.joint),
+    ] {
+        println!(
+            "{name}: mean held-out log P(x | style) per frame, {}-fold cross-validation over the training blocks:",
+            sel.folds
+        );
+        print_selection(&sel.rows, sel.best());
     }
-    println!(
-        "BIC picks M = {} (conditional fit, paper mode) and M = {} (joint fit, gated mode)",
-        h.bic_conditional, h.bic_joint
-    );
     print_rows(&h.rows);
-    let find = |name: String| h.rows.iter().find(|r| r.method == name);
-    if let (Some(one), Some(best)) = (
-        find("gated M=1".to_string()),
-        find(format!("gated M={}", h.bic_joint)),
-    ) {
-        let e = best.scores.error / one.scores.error - 1.0;
+    let one = h.row(Synthesis::Gated, 1, CovarianceForm::Full);
+    if let (Some(one), Some(best)) = (one, h.chosen(Synthesis::Gated)) {
+        let e = best.scores.error / one.scores.error;
         let p = 1.0 - best.scores.plausibility / one.scores.plausibility;
         println!(
-            "gated M={} vs M=1: error {:+.1}% (target within +10%), plausibility distance {:.1}% lower (target >= 10%)",
-            h.bic_joint,
-            100.0 * e,
-            100.0 * p
+            "{} vs gated M=1 full: error x{e:.3} (target <= 1.05), plausibility distance {:.1}% lower (target >= 15%), \
+             largest jump {:.2} x the median (target <= 3)",
+            best.method,
+            100.0 * p,
+            best.scores.jump_ratio
         );
     }
 }

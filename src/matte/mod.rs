@@ -43,7 +43,7 @@ pub use image::{ColorImage, Rect};
 pub use inpaint::clean_plate;
 pub use levelset::{LevelSetParams, Partition, Region};
 pub use scene_pictures::MattedPictures;
-pub use skeleton::{FittedSkeleton, Template};
+pub use skeleton::FittedSkeleton;
 
 use crate::error::InputError;
 use crate::raster::Pixmap;

@@ -12,11 +12,11 @@ use glam::Vec2;
 
 use super::components::{Components, NO_COMPONENT};
 use super::inpaint::{clean_plate, dilate};
-use super::skeleton::{FittedSkeleton, Template, align};
+use super::skeleton::{FittedSkeleton, align};
 use super::{ColorImage, Matte, MatteParams, Rect, extract_matte};
 use crate::error::InputError;
 use crate::raster::{Pixmap, load_picture};
-use crate::scene::{ActorKind, MatteSpec, Scene, SkeletonSpec};
+use crate::scene::{ActorKind, MatteSpec, Scene, SkeletonSpec, SkeletonTemplate};
 
 /// Pixels the clean plate's hole grows beyond a cut-out's footprint, so the soft edge's
 /// halo and resampling at the layer's edge never show the subject's ghost.
@@ -224,7 +224,7 @@ fn keep_components(matte: &Matte, comps: &Components, keep: &[u32]) -> Matte {
 
 /// `template` aligned to both poses' mattes, as a scene skeleton (joints by name, bones
 /// between them). `None` when a matte is empty or a bone comes out of zero length.
-fn aligned_skeleton(template: Template, mattes: [&Matte; 2]) -> Option<SkeletonSpec> {
+fn aligned_skeleton(template: SkeletonTemplate, mattes: [&Matte; 2]) -> Option<SkeletonSpec> {
     let fitted: Vec<FittedSkeleton> = mattes
         .iter()
         .map(|m| align(template, &m.mask(128), m.width(), m.height()))
@@ -298,7 +298,7 @@ mod tests {
             Matte::new(w, h, alpha).unwrap()
         };
         let (a, b) = (figure(0), figure(4));
-        let s = aligned_skeleton(Template::Stem, [&a, &b]).expect("a stem fits");
+        let s = aligned_skeleton(SkeletonTemplate::Stem, [&a, &b]).expect("a stem fits");
         assert!(s.joints.windows(2).all(|p| p[0].0 < p[1].0), "sorted");
         assert!(!s.bones.is_empty());
         for (name, [ja, jb]) in &s.joints {

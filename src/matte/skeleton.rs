@@ -15,43 +15,13 @@ use glam::Vec2;
 use serde::{Deserialize, Serialize};
 
 use super::thinning::{endpoints, thin};
+use crate::scene::SkeletonTemplate;
 
-/// The predefined skeletons.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Template {
-    /// A standing figure: head, spine, two arms, two legs.
-    Biped,
-    /// A four-legged animal seen from the side: head, spine, tail, four legs.
-    Quadruped,
-    /// A plant or tree: base, middle, tip (sways about the base).
-    Stem,
-}
-
-impl Template {
-    /// Parses a template name as written on the command line or in a scene file.
-    pub fn parse(name: &str) -> Option<Template> {
-        match name {
-            "biped" => Some(Template::Biped),
-            "quadruped" => Some(Template::Quadruped),
-            "stem" => Some(Template::Stem),
-            _ => None,
-        }
-    }
-
-    /// The name used in files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Template::Biped => "biped",
-            Template::Quadruped => "quadruped",
-            Template::Stem => "stem",
-        }
-    }
-
+impl SkeletonTemplate {
     /// Joints as (name, position in the unit box with y down, is an extremity).
     fn joints(self) -> &'static [(&'static str, [f32; 2], bool)] {
         match self {
-            Template::Biped => &[
+            SkeletonTemplate::Biped => &[
                 ("head", [0.5, 0.08], true),
                 ("neck", [0.5, 0.3], false),
                 ("pelvis", [0.5, 0.6], false),
@@ -64,7 +34,7 @@ impl Template {
                 ("right_knee", [0.6, 0.78], false),
                 ("right_foot", [0.62, 0.97], true),
             ],
-            Template::Quadruped => &[
+            SkeletonTemplate::Quadruped => &[
                 ("head", [0.05, 0.2], true),
                 ("neck", [0.22, 0.35], false),
                 ("withers", [0.3, 0.45], false),
@@ -75,7 +45,7 @@ impl Template {
                 ("hind_left_foot", [0.72, 0.97], true),
                 ("hind_right_foot", [0.8, 0.97], true),
             ],
-            Template::Stem => &[
+            SkeletonTemplate::Stem => &[
                 ("base", [0.5, 1.0], true),
                 ("middle", [0.5, 0.5], false),
                 ("tip", [0.5, 0.0], true),
@@ -86,7 +56,7 @@ impl Template {
     /// Bones as (name, from joint, to joint), parent joint first.
     fn bones(self) -> &'static [(&'static str, &'static str, &'static str)] {
         match self {
-            Template::Biped => &[
+            SkeletonTemplate::Biped => &[
                 ("spine", "pelvis", "neck"),
                 ("head", "neck", "head"),
                 ("left_collar", "neck", "left_shoulder"),
@@ -98,7 +68,7 @@ impl Template {
                 ("right_thigh", "pelvis", "right_knee"),
                 ("right_shin", "right_knee", "right_foot"),
             ],
-            Template::Quadruped => &[
+            SkeletonTemplate::Quadruped => &[
                 ("neck", "withers", "neck"),
                 ("head", "neck", "head"),
                 ("back", "withers", "croup"),
@@ -108,7 +78,7 @@ impl Template {
                 ("hind_left_leg", "croup", "hind_left_foot"),
                 ("hind_right_leg", "croup", "hind_right_foot"),
             ],
-            Template::Stem => &[("lower", "base", "middle"), ("upper", "middle", "tip")],
+            SkeletonTemplate::Stem => &[("lower", "base", "middle"), ("upper", "middle", "tip")],
         }
     }
 }
@@ -137,7 +107,7 @@ pub struct Bone {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FittedSkeleton {
     /// The template it came from.
-    pub template: Template,
+    pub template: SkeletonTemplate,
     /// Joints in template order.
     pub joints: Vec<Joint>,
     /// Bones in template order.
@@ -190,7 +160,12 @@ impl FittedSkeleton {
 }
 
 /// Aligns `template` to the skeleton of `mask` (`w x h`). `None` for an empty mask.
-pub fn align(template: Template, mask: &[bool], w: usize, h: usize) -> Option<FittedSkeleton> {
+pub fn align(
+    template: SkeletonTemplate,
+    mask: &[bool],
+    w: usize,
+    h: usize,
+) -> Option<FittedSkeleton> {
     let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
     for (i, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
         let (x, y) = (i % w, i / w);
@@ -323,7 +298,7 @@ mod tests {
     #[test]
     fn biped_lands_on_a_stick_figure() {
         let (m, w, h) = stick_figure();
-        let sk = align(Template::Biped, &m, w, h).unwrap();
+        let sk = align(SkeletonTemplate::Biped, &m, w, h).unwrap();
         let near = |name: &str, x: f32, y: f32, tol: f32| {
             let p = sk.joint(name).unwrap();
             assert!(

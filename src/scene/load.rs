@@ -5,12 +5,12 @@ use std::path::{Component, Path, PathBuf};
 
 use glam::Vec2;
 
+use super::SkeletonTemplate;
 use super::format::{RawActor, RawMatte, RawScene, RawSkeleton};
 use super::{
     Actor, ActorKind, Character, CorrespondenceMode, MatteSpec, Prop, Scene, SkeletonSpec, SwaySpec,
 };
 use crate::error::InputError;
-use crate::matte::Template;
 
 /// The largest canvas side we accept (a 16K wall is still inside).
 const MAX_CANVAS_SIDE: u32 = 16_384;
@@ -397,7 +397,7 @@ impl Ctx<'_> {
                     "only characters (actors with `poses`) take a skeleton",
                 ));
             }
-            Some(name) => Some(Template::parse(name).ok_or_else(|| {
+            Some(name) => Some(SkeletonTemplate::parse(name).ok_or_else(|| {
                 self.key(
                     format!("{mkey}.skeleton"),
                     format!("`{name}` is not a template (use biped, quadruped or stem)"),
@@ -697,7 +697,10 @@ period = 1.5
             panic!("a character")
         };
         assert_eq!(c.correspondence, CorrespondenceMode::Skeleton);
-        assert_eq!(c.matte.as_ref().unwrap().skeleton, Some(Template::Biped));
+        assert_eq!(
+            c.matte.as_ref().unwrap().skeleton,
+            Some(SkeletonTemplate::Biped)
+        );
     }
 
     #[test]

@@ -112,7 +112,42 @@ pub struct MatteSpec {
     pub components: Vec<u32>,
     /// A predefined skeleton aligned to each pose's matte, for a character without a
     /// `[actor.skeleton]` table.
-    pub skeleton: Option<crate::matte::Template>,
+    pub skeleton: Option<SkeletonTemplate>,
+}
+
+/// A predefined skeleton a scene names for an automatic matte (`skeleton = "biped"`). The
+/// file format knows only the names; the joint layouts and their alignment to a matte are
+/// the matte stage's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SkeletonTemplate {
+    /// A standing figure: head, spine, two arms, two legs.
+    Biped,
+    /// A four-legged animal seen from the side: head, spine, tail, four legs.
+    Quadruped,
+    /// A plant or tree: base, middle, tip (sways about the base).
+    Stem,
+}
+
+impl SkeletonTemplate {
+    /// Parses a template name as written on the command line or in a scene file.
+    pub fn parse(name: &str) -> Option<SkeletonTemplate> {
+        match name {
+            "biped" => Some(SkeletonTemplate::Biped),
+            "quadruped" => Some(SkeletonTemplate::Quadruped),
+            "stem" => Some(SkeletonTemplate::Stem),
+            _ => None,
+        }
+    }
+
+    /// The name used in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            SkeletonTemplate::Biped => "biped",
+            SkeletonTemplate::Quadruped => "quadruped",
+            SkeletonTemplate::Stem => "stem",
+        }
+    }
 }
 
 /// A 2D skeleton as written in the scene: joints per pose, bones, component attachments.

@@ -7,8 +7,11 @@ use nalgebra::{DMatrix, Vector3};
 
 use super::features::canonical_positions;
 use super::fk::{Figure, Pose};
-use super::model::{FitOptions, Prepared, StyleModel, Synthesiser, fit_frames, training_matrices};
-use super::pgmm::{FitKind, Pgmm, Synthesis};
+use super::model::{
+    FitOptions, Prepared, StyleModel, Synthesiser, fit_candidate, fit_frames, training_matrices,
+};
+use super::pgmm::{CovarianceForm, FitKind, Pgmm, Synthesis};
+use super::select::Selection;
 
 /// Canonical joint positions of one pose.
 pub type Joints = Vec<Vector3<f64>>;
@@ -53,10 +56,12 @@ pub struct Scores {
 /// One row of an evaluation table.
 #[derive(Clone, Debug)]
 pub struct Row {
-    /// What was evaluated, e.g. `gated M=3`.
+    /// What was evaluated, e.g. `gated M=3 diagonal`.
     pub method: String,
     /// Components, or `None` for the baseline.
     pub m: Option<usize>,
+    /// Covariance form, or `None` for the baseline.
+    pub form: Option<CovarianceForm>,
     /// The scores.
     pub scores: Scores,
 }
@@ -248,9 +253,11 @@ pub fn evaluate_mode(
         model.skeleton.joints.len(),
     );
     scores.heldout_log_likelihood = Some(heldout_log_likelihood(&model.pgmm, test, s));
+    let form = model.pgmm.form;
     Row {
-        method: format!("{} M={m}", mode_name(mode)),
+        method: format!("{} M={m} {}", mode_name(mode), form.name()),
         m: Some(m),
+        form: Some(form),
         scores,
     }
 }
@@ -284,6 +291,7 @@ fn nearest_row(model: &StyleModel, training: &[Joints], test: &TestSet, curve: &
     Row {
         method: "nearest training frame".into(),
         m: None,
+        form: None,
         scores: score(
             &mut method,
             test,
@@ -323,54 +331,80 @@ pub fn holdout_split(frames: usize, fps: usize) -> (Vec<usize>, Vec<usize>) {
     (0..frames).partition(|&n| (n / fps) % 4 != 3)
 }
 
-/// The holdout evaluation: fit M = 1..=max on the training blocks (both fits), score each M
-/// and mode on the held-out blocks, and the baseline.
+/// The holdout evaluation: on the training blocks, choose M and the covariance form by
+/// block cross-validation (both fits), then score the chosen models and M = 1 (full) on the
+/// held-out blocks, with the nearest-frame baseline.
 pub struct Holdout {
-    /// Every row: `paper M=k` (conditional fit), `gated M=k` (joint fit), the baseline.
+    /// Per fit, `M=1 full` and the chosen model (once when they coincide): `paper ...` for
+    /// the conditional fit, `gated ...` for the joint fit; the baseline last.
     pub rows: Vec<Row>,
-    /// M chosen by BIC for the conditional fit.
-    pub bic_conditional: usize,
-    /// M chosen by BIC for the joint fit (the default mode's model).
-    pub bic_joint: usize,
-    /// BIC of each M, (conditional, joint).
-    pub bic: Vec<(usize, f64, f64)>,
+    /// The selection table of the conditional fit (paper mode).
+    pub conditional: Selection,
+    /// The selection table of the joint fit (gated mode, the default).
+    pub joint: Selection,
     /// Training and held-out frame counts.
     pub split: (usize, usize),
     /// PCA dimensions used.
     pub dims: usize,
 }
 
-/// Runs the holdout evaluation on a prepared file.
+impl Holdout {
+    /// The row of a synthesis mode with `m` components of `form`.
+    pub fn row(&self, mode: Synthesis, m: usize, form: CovarianceForm) -> Option<&Row> {
+        let method = format!("{} M={m} {}", mode_name(mode), form.name());
+        self.rows.iter().find(|r| r.method == method)
+    }
+
+    /// The row of the model cross-validation chose for a synthesis mode.
+    pub fn chosen(&self, mode: Synthesis) -> Option<&Row> {
+        let best = match mode {
+            Synthesis::Paper => self.conditional.best(),
+            Synthesis::Gated => self.joint.best(),
+        };
+        self.row(mode, best.m, best.form)
+    }
+}
+
+/// Runs the holdout evaluation on a prepared file; `progress` is called once per fit. With
+/// `every_candidate`, every row of the selection tables is also fitted on the training
+/// blocks and scored (to see what the choice gave up).
 pub fn holdout(
     prep: &Prepared,
     options: &FitOptions,
+    every_candidate: bool,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Holdout {
     let (train, test_frames) = holdout_split(prep.frames(), prep.motion.fps());
-    let conditional = fit_frames(prep, &train, options, FitKind::Conditional, progress);
-    let joint = fit_frames(prep, &train, options, FitKind::Joint, progress);
-    let bic: Vec<(usize, f64, f64)> = conditional
-        .sweep
-        .iter()
-        .zip(&joint.sweep)
-        .map(|(c, j)| (c.1.m, c.1.bic, j.1.bic))
-        .collect();
-    let bic_conditional = conditional.sweep[conditional.chosen].1.m;
-    let bic_joint = joint.sweep[joint.chosen].1.m;
-    let dims = joint.pca.dims();
     let training = canonical_frames(prep, &train);
     let mut rows = Vec::new();
     let mut baseline = None;
-    for (fitted, mode) in [(&conditional, Synthesis::Paper), (&joint, Synthesis::Gated)] {
-        let bic_rows: Vec<_> = fitted.sweep.iter().map(|(_, r)| r.clone()).collect();
-        for (pgmm, _) in &fitted.sweep {
-            let model = StyleModel::new(
-                prep,
-                &train,
-                fitted.pca.clone(),
-                pgmm.clone(),
-                bic_rows.clone(),
-            );
+    let mut selections = Vec::new();
+    let mut dims = 0;
+    for (kind, mode) in [
+        (FitKind::Conditional, Synthesis::Paper),
+        (FitKind::Joint, Synthesis::Gated),
+    ] {
+        let fitted = fit_frames(prep, &train, options, kind, progress);
+        let best = fitted.selection.best().clone();
+        dims = fitted.pca.dims();
+        let mut others: Vec<(usize, CovarianceForm)> = if every_candidate {
+            fitted
+                .selection
+                .rows
+                .iter()
+                .map(|r| (r.m, r.form))
+                .collect()
+        } else {
+            vec![(1, CovarianceForm::Full)]
+        };
+        others.retain(|&c| c != (best.m, best.form));
+        let mut models: Vec<_> = others
+            .into_iter()
+            .map(|(m, form)| fit_candidate(prep, &train, options, kind, m, form))
+            .collect();
+        models.push((fitted.pca, fitted.pgmm));
+        for (pca, pgmm) in models {
+            let model = StyleModel::new(prep, &train, pca, pgmm, fitted.selection.rows.clone());
             let test = test_set(prep, &model, &test_frames);
             let curve = style_curve(&model.training_styles, model.style_dims(), CURVE_POINTS);
             rows.push(evaluate_mode(&model, mode, &test, &training, &curve));
@@ -378,13 +412,15 @@ pub fn holdout(
                 baseline = Some(nearest_row(&model, &training, &test, &curve));
             }
         }
+        selections.push(fitted.selection);
     }
     rows.extend(baseline);
+    let joint = selections.pop().expect("two fits");
+    let conditional = selections.pop().expect("two fits");
     Holdout {
         rows,
-        bic_conditional,
-        bic_joint,
-        bic,
+        conditional,
+        joint,
         split: (train.len(), test_frames.len()),
         dims,
     }

@@ -3,8 +3,10 @@
 //!
 //! Offline stage: a BVH file ([`bvh`]) becomes poses ([`fk`]), feature rows ([`features`]:
 //! exponential maps, heading and horizontal position removed), PCA coordinates ([`pca`]) and
-//! style values ([`values`]); a parametric Gaussian mixture is fitted by EM and BIC.
-//! Synthesis maps a style value back to a pose, allocation-free, for 30 fps playback.
+//! style values ([`values`]); a parametric Gaussian mixture is fitted by EM, its number of
+//! components and covariance form chosen by block cross-validation ([`select`]).
+//! Synthesis maps a style value back to a pose, allocation-free, for 30 fps playback. A take of
+//! another performer with the same joint tree is played on the model's skeleton ([`retarget`]).
 
 pub mod bvh;
 pub mod draw;
@@ -15,5 +17,7 @@ pub mod model;
 pub mod pca;
 pub mod pgmm;
 pub mod play;
+pub mod retarget;
+pub mod select;
 pub mod source;
 pub mod values;

@@ -10,12 +10,13 @@ use super::bvh::{Joint, Motion, Skeleton};
 use super::features::{FeatureCodec, canonical_positions};
 use super::fk::{Figure, Pose};
 use super::pca::Pca;
-use super::pgmm::{self, BicRow, Component, Data, EmOptions, FitKind, Pgmm, Synthesis};
+use super::pgmm::{self, Component, CovarianceForm, Data, EmOptions, FitKind, Pgmm, Synthesis};
+use super::select::{self, Selection, SelectionRow};
 use super::values::{BodyJoints, StyleKind, style_values};
 use crate::error::InputError;
 
 /// Model file format version; bumped on any incompatible change.
-pub const MODEL_VERSION: u32 = 1;
+pub const MODEL_VERSION: u32 = 2;
 
 /// A motion file prepared for fitting: feature rows and style values of every frame.
 pub struct Prepared {
@@ -59,8 +60,10 @@ impl Prepared {
 pub struct FitOptions {
     /// PCA dimensions; `None` keeps 95% of the variance (at most 20).
     pub dims: Option<usize>,
-    /// Largest number of components tried by BIC.
+    /// Largest number of components model selection tries.
     pub max_components: usize,
+    /// The covariance forms model selection tries.
+    pub forms: &'static [CovarianceForm],
     /// What EM maximises.
     pub kind: FitKind,
     /// EM settings.
@@ -72,6 +75,7 @@ impl Default for FitOptions {
         FitOptions {
             dims: None,
             max_components: 8,
+            forms: &CovarianceForm::ALL,
             kind: FitKind::Joint,
             em: EmOptions::default(),
         }
@@ -82,10 +86,10 @@ impl Default for FitOptions {
 pub struct Fitted {
     /// The PCA of the training frames.
     pub pca: Pca,
-    /// Every M tried, with its BIC row (index `m - 1`).
-    pub sweep: Vec<(Pgmm, BicRow)>,
-    /// Index into `sweep` of the model BIC chose.
-    pub chosen: usize,
+    /// The table the model was chosen from.
+    pub selection: Selection,
+    /// The chosen candidate, fitted on all the frames.
+    pub pgmm: Pgmm,
 }
 
 /// PCA coordinates of the given frames (`n x d`) and their style values (`n x s`).
@@ -105,7 +109,9 @@ pub fn training_matrices(
     (x, theta)
 }
 
-/// Fits PCA and the BIC sweep on `frames` of a prepared file.
+/// Fits PCA on `frames` of a prepared file, chooses M and the covariance form by block
+/// cross-validation over their one-second blocks ([`select`]), and fits the chosen
+/// candidate on all of them. `progress` is called once per fit.
 pub fn fit_frames(
     prep: &Prepared,
     frames: &[usize],
@@ -113,20 +119,70 @@ pub fn fit_frames(
     kind: FitKind,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Fitted {
-    let dims = prep.codec.dims();
-    let rows: Vec<f64> = frames
-        .iter()
-        .flat_map(|&n| prep.features[n * dims..(n + 1) * dims].iter().copied())
-        .collect();
-    let pca = Pca::fit(&rows, dims, options.dims, 0.95);
+    let pca = fit_pca(prep, frames, options);
     let (x, theta) = training_matrices(prep, &pca, frames);
     let data = Data {
         x: &x,
         theta: &theta,
     };
-    let sweep = pgmm::bic_sweep(&data, kind, options.max_components, &options.em, progress);
-    let chosen = pgmm::best_by_bic(&sweep);
-    Fitted { pca, sweep, chosen }
+    let fps = prep.motion.fps();
+    let blocks: Vec<usize> = frames.iter().map(|&n| n / fps).collect();
+    let selection = select::cross_validate(
+        &data,
+        &blocks,
+        kind,
+        options.max_components,
+        options.forms,
+        &options.em,
+        progress,
+    );
+    let best = selection.best();
+    let em = EmOptions {
+        form: best.form,
+        ..options.em
+    };
+    let pgmm = pgmm::fit(&data, kind, best.m, &em);
+    progress(best.m);
+    Fitted {
+        pca,
+        selection,
+        pgmm,
+    }
+}
+
+/// How many fits [`fit_frames`] runs (cross-validation fits plus the final one), for
+/// progress bars.
+pub fn fit_count(options: &FitOptions) -> usize {
+    options.forms.len() * options.max_components * select::FOLDS + 1
+}
+
+/// Fits one given candidate (M, form) on `frames`, with the PCA `fit_frames` would use (for
+/// comparisons with the chosen model).
+pub fn fit_candidate(
+    prep: &Prepared,
+    frames: &[usize],
+    options: &FitOptions,
+    kind: FitKind,
+    m: usize,
+    form: CovarianceForm,
+) -> (Pca, Pgmm) {
+    let pca = fit_pca(prep, frames, options);
+    let (x, theta) = training_matrices(prep, &pca, frames);
+    let data = Data {
+        x: &x,
+        theta: &theta,
+    };
+    let pgmm = pgmm::fit(&data, kind, m, &EmOptions { form, ..options.em });
+    (pca, pgmm)
+}
+
+fn fit_pca(prep: &Prepared, frames: &[usize], options: &FitOptions) -> Pca {
+    let dims = prep.codec.dims();
+    let rows: Vec<f64> = frames
+        .iter()
+        .flat_map(|&n| prep.features[n * dims..(n + 1) * dims].iter().copied())
+        .collect();
+    Pca::fit(&rows, dims, options.dims, 0.95)
 }
 
 /// A fitted style model, loaded or freshly fitted (immutable; share it behind an `Arc`).
@@ -141,8 +197,8 @@ pub struct StyleModel {
     pub kinds: Vec<StyleKind>,
     /// The mixture.
     pub pgmm: Pgmm,
-    /// The BIC table of the fit.
-    pub bic: Vec<BicRow>,
+    /// The table model selection chose from.
+    pub selection: Vec<SelectionRow>,
     /// Style values of the training frames, frame-major.
     pub training_styles: Vec<f64>,
     /// Feature rows of the training frames, frame-major.
@@ -153,7 +209,13 @@ pub struct StyleModel {
 
 impl StyleModel {
     /// Builds the model of `frames` of a prepared file from its PCA and a fitted mixture.
-    pub fn new(prep: &Prepared, frames: &[usize], pca: Pca, pgmm: Pgmm, bic: Vec<BicRow>) -> Self {
+    pub fn new(
+        prep: &Prepared,
+        frames: &[usize],
+        pca: Pca,
+        pgmm: Pgmm,
+        selection: Vec<SelectionRow>,
+    ) -> Self {
         let dims = prep.codec.dims();
         let s = prep.kinds.len();
         let mut skeleton = prep.motion.skeleton.clone();
@@ -166,7 +228,7 @@ impl StyleModel {
             pca,
             kinds: prep.kinds.clone(),
             pgmm,
-            bic,
+            selection,
             training_styles: frames
                 .iter()
                 .flat_map(|&n| prep.styles[n * s..(n + 1) * s].iter().copied())
@@ -179,17 +241,9 @@ impl StyleModel {
         }
     }
 
-    /// Builds the model BIC chose from a sweep.
+    /// Builds the model of a fit.
     pub fn from_fit(prep: &Prepared, frames: &[usize], fitted: Fitted) -> Self {
-        let bic = fitted.sweep.iter().map(|(_, r)| r.clone()).collect();
-        let chosen = fitted.chosen;
-        let pgmm = fitted
-            .sweep
-            .into_iter()
-            .nth(chosen)
-            .map(|(p, _)| p)
-            .expect("BIC chose an entry of the sweep");
-        StyleModel::new(prep, frames, fitted.pca, pgmm, bic)
+        StyleModel::new(prep, frames, fitted.pca, fitted.pgmm, fitted.selection.rows)
     }
 
     /// Style dimensions.
@@ -317,12 +371,11 @@ struct ComponentFile {
 }
 
 #[derive(serde::Serialize, serde::Deserialize)]
-struct BicFile {
+struct SelectionFile {
     m: usize,
-    log_likelihood: f64,
+    covariance: CovarianceForm,
     parameters: usize,
-    bic: f64,
-    iterations: usize,
+    heldout_log_likelihood: f64,
 }
 
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -334,10 +387,12 @@ struct ModelFile {
     codec: FeatureCodec,
     pca: Pca,
     fit: FitKind,
+    covariance: CovarianceForm,
+    gate_bandwidth: f64,
     log_likelihood: f64,
     samples: usize,
     components: Vec<ComponentFile>,
-    bic: Vec<BicFile>,
+    selection: Vec<SelectionFile>,
     training_styles: Vec<f64>,
     training_features: Vec<f64>,
 }
@@ -366,6 +421,8 @@ impl ModelFile {
             codec: m.codec.clone(),
             pca: m.pca.clone(),
             fit: m.pgmm.kind,
+            covariance: m.pgmm.form,
+            gate_bandwidth: m.pgmm.gate_bandwidth,
             log_likelihood: m.pgmm.log_likelihood,
             samples: m.pgmm.samples,
             components: m
@@ -380,15 +437,14 @@ impl ModelFile {
                     theta_cov: c.theta_cov.as_ref().map(|v| v.as_slice().to_vec()),
                 })
                 .collect(),
-            bic: m
-                .bic
+            selection: m
+                .selection
                 .iter()
-                .map(|r| BicFile {
+                .map(|r| SelectionFile {
                     m: r.m,
-                    log_likelihood: r.log_likelihood,
+                    covariance: r.form,
                     parameters: r.parameters,
-                    bic: r.bic,
-                    iterations: r.iterations,
+                    heldout_log_likelihood: r.heldout_log_likelihood,
                 })
                 .collect(),
             training_styles: m.training_styles.clone(),
@@ -485,16 +541,22 @@ impl ModelFile {
             codec: self.codec,
             pca: self.pca,
             kinds: self.styles,
-            pgmm: Pgmm::from_components(self.fit, components, self.log_likelihood, self.samples),
-            bic: self
-                .bic
+            pgmm: Pgmm::from_components(
+                self.fit,
+                self.covariance,
+                components,
+                self.log_likelihood,
+                self.samples,
+            )
+            .with_gate_bandwidth(self.gate_bandwidth),
+            selection: self
+                .selection
                 .into_iter()
-                .map(|r| BicRow {
+                .map(|r| SelectionRow {
                     m: r.m,
-                    log_likelihood: r.log_likelihood,
+                    form: r.covariance,
                     parameters: r.parameters,
-                    bic: r.bic,
-                    iterations: r.iterations,
+                    heldout_log_likelihood: r.heldout_log_likelihood,
                 })
                 .collect(),
             training_styles: self.training_styles,

@@ -1,5 +1,5 @@
 //! The parametric Gaussian mixture `P(x|theta) = sum_l alpha_l N(x; W_l theta + b_l, Sigma_l)`
-//! (paper B, eq. 1), fitted by EM, with the number of components chosen by BIC.
+//! (paper B, eq. 1), fitted by EM, with full, diagonal or tied (shared) covariances.
 //!
 //! Two fits: [`FitKind::Conditional`] maximises the paper's `log P(X | Theta)`;
 //! [`FitKind::Joint`] also gives each component a Gaussian over theta, `N(theta; m_l, C_l)`,
@@ -22,6 +22,14 @@ pub const MAX_STYLE_DIMS: usize = 8;
 /// lets a component's linear map extrapolate.
 pub const EXTRAPOLATION_LIMIT: f64 = 2.5;
 
+/// Gate bandwidth of fitted models (see [`Pgmm::with_gate_bandwidth`]). Measured with
+/// `inbetween style eval --holdout --every-candidate` on both shared takes (every fourth
+/// one-second block held out): with the fitted posterior as the gate (0) the largest jump
+/// along the smooth style ellipse was 2.4-23 times the median jump for M >= 2; at 0.3 it was
+/// still 3.3-9 on the boxer; at 0.6 at most 3.35 on all 46 mixtures (2 above 3), while the
+/// held-out plausibility of the mixtures stayed within a few percent.
+pub const GATE_BANDWIDTH: f64 = 0.6;
+
 /// Which likelihood EM maximises.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -30,6 +38,54 @@ pub enum FitKind {
     Conditional,
     /// The joint likelihood `P(X, Theta)` with a Gaussian over theta per component.
     Joint,
+}
+
+/// The shape of the pose covariances `Sigma_l`: a full matrix per component overfits
+/// strongly autocorrelated motion capture, so model selection also chooses among simpler
+/// forms.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CovarianceForm {
+    /// A full `d x d` covariance per component.
+    Full,
+    /// A diagonal covariance per component.
+    Diagonal,
+    /// One full covariance shared by all components.
+    Tied,
+}
+
+impl CovarianceForm {
+    /// Every form, in the order tables list them.
+    pub const ALL: [CovarianceForm; 3] = [
+        CovarianceForm::Full,
+        CovarianceForm::Diagonal,
+        CovarianceForm::Tied,
+    ];
+
+    /// The name in tables and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            CovarianceForm::Full => "full",
+            CovarianceForm::Diagonal => "diagonal",
+            CovarianceForm::Tied => "tied",
+        }
+    }
+
+    /// Parses a name written by [`CovarianceForm::name`].
+    pub fn parse(name: &str) -> Option<Self> {
+        CovarianceForm::ALL
+            .into_iter()
+            .find(|f| f.name() == name.trim())
+    }
+
+    /// Free parameters of the pose covariances of `m` components in `d` dimensions.
+    pub fn parameters(self, m: usize, d: usize) -> usize {
+        match self {
+            CovarianceForm::Full => m * d * (d + 1) / 2,
+            CovarianceForm::Diagonal => m * d,
+            CovarianceForm::Tied => d * (d + 1) / 2,
+        }
+    }
 }
 
 /// How a pose is synthesised from a style value.
@@ -60,6 +116,8 @@ pub struct EmOptions {
     pub floor: f64,
     /// Seed of the first restart (restart `r` uses `seed + r`).
     pub seed: u64,
+    /// The shape of the pose covariances.
+    pub form: CovarianceForm,
 }
 
 impl Default for EmOptions {
@@ -71,6 +129,7 @@ impl Default for EmOptions {
             tolerance: 1e-5,
             floor: 1e-3,
             seed: 1,
+            form: CovarianceForm::Full,
         }
     }
 }
@@ -131,6 +190,8 @@ pub struct Component {
 pub struct Pgmm {
     /// What EM maximised.
     pub kind: FitKind,
+    /// The shape of the pose covariances.
+    pub form: CovarianceForm,
     /// The components.
     pub components: Vec<Component>,
     /// Log-likelihood of the training data at the end of EM.
@@ -141,6 +202,10 @@ pub struct Pgmm {
     pub history: Vec<f64>,
     pose: Vec<Gaussian>,
     theta: Vec<Option<Gaussian>>,
+    /// The Gaussians over theta the gate uses: `theta`'s widened by the gate bandwidth.
+    gate: Vec<Option<Gaussian>>,
+    /// Gate bandwidth, in standard deviations of all the training style values.
+    pub gate_bandwidth: f64,
     /// `Z_l` row-major, for synthesis without allocation.
     z_rows: Vec<Vec<f64>>,
     heaviest: usize,
@@ -150,6 +215,7 @@ impl Pgmm {
     /// Builds a model from components (as fitted or loaded from a model file).
     pub fn from_components(
         kind: FitKind,
+        form: CovarianceForm,
         components: Vec<Component>,
         log_likelihood: f64,
         samples: usize,
@@ -158,7 +224,7 @@ impl Pgmm {
             .iter()
             .map(|c| Gaussian::new(c.cov.clone()))
             .collect();
-        let theta = components
+        let theta: Vec<Option<Gaussian>> = components
             .iter()
             .map(|c| c.theta_cov.clone().map(Gaussian::new))
             .collect();
@@ -173,15 +239,59 @@ impl Pgmm {
             .map_or(0, |(i, _)| i);
         Pgmm {
             kind,
+            form,
             components,
             log_likelihood,
             samples,
             history: Vec::new(),
             pose,
+            gate: theta.clone(),
             theta,
+            gate_bandwidth: 0.0,
             z_rows,
             heaviest,
         }
+    }
+
+    /// The same model with gates whose Gaussians over theta are widened by `h^2` times the
+    /// covariance of all the training style values: each gate then changes over at least
+    /// about `h` standard deviations of the style, so synthesis stays smooth along any style
+    /// curve and a held-out style value between components is not given to one of them
+    /// alone. `h = 0` is the fitted mixture's own posterior `p(l | theta)`.
+    pub fn with_gate_bandwidth(mut self, h: f64) -> Self {
+        let h = if h.is_finite() { h.max(0.0) } else { 0.0 };
+        self.gate_bandwidth = h;
+        let Some(spread) = self.style_covariance() else {
+            return self;
+        };
+        self.gate = self
+            .components
+            .iter()
+            .map(|c| {
+                c.theta_cov
+                    .as_ref()
+                    .map(|cov| Gaussian::new(cov + &spread * (h * h)))
+            })
+            .collect();
+        self
+    }
+
+    /// Covariance of the mixture's distribution over theta (joint fits only).
+    fn style_covariance(&self) -> Option<DMatrix<f64>> {
+        let s = self.style_dims();
+        let mut mean = DVector::zeros(s);
+        let mut second = DMatrix::zeros(s, s);
+        for c in &self.components {
+            let (m, cov) = (c.theta_mean.as_ref()?, c.theta_cov.as_ref()?);
+            mean += m * c.alpha;
+            second += (cov + m * m.transpose()) * c.alpha;
+        }
+        let total: f64 = self.components.iter().map(|c| c.alpha).sum();
+        if total <= 0.0 {
+            return None;
+        }
+        let mean = mean / total;
+        Some(second / total - &mean * mean.transpose())
     }
 
     /// Pose dimensions `d`.
@@ -194,25 +304,21 @@ impl Pgmm {
         self.components[0].z.ncols() - 1
     }
 
-    /// Free parameters (DESIGN 4.7): `M [d (s+1) + d (d+1)/2] + M - 1`, plus
-    /// `M [s + s (s+1)/2]` for a joint fit.
-    pub fn free_parameters(kind: FitKind, m: usize, d: usize, s: usize) -> usize {
-        let mut k = m * (d * (s + 1) + d * (d + 1) / 2) + m - 1;
+    /// Free parameters (DESIGN 4.7): `M d (s+1) + M - 1` plus the pose covariances'
+    /// ([`CovarianceForm::parameters`]: `M d (d+1)/2` when full), plus `M [s + s (s+1)/2]`
+    /// for a joint fit.
+    pub fn free_parameters(
+        kind: FitKind,
+        form: CovarianceForm,
+        m: usize,
+        d: usize,
+        s: usize,
+    ) -> usize {
+        let mut k = m * d * (s + 1) + form.parameters(m, d) + m - 1;
         if kind == FitKind::Joint {
             k += m * (s + s * (s + 1) / 2);
         }
         k
-    }
-
-    /// Bayesian information criterion `-2 log L + K ln N` (smaller is better).
-    pub fn bic(&self) -> f64 {
-        let k = Pgmm::free_parameters(
-            self.kind,
-            self.components.len(),
-            self.pose_dims(),
-            self.style_dims(),
-        );
-        -2.0 * self.log_likelihood + k as f64 * (self.samples as f64).ln()
     }
 
     /// Whether `mode` can be used with this fit (gating needs Gaussians over theta).
@@ -226,7 +332,7 @@ impl Pgmm {
         for (l, g) in gates.iter_mut().enumerate() {
             let c = &self.components[l];
             *g = c.alpha.ln()
-                + match (&self.theta[l], &c.theta_mean) {
+                + match (&self.gate[l], &c.theta_mean) {
                     (Some(gauss), Some(mean)) => log_density_at(gauss, mean.as_slice(), theta),
                     _ => 0.0,
                 };
@@ -362,6 +468,7 @@ pub struct Data<'a> {
 struct Em<'a> {
     data: &'a Data<'a>,
     kind: FitKind,
+    form: CovarianceForm,
     /// `[theta, 1]`, `n x (s+1)`.
     omega: DMatrix<f64>,
     resp: DMatrix<f64>,
@@ -414,6 +521,7 @@ impl<'a> Em<'a> {
             resp,
             components: Vec::with_capacity(m),
             residuals: Vec::with_capacity(m),
+            form: options.form,
             floor: options.floor * min_column_variance(data.x),
             theta_floor: options.floor * min_column_variance(data.theta),
             history: Vec::new(),
@@ -424,6 +532,9 @@ impl<'a> Em<'a> {
         let n = self.data.x.nrows();
         let m = self.resp.ncols();
         let first = self.components.is_empty();
+        let d = self.data.x.ncols();
+        // Residual scatter summed over components, for a tied covariance.
+        let mut pooled = DMatrix::zeros(d, d);
         for l in 0..m {
             let r = self.resp.column(l);
             let nl: f64 = r.sum();
@@ -454,7 +565,17 @@ impl<'a> Em<'a> {
             for (mut row, &ri) in scaled.row_iter_mut().zip(r.iter()) {
                 row *= ri.sqrt();
             }
-            let cov = floor_covariance(scaled.tr_mul(&scaled) / nl, self.floor);
+            let scatter = scaled.tr_mul(&scaled);
+            let cov = match self.form {
+                CovarianceForm::Full => floor_covariance(scatter / nl, self.floor),
+                CovarianceForm::Diagonal => {
+                    DMatrix::from_diagonal(&(scatter.diagonal() / nl).map(|v| v.max(self.floor)))
+                }
+                CovarianceForm::Tied => {
+                    pooled += &scatter;
+                    scatter / nl
+                }
+            };
             let (theta_mean, theta_cov) = if self.kind == FitKind::Joint {
                 let t = self.data.theta;
                 let mean = t.tr_mul(&r) / nl;
@@ -481,6 +602,12 @@ impl<'a> Em<'a> {
             } else {
                 self.components[l] = component;
                 self.residuals[l] = residual;
+            }
+        }
+        if self.form == CovarianceForm::Tied {
+            let shared = floor_covariance(pooled / n as f64, self.floor);
+            for c in &mut self.components {
+                c.cov.clone_from(&shared);
             }
         }
     }
@@ -637,85 +764,10 @@ pub fn fit(data: &Data, kind: FitKind, m: usize, options: &EmOptions) -> Pgmm {
     let mut em = best.unwrap_or_else(|| Em::new(data, kind, m, options, options.seed));
     let steps = options.max_iterations.saturating_sub(em.history.len());
     let ll = em.run(steps, options.tolerance);
-    let mut model = Pgmm::from_components(kind, em.components, ll, data.x.nrows());
+    let mut model = Pgmm::from_components(kind, options.form, em.components, ll, data.x.nrows())
+        .with_gate_bandwidth(GATE_BANDWIDTH);
     model.history = em.history;
     model
-}
-
-/// One row of a BIC sweep.
-#[derive(Clone, Debug)]
-pub struct BicRow {
-    /// Number of components.
-    pub m: usize,
-    /// Training log-likelihood.
-    pub log_likelihood: f64,
-    /// Free parameters.
-    pub parameters: usize,
-    /// BIC (smaller is better).
-    pub bic: f64,
-    /// EM steps taken by the chosen restart.
-    pub iterations: usize,
-}
-
-/// Fits M = 1..=`max_m` (in parallel over the machine's cores) and returns every model with
-/// its BIC row; `progress` is called once per finished M.
-pub fn bic_sweep(
-    data: &Data,
-    kind: FitKind,
-    max_m: usize,
-    options: &EmOptions,
-    progress: &(dyn Fn(usize) + Sync),
-) -> Vec<(Pgmm, BicRow)> {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(max_m.max(1));
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let mut results: Vec<(Pgmm, BicRow)> = std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..threads)
-            .map(|_| {
-                scope.spawn(|| {
-                    let mut done = Vec::new();
-                    loop {
-                        // Largest M first: the slowest fits start early.
-                        let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                        if k >= max_m {
-                            break done;
-                        }
-                        let m = max_m - k;
-                        let model = fit(data, kind, m, options);
-                        progress(m);
-                        let row = BicRow {
-                            m,
-                            log_likelihood: model.log_likelihood,
-                            parameters: Pgmm::free_parameters(
-                                kind,
-                                m,
-                                data.x.ncols(),
-                                data.theta.ncols(),
-                            ),
-                            bic: model.bic(),
-                            iterations: model.history.len(),
-                        };
-                        done.push((model, row));
-                    }
-                })
-            })
-            .collect();
-        workers
-            .into_iter()
-            .flat_map(|w| w.join().unwrap_or_default())
-            .collect()
-    });
-    results.sort_by_key(|(_, row)| row.m);
-    results
-}
-
-/// The index of the row with the smallest BIC.
-pub fn best_by_bic(rows: &[(Pgmm, BicRow)]) -> usize {
-    rows.iter()
-        .enumerate()
-        .min_by(|a, b| a.1.1.bic.total_cmp(&b.1.1.bic))
-        .map_or(0, |(i, _)| i)
 }
 
 #[cfg(test)]
@@ -806,18 +858,54 @@ mod tests {
     }
 
     #[test]
-    fn bic_picks_three_components_and_recovers_them() {
+    fn block_cross_validation_picks_three_components_and_recovers_them() {
         let (x, theta) = sample(1500, 7);
         let data = Data {
             x: &x,
             theta: &theta,
         };
+        // Independent samples: blocks of 50 stand in for seconds.
+        let blocks: Vec<usize> = (0..1500).map(|i| i / 50).collect();
         for kind in [FitKind::Conditional, FitKind::Joint] {
-            let rows = bic_sweep(&data, kind, 6, &EmOptions::default(), &|_| {});
-            let best = best_by_bic(&rows);
-            let bics: Vec<f64> = rows.iter().map(|r| r.1.bic).collect();
-            assert_eq!(rows[best].1.m, 3, "{kind:?}: BIC {bics:?}");
-            check_recovery(&rows[best].0);
+            let options = EmOptions::default();
+            let sel = crate::style::select::cross_validate(
+                &data,
+                &blocks,
+                kind,
+                5,
+                &[CovarianceForm::Full],
+                &options,
+                &|_| {},
+            );
+            let lls: Vec<f64> = sel.rows.iter().map(|r| r.heldout_log_likelihood).collect();
+            assert_eq!(sel.best().m, 3, "{kind:?}: held-out {lls:?}");
+            check_recovery(&fit(&data, kind, 3, &options));
+        }
+    }
+
+    #[test]
+    fn diagonal_and_tied_forms_fit_their_shapes() {
+        let (x, theta) = sample(900, 5);
+        let data = Data {
+            x: &x,
+            theta: &theta,
+        };
+        for form in [CovarianceForm::Diagonal, CovarianceForm::Tied] {
+            let options = EmOptions {
+                form,
+                ..EmOptions::default()
+            };
+            let model = fit(&data, FitKind::Joint, 3, &options);
+            assert_eq!(model.form, form);
+            for c in &model.components {
+                if form == CovarianceForm::Diagonal {
+                    assert_eq!(c.cov[(0, 1)], 0.0);
+                } else {
+                    assert_eq!(c.cov, model.components[0].cov);
+                }
+            }
+            // The truth has isotropic noise shared by all components: both forms recover it.
+            check_recovery(&model);
         }
     }
 
@@ -861,7 +949,7 @@ mod tests {
             x: &x,
             theta: &theta,
         };
-        let model = fit(&data, FitKind::Joint, 3, &EmOptions::default());
+        let model = fit(&data, FitKind::Joint, 3, &EmOptions::default()).with_gate_bandwidth(0.0);
         let mut out = [0.0; 3];
         // theta = -2.5 lies in component 0's range only: x ~ W_0 theta + b_0.
         model.synthesise(&[-2.5], Synthesis::Gated, &mut out);
@@ -878,18 +966,44 @@ mod tests {
     }
 
     #[test]
+    fn gate_bandwidth_spreads_the_switch_between_components() {
+        let (x, theta) = sample(1500, 3);
+        let data = Data {
+            x: &x,
+            theta: &theta,
+        };
+        let fitted = fit(&data, FitKind::Joint, 3, &EmOptions::default());
+        let largest_step = |model: &Pgmm| {
+            let (mut prev, mut out, mut largest) = ([0.0; 3], [0.0; 3], 0.0f64);
+            for i in 0..=600 {
+                model.synthesise(&[-3.0 + 0.01 * i as f64], Synthesis::Gated, &mut out);
+                if i > 0 {
+                    let step: f64 = (0..3).map(|k| (out[k] - prev[k]).powi(2)).sum();
+                    largest = largest.max(step.sqrt());
+                }
+                prev = out;
+            }
+            largest
+        };
+        let sharp = largest_step(&fitted.clone().with_gate_bandwidth(0.0));
+        let smooth = largest_step(&fitted.with_gate_bandwidth(GATE_BANDWIDTH));
+        assert!(smooth < 0.7 * sharp, "largest step {smooth} vs {sharp}");
+    }
+
+    #[test]
     fn free_parameters_follow_the_design_formula() {
+        use CovarianceForm::{Diagonal, Full, Tied};
+        let k = Pgmm::free_parameters;
+        assert_eq!(k(FitKind::Conditional, Full, 1, 2, 1), 2 * 2 + 3);
+        assert_eq!(k(FitKind::Conditional, Full, 3, 20, 2), 3 * (60 + 210) + 2);
         assert_eq!(
-            Pgmm::free_parameters(FitKind::Conditional, 1, 2, 1),
-            2 * 2 + 3
-        );
-        assert_eq!(
-            Pgmm::free_parameters(FitKind::Conditional, 3, 20, 2),
-            3 * (60 + 210) + 2
-        );
-        assert_eq!(
-            Pgmm::free_parameters(FitKind::Joint, 3, 20, 2),
+            k(FitKind::Joint, Full, 3, 20, 2),
             3 * (60 + 210) + 2 + 3 * 5
         );
+        assert_eq!(
+            k(FitKind::Conditional, Diagonal, 3, 20, 2),
+            3 * (60 + 20) + 2
+        );
+        assert_eq!(k(FitKind::Conditional, Tied, 3, 20, 2), 3 * 60 + 210 + 2);
     }
 }
