@@ -84,7 +84,7 @@ fn cutouts(data: &Path) -> Vec<Cutout> {
             .map(|e| e.unwrap().path())
             .filter(|p| {
                 p.extension().is_some_and(|e| e == "png")
-                    && !p.file_stem().is_some_and(|s| s == "Sample")
+                    && p.file_stem().is_none_or(|s| s != "Sample")
             })
             .collect();
         paths.sort();
@@ -318,7 +318,7 @@ fn matte_iou_leave_one_photo_out() {
             cutouts
                 .iter()
                 .enumerate()
-                .filter(move |(i, _)| (base + i) % SUBSET == 0)
+                .filter(move |(i, _)| (base + i).is_multiple_of(SUBSET))
                 .map(move |(i, c)| composite(p, bg, c, base + i))
                 .collect::<Vec<_>>()
         })
