@@ -26,7 +26,7 @@ use std::path::PathBuf;
 
 use glam::Vec2;
 
-pub use load::{load, parse};
+pub use load::{DEFAULT_OVERSHOOT, MAX_OVERSHOOT, load, parse};
 
 /// A parsed and validated scene: paths resolved, values checked, pictures not yet read.
 #[derive(Clone, Debug, PartialEq)]
@@ -94,6 +94,11 @@ pub struct Character {
     pub skeleton: Option<SkeletonSpec>,
     /// Seconds for one A -> B -> A cycle in playback.
     pub period: f64,
+    /// How far each layer's phase may leave the exact cycle: 0 plays the eased cycle
+    /// exactly, 1 the BARMA forecast with its fitted innovations (each layer its own).
+    pub variation: f64,
+    /// How far past pose A (below phase 0) and pose B (above 1) a forecast phase may go.
+    pub overshoot: f64,
     /// How correspondences are found.
     pub correspondence: CorrespondenceMode,
     /// Automatic matte of both poses, when their pictures have no alpha.
@@ -112,7 +117,42 @@ pub struct MatteSpec {
     pub components: Vec<u32>,
     /// A predefined skeleton aligned to each pose's matte, for a character without a
     /// `[actor.skeleton]` table.
-    pub skeleton: Option<crate::matte::Template>,
+    pub skeleton: Option<SkeletonTemplate>,
+}
+
+/// A predefined skeleton a scene names for an automatic matte (`skeleton = "biped"`). The
+/// file format knows only the names; the joint layouts and their alignment to a matte are
+/// the matte stage's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SkeletonTemplate {
+    /// A standing figure: head, spine, two arms, two legs.
+    Biped,
+    /// A four-legged animal seen from the side: head, spine, tail, four legs.
+    Quadruped,
+    /// A plant or tree: base, middle, tip (sways about the base).
+    Stem,
+}
+
+impl SkeletonTemplate {
+    /// Parses a template name as written on the command line or in a scene file.
+    pub fn parse(name: &str) -> Option<SkeletonTemplate> {
+        match name {
+            "biped" => Some(SkeletonTemplate::Biped),
+            "quadruped" => Some(SkeletonTemplate::Quadruped),
+            "stem" => Some(SkeletonTemplate::Stem),
+            _ => None,
+        }
+    }
+
+    /// The name used in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            SkeletonTemplate::Biped => "biped",
+            SkeletonTemplate::Quadruped => "quadruped",
+            SkeletonTemplate::Stem => "stem",
+        }
+    }
 }
 
 /// A 2D skeleton as written in the scene: joints per pose, bones, component attachments.
