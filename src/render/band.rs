@@ -127,7 +127,7 @@ impl Band {
             let s = placed.phases.get(li).copied().unwrap_or(placed.pose) as f32;
             let at = placed.offset;
             let [a, b] = layer.sides();
-            if c.blend == Blend::Single || s <= 0.0 {
+            if c.blend == Blend::Single || s <= 0.0 || layer.is_still() {
                 self.move_side(layer, 0, s, c, at, view, size);
                 warp::warp(
                     &a.source,

@@ -114,6 +114,9 @@ pub struct PreparedLayer {
     sides: [PoseSide; 2],
     paths: PointPaths,
     vertex_paths: [VertexPaths; 2],
+    /// Both sides are the same pixels on the same grid moving the same way: every phase
+    /// is that one picture, drawn as it is (exact, and no morph to pay for).
+    still: bool,
 }
 
 impl PreparedLayer {
@@ -126,13 +129,20 @@ impl PreparedLayer {
         paths: PointPaths,
     ) -> Self {
         let vertex_paths = [0, 1].map(|p| VertexPaths::new(&paths, &sides[p]));
+        let still = is_still(&sides, &vertex_paths);
         PreparedLayer {
             components,
             members,
             sides,
             paths,
             vertex_paths,
+            still,
         }
+    }
+
+    /// Whether every phase of the layer is one picture (see the field of that name).
+    pub fn is_still(&self) -> bool {
+        self.still
     }
 
     /// Makes the layer follow `paths` with pose B's side re-anchored on `b_points` (actor
@@ -143,6 +153,7 @@ impl PreparedLayer {
         side.points = b_points.iter().map(|p| *p - side.origin).collect();
         side.weights = BloessWeights::build(side.source.grid(), &side.points, bloess);
         self.vertex_paths = [0, 1].map(|p| VertexPaths::new(&paths, &self.sides[p]));
+        self.still = is_still(&self.sides, &self.vertex_paths);
         self.paths = paths;
     }
 
@@ -160,6 +171,15 @@ impl PreparedLayer {
     pub(super) fn vertex_paths(&self, p: usize) -> &VertexPaths {
         &self.vertex_paths[p]
     }
+}
+
+/// Whether two sides show the same pixels on the same grid and their grids move alike.
+fn is_still(sides: &[PoseSide; 2], vertex_paths: &[VertexPaths; 2]) -> bool {
+    let [a, b] = sides;
+    vertex_paths[0] == vertex_paths[1]
+        && a.origin == b.origin
+        && a.source.grid() == b.source.grid()
+        && a.source.same_texels(&b.source)
 }
 
 /// One component's anchor correspondences, the input of its regression.

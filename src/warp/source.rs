@@ -149,6 +149,13 @@ impl WarpSource {
         self.id
     }
 
+    /// Whether `other` holds the same texels over the same rectangle (two poses of a
+    /// layer that do not differ).
+    pub fn same_texels(&self, other: &WarpSource) -> bool {
+        (self.stride, self.rows, self.origin) == (other.stride, other.rows, other.origin)
+            && self.texels == other.texels
+    }
+
     /// The grid the source is cut into.
     pub fn grid(&self) -> &Grid {
         &self.grid
