@@ -31,6 +31,7 @@
 //! - [`runtime`]: real-time playback: producer thread, frame pool, display loop on absolute
 //!   deadlines, sinks (window, PNG, GIF, y4m), hot reload, metrics. Generic over content.
 //! - [`error`]: the error kinds that map to the program's exit codes.
+//! - [`input_file`]: opening user files: regular files only, never blocking, size-capped.
 //!
 //! Offline work (`inbetween fit`, `render`, `eval`) is plain function calls over these
 //! modules; the real-time runtime only reads fitted, immutable data behind an `Arc` and keeps
@@ -40,6 +41,7 @@
 pub mod correspond;
 pub mod error;
 pub mod eval;
+pub mod input_file;
 pub mod keymotion;
 pub mod matte;
 pub mod motion;

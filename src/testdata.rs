@@ -95,3 +95,64 @@ pub fn write_whole(path: &Path, bytes: &[u8], by_rename: bool) {
         std::fs::write(path, bytes).unwrap();
     }
 }
+
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut crc = !0u32;
+    for &b in bytes {
+        crc ^= b as u32;
+        for _ in 0..8 {
+            crc = if crc & 1 != 0 {
+                (crc >> 1) ^ 0xedb8_8320
+            } else {
+                crc >> 1
+            };
+        }
+    }
+    !crc
+}
+
+fn png_chunk(out: &mut Vec<u8>, kind: &[u8; 4], data: &[u8]) {
+    out.extend_from_slice(&(data.len() as u32).to_be_bytes());
+    let start = out.len();
+    out.extend_from_slice(kind);
+    out.extend_from_slice(data);
+    let crc = crc32(&out[start..]);
+    out.extend_from_slice(&crc.to_be_bytes());
+}
+
+/// A zlib stream holding `raw` in one stored (uncompressed) block.
+fn zlib_stored(raw: &[u8]) -> Vec<u8> {
+    let mut out = vec![0x78, 0x01, 0x01];
+    let len = raw.len() as u16;
+    out.extend_from_slice(&len.to_le_bytes());
+    out.extend_from_slice(&(!len).to_le_bytes());
+    out.extend_from_slice(raw);
+    let (mut a, mut b) = (1u32, 0u32);
+    for &x in raw {
+        a = (a + x as u32) % 65521;
+        b = (b + a) % 65521;
+    }
+    out.extend_from_slice(&((b << 16) | a).to_be_bytes());
+    out
+}
+
+/// A 2 x 2 palette PNG (every pixel index 0) whose palette chunk holds exactly `palette`,
+/// with every checksum right, so only the palette can be wrong: the smallest file that
+/// reaches a decoder's palette handling (a ragged palette once panicked inside it).
+pub fn palette_png(palette: &[u8]) -> Vec<u8> {
+    let mut out = vec![0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a];
+    png_chunk(&mut out, b"IHDR", &[0, 0, 0, 2, 0, 0, 0, 2, 8, 3, 0, 0, 0]);
+    png_chunk(&mut out, b"PLTE", palette);
+    png_chunk(&mut out, b"IDAT", &zlib_stored(&[0, 0, 0, 0, 0, 0]));
+    png_chunk(&mut out, b"IEND", &[]);
+    out
+}
+
+/// Makes a named pipe at `path` (Linux), for tests that a FIFO is refused without blocking.
+#[cfg(target_os = "linux")]
+pub fn make_fifo(path: &Path) {
+    let c = std::ffi::CString::new(path.as_os_str().as_encoded_bytes()).expect("no NUL in path");
+    // SAFETY: a valid NUL-terminated path; mkfifo has no other preconditions.
+    let made = unsafe { libc::mkfifo(c.as_ptr(), 0o644) };
+    assert_eq!(made, 0, "mkfifo {}", path.display());
+}

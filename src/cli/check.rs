@@ -2,21 +2,41 @@
 
 use std::path::PathBuf;
 
-use inbetween::render::PreparedScene;
+use inbetween::render::{PreparedScene, default_model_path};
+use inbetween::runtime::scene_content::retarget_beside;
+use inbetween::runtime::scene_motion::{retargeted, scene_motions};
 use inbetween::scene::{self, ActorKind};
+use inbetween::trajectory::load_retargets;
 
 /// Arguments of `check`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// The scene file (TOML) to validate.
     pub scene: PathBuf,
+    #[command(flatten)]
+    pub memory: super::MemoryArgs,
 }
 
-/// Loads and prepares the scene (every picture is read, traced and corresponded), then
-/// prints what it holds. Any problem is an error naming the file and key.
+/// Loads and prepares the scene (every picture is read, traced and corresponded), checks
+/// its motions and the `retarget.toml` beside it exactly as `play` does, then prints what
+/// it holds. Any problem is an error naming the file and key.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scene = scene::load(&args.scene)?;
+    scene::check_memory(&scene, args.memory.max_memory)?;
     let prepared = PreparedScene::prepare(&scene, &Default::default())?;
+    let motions = scene_motions(&scene, &prepared)?;
+    let retarget = retarget_beside(&args.scene);
+    if retarget.exists() {
+        let names: Vec<String> = scene.actors.iter().map(|a| a.name.clone()).collect();
+        retargeted(
+            &retarget,
+            &default_model_path(&args.scene),
+            &load_retargets(&retarget)?,
+            &prepared,
+            &names,
+            &motions,
+        )?;
+    }
     println!(
         "{}: canvas {} x {} at {} fps, seed {}, {} actor(s){}",
         args.scene.display(),

@@ -40,6 +40,8 @@ pub struct Args {
     /// Components fitted at once (default: the number of cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    #[command(flatten)]
+    pub memory: super::MemoryArgs,
 }
 
 /// Fits, prints the per-component summary and writes the model.
@@ -53,6 +55,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return Err(InputError::value("--threads", "needs at least 1").into());
     }
     let scene = scene::load(&args.scene)?;
+    scene::check_memory(&scene, args.memory.max_memory)?;
     let settings = PrepareSettings::default();
     let mut options = FitOptions {
         motion: args.mode,

@@ -53,6 +53,15 @@ enum Command {
     Trajectory(trajectory::TrajectoryArgs),
 }
 
+/// `--max-memory`, shared by the commands that prepare a scene.
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct MemoryArgs {
+    /// Refuse a scene estimated to need more memory than this, before any work starts
+    /// (bytes, or with K, M, G or T: 2G, 512M).
+    #[arg(long, value_name = "SIZE", default_value = "2G", value_parser = inbetween::scene::parse_memory_size)]
+    pub max_memory: u64,
+}
+
 /// Logs go to stderr, so stdout stays clean for piped output (y4m, CSV).
 pub fn init_logging(verbose: u8) {
     let default = match verbose {

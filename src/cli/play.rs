@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 
 use anyhow::Context as _;
 use clap::Args;
@@ -15,7 +16,7 @@ use inbetween::runtime::sink::{
 };
 use inbetween::runtime::test_pattern::{TestPatternLoader, is_test_pattern_file};
 use inbetween::runtime::{
-    Content, Loader, NullSink, Options, Rotation, Runtime, SinkSpec, Stats, http, watcher,
+    Content, Loader, Metrics, NullSink, Options, Rotation, Runtime, SinkSpec, Stats, http, watcher,
 };
 
 /// Arguments of `inbetween play`.
@@ -76,6 +77,8 @@ pub struct PlayArgs {
     /// Where the S key saves screenshots.
     #[arg(long, default_value = ".")]
     pub screenshot_dir: PathBuf,
+    #[command(flatten)]
+    pub memory: super::MemoryArgs,
 }
 
 impl PlayArgs {
@@ -203,9 +206,7 @@ impl Settings {
             check_epoch(epoch)?;
         }
         for f in a.file.iter().chain(&a.retarget) {
-            if !f.is_file() {
-                return Err(InputError::file(f, "file not found"));
-            }
+            inbetween::input_file::open_regular(f)?;
         }
         if !a.screenshot_dir.is_dir() {
             return Err(InputError::value(
@@ -244,24 +245,32 @@ impl Settings {
 /// Runs `inbetween play`.
 pub fn run(args: PlayArgs) -> anyhow::Result<()> {
     let settings = Settings::from_args(&args)?;
+    // Signals are caught from now on: one during preparation (which can take minutes when
+    // a model is fitted) still writes the stats and exits 0.
+    let early = EarlyStop::install(&args)?;
     match &args.file {
         Some(file) if is_test_pattern_file(file) => {
-            play_file(TestPatternLoader, file, None, &args, settings)
+            play_file(TestPatternLoader, file, None, &args, settings, early)
         }
         Some(file) if is_show_file(file) => play_file(
-            ShowLoader::new(SceneLoader::default(), args.fps),
+            ShowLoader::new(
+                SceneLoader::with_max_memory(args.memory.max_memory),
+                args.fps,
+            ),
             file,
             None,
             &args,
             settings,
+            early,
         ),
         // A scene hot-reloads the retarget file beside it unless --retarget names another.
         Some(file) => play_file(
-            SceneLoader::default(),
+            SceneLoader::with_max_memory(args.memory.max_memory),
             file,
             Some(retarget_beside(file)),
             &args,
             settings,
+            early,
         ),
         None => {
             let demo = super::demo::extract()?;
@@ -270,7 +279,14 @@ pub fn run(args: PlayArgs) -> anyhow::Result<()> {
                 demo.display()
             );
             let side = retarget_beside(&demo);
-            play_file(SceneLoader::default(), &demo, Some(side), &args, settings)
+            play_file(
+                SceneLoader::with_max_memory(args.memory.max_memory),
+                &demo,
+                Some(side),
+                &args,
+                settings,
+                early,
+            )
         }
     }
 }
@@ -282,13 +298,81 @@ fn play_file<L: Loader>(
     default_side: Option<PathBuf>,
     args: &PlayArgs,
     settings: Settings,
+    early: EarlyStop,
 ) -> anyhow::Result<()> {
     let mut content = loader.load(file)?;
     if let Some(side) = &args.retarget {
         content = loader.apply_side_file(&content, side)?;
     }
     let side = args.retarget.clone().or(default_side);
-    play(content, Some((loader, file, side)), args, settings)
+    play(content, Some((loader, file, side)), args, settings, early)
+}
+
+/// Catches SIGINT and SIGTERM from the start of `play`. Until the runtime takes the flag
+/// over ([`EarlyStop::hand_over`]), a guard thread answers a signal by writing the (empty)
+/// stats and exiting 0 at once, so a daemon stopped while it prepares neither dies by the
+/// signal (exit 143, no stats) nor makes its supervisor wait for a fit to finish.
+struct EarlyStop {
+    flag: Arc<AtomicBool>,
+    phase: Arc<AtomicU8>,
+}
+
+const PREPARING: u8 = 0;
+const PLAYING: u8 = 1;
+const EXITING: u8 = 2;
+
+impl EarlyStop {
+    fn install(args: &PlayArgs) -> anyhow::Result<Self> {
+        let flag = Arc::new(AtomicBool::new(false));
+        for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            signal_hook::flag::register(signal, flag.clone())
+                .context("cannot install signal handlers")?;
+        }
+        let phase = Arc::new(AtomicU8::new(PREPARING));
+        let (guard_flag, guard_phase) = (flag.clone(), phase.clone());
+        let stats = args.stats.clone();
+        let fps = args.fps;
+        std::thread::Builder::new()
+            .name("early-stop".into())
+            .spawn(move || {
+                while guard_phase.load(Ordering::Acquire) == PREPARING {
+                    if guard_flag.load(Ordering::Relaxed)
+                        && guard_phase
+                            .compare_exchange(
+                                PREPARING,
+                                EXITING,
+                                Ordering::AcqRel,
+                                Ordering::Acquire,
+                            )
+                            .is_ok()
+                    {
+                        tracing::info!("stopped by a signal before the first frame");
+                        if let Some(path) = &stats {
+                            write_stats(&Metrics::new(fps).snapshot(), path);
+                        }
+                        std::process::exit(0);
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(20));
+                }
+            })
+            .context("cannot start the signal guard")?;
+        Ok(EarlyStop { flag, phase })
+    }
+
+    /// Ends the guard and returns the flag for the runtime to stop on. Never returns if the
+    /// guard is already exiting the process.
+    fn hand_over(self) -> Arc<AtomicBool> {
+        if self
+            .phase
+            .compare_exchange(PREPARING, PLAYING, Ordering::AcqRel, Ordering::Acquire)
+            .is_err()
+        {
+            loop {
+                std::thread::park();
+            }
+        }
+        self.flag
+    }
 }
 
 fn play<C: Content, L: Loader<Content = C>>(
@@ -296,6 +380,7 @@ fn play<C: Content, L: Loader<Content = C>>(
     watch: Option<(L, &Path, Option<PathBuf>)>,
     args: &PlayArgs,
     settings: Settings,
+    early: EarlyStop,
 ) -> anyhow::Result<()> {
     let display = screen_size();
     let sink_spec = match settings.sink.clone() {
@@ -327,10 +412,6 @@ fn play<C: Content, L: Loader<Content = C>>(
     };
     let mut runtime = Runtime::new(content.clone(), options);
     let metrics = runtime.metrics();
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(signal, runtime.stop_flag())
-            .context("cannot install signal handlers")?;
-    }
     if let Some(listener) = settings.metrics {
         tracing::info!("metrics on http://{}/metrics", listener.local_addr()?);
         http::serve(listener, metrics.clone())?;
@@ -353,7 +434,40 @@ fn play<C: Content, L: Loader<Content = C>>(
     }
     let (w, h) = runtime.out_size();
     let fps = args.fps;
-    let (_, stats) = match &sink_spec {
+    // A signal that came during preparation stops playback at its first frame.
+    runtime.set_stop_flag(early.hand_over());
+    let played = play_to_sink(runtime, &sink_spec, args, (w, h), fps);
+    let stats = match played {
+        Ok(stats) => stats,
+        Err(e) => {
+            // A sink failing mid-run (a full disk) still leaves the stats of what played.
+            if let Some(path) = &args.stats {
+                write_stats(&metrics.snapshot(), path);
+            }
+            return Err(e);
+        }
+    };
+    tracing::info!(
+        "played {} frames: {} misses, {} reloads applied, {} rejected",
+        stats.frames_presented,
+        stats.misses,
+        stats.reloads_applied,
+        stats.reloads_rejected
+    );
+    if let Some(path) = &args.stats {
+        stats.write_json(path)?;
+    }
+    Ok(())
+}
+
+fn play_to_sink<C: Content>(
+    runtime: Runtime<C>,
+    sink_spec: &SinkSpec,
+    args: &PlayArgs,
+    (w, h): (u32, u32),
+    fps: u32,
+) -> anyhow::Result<Stats> {
+    let (_, stats) = match sink_spec {
         SinkSpec::Window => {
             let mut sink = WindowSink::open(
                 &WindowOptions {
@@ -370,17 +484,7 @@ fn play<C: Content, L: Loader<Content = C>>(
         SinkSpec::Gif(file) => runtime.run(&mut GifSink::create(file, w, h, fps)?)?,
         SinkSpec::Y4m(file) => runtime.run(&mut Y4mSink::create(file.as_deref(), w, h, fps)?)?,
     };
-    tracing::info!(
-        "played {} frames: {} misses, {} reloads applied, {} rejected",
-        stats.frames_presented,
-        stats.misses,
-        stats.reloads_applied,
-        stats.reloads_rejected
-    );
-    if let Some(path) = &args.stats {
-        stats.write_json(path)?;
-    }
-    Ok(())
+    Ok(stats)
 }
 
 fn write_stats(stats: &Stats, path: &Path) {

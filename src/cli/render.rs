@@ -48,6 +48,8 @@ pub struct Args {
     /// hash matches, refitted and rewritten otherwise. Two pictures are fitted in memory.
     #[arg(long, value_name = "FILE")]
     pub model: Option<PathBuf>,
+    #[command(flatten)]
+    pub memory: super::MemoryArgs,
 }
 
 /// Renders what was asked and writes it.
@@ -77,7 +79,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         motion: args.motion,
         ..FitOptions::default()
     };
-    let prepared = prepare(&args.inputs, &settings, &options, args.model.as_deref())?;
+    let prepared = prepare(
+        &args.inputs,
+        &settings,
+        &options,
+        args.model.as_deref(),
+        args.memory.max_memory,
+    )?;
     let phases: Vec<f64> = match args.frames {
         Some(n) => (0..n).map(|i| i as f64 / (n - 1) as f64).collect(),
         None => vec![args.phase],
@@ -143,6 +151,7 @@ fn prepare(
     settings: &PrepareSettings,
     options: &FitOptions,
     model: Option<&Path>,
+    max_memory: u64,
 ) -> anyhow::Result<PreparedScene> {
     match inputs {
         [scene_path] => {
@@ -154,6 +163,7 @@ fn prepare(
                 .into());
             }
             let scene = scene::load(scene_path)?;
+            scene::check_memory(&scene, max_memory)?;
             let model = model.map_or_else(|| default_model_path(scene_path), Path::to_path_buf);
             let (prepared, outcome) =
                 prepare_fitted(&scene, settings, options, &model, &|_, _| {})?;

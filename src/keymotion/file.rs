@@ -204,8 +204,7 @@ impl KeyMotionModel {
 
     /// Read and check the file at `path`.
     pub fn load(path: &Path) -> Result<Self, InputError> {
-        let bytes = std::fs::read(path)
-            .map_err(|e| InputError::file(path, format!("cannot read the model file: {e}")))?;
+        let bytes = crate::input_file::read_bytes(path, crate::input_file::MAX_TEXT_BYTES)?;
         Self::from_bytes(path, &bytes)
     }
 

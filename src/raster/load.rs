@@ -1,47 +1,64 @@
-use std::io::BufReader;
+use std::io::Cursor;
 use std::path::Path;
 
 use crate::error::InputError;
 
 use super::Pixmap;
+use super::png_chunks;
 
 /// The largest width or height of a picture we agree to decode.
 pub const MAX_PICTURE_SIDE: u32 = 16_384;
 /// The largest pixel count of a picture we agree to decode (64 Mpx, 256 MB as RGBA8).
 pub const MAX_PICTURE_PIXELS: u64 = 64 * 1024 * 1024;
 
+/// The largest picture file read (compressed): a 64 Mpx PNG of noise still fits.
+pub const MAX_PICTURE_FILE_BYTES: u64 = 512 * 1024 * 1024;
+
 /// Decodes a PNG or JPEG into straight RGBA8, refusing oversized headers before allocating.
 ///
-/// Errors name the file and say what is wrong: missing, unreadable, not a picture, or too
-/// large.
+/// Only regular files are opened (a FIFO is refused without blocking), a PNG's chunk
+/// structure is checked before the decoder sees it, and a panic inside the decoder (a
+/// library bug on a malformed file) becomes an error naming the file instead of taking the
+/// thread down. Errors name the file and say what is wrong: missing, unreadable, not a
+/// picture, malformed, or too large.
 pub fn load_straight_rgba(path: &Path) -> Result<image::RgbaImage, InputError> {
-    let file = std::fs::File::open(path).map_err(|e| {
-        let what = if e.kind() == std::io::ErrorKind::NotFound {
-            "file not found".to_string()
-        } else {
-            format!("cannot open: {e}")
-        };
-        InputError::file(path, what)
-    })?;
-    let mut reader = image::ImageReader::new(BufReader::new(file))
-        .with_guessed_format()
-        .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
-    if reader.format().is_none() {
+    let bytes = crate::input_file::read_bytes(path, MAX_PICTURE_FILE_BYTES)?;
+    decode_straight_rgba(path, &bytes)
+}
+
+/// Decodes picture bytes as [`load_straight_rgba`] does; `path` names them in errors.
+pub fn decode_straight_rgba(path: &Path, bytes: &[u8]) -> Result<image::RgbaImage, InputError> {
+    if bytes.starts_with(&png_chunks::SIGNATURE) {
+        png_chunks::check(bytes)
+            .map_err(|what| InputError::file(path, format!("malformed PNG: {what}")))?;
+    }
+    let decode = std::panic::AssertUnwindSafe(|| decode_checked(path, bytes));
+    std::panic::catch_unwind(decode).unwrap_or_else(|_| {
+        Err(InputError::file(
+            path,
+            "malformed picture: the decoder failed on it",
+        ))
+    })
+}
+
+fn decode_checked(path: &Path, bytes: &[u8]) -> Result<image::RgbaImage, InputError> {
+    let reader = || {
+        image::ImageReader::new(Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| InputError::file(path, format!("cannot read: {e}")))
+    };
+    let probe = reader()?;
+    if probe.format().is_none() {
         return Err(InputError::file(
             path,
             "not a picture (expected a PNG or JPEG file)",
         ));
     }
-    let (w, h) = reader
+    let (w, h) = probe
         .into_dimensions()
         .map_err(|e| InputError::file(path, format!("not a readable picture: {e}")))?;
     check_size(path, w, h)?;
-    // Reopen: `into_dimensions` consumed the reader.
-    let file = std::fs::File::open(path)
-        .map_err(|e| InputError::file(path, format!("cannot open: {e}")))?;
-    reader = image::ImageReader::new(BufReader::new(file))
-        .with_guessed_format()
-        .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
+    let mut reader = reader()?;
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(MAX_PICTURE_SIDE);
     limits.max_image_height = Some(MAX_PICTURE_SIDE);
@@ -50,6 +67,30 @@ pub fn load_straight_rgba(path: &Path) -> Result<image::RgbaImage, InputError> {
         .decode()
         .map_err(|e| InputError::file(path, format!("cannot decode picture: {e}")))?;
     Ok(img.to_rgba8())
+}
+
+/// The width and height a picture file declares, read from its header without decoding
+/// its pixels (for estimates made before any work starts).
+pub fn picture_size(path: &Path) -> Result<(u32, u32), InputError> {
+    let file = crate::input_file::open_regular(path)?;
+    let read = std::panic::AssertUnwindSafe(|| {
+        let reader = image::ImageReader::new(std::io::BufReader::new(file))
+            .with_guessed_format()
+            .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
+        if reader.format().is_none() {
+            return Err(InputError::file(
+                path,
+                "not a picture (expected a PNG or JPEG file)",
+            ));
+        }
+        reader
+            .into_dimensions()
+            .map_err(|e| InputError::file(path, format!("not a readable picture: {e}")))
+    });
+    let (w, h) = std::panic::catch_unwind(read)
+        .unwrap_or_else(|_| Err(InputError::file(path, "malformed picture header")))?;
+    check_size(path, w, h)?;
+    Ok((w, h))
 }
 
 /// Decodes a picture file into a premultiplied [`Pixmap`].
@@ -76,4 +117,25 @@ fn check_size(path: &Path, w: u32, h: u32) -> Result<(), InputError> {
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_palette_png_with_a_ragged_palette_is_an_input_error_not_a_panic() {
+        let d = crate::testdata::TempDir::new("ragged-palette").unwrap();
+        let bad = d.path().join("pose.png");
+        std::fs::write(&bad, crate::testdata::palette_png(&[255, 0, 0, 7])).unwrap();
+        let e = load_picture(&bad).unwrap_err().to_string();
+        assert!(e.contains("pose.png") && e.contains("PLTE"), "{e}");
+        let good = d.path().join("good.png");
+        std::fs::write(&good, crate::testdata::palette_png(&[255, 0, 0])).unwrap();
+        let p = load_picture(&good).unwrap();
+        assert_eq!(
+            (p.width(), p.height(), p.pixel(1, 1)),
+            (2, 2, [255, 0, 0, 255])
+        );
+    }
 }

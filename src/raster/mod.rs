@@ -9,11 +9,15 @@ mod animation;
 mod draw;
 mod load;
 mod pixmap;
+mod png_chunks;
 mod rows;
 
 pub use animation::write_gif;
 pub use draw::{draw_closed_polyline, draw_dot, draw_line};
-pub use load::{MAX_PICTURE_PIXELS, MAX_PICTURE_SIDE, load_picture, load_straight_rgba};
+pub use load::{
+    MAX_PICTURE_FILE_BYTES, MAX_PICTURE_PIXELS, MAX_PICTURE_SIDE, decode_straight_rgba,
+    load_picture, load_straight_rgba, picture_size,
+};
 pub use pixmap::Pixmap;
 pub(crate) use pixmap::mul_div_255;
 pub use rows::RowsMut;

@@ -146,14 +146,23 @@ pub fn scene_inputs_hash(
     options: &FitOptions,
 ) -> Result<String, InputError> {
     let mut hasher = InputHasher::default();
-    let read = |path: &Path| {
-        std::fs::read(path).map_err(|e| InputError::file(path, format!("cannot read: {e}")))
-    };
+    let read = |path: &Path| crate::input_file::read_bytes(path, crate::input_file::MAX_TEXT_BYTES);
     hasher.add("scene", &read(&scene.path)?);
+    // Pictures are named as the scene names them (relative to its folder), not as the
+    // command line reached the scene: `fit scene.toml` and `render /abs/scene.toml` agree.
+    let folder = match scene.path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
     for actor in &scene.actors {
         if let ActorKind::Character(c) = &actor.kind {
             for path in c.poses.iter().chain(c.labels.iter().flatten()) {
-                hasher.add(&path.to_string_lossy(), &read(path)?);
+                let relative = path.strip_prefix(folder).unwrap_or(path);
+                let name: PathBuf = relative
+                    .components()
+                    .filter(|c| matches!(c, std::path::Component::Normal(_)))
+                    .collect();
+                hasher.add(&name.to_string_lossy(), &read(path)?);
             }
         }
     }

@@ -98,14 +98,7 @@ pub trait Loader: Send + 'static {
 
 /// Reads a content file, with an error naming it and saying why it cannot be read.
 pub fn read_file(path: &Path) -> Result<Vec<u8>, InputError> {
-    std::fs::read(path).map_err(|e| {
-        let what = if e.kind() == std::io::ErrorKind::NotFound {
-            "file not found".to_string()
-        } else {
-            format!("cannot read: {e}")
-        };
-        InputError::file(path, what)
-    })
+    crate::input_file::read_bytes(path, crate::input_file::MAX_TEXT_BYTES)
 }
 
 /// The bytes of a text file as UTF-8, with an error naming the file if they are not.

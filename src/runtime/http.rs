@@ -1,12 +1,19 @@
 //! A tiny monitoring endpoint on std::net: `GET /metrics` (Prometheus text format) and
-//! `GET /health` (JSON: fresh frames in the last second, last reload outcome). One thread,
-//! one connection at a time, short timeouts: it is for a local scraper, not the internet.
-//! Loopback only unless the caller explicitly allows other addresses.
+//! `GET /health` (JSON: fresh frames in the last second, last reload outcome).
+//!
+//! Each connection gets its own small thread with a deadline for the whole request, so an
+//! idle client or one sending a byte a second delays nobody else; at most
+//! [`MAX_CONNECTIONS`] are served at once (more are closed at once). It only reads
+//! [`Metrics`]: `/health` reads counters, `/metrics` a snapshot taken at most every
+//! [`SNAPSHOT_EVERY`], so scrapers cannot keep the display loop waiting on its metrics
+//! lock, and nothing here ever reaches the producer. Loopback only unless the caller
+//! explicitly allows other addresses.
 
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
-use std::sync::Arc;
-use std::time::Duration;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use crate::error::InputError;
 
@@ -37,48 +44,125 @@ pub fn bind(text: &str, allow_remote: bool) -> Result<TcpListener, InputError> {
         .map_err(|e| InputError::value("--metrics", format!("cannot listen on {addr}: {e}")))
 }
 
+/// Connections served at once; more are closed as soon as they are accepted.
+pub const MAX_CONNECTIONS: usize = 128;
+
+/// Time a client has to send its request and read the answer.
+pub const REQUEST_DEADLINE: Duration = Duration::from_secs(2);
+
+/// The `/metrics` page is rebuilt at most this often (it locks the display loop's
+/// histograms to copy them).
+pub const SNAPSHOT_EVERY: Duration = Duration::from_millis(100);
+
+/// The longest request head read (request line and headers).
+const MAX_REQUEST_BYTES: usize = 8192;
+
+/// What every connection thread shares: the metrics and the cached `/metrics` page.
+struct Server {
+    metrics: Arc<Metrics>,
+    page: Mutex<Option<(Instant, Arc<String>)>>,
+    open: AtomicUsize,
+}
+
+impl Server {
+    fn prometheus(&self) -> Arc<String> {
+        let mut page = self.page.lock().unwrap_or_else(|e| e.into_inner());
+        match &*page {
+            Some((at, text)) if at.elapsed() < SNAPSHOT_EVERY => text.clone(),
+            _ => {
+                let text = Arc::new(self.metrics.snapshot().prometheus());
+                *page = Some((Instant::now(), text.clone()));
+                text
+            }
+        }
+    }
+}
+
 /// Serves the endpoint on a background thread for the life of the process.
 pub fn serve(listener: TcpListener, metrics: Arc<Metrics>) -> std::io::Result<()> {
+    let server = Arc::new(Server {
+        metrics,
+        page: Mutex::new(None),
+        open: AtomicUsize::new(0),
+    });
     std::thread::Builder::new()
         .name("metrics-http".into())
         .spawn(move || {
-            for stream in listener.incoming().flatten() {
-                if let Err(e) = answer(stream, &metrics) {
-                    tracing::debug!("metrics request failed: {e}");
+            for stream in listener.incoming() {
+                let stream = match stream {
+                    Ok(s) => s,
+                    Err(e) => {
+                        // Out of descriptors, say: wait a little rather than spin.
+                        tracing::debug!("metrics accept failed: {e}");
+                        std::thread::sleep(Duration::from_millis(10));
+                        continue;
+                    }
+                };
+                if server.open.fetch_add(1, Ordering::AcqRel) >= MAX_CONNECTIONS {
+                    server.open.fetch_sub(1, Ordering::AcqRel);
+                    continue;
+                }
+                let for_thread = server.clone();
+                let spawned = std::thread::Builder::new()
+                    .name("metrics-conn".into())
+                    .stack_size(64 * 1024)
+                    .spawn(move || {
+                        if let Err(e) = answer(stream, &for_thread) {
+                            tracing::debug!("metrics request failed: {e}");
+                        }
+                        for_thread.open.fetch_sub(1, Ordering::AcqRel);
+                    });
+                if spawned.is_err() {
+                    server.open.fetch_sub(1, Ordering::AcqRel);
                 }
             }
         })?;
     Ok(())
 }
 
-fn answer(stream: TcpStream, metrics: &Metrics) -> std::io::Result<()> {
-    stream.set_read_timeout(Some(Duration::from_secs(2)))?;
-    stream.set_write_timeout(Some(Duration::from_secs(2)))?;
-    let mut reader = BufReader::new(stream.try_clone()?);
-    let mut request_line = String::new();
-    reader.by_ref().take(8192).read_line(&mut request_line)?;
-    // Drain the headers so the client sees a clean close.
-    let mut line = String::new();
-    while reader.by_ref().take(8192).read_line(&mut line)? > 2 {
-        line.clear();
+/// Reads the request head (up to the blank line) before `deadline`, however slowly it
+/// trickles in; returns its first line.
+fn read_request_line(stream: &mut TcpStream, deadline: Instant) -> std::io::Result<String> {
+    let mut head = Vec::with_capacity(512);
+    let mut buf = [0u8; 1024];
+    while !head.windows(4).any(|w| w == b"\r\n\r\n") && !head.windows(2).any(|w| w == b"\n\n") {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() || head.len() >= MAX_REQUEST_BYTES {
+            break;
+        }
+        stream.set_read_timeout(Some(left))?;
+        match stream.read(&mut buf)? {
+            0 => break,
+            n => head.extend_from_slice(&buf[..n]),
+        }
     }
+    let line_end = head.iter().position(|&b| b == b'\n').unwrap_or(head.len());
+    Ok(String::from_utf8_lossy(&head[..line_end])
+        .trim_end()
+        .to_string())
+}
+
+fn answer(mut stream: TcpStream, server: &Server) -> std::io::Result<()> {
+    let deadline = Instant::now() + REQUEST_DEADLINE;
+    stream.set_write_timeout(Some(REQUEST_DEADLINE))?;
+    let request_line = read_request_line(&mut stream, deadline)?;
     let mut parts = request_line.split_whitespace();
     let (method, target) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""));
     let path = target.split('?').next().unwrap_or("");
+    let metrics = &server.metrics;
     let (status, kind, body) = match (method, path) {
         ("GET", "/metrics") => (
             "200 OK",
             "text/plain; version=0.0.4",
-            metrics.snapshot().prometheus(),
+            server.prometheus().as_str().to_string(),
         ),
         ("GET", "/health") => {
-            let s = metrics.snapshot();
             let body = serde_json::json!({
                 "status": "ok",
                 "frames_presented_last_second": metrics.fresh_last_second(),
-                "frames_presented": s.frames_presented,
-                "misses": s.misses,
-                "last_reload": s.last_reload,
+                "frames_presented": metrics.presented_total(),
+                "misses": metrics.misses_total(),
+                "last_reload": metrics.last_reload(),
             });
             ("200 OK", "application/json", body.to_string() + "\n")
         }
@@ -89,13 +173,12 @@ fn answer(stream: TcpStream, metrics: &Metrics) -> std::io::Result<()> {
         ),
         _ => ("405 Method Not Allowed", "text/plain", "GET only\n".into()),
     };
-    let mut out = stream;
     write!(
-        out,
+        stream,
         "HTTP/1.1 {status}\r\nContent-Type: {kind}\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
         body.len()
     )?;
-    out.flush()
+    stream.flush()
 }
 
 #[cfg(test)]
@@ -123,6 +206,25 @@ mod tests {
         let h = get(addr, "/health");
         assert!(h.contains("\"status\":\"ok\""), "{h}");
         assert!(get(addr, "/nope").starts_with("HTTP/1.1 404"));
+    }
+
+    #[test]
+    fn idle_and_trickling_clients_do_not_hold_up_others() {
+        let listener = bind("127.0.0.1:0", false).unwrap();
+        let addr = listener.local_addr().unwrap();
+        serve(listener, Arc::new(Metrics::new(30))).unwrap();
+        // Eight connections that never send a byte, and one sending a byte at a time.
+        let idle: Vec<TcpStream> = (0..8).map(|_| TcpStream::connect(addr).unwrap()).collect();
+        let mut slow = TcpStream::connect(addr).unwrap();
+        slow.write_all(b"G").unwrap();
+        let started = Instant::now();
+        for _ in 0..5 {
+            let h = get(addr, "/health");
+            assert!(h.contains("\"status\":\"ok\""), "{h}");
+        }
+        let took = started.elapsed();
+        assert!(took < Duration::from_secs(1), "five answers took {took:?}");
+        drop(idle);
     }
 
     #[test]

@@ -213,6 +213,24 @@ impl Metrics {
         self.fresh_last_second.load(Ordering::Relaxed)
     }
 
+    /// Deadlines presented so far (a counter: no lock).
+    pub fn presented_total(&self) -> u64 {
+        self.presented.load(Ordering::Relaxed)
+    }
+
+    /// Misses so far (a counter: no lock).
+    pub fn misses_total(&self) -> u64 {
+        self.misses.load(Ordering::Relaxed)
+    }
+
+    /// The last reload's outcome ("" before any), without touching the histograms.
+    pub fn last_reload(&self) -> String {
+        self.last_reload
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone()
+    }
+
     /// Fresh frames presented so far.
     pub fn fresh_total(&self) -> u64 {
         self.fresh.load(Ordering::Relaxed)

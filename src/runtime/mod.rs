@@ -135,6 +135,12 @@ impl<C: Content> Runtime<C> {
         self.stop.clone()
     }
 
+    /// Makes playback stop on `flag` instead of its own (a signal handler installed
+    /// before the content was prepared, whose flag may already be set).
+    pub fn set_stop_flag(&mut self, flag: Arc<AtomicBool>) {
+        self.stop = flag;
+    }
+
     /// Where new content goes to be swapped in at the next frame boundary.
     pub fn swapper(&self) -> Sender<Swap<C>> {
         self.swaps.0.clone()

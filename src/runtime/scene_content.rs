@@ -146,11 +146,28 @@ pub fn retarget_beside(scene: &Path) -> PathBuf {
     scene.parent().unwrap_or(Path::new(".")).join(RETARGET_FILE)
 }
 
-/// Loads scene files for the runtime's watcher: parse, validate, prepare, and apply the
-/// scene folder's `retarget.toml` when there is one.
-#[derive(Debug, Default)]
+/// Loads scene files for the runtime's watcher: parse, validate, check the memory
+/// estimate, prepare, and apply the scene folder's `retarget.toml` when there is one.
+#[derive(Debug)]
 pub struct SceneLoader {
     pictures: Vec<PathBuf>,
+    max_memory: u64,
+}
+
+impl Default for SceneLoader {
+    fn default() -> Self {
+        SceneLoader::with_max_memory(scene::DEFAULT_MAX_MEMORY)
+    }
+}
+
+impl SceneLoader {
+    /// A loader refusing scenes estimated to need more than `max_memory` bytes.
+    pub fn with_max_memory(max_memory: u64) -> Self {
+        SceneLoader {
+            pictures: Vec::new(),
+            max_memory,
+        }
+    }
 }
 
 impl Loader for SceneLoader {
@@ -158,9 +175,11 @@ impl Loader for SceneLoader {
 
     fn parse(&mut self, path: &Path, bytes: &[u8]) -> Result<Arc<SceneContent>, InputError> {
         let scene = scene::parse(path, utf8(path, bytes)?)?;
+        scene::check_memory(&scene, self.max_memory)?;
         let mut content = SceneContent::new(&scene)?;
         let retarget = retarget_beside(path);
-        if retarget.is_file() {
+        // A retarget that exists but is no regular file (a FIFO) is an error, not absent.
+        if retarget.exists() {
             content = content.retargeted(&retarget)?;
         }
         self.pictures = scene_pictures(&scene);

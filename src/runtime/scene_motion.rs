@@ -171,7 +171,7 @@ pub fn scene_motions(
                         let settings = SwaySettings {
                             amplitude_rad: s.amplitude_deg.to_radians(),
                             length_m: s.length_m,
-                            damping_per_s: s.damping.max(1e-3),
+                            damping_per_s: s.damping,
                             wind: true,
                             fps: scene.fps as f64,
                             seed: block_seed(scene.seed, i as u64),

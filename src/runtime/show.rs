@@ -64,12 +64,15 @@ pub struct ShowState<S> {
 }
 
 impl<C: Content> Show<C> {
-    /// A show of `entries` (at least one, each at least one frame long).
+    /// A show of `entries` (at least one, each at least one frame long, all together fewer
+    /// than 2^64 frames).
     pub fn new(entries: Vec<ShowEntry<C>>, looped: bool) -> Option<Self> {
         if entries.is_empty() || entries.iter().any(|e| e.frames == 0) {
             return None;
         }
-        let total = entries.iter().map(|e| e.frames).sum();
+        let total = entries
+            .iter()
+            .try_fold(0u64, |sum, e| sum.checked_add(e.frames))?;
         Some(Show {
             entries,
             looped,
@@ -165,6 +168,10 @@ struct ShowFile {
     show: Vec<EntrySpec>,
 }
 
+/// The longest show entry: a year. Longer is a typo (and `1e300` seconds would overflow
+/// the frame count).
+const MAX_ENTRY_SECONDS: f64 = 366.0 * 86_400.0;
+
 fn yes() -> bool {
     true
 }
@@ -182,7 +189,7 @@ struct EntrySpec {
 
 /// Whether `path` is a show file (a TOML file with a top-level `show` list).
 pub fn is_show_file(path: &Path) -> bool {
-    std::fs::read_to_string(path)
+    crate::input_file::read_text(path)
         .ok()
         .and_then(|t| t.parse::<toml::Table>().ok())
         .is_some_and(|t| t.get("show").is_some_and(|v| v.is_array()))
@@ -263,11 +270,14 @@ impl<L: Loader> Loader for ShowLoader<L> {
         let mut used = Vec::new();
         for (i, e) in spec.show.iter().enumerate() {
             let key = |k: &str| format!("show[{i}].{k}");
-            if !(e.seconds.is_finite() && e.seconds > 0.0) {
+            if !(e.seconds.is_finite() && e.seconds > 0.0 && e.seconds <= MAX_ENTRY_SECONDS) {
                 return Err(InputError::key(
                     path,
                     key("seconds"),
-                    "must be a positive number",
+                    format!(
+                        "must be a positive number of seconds, at most {MAX_ENTRY_SECONDS} \
+                         (a year)"
+                    ),
                 ));
             }
             let frames = (e.seconds * self.fps as f64).round().max(1.0) as u64;
@@ -320,7 +330,7 @@ impl<L: Loader> Loader for ShowLoader<L> {
             .collect();
         Show::new(entries, spec.looped)
             .map(Arc::new)
-            .ok_or_else(|| InputError::key(path, "show", "an entry is shorter than one frame"))
+            .ok_or_else(|| InputError::key(path, "show", "the entries are too long together"))
     }
 
     fn dependencies(&self) -> Vec<PathBuf> {
@@ -374,6 +384,31 @@ mod tests {
         assert_eq!(out.pixel(63, 0), [100, 0, 100, 255]);
         show.render(&mut st, 12, &view, &mut out);
         assert_eq!(out.pixel(63, 0), [0, 0, 200, 255]);
+    }
+
+    #[test]
+    fn entry_lengths_that_overflow_the_frame_count_are_refused() {
+        let long = |frames| ShowEntry {
+            content: pattern([0, 0, 0]),
+            frames,
+            transition: Transition::Cut,
+        };
+        assert!(Show::new(vec![long(u64::MAX), long(1)], true).is_none());
+        assert!(Show::new(vec![long(u64::MAX - 1), long(1)], true).is_some());
+        let dir = crate::testdata::TempDir::new("show-overflow").unwrap();
+        std::fs::write(dir.path().join("a.toml"), "[test_pattern]\n").unwrap();
+        let show = dir.path().join("show.toml");
+        let text = "[[show]]\nfile = \"a.toml\"\nseconds = 1e300\n\
+                    [[show]]\nfile = \"a.toml\"\nseconds = 0.0333\n";
+        let err = ShowLoader::new(TestPatternLoader, 30)
+            .parse(&show, text.as_bytes())
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            err.contains("show[0].seconds") && err.contains("a year"),
+            "{err}"
+        );
     }
 
     #[test]

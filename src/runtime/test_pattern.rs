@@ -223,7 +223,7 @@ fn parse_toml<T: serde::de::DeserializeOwned>(path: &Path, bytes: &[u8]) -> Resu
 
 /// Whether `path` is a test-pattern file (a TOML file with a `[test_pattern]` table).
 pub fn is_test_pattern_file(path: &Path) -> bool {
-    std::fs::read_to_string(path)
+    crate::input_file::read_text(path)
         .ok()
         .and_then(|t| t.parse::<toml::Table>().ok())
         .is_some_and(|t| t.get("test_pattern").is_some_and(|v| v.is_table()))

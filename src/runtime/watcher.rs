@@ -12,7 +12,7 @@
 //! between two writes still sees each write once, in order: it can neither parse the later
 //! write in place of the earlier one nor then take the later write for "unchanged".
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::hash::{DefaultHasher, Hash, Hasher};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -96,11 +96,24 @@ fn fingerprint(main: &Snapshot, deps: &[PathBuf]) -> u64 {
 
 fn deps_fingerprint(mut h: DefaultHasher, deps: &[PathBuf]) -> u64 {
     for d in deps {
-        let meta = std::fs::metadata(d).ok();
-        meta.as_ref().map(|m| m.len()).hash(&mut h);
-        meta.and_then(|m| m.modified().ok()).hash(&mut h);
+        metadata_print(std::fs::metadata(d).ok().as_ref()).hash(&mut h);
     }
     h.finish()
+}
+
+/// What identifies a version of a file without reading it: size and modification time,
+/// and on Unix also its permissions and change time, so a file that could not be read
+/// (`chmod 000`) and then can (`chmod 644`) counts as changed and its edit is retried.
+fn metadata_print(meta: Option<&std::fs::Metadata>) -> impl Hash + use<> {
+    let basic = meta.map(|m| (m.len(), m.modified().ok()));
+    #[cfg(unix)]
+    let unix = meta.map(|m| {
+        use std::os::unix::fs::MetadataExt;
+        (m.mode(), m.ctime(), m.ctime_nsec(), m.ino())
+    });
+    #[cfg(not(unix))]
+    let unix: Option<()> = None;
+    (basic, unix)
 }
 
 /// File times come from a coarse clock (a few ms behind the real one): a dependency whose
@@ -261,26 +274,40 @@ pub fn spawn<L: Loader>(
         .map_err(|e| {
             InputError::file(&state.main, format!("cannot start the file watcher: {e}"))
         })?;
-    let mut watched = BTreeSet::new();
+    let mut folders = Folders::default();
     for dir in state.watched_dirs() {
         debouncer
             .watch(&dir, RecursiveMode::NonRecursive)
             .map_err(|e| InputError::file(&dir, format!("cannot watch this folder: {e}")))?;
-        watched.insert(dir);
+        folders.watched.insert(dir.clone(), folder_id(&dir));
     }
     let (stop_tx, stop) = bounded::<()>(0);
     let (requests, request_rx) = bounded::<()>(4);
     let thread = std::thread::Builder::new()
         .name("watcher".into())
         .spawn(move || {
-            watch_loop(
-                &mut state,
-                &mut debouncer,
-                &mut watched,
-                &events,
-                &request_rx,
-                &stop,
-            )
+            // The watcher outlives its own bugs: a panic outside a reload (those are
+            // contained one by one) is logged, counted, and the loop starts again.
+            loop {
+                let run = std::panic::AssertUnwindSafe(|| {
+                    watch_loop(
+                        &mut state,
+                        &mut debouncer,
+                        &mut folders,
+                        &events,
+                        &request_rx,
+                        &stop,
+                    )
+                });
+                if std::panic::catch_unwind(run).is_ok() {
+                    return;
+                }
+                let main = state.main.clone();
+                state.reject(InputError::file(
+                    main,
+                    "internal error in the file watcher; watching goes on",
+                ));
+            }
         })
         .map_err(|e| InputError::file(&spec.main, format!("cannot start the watcher: {e}")))?;
     Ok(Watcher {
@@ -290,20 +317,109 @@ pub fn spawn<L: Loader>(
     })
 }
 
+/// How often the watched folders are checked for having been deleted or replaced: the
+/// watch on a deleted folder ends silently, so a restored folder must be watched anew.
+const FOLDER_CHECK: Duration = Duration::from_secs(1);
+
+/// A folder's identity (device and inode), so a folder deleted and made again under the
+/// same name is told from the one being watched.
+fn folder_id(dir: &Path) -> Option<(u64, u64)> {
+    let meta = std::fs::metadata(dir).ok().filter(|m| m.is_dir())?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        Some((meta.dev(), meta.ino()))
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = meta;
+        Some((0, 0))
+    }
+}
+
+/// The folders being watched and those lost (deleted, or replaced by another folder).
+#[derive(Default)]
+struct Folders {
+    watched: BTreeMap<PathBuf, Option<(u64, u64)>>,
+    lost: BTreeSet<PathBuf>,
+}
+
+impl Folders {
+    /// Brings the watches in line with the folders `state` needs: drops the watch of a
+    /// folder that is gone or was replaced, watches every folder that exists and is not
+    /// watched. Returns true when a lost folder is watched again (its files may have
+    /// changed unseen, so the caller reloads).
+    fn refresh<L: Loader, W: notify_debouncer_full::notify::Watcher, C>(
+        &mut self,
+        state: &State<L>,
+        debouncer: &mut notify_debouncer_full::Debouncer<W, C>,
+    ) -> bool
+    where
+        C: notify_debouncer_full::FileIdCache + Send + 'static,
+    {
+        let mut regained = false;
+        for dir in state.watched_dirs() {
+            let id = folder_id(&dir);
+            if let Some(old) = self.watched.get(&dir)
+                && *old != id
+            {
+                let _ = debouncer.unwatch(&dir);
+                self.watched.remove(&dir);
+                if self.lost.insert(dir.clone()) {
+                    tracing::warn!(
+                        "watch: the folder {} was deleted or replaced; watching for it again",
+                        dir.display()
+                    );
+                }
+            }
+            if id.is_some()
+                && !self.watched.contains_key(&dir)
+                && debouncer.watch(&dir, RecursiveMode::NonRecursive).is_ok()
+            {
+                self.watched.insert(dir.clone(), id);
+                if self.lost.remove(&dir) {
+                    tracing::info!("watch: the folder {} is back", dir.display());
+                    regained = true;
+                }
+            }
+        }
+        regained
+    }
+}
+
+/// Runs one reload step, turning a panic inside it (a loader bug on some input) into a
+/// rejected reload naming `file`, so hot reload outlives any input.
+fn supervised<L: Loader>(state: &mut State<L>, file: &Path, step: impl FnOnce(&mut State<L>)) {
+    let run = std::panic::AssertUnwindSafe(|| step(state));
+    if let Err(panic) = std::panic::catch_unwind(run) {
+        let why = panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown cause".into());
+        state.reject(InputError::file(
+            file,
+            format!("internal error while loading ({why}); please report it"),
+        ));
+    }
+}
+
 fn watch_loop<L: Loader, D>(
     state: &mut State<L>,
     debouncer: &mut notify_debouncer_full::Debouncer<
         notify_debouncer_full::notify::RecommendedWatcher,
         D,
     >,
-    watched: &mut BTreeSet<PathBuf>,
+    folders: &mut Folders,
     events: &Receiver<(Vec<PathBuf>, Snapshot)>,
     requests: &Receiver<()>,
     stop: &Receiver<()>,
 ) where
     D: notify_debouncer_full::FileIdCache + Send + 'static,
 {
+    let folder_check = crossbeam_channel::tick(FOLDER_CHECK);
     loop {
+        let main = state.main.clone();
         select! {
             recv(events) -> batch => {
                 let Ok((paths, snapshot)) = batch else { return };
@@ -311,23 +427,27 @@ fn watch_loop<L: Loader, D>(
                 let main_hit = touches(&state.main) || state.deps.iter().any(|d| touches(d));
                 let side_hit = state.side.as_deref().is_some_and(touches);
                 if main_hit {
-                    state.reload_main(snapshot, false);
+                    supervised(state, &main, |s| s.reload_main(snapshot, false));
                 } else if side_hit {
-                    state.reload_side();
+                    let side = state.side.clone().unwrap_or_default();
+                    supervised(state, &side, State::reload_side);
                 }
             }
             recv(requests) -> r => {
                 if r.is_ok() {
                     let snapshot = read_file(&state.main);
-                    state.reload_main(snapshot, true);
+                    supervised(state, &main, |s| s.reload_main(snapshot, true));
                 }
             }
+            recv(folder_check) -> _ => {}
             recv(stop) -> _ => return,
         }
-        for dir in state.watched_dirs() {
-            if !watched.contains(&dir) && debouncer.watch(&dir, RecursiveMode::NonRecursive).is_ok()
-            {
-                watched.insert(dir);
+        if folders.refresh(state, debouncer) {
+            let snapshot = read_file(&state.main);
+            supervised(state, &main, |s| s.reload_main(snapshot, false));
+            if state.side.is_some() {
+                let side = state.side.clone().unwrap_or_default();
+                supervised(state, &side, State::reload_side);
             }
         }
     }
@@ -336,6 +456,22 @@ fn watch_loop<L: Loader, D>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(unix)]
+    #[test]
+    fn a_permission_change_changes_the_fingerprint_so_a_failed_load_is_retried() {
+        use std::os::unix::fs::PermissionsExt;
+        let d = crate::testdata::TempDir::new("watch-chmod").unwrap();
+        let picture = d.path().join("a.png");
+        std::fs::write(&picture, b"bytes").unwrap();
+        let deps = vec![picture.clone()];
+        std::fs::set_permissions(&picture, std::fs::Permissions::from_mode(0o000)).unwrap();
+        let locked = deps_fingerprint(DefaultHasher::new(), &deps);
+        std::fs::set_permissions(&picture, std::fs::Permissions::from_mode(0o644)).unwrap();
+        let open = deps_fingerprint(DefaultHasher::new(), &deps);
+        assert_ne!(locked, open, "chmod 000 then 644 must count as a change");
+        assert_eq!(open, deps_fingerprint(DefaultHasher::new(), &deps));
+    }
 
     #[test]
     fn a_quoting_parse_error_becomes_one_line() {

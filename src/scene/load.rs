@@ -1,7 +1,7 @@
 //! From scene text to a validated [`Scene`]: parse, check every value, resolve every path.
 
 use std::collections::BTreeMap;
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 
 use glam::Vec2;
 
@@ -11,20 +11,22 @@ use super::{
 };
 use crate::error::InputError;
 use crate::matte::Template;
+use crate::trajectory::SwaySettings;
 
 /// The largest canvas side we accept (a 16K wall is still inside).
 const MAX_CANVAS_SIDE: u32 = 16_384;
 
+/// The most actors a scene may have: preparing one takes tens of milliseconds and a few
+/// megabytes, so 256 is a few seconds and about a gigabyte.
+pub const MAX_ACTORS: usize = 256;
+
+/// The farthest a position in pixels (an actor's place, a joint, a pivot) may be from the
+/// origin: four times the largest canvas or picture side.
+pub const MAX_COORDINATE: f32 = 65_536.0;
+
 /// Reads and validates the scene file at `path`.
 pub fn load(path: &Path) -> Result<Scene, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        let what = match e.kind() {
-            std::io::ErrorKind::NotFound => "scene file not found".to_string(),
-            std::io::ErrorKind::InvalidData => "scene file is not UTF-8 text".to_string(),
-            _ => format!("cannot read scene file: {e}"),
-        };
-        InputError::file(path, what)
-    })?;
+    let text = crate::input_file::read_text(path)?;
     parse(path, &text)
 }
 
@@ -69,6 +71,16 @@ pub fn parse(path: &Path, text: &str) -> Result<Scene, InputError> {
         None => [0, 0, 0, 0],
     };
 
+    if raw.actor.len() > MAX_ACTORS {
+        return Err(ctx.key(
+            "actor",
+            format!(
+                "{} actors; a scene has at most {MAX_ACTORS} (each costs preparation time and \
+                 memory)",
+                raw.actor.len()
+            ),
+        ));
+    }
     let mut actors = Vec::with_capacity(raw.actor.len());
     for (i, a) in raw.actor.iter().enumerate() {
         let key = format!("actor[{i}]");
@@ -110,47 +122,27 @@ impl Ctx<'_> {
         InputError::key(self.path, key, what)
     }
 
-    /// Resolves a picture path: relative, inside the scene folder, existing.
+    /// Resolves a picture path: relative, inside the scene folder, a regular file.
     fn picture(&self, key: &str, rel: &str) -> Result<PathBuf, InputError> {
-        let rel_path = Path::new(rel);
-        if rel.is_empty() {
-            return Err(self.key(key, "path is empty"));
+        crate::input_file::resolve_inside(self.dir, rel, "pictures")
+            .map_err(|what| self.key(key, what))
+    }
+
+    /// A position in pixels: finite and within [`MAX_COORDINATE`] of the origin, so every
+    /// later stage (correspondences, the fit, the sway) computes with ordinary numbers.
+    fn coordinates(&self, key: &str, p: [f32; 2]) -> Result<(), InputError> {
+        if p.iter().all(|v| v.is_finite() && v.abs() <= MAX_COORDINATE) {
+            return Ok(());
         }
-        if rel_path.is_absolute() || rel_path.has_root() {
-            return Err(self.key(
-                key,
-                format!("`{rel}` is absolute; paths are relative to the scene file"),
-            ));
-        }
-        let mut depth: i32 = 0;
-        for c in rel_path.components() {
-            match c {
-                Component::ParentDir => depth -= 1,
-                Component::Normal(_) => depth += 1,
-                Component::CurDir => {}
-                Component::RootDir | Component::Prefix(_) => depth = -1,
-            }
-            if depth < 0 {
-                return Err(self.key(
-                    key,
-                    format!("`{rel}` leaves the scene's folder; keep pictures beside the scene"),
-                ));
-            }
-        }
-        let full = self.dir.join(rel_path);
-        if !full.is_file() {
-            return Err(self.key(key, format!("`{rel}`: file not found")));
-        }
-        // Symbolic links may still point outside: compare canonical paths.
-        if let (Ok(d), Ok(f)) = (self.dir.canonicalize(), full.canonicalize())
-            && !f.starts_with(&d)
-        {
-            return Err(self.key(
-                key,
-                format!("`{rel}` resolves outside the scene's folder (a link?)"),
-            ));
-        }
-        Ok(full)
+        let what = if p.iter().all(|v| v.is_finite()) {
+            format!(
+                "[{}, {}] is too far out: positions are pixels within {MAX_COORDINATE} of the origin",
+                p[0], p[1]
+            )
+        } else {
+            "must be finite numbers (found NaN or infinity)".to_string()
+        };
+        Err(self.key(key, what))
     }
 
     fn actor(&self, key: &str, a: &RawActor) -> Result<Actor, InputError> {
@@ -158,9 +150,7 @@ impl Ctx<'_> {
         if !(scale.is_finite() && scale > 0.0 && scale <= 64.0) {
             return Err(self.key(format!("{key}.scale"), "must be a number in (0, 64]"));
         }
-        if !(a.at[0].is_finite() && a.at[1].is_finite()) {
-            return Err(self.key(format!("{key}.at"), "must be finite numbers"));
-        }
+        self.coordinates(&format!("{key}.at"), a.at)?;
         let kind = match (&a.poses, &a.picture) {
             (Some(_), Some(_)) => {
                 return Err(self.key(
@@ -208,23 +198,18 @@ impl Ctx<'_> {
                 let amplitude_deg = s.amplitude_deg.unwrap_or(6.0);
                 let length_m = s.length_m.unwrap_or(1.0);
                 let damping = s.damping.unwrap_or(0.1);
-                if !(amplitude_deg.is_finite() && (0.0..=80.0).contains(&amplitude_deg)) {
-                    return Err(
-                        self.key(format!("{skey}.amplitude_deg"), "must be between 0 and 80")
-                    );
-                }
-                if !(length_m.is_finite() && length_m > 0.01 && length_m <= 100.0) {
-                    return Err(self.key(
-                        format!("{skey}.length_m"),
-                        "must be between 0.01 and 100 metres",
-                    ));
-                }
-                if !(damping.is_finite() && (0.0..=10.0).contains(&damping)) {
-                    return Err(self.key(format!("{skey}.damping"), "must be between 0 and 10"));
-                }
-                if !(s.pivot[0].is_finite() && s.pivot[1].is_finite()) {
-                    return Err(self.key(format!("{skey}.pivot"), "must be finite numbers"));
-                }
+                // The pendulum's own check, which retargets use too: one set of ranges.
+                let settings = SwaySettings {
+                    amplitude_rad: amplitude_deg.to_radians(),
+                    length_m,
+                    damping_per_s: damping,
+                    ..SwaySettings::default()
+                };
+                settings.validate().map_err(|e| {
+                    let (name, problem) = e.key_and_problem();
+                    self.key(format!("{skey}.{name}"), problem)
+                })?;
+                self.coordinates(&format!("{skey}.pivot"), s.pivot)?;
                 Some(SwaySpec {
                     pivot: Vec2::from(s.pivot),
                     amplitude_deg,
@@ -488,11 +473,8 @@ impl Ctx<'_> {
             .map(|(n, [a, b])| (n.clone(), [Vec2::from(*a), Vec2::from(*b)]))
             .collect();
         for (n, [a, b]) in &joints {
-            if !(a.is_finite() && b.is_finite()) {
-                return Err(self.key(
-                    format!("{skey}.joints.{n}"),
-                    "joint positions must be finite numbers (found NaN or infinity)",
-                ));
+            for p in [a, b] {
+                self.coordinates(&format!("{skey}.joints.{n}"), p.to_array())?;
             }
         }
         let joint = |name: &str, bkey: &str| {

@@ -19,6 +19,7 @@
 //! ([`load`]) parses and validates the text and resolves paths; it reads no pictures. Every
 //! error names the file, the key and the problem.
 
+pub mod budget;
 mod format;
 mod load;
 
@@ -26,7 +27,8 @@ use std::path::PathBuf;
 
 use glam::Vec2;
 
-pub use load::{load, parse};
+pub use budget::{DEFAULT_MAX_MEMORY, check_memory, parse_memory_size};
+pub use load::{MAX_ACTORS, MAX_COORDINATE, load, parse};
 
 /// A parsed and validated scene: paths resolved, values checked, pictures not yet read.
 #[derive(Clone, Debug, PartialEq)]

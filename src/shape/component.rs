@@ -122,10 +122,12 @@ fn label_at(labels: &Pixmap, x: u32, y: u32) -> Option<[u8; 3]> {
     Some([un(r), un(g), un(b)])
 }
 
-/// Every piece was a speck: treat as empty so callers report the picture.
+/// Every piece was a speck: an error, since the matte is not empty but has no outline.
 fn non_empty(contours: Vec<Contour>) -> Result<Vec<Contour>, ShapeError> {
     if contours.is_empty() {
-        Err(ShapeError::EmptyMatte)
+        Err(ShapeError::OnlySpecks {
+            min_area: super::contour::MIN_PIECE_AREA,
+        })
     } else {
         Ok(contours)
     }
@@ -178,6 +180,21 @@ mod tests {
             .map(|q| q.x)
             .fold(f32::MIN, f32::max);
         assert!((right_of_red - 12.0).abs() < 1e-5, "{right_of_red}");
+    }
+
+    #[test]
+    fn a_single_opaque_pixel_is_a_speck_not_a_transparent_picture() {
+        let mut p = Pixmap::new(5, 5);
+        fill(&mut p, 2, 2, 3, 3, [9, 9, 9, 255]);
+        let err = extract_components(&p, None).unwrap_err();
+        assert!(matches!(err, ShapeError::OnlySpecks { .. }), "{err}");
+        assert!(!err.to_string().contains("transparent"), "{err}");
+        let mut one = Pixmap::new(1, 1);
+        fill(&mut one, 0, 0, 1, 1, [9, 9, 9, 255]);
+        assert!(matches!(
+            extract_components(&one, None),
+            Err(ShapeError::OnlySpecks { .. })
+        ));
     }
 
     #[test]

@@ -11,6 +11,17 @@ pub enum ShapeError {
     /// No pixel of the picture has alpha >= 128: there is no character to animate.
     #[error("the picture is fully transparent (no pixel has alpha >= 128), so it has no shape")]
     EmptyMatte,
+    /// The picture has opaque pixels, but every piece they form is a speck (its outline
+    /// encloses less than [`super::contour::MIN_PIECE_AREA`] square pixels): too small to
+    /// carry an outline.
+    #[error(
+        "the picture's opaque pixels (alpha >= 128) only form specks: no piece encloses \
+         {min_area} square pixels, too small to trace an outline; draw a larger shape"
+    )]
+    OnlySpecks {
+        /// The smallest area a piece needs, in square pixels.
+        min_area: f32,
+    },
     /// The label image does not have the picture's size, so pixels cannot be paired.
     #[error(
         "the label image is {label_width} x {label_height} but the picture is \

@@ -106,8 +106,7 @@ impl Motion {
 
 /// Reads and parses a BVH file.
 pub fn load(path: &Path) -> Result<Motion, InputError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| InputError::file(path, format!("cannot read BVH file: {e}")))?;
+    let text = crate::input_file::read_text(path)?;
     parse(&text).map_err(|e| InputError::file(path, e.to_string()))
 }
 
@@ -123,6 +122,20 @@ pub struct ParseError {
 
 /// Largest frame count accepted, so a corrupt header cannot ask for a huge allocation.
 const MAX_FRAMES: usize = 10_000_000;
+
+/// Most joints accepted. Motion-capture skeletons have 20 to 100 (fingers included); the
+/// style fit's PCA works on a square matrix of 3 values per joint, so 10,000 joints would
+/// need gigabytes before any error could be given.
+pub const MAX_JOINTS: usize = 256;
+
+/// Largest magnitude of an offset or channel value (file units or degrees): ten kilometres
+/// in centimetres. Larger values are corruption, and squared in the features they would
+/// overflow to infinity and stall the fit.
+pub const MAX_VALUE: f64 = 1e6;
+
+/// Shortest and longest frame time accepted (10 kHz to one frame per 10 s): speeds are
+/// distances divided by it.
+const FRAME_TIME_RANGE: std::ops::RangeInclusive<f64> = 1e-4..=10.0;
 
 /// Whitespace-separated words with their line numbers, read on demand.
 struct Words<'a> {
@@ -174,7 +187,9 @@ impl<'a> Words<'a> {
         let (line, w) = self.expect(what)?;
         parse_number(w).ok_or_else(|| ParseError {
             line,
-            what: format!("expected a number for {what}, found `{w}`"),
+            what: format!(
+                "expected a number of magnitude at most {MAX_VALUE} for {what}, found `{w}`"
+            ),
         })
     }
 
@@ -186,7 +201,7 @@ impl<'a> Words<'a> {
 }
 
 fn parse_number(w: &str) -> Option<f64> {
-    w.parse::<f64>().ok().filter(|v| v.is_finite())
+    w.parse::<f64>().ok().filter(|v| v.abs() <= MAX_VALUE)
 }
 
 fn channel(line: usize, w: &str) -> Result<Channel, ParseError> {
@@ -293,6 +308,12 @@ fn hierarchy(words: &mut Words) -> Result<Skeleton, ParseError> {
                 what: "a joint needs a name".into(),
             });
         }
+        if joints.len() == MAX_JOINTS {
+            return Err(ParseError {
+                line,
+                what: format!("more than {MAX_JOINTS} joints; a skeleton has at most that many"),
+            });
+        }
         words.expect_word("{")?;
         let offset = offset(words)?;
         let channels = channels(words, &name)?;
@@ -360,10 +381,14 @@ fn motion(words: &mut Words, skeleton: Skeleton) -> Result<Motion, ParseError> {
     let line = words.expect_word("Frame")?;
     words.expect_word("Time:")?;
     let frame_time = words.number("the frame time")?;
-    if frame_time <= 0.0 {
+    if !FRAME_TIME_RANGE.contains(&frame_time) {
         return Err(ParseError {
             line,
-            what: format!("frame time must be positive, found {frame_time}"),
+            what: format!(
+                "frame time must be {} to {} seconds, found {frame_time}",
+                FRAME_TIME_RANGE.start(),
+                FRAME_TIME_RANGE.end()
+            ),
         });
     }
     let trailing = words.rest_of_line();
@@ -388,7 +413,10 @@ fn motion(words: &mut Words, skeleton: Skeleton) -> Result<Motion, ParseError> {
         for w in text.split_whitespace() {
             let v = parse_number(w).ok_or_else(|| ParseError {
                 line,
-                what: format!("frame {}: `{w}` is not a number", n + 1),
+                what: format!(
+                    "frame {}: `{w}` is not a number of magnitude at most {MAX_VALUE}",
+                    n + 1
+                ),
             })?;
             values.push(v);
         }

@@ -39,6 +39,24 @@ impl Prepared {
         let codec = FeatureCodec::new(&motion.skeleton);
         let features = codec.encode_motion(&motion);
         let styles = style_values(&motion, kinds, &body);
+        // The BVH parser bounds every value, so this only catches what arithmetic makes of
+        // them; a non-finite value would stall the eigen solvers of PCA and EM.
+        let frame_of = |values: &[f64], per_frame: usize| {
+            values
+                .iter()
+                .position(|v| !v.is_finite())
+                .map(|i| i / per_frame.max(1) + 1)
+        };
+        if let Some(n) = frame_of(&features, codec.dims()) {
+            return Err(format!(
+                "frame {n}: its pose features are not finite numbers"
+            ));
+        }
+        if let Some(n) = frame_of(&styles, kinds.len()) {
+            return Err(format!(
+                "frame {n}: its style values are not finite numbers"
+            ));
+        }
         Ok(Prepared {
             motion,
             codec,
@@ -250,8 +268,7 @@ impl StyleModel {
 
     /// Reads a model file; a malformed or inconsistent file is an [`InputError`].
     pub fn load(path: &Path) -> Result<Self, InputError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| InputError::file(path, format!("cannot read model file: {e}")))?;
+        let text = crate::input_file::read_text(path)?;
         let file: ModelFile = serde_json::from_str(&text)
             .map_err(|e| InputError::file(path, format!("not a style model file: {e}")))?;
         file.into_model()

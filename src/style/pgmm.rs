@@ -392,6 +392,10 @@ fn floor_covariance(s: DMatrix<f64>, floor: f64) -> DMatrix<f64> {
     if Cholesky::new(&s - DMatrix::identity(d, d) * floor).is_some() {
         return s;
     }
+    // The eigen solver never converges on non-finite input: fall back to the floor.
+    if !s.iter().all(|v| v.is_finite()) {
+        return DMatrix::identity(d, d) * floor;
+    }
     let eig = s.symmetric_eigen();
     let clipped = eig.eigenvalues.map(|v| v.max(floor));
     &eig.eigenvectors * DMatrix::from_diagonal(&clipped) * eig.eigenvectors.transpose()
@@ -441,6 +445,10 @@ impl<'a> Em<'a> {
             let b = self.omega.tr_mul(&weighted);
             let z = match b.clone().cholesky() {
                 Some(ch) => ch.solve(&a.transpose()).transpose(),
+                // The SVD behind the pseudo-inverse never converges on non-finite input.
+                None if !(a.iter().chain(b.iter()).all(|v| v.is_finite())) => {
+                    DMatrix::zeros(a.nrows(), b.nrows())
+                }
                 None => {
                     let k = b.nrows();
                     let pinv = b

@@ -171,8 +171,7 @@ impl Content for StyleContent {
 /// Reads a scripted style curve: one row per frame with `s` numbers separated by commas;
 /// a first line that is not numeric is a header and skipped.
 pub fn read_style_path(path: &Path, s: usize) -> Result<Vec<f64>, InputError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| InputError::file(path, format!("cannot read style path: {e}")))?;
+    let text = crate::input_file::read_text(path)?;
     let mut values = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let line = line.trim();

@@ -12,8 +12,7 @@ pub const MAX_ROWS: usize = 30 * 86_400;
 
 /// Reads the numbers of column `column` (by header name) from the CSV file at `path`.
 pub fn read_csv_column(path: &Path, column: &str) -> Result<Vec<f64>, InputError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
+    let text = crate::input_file::read_text(path)?;
     parse_csv_column(path, &text, column)
 }
 

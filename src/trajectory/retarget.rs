@@ -25,13 +25,13 @@
 //! ([`crate::runtime::scene_content`]).
 
 use std::collections::BTreeMap;
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 
 use glam::Vec2;
 
 use crate::error::InputError;
 
-use super::sources::{PendulumSway, SwaySettings};
+use super::sources::SwaySettings;
 
 /// Where a component's sway angle comes from.
 #[derive(Debug, Clone, PartialEq)]
@@ -117,13 +117,9 @@ pub fn parse_retargets(path: &Path, text: &str) -> Result<Vec<Retarget>, InputEr
 
 /// Reads and parses a retarget file.
 pub fn load_retargets(path: &Path) -> Result<Vec<Retarget>, InputError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
+    let text = crate::input_file::read_text(path)?;
     parse_retargets(path, &text)
 }
-
-/// The largest pendulum amplitude a retarget accepts (a sway, not a loop-the-loop).
-const MAX_AMPLITUDE_DEG: f64 = 85.0;
 
 const COMMON_KEYS: [&str; 6] = ["component", "pivot", "source", "seed", "bend", "reach"];
 const PENDULUM_KEYS: [&str; 4] = ["amplitude_deg", "length_m", "damping", "wind"];
@@ -260,7 +256,8 @@ fn parse_one(
         };
         (source, &BARMA_KEYS)
     } else if source_text.to_ascii_lowercase().ends_with(".csv") {
-        let path = inside_folder(dir, source_text).map_err(|what| t.error("source", what))?;
+        let path = crate::input_file::resolve_inside(dir, source_text, "the CSV")
+            .map_err(|what| t.error("source", what))?;
         let column = t
             .text(
                 "column",
@@ -300,12 +297,6 @@ fn parse_one(
 fn pendulum_source(t: &Table) -> Result<RetargetSource, InputError> {
     let defaults = SwaySettings::default();
     let amplitude_deg = t.number("amplitude_deg", defaults.amplitude_rad.to_degrees())?;
-    if !(0.0..=MAX_AMPLITUDE_DEG).contains(&amplitude_deg) {
-        return Err(t.error(
-            "amplitude_deg",
-            format!("{amplitude_deg}: must be 0 to {MAX_AMPLITUDE_DEG} degrees"),
-        ));
-    }
     let settings = SwaySettings {
         amplitude_rad: amplitude_deg.to_radians(),
         length_m: t.number("length_m", defaults.length_m)?,
@@ -318,43 +309,11 @@ fn pendulum_source(t: &Table) -> Result<RetargetSource, InputError> {
         },
         ..defaults
     };
-    PendulumSway::new(settings).map_err(|e| t.error("source", format!("pendulum: {e}")))?;
+    settings.validate().map_err(|e| {
+        let (key, problem) = e.key_and_problem();
+        t.error(key, problem)
+    })?;
     Ok(RetargetSource::Pendulum(settings))
-}
-
-/// Resolves `rel` inside `dir`: relative, not leaving the folder (`..`, links), existing.
-fn inside_folder(dir: &Path, rel: &str) -> Result<PathBuf, String> {
-    let rel_path = Path::new(rel);
-    if rel_path.is_absolute() || rel_path.has_root() {
-        return Err(format!(
-            "`{rel}` is absolute; give a path relative to the retarget file"
-        ));
-    }
-    let mut depth = 0i32;
-    for c in rel_path.components() {
-        depth += match c {
-            Component::Normal(_) => 1,
-            Component::CurDir => 0,
-            _ => -1,
-        };
-        if depth < 0 {
-            return Err(format!(
-                "`{rel}` leaves the scene's folder; keep the CSV beside the scene"
-            ));
-        }
-    }
-    let full = dir.join(rel_path);
-    if !full.is_file() {
-        return Err(format!("`{rel}`: file not found"));
-    }
-    if let (Ok(d), Ok(f)) = (dir.canonicalize(), full.canonicalize())
-        && !f.starts_with(&d)
-    {
-        return Err(format!(
-            "`{rel}` resolves outside the scene's folder (a link?)"
-        ));
-    }
-    Ok(full)
 }
 
 #[cfg(test)]
@@ -441,6 +400,10 @@ reach = 250
                 "a.amplitude_deg`: 200: must be 0 to 85 degrees",
             ),
             ("source = \"pendulum\"\nwnd = 1", "a.wnd"),
+            (
+                "source = \"pendulum\"\ndamping = 0",
+                "a.damping`: 0: must be above 0",
+            ),
             ("source = \"pendulum\"\ncolumn = \"x\"", "does not apply"),
             ("source = \"pendulum\"\nbend = -1", "a.bend"),
             ("source = \"pendulum\"\nreach = 0", "a.reach"),

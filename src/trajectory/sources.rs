@@ -33,14 +33,26 @@ pub enum SwayError {
     /// A parameter is out of its range.
     #[error("{name} = {value}: {what}")]
     Parameter {
-        /// The parameter's name (`amplitude_deg`, `length_m`, ...).
+        /// The parameter's name as scene and retarget files spell it (`amplitude_deg`,
+        /// `length_m`, `damping`, `fps`).
         name: &'static str,
-        /// The value given.
+        /// The value given (degrees for the amplitude).
         value: f64,
         /// The allowed range.
         what: &'static str,
     },
 }
+
+impl SwayError {
+    /// The file key at fault and what is wrong with its value, for an error naming that key.
+    pub fn key_and_problem(&self) -> (&'static str, String) {
+        let SwayError::Parameter { name, value, what } = self;
+        (name, format!("{value}: must be {what}"))
+    }
+}
+
+/// The largest sway amplitude accepted, in degrees (a sway, not a loop-the-loop).
+pub const MAX_SWAY_AMPLITUDE_DEG: f64 = 85.0;
 
 /// Parameters of a pendulum sway.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -74,7 +86,9 @@ impl Default for SwaySettings {
 }
 
 impl SwaySettings {
-    fn validate(&self) -> Result<(), SwayError> {
+    /// Checks every parameter against its range: the one check that scene sway tables,
+    /// retargets and [`PendulumSway::new`] share, so all three accept the same values.
+    pub fn validate(&self) -> Result<(), SwayError> {
         let check = |name, value: f64, ok: bool, what| {
             if ok && value.is_finite() {
                 Ok(())
@@ -82,12 +96,12 @@ impl SwaySettings {
                 Err(SwayError::Parameter { name, value, what })
             }
         };
-        let a = self.amplitude_rad;
+        let a = self.amplitude_rad.to_degrees();
         check(
-            "amplitude",
+            "amplitude_deg",
             a,
-            (0.0..=1.5).contains(&a),
-            "0 to 1.5 rad (86 degrees)",
+            (0.0..=MAX_SWAY_AMPLITUDE_DEG).contains(&a),
+            "0 to 85 degrees",
         )?;
         let l = self.length_m;
         check("length_m", l, l > 0.01 && l < 1000.0, "0.01 to 1000 m")?;
