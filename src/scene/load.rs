@@ -5,12 +5,12 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec2;
 
+use super::SkeletonTemplate;
 use super::format::{RawActor, RawMatte, RawScene, RawSkeleton};
 use super::{
     Actor, ActorKind, Character, CorrespondenceMode, MatteSpec, Prop, Scene, SkeletonSpec, SwaySpec,
 };
 use crate::error::InputError;
-use crate::matte::Template;
 use crate::trajectory::SwaySettings;
 
 /// The largest canvas side we accept (a 16K wall is still inside).
@@ -382,7 +382,7 @@ impl Ctx<'_> {
                     "only characters (actors with `poses`) take a skeleton",
                 ));
             }
-            Some(name) => Some(Template::parse(name).ok_or_else(|| {
+            Some(name) => Some(SkeletonTemplate::parse(name).ok_or_else(|| {
                 self.key(
                     format!("{mkey}.skeleton"),
                     format!("`{name}` is not a template (use biped, quadruped or stem)"),
@@ -679,7 +679,10 @@ period = 1.5
             panic!("a character")
         };
         assert_eq!(c.correspondence, CorrespondenceMode::Skeleton);
-        assert_eq!(c.matte.as_ref().unwrap().skeleton, Some(Template::Biped));
+        assert_eq!(
+            c.matte.as_ref().unwrap().skeleton,
+            Some(SkeletonTemplate::Biped)
+        );
     }
 
     #[test]
