@@ -237,7 +237,7 @@ fn fuzz_scene_files() {
             return;
         }
         if let Ok(prepared) = PreparedScene::prepare(&scene, &PrepareSettings::default()) {
-            let _ = scene_motion::scene_motions(&scene, &prepared);
+            let _ = scene_motion::scene_motions(&scene, &prepared, &[]);
         }
     });
 }
