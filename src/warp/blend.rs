@@ -251,12 +251,20 @@ impl MorphPixel {
     #[inline(always)]
     fn of(&self, ta: u64, tb: u64) -> Option<u64> {
         let (code_a, code_b) = (alpha(ta), alpha(tb));
+        const COLOUR: u64 = 0x0000_FFFF_FFFF_FFFF;
+        // Deep inside one warp and far outside the other (they disagree by more than twice
+        // the field's range): the mixed distance would sit on the outline for a whole region
+        // near half way, a half-transparent patch. Show pose A's side before 0.5, B's after.
+        match (code_a, code_b) {
+            (255, 0) => return (self.s < 0.5).then_some((ta & COLOUR) | (255 << 48)),
+            (0, 255) => return (self.s >= 0.5).then_some((tb & COLOUR) | (255 << 48)),
+            _ => {}
+        }
         let code = code_a as f32 + (code_b as f32 - code_a as f32) * self.s;
         let coverage = (self.offset + self.slope * code).clamp(0.0, 1.0);
         if coverage <= 0.0 {
             return None;
         }
-        const COLOUR: u64 = 0x0000_FFFF_FFFF_FFFF;
         let (colour_a, colour_b) = (ta & COLOUR, tb & COLOUR);
         // Inside both (or both near): mix; else the colour of the warp the pixel is in.
         let weight_b = if colour_a == colour_b {
@@ -913,6 +921,21 @@ mod tests {
             dissolve_half > 2 * half,
             "dissolve {dissolve_half}, morph {half}"
         );
+    }
+
+    #[test]
+    fn a_part_far_from_its_other_pose_switches_whole_at_half_way_never_half_transparent() {
+        // Discs of radius 6 whose centres are 24 px apart: each centre is deep inside one
+        // pose and far outside the other, beyond the field's range on both sides.
+        let (w, h) = (64, 24);
+        let (ca, cb) = (Vec2::new(18.0, 12.0), Vec2::new(42.0, 12.0));
+        let a = disc(w, h, ca, 6.0, [200, 30, 30]);
+        let b = disc(w, h, cb, 6.0, [30, 30, 200]);
+        for (phase, a_alpha, b_alpha) in [(0.45, 255, 0), (0.5, 0, 255), (0.55, 0, 255)] {
+            let out = morph_of(&a, &b, phase, 255.0);
+            assert_eq!(out.alpha(18, 12), a_alpha, "pose A's centre at {phase}");
+            assert_eq!(out.alpha(42, 12), b_alpha, "pose B's centre at {phase}");
+        }
     }
 
     #[test]
