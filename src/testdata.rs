@@ -68,6 +68,20 @@ pub const WALK_SEQUENCES: [(&str, &str); 5] = [
     ("public/alien", "*.png"),
 ];
 
+/// The report `inbetween eval --json` wrote to `path` and its method names in column
+/// order: what every eval test reads first.
+pub fn eval_report(path: &Path) -> (serde_json::Value, Vec<String>) {
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let methods = report["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m.as_str().unwrap().to_string())
+        .collect();
+    (report, methods)
+}
+
 /// Runs `command` and returns its output, failing the test with the command's standard
 /// error when it cannot start or does not succeed: what every command-line test checks first.
 pub fn run_ok(command: &mut Command) -> Output {

@@ -4,7 +4,7 @@
 
 use std::process::Command;
 
-use inbetween::testdata::{TempDir, WALK_SEQUENCES, run_ok, shared_data};
+use inbetween::testdata::{TempDir, WALK_SEQUENCES, eval_report, run_ok, shared_data};
 
 #[test]
 fn in_betweens_beat_the_baselines_on_real_walk_cycles() {
@@ -25,14 +25,7 @@ fn in_betweens_beat_the_baselines_on_real_walk_cycles() {
                 .arg(&json),
         );
         print!("{}", String::from_utf8_lossy(&out.stdout));
-        let report: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-        let methods: Vec<&str> = report["methods"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|m| m.as_str().unwrap())
-            .collect();
+        let (report, methods) = eval_report(&json);
         assert_eq!(methods, ["inbetween", "cross-dissolve", "copy-first"]);
         let mean = |m: usize, k: &str| report["means"][m][k].as_f64().unwrap();
         let triplets = report["triplets"].as_array().unwrap().len();

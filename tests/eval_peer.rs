@@ -6,7 +6,7 @@ use std::path::Path;
 use std::process::Command;
 
 use inbetween::raster::Pixmap;
-use inbetween::testdata::{TempDir, run_ok, shared_data};
+use inbetween::testdata::{TempDir, eval_report, run_ok, shared_data};
 
 /// Whether `ffmpeg` runs. Outside CI its absence skips the test with a printed reason; under
 /// `CI=true` (where `.ci/run` installs it) absence is a failure.
@@ -48,14 +48,7 @@ fn the_ffmpeg_peer_is_scored_with_ghost_areas_on_a_real_walk_cycle() {
     let table = String::from_utf8_lossy(&out.stdout);
     print!("{table}");
     assert!(table.contains("ghost") && table.contains("real middle frame"));
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    let methods: Vec<&str> = report["methods"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|m| m.as_str().unwrap())
-        .collect();
+    let (report, methods) = eval_report(&json);
     assert_eq!(
         methods,
         ["inbetween", "ffmpeg mci", "cross-dissolve", "copy-first"]

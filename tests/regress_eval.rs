@@ -8,7 +8,7 @@
 
 use std::process::Command;
 
-use inbetween::testdata::{TempDir, WALK_SEQUENCES, run_ok, shared_data};
+use inbetween::testdata::{TempDir, WALK_SEQUENCES, eval_report, run_ok, shared_data};
 
 #[test]
 fn regression_in_betweens_beat_direct_interpolation_on_psnr() {
@@ -27,14 +27,7 @@ fn regression_in_betweens_beat_direct_interpolation_on_psnr() {
                 .args(["--motion", "direct,linear,rigid", "--json"])
                 .arg(&json),
         );
-        let report: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-        let methods: Vec<&str> = report["methods"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|m| m.as_str().unwrap())
-            .collect();
+        let (report, methods) = eval_report(&json);
         assert_eq!(
             &methods[..3],
             [
