@@ -12,6 +12,8 @@
 //! - [`matte`]: mattes for pictures without alpha: level-set regions, GrabCut by max-flow,
 //!   soft edges, moving components, skeletons and clean background plates.
 //! - [`shape`]: mattes, sub-pixel contours, anchor sampling, components.
+//! - [`parts`]: a character's moving parts found from its colours, matched between the two
+//!   poses and put in depth order (the labels a scene would otherwise give by hand).
 //! - [`correspond`]: anchor correspondences between two poses (skeleton-driven or automatic).
 //! - [`regress`]: ERBF kernel regression by RJMCMC: the displacement field between two poses,
 //!   and the generic sampler BARMA reuses.
@@ -45,6 +47,7 @@ pub mod input_file;
 pub mod keymotion;
 pub mod matte;
 pub mod motion;
+pub mod parts;
 pub mod raster;
 pub mod regress;
 pub mod render;

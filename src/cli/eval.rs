@@ -46,6 +46,9 @@ pub struct Args {
     /// Also score a program a user could pick instead, as the method after the in-betweens.
     #[arg(long, value_enum)]
     pub peer: Option<Peer>,
+    /// How the poses are cut into moving parts (see `render --parts`).
+    #[arg(long, value_enum, default_value_t = super::PartsArg::default())]
+    pub parts: super::PartsArg,
 }
 
 /// The peers `--peer` can run.
@@ -65,7 +68,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Some(Peer::Ffmpeg) => Some(FfmpegPeer::find()?),
         None => None,
     };
-    let settings = PrepareSettings::default();
+    let settings = PrepareSettings {
+        parts: args.parts.settings(),
+        ..PrepareSettings::default()
+    };
     let inbetween = |a: &Pixmap, b: &Pixmap, motion: Motion| -> anyhow::Result<FloatFrame> {
         let mut scene = PreparedScene::from_two_pictures(
             (&args.dir, a.clone()),

@@ -62,6 +62,27 @@ pub struct MemoryArgs {
     pub max_memory: u64,
 }
 
+/// `--parts`, shared by the commands that in-between two poses.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PartsArg {
+    /// Warp a character without label images as one piece.
+    #[default]
+    Whole,
+    /// Split it into the moving parts its colours show, matched between the poses and
+    /// drawn back to front (label images, where a scene gives them, still win).
+    Auto,
+}
+
+impl PartsArg {
+    /// The preparation setting it stands for.
+    pub fn settings(self) -> Option<inbetween::parts::PartSettings> {
+        match self {
+            PartsArg::Whole => None,
+            PartsArg::Auto => Some(inbetween::parts::PartSettings::default()),
+        }
+    }
+}
+
 /// Logs go to stderr, so stdout stays clean for piped output (y4m, CSV).
 pub fn init_logging(verbose: u8) {
     let default = match verbose {

@@ -34,9 +34,14 @@ pub struct Args {
     /// Also (or instead) write the frames as an animated GIF (A -> B -> A, looping).
     #[arg(long, value_name = "FILE")]
     pub gif: Option<PathBuf>,
-    /// Overlay contours, correspondences and the warped grid.
+    /// Overlay contours, correspondences and the warped grid; with several layers (label
+    /// images or `--parts auto`) each layer's points in a colour of its own and a line from
+    /// where the layer is in pose A to where it is in pose B (its match).
     #[arg(long)]
     pub debug: bool,
+    /// How a character without label images is cut into moving parts.
+    #[arg(long, value_enum, default_value_t = super::PartsArg::default())]
+    pub parts: super::PartsArg,
     /// How the two warped poses make the in-between: morph (one shape between the two,
     /// never a double exposure), dissolve (a cross-dissolve of the two warps) or single
     /// (pose A warped alone).
@@ -80,6 +85,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let settings = PrepareSettings {
         blend: args.blend,
         colour_tolerance: args.colour_tolerance,
+        parts: args.parts.settings(),
         ..PrepareSettings::default()
     };
     let options = FitOptions {

@@ -3,7 +3,10 @@
 //! Grid lines of each layer's pose-A warp as it is moved for the frame (grey), the layer's
 //! in-between contour points at the frame's phase (green), pose B's contour points where
 //! they are in pose B (magenta), and a correspondence line from every fifth point of A to
-//! its partner on B (orange).
+//! its partner on B (orange). A character of several layers (label images, or automatic
+//! parts) shows its parts instead: each layer's in-between points in a colour of its own,
+//! and its match as a line of that colour from the layer's centre in pose A to its centre
+//! in pose B, with a dot at B's end; no grid (a grid per part would hide the figure).
 
 use glam::Vec2;
 
@@ -16,6 +19,23 @@ const GRID: [u8; 4] = [40, 40, 40, 110];
 const POINT_A: [u8; 4] = [0, 200, 60, 255];
 const POINT_B: [u8; 4] = [220, 0, 200, 255];
 const PAIR: [u8; 4] = [255, 140, 0, 200];
+
+/// Colours told apart at a glance, for layers (cycled when there are more).
+const PART_COLOURS: [[u8; 4]; 8] = [
+    [230, 25, 75, 255],
+    [60, 180, 75, 255],
+    [255, 225, 25, 255],
+    [0, 130, 200, 255],
+    [245, 130, 48, 255],
+    [145, 30, 180, 255],
+    [70, 240, 240, 255],
+    [240, 50, 230, 255],
+];
+
+/// Mean of a point set (zero when empty).
+fn centre(points: &[Vec2]) -> Vec2 {
+    points.iter().copied().sum::<Vec2>() / points.len().max(1) as f32
+}
 
 impl Renderer {
     /// Draws the chosen overlays for the same scene, poses and view as [`Renderer::render`].
@@ -48,9 +68,11 @@ impl Renderer {
     ) {
         let actor_to_out = |v: Vec2| view.apply(c.at + v * c.scale);
         let to_out = |side: &PoseSide, p: Vec2| actor_to_out(side.origin + p);
-        for layer in &c.layers {
+        let parts = c.layers.len() > 1;
+        for (li, layer) in c.layers.iter().enumerate() {
             let [a, b] = layer.sides();
-            if overlay.grid {
+            // Several layers' grids over each other hide the figure: only one's is drawn.
+            if overlay.grid && !parts {
                 layer
                     .vertex_paths(0)
                     .at(s, actor_to_out, &mut self.vertices);
@@ -65,7 +87,16 @@ impl Renderer {
                     }
                 }
             }
-            if overlay.contours {
+            if overlay.contours && parts {
+                let colour = PART_COLOURS[li % PART_COLOURS.len()];
+                layer.paths().at(s, &mut self.point_target);
+                for target in &self.point_target {
+                    draw_dot(out, actor_to_out(*target), 0, colour);
+                }
+                let (from, to) = (to_out(a, centre(&a.points)), to_out(b, centre(&b.points)));
+                draw_line(out, from, to, colour);
+                draw_dot(out, to, 1, colour);
+            } else if overlay.contours {
                 layer.paths().at(s, &mut self.point_target);
                 for target in &self.point_target {
                     draw_dot(out, actor_to_out(*target), 0, POINT_A);

@@ -9,6 +9,7 @@ use crate::correspond::{self, AlignOptions, BoneSpec, Joint, Skeleton2d};
 use crate::error::InputError;
 use crate::keymotion::{AttachedBone, SkeletonMotion};
 use crate::matte::MattedPictures;
+use crate::parts::{FoundParts, PartSettings, find_parts};
 use crate::raster::{Pixmap, load_picture};
 use crate::scene::{ActorKind, Character, CorrespondenceMode, Scene, SkeletonSpec};
 use crate::shape::{self, AnchorSpacing, Component};
@@ -42,6 +43,10 @@ pub struct PrepareSettings {
     /// [`crate::warp::Morph::colour_tolerance`]: colours of the two warps closer than this
     /// are mixed, farther ones switched.
     pub colour_tolerance: f32,
+    /// Split characters without label images (and without a skeleton, whose attachments
+    /// name scene components) into the moving parts [`crate::parts`] finds; `None` warps
+    /// each such character as one piece.
+    pub parts: Option<PartSettings>,
 }
 
 impl Default for PrepareSettings {
@@ -53,6 +58,7 @@ impl Default for PrepareSettings {
             bloess: BloessParams::default(),
             blend: Blend::Morph,
             colour_tolerance: DEFAULT_COLOUR_TOLERANCE,
+            parts: None,
         }
     }
 }
@@ -184,8 +190,9 @@ impl PreparedScene {
             layers: &[vec![0]],
             skeleton: None,
             mode: CorrespondenceMode::Automatic,
+            overlap: 0,
         };
-        let (layers, components) = pair.prepare(settings)?;
+        let (layers, components) = pair.prepare_with_parts(settings)?;
         let character = PreparedCharacter {
             name: "character".into(),
             at,
@@ -273,8 +280,9 @@ fn prepare_character(
         layers: &c.layers,
         skeleton: c.skeleton.as_ref().or(matted.skeleton(index)),
         mode: c.correspondence,
+        overlap: 0,
     };
-    let (layers, components) = pair.prepare(settings)?;
+    let (layers, components) = pair.prepare_with_parts(settings)?;
     Ok(PreparedCharacter {
         name: name.to_string(),
         at,
@@ -313,21 +321,73 @@ struct PosePair<'a> {
     layers: &'a [Vec<usize>],
     skeleton: Option<&'a SkeletonSpec>,
     mode: CorrespondenceMode,
+    /// Pixels each layer's texture reaches beyond its own label into its neighbours', so
+    /// parts that meet leave no seam between their antialiased edges (0: labels exactly).
+    overlap: u32,
 }
 
+/// [`PosePair::overlap`] of automatic parts: two pixels, the width of an antialiased edge
+/// on both sides of a shared boundary.
+const AUTO_PART_OVERLAP: u32 = 2;
+
+/// Layers ready to warp and every component's correspondences, as [`PosePair::prepare`]
+/// gives them.
+type PreparedPair = (Vec<PreparedLayer>, Vec<ComponentPairs>);
+
 impl PosePair<'_> {
-    /// The layers ready to warp (direct paths) and every component's correspondences.
-    fn prepare(
-        &self,
-        settings: &PrepareSettings,
-    ) -> Result<(Vec<PreparedLayer>, Vec<ComponentPairs>), InputError> {
+    /// Where pose B's picture sits on pose A's: bottom centres aligned.
+    fn origin_b(&self) -> Vec2 {
         let [pa, pb] = &self.pictures;
-        // Pose B stands where pose A stands: bottom centres aligned.
-        let origin_b = Vec2::new(
+        Vec2::new(
             (pa.width() as f32 - pb.width() as f32) * 0.5,
             pa.height() as f32 - pb.height() as f32,
         )
-        .floor();
+        .floor()
+    }
+
+    /// [`PosePair::prepare`], on the moving parts [`find_parts`] finds when the settings
+    /// ask for them and the scene gives neither labels nor a skeleton. A split that finds
+    /// fewer than two parts, or whose parts cannot be traced, falls back to the whole
+    /// figure (with a log line), so automatic parts never make a character fail.
+    fn prepare_with_parts(&self, settings: &PrepareSettings) -> Result<PreparedPair, InputError> {
+        let found = match settings.parts {
+            Some(parts) if self.labels.is_none() && self.skeleton.is_none() => find_parts(
+                [&self.pictures[0], &self.pictures[1]],
+                self.origin_b(),
+                &parts,
+            ),
+            _ => None,
+        };
+        let Some(found) = found else {
+            return self.prepare(settings);
+        };
+        let components: Vec<(String, [u8; 3])> = (0..found.count)
+            .map(|k| (FoundParts::name(k), FoundParts::label_colour(k)))
+            .collect();
+        let layers: Vec<Vec<usize>> = found.order.iter().map(|&k| vec![k]).collect();
+        let with_parts = PosePair {
+            paths: self.paths,
+            pictures: self.pictures.clone(),
+            labels: Some((self.paths, found.labels)),
+            components: &components,
+            layers: &layers,
+            skeleton: None,
+            mode: self.mode,
+            overlap: AUTO_PART_OVERLAP,
+        };
+        with_parts.prepare(settings).or_else(|e| {
+            tracing::warn!(
+                "{}: automatic parts failed ({e}); warping the figure as one piece",
+                self.paths[0].display()
+            );
+            self.prepare(settings)
+        })
+    }
+
+    /// The layers ready to warp (direct paths) and every component's correspondences.
+    fn prepare(&self, settings: &PrepareSettings) -> Result<PreparedPair, InputError> {
+        // Pose B stands where pose A stands: bottom centres aligned.
+        let origin_b = self.origin_b();
         let origins = [Vec2::ZERO, origin_b];
         let comps: [Vec<Component>; 2] = [0, 1]
             .map(|p| {
@@ -456,7 +516,8 @@ impl PosePair<'_> {
     }
 
     /// Pose `p`'s pixels that belong to the layer's components (all pixels without labels;
-    /// unlabelled pixels go to the back layer so nothing drawn is lost).
+    /// unlabelled pixels go to the back layer so nothing drawn is lost), grown by
+    /// [`PosePair::overlap`] pixels.
     fn layer_texture(&self, p: usize, members: &[usize], back: bool) -> Pixmap {
         let picture = &self.pictures[p];
         let Some((_, labels)) = &self.labels else {
@@ -465,19 +526,24 @@ impl PosePair<'_> {
         let labels = &labels[p];
         let colours: Vec<[u8; 3]> = members.iter().map(|&ci| self.components[ci].1).collect();
         let known: Vec<[u8; 3]> = self.components.iter().map(|c| c.1).collect();
+        let mut keep: Vec<bool> = labels
+            .data()
+            .chunks_exact(4)
+            .map(|lab| {
+                if lab[3] >= 128 {
+                    // Labels are flat opaque colours, so premultiplied equals straight here.
+                    let c = [lab[0], lab[1], lab[2]];
+                    colours.contains(&c) || (back && !known.contains(&c))
+                } else {
+                    back
+                }
+            })
+            .collect();
+        for _ in 0..self.overlap {
+            keep = grow_mask(&keep, picture.width() as usize);
+        }
         let mut out = picture.clone();
-        for (px, lab) in out
-            .data_mut()
-            .chunks_exact_mut(4)
-            .zip(labels.data().chunks_exact(4))
-        {
-            let keep = if lab[3] >= 128 {
-                // Labels are flat opaque colours, so premultiplied equals straight here.
-                let c = [lab[0], lab[1], lab[2]];
-                colours.contains(&c) || (back && !known.contains(&c))
-            } else {
-                back
-            };
+        for (px, keep) in out.data_mut().chunks_exact_mut(4).zip(keep) {
             if !keep {
                 px.fill(0);
             }
@@ -516,6 +582,21 @@ impl PosePair<'_> {
             .unzip();
         Ok(Matched { a, b, pieces })
     }
+}
+
+/// `mask` (row-major, `width` wide) grown by one pixel in the four directions.
+fn grow_mask(mask: &[bool], width: usize) -> Vec<bool> {
+    let mut out = mask.to_vec();
+    for (i, &m) in mask.iter().enumerate() {
+        if !m {
+            let x = i % width;
+            out[i] = (x > 0 && mask[i - 1])
+                || (x + 1 < width && mask[i + 1])
+                || (i >= width && mask[i - width])
+                || mask.get(i + width).copied().unwrap_or(false);
+        }
+    }
+    out
 }
 
 /// The points of a layer's member components, concatenated in member order: in pose A and

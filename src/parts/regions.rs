@@ -1,0 +1,251 @@
+//! A pose cut into regions of one palette colour: the candidate parts.
+//!
+//! Flat-coloured art paints each moving part in its own colours (an arm's sleeve, a boot),
+//! so 4-connected runs of one palette class are its parts' pieces. Regions smaller than a
+//! minimum area (antialiased seams, highlights, a pupil) are not parts of their own: they
+//! join the neighbour they share the most border with, and so do the half-transparent
+//! fringe pixels of the outline, so every visible pixel ends in a part.
+
+use crate::raster::Pixmap;
+
+use super::palette::{Palette, opaque_colour};
+
+/// Label of a pixel outside the figure.
+pub const OUTSIDE: u32 = u32::MAX;
+
+/// One label per pixel: the region it belongs to, or [`OUTSIDE`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RegionMap {
+    width: u32,
+    height: u32,
+    labels: Vec<u32>,
+    count: u32,
+    /// The palette class of every label.
+    classes: Vec<usize>,
+    /// Which pixels are visible at all (alpha > 0): the area labels grow over.
+    figure: Vec<bool>,
+}
+
+impl RegionMap {
+    /// Splits `picture` into one region per connected run of a palette class; regions of
+    /// fewer than `min_area` pixels are merged into their neighbours.
+    pub fn split(picture: &Pixmap, palette: &Palette, min_area: u32) -> RegionMap {
+        let (w, h) = (picture.width() as usize, picture.height() as usize);
+        let class: Vec<Option<usize>> = picture
+            .data()
+            .chunks_exact(4)
+            .map(|px| opaque_colour([px[0], px[1], px[2], px[3]]).map(|c| palette.class_of(c)))
+            .collect();
+        let mut labels = vec![OUTSIDE; w * h];
+        let mut count = 0u32;
+        let mut classes = Vec::new();
+        let mut stack = Vec::new();
+        for start in 0..w * h {
+            let Some(k) = class[start] else { continue };
+            if labels[start] != OUTSIDE {
+                continue;
+            }
+            labels[start] = count;
+            stack.push(start);
+            while let Some(i) = stack.pop() {
+                for j in neighbours4(i, w, h) {
+                    if labels[j] == OUTSIDE && class[j] == Some(k) {
+                        labels[j] = count;
+                        stack.push(j);
+                    }
+                }
+            }
+            classes.push(k);
+            count += 1;
+        }
+        let mut map = RegionMap {
+            width: w as u32,
+            height: h as u32,
+            labels,
+            count,
+            classes,
+            figure: picture.data().chunks_exact(4).map(|px| px[3] > 0).collect(),
+        };
+        map.absorb_small(min_area);
+        map
+    }
+
+    /// Picture width.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Picture height.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// How many region labels are in use (labels are `0..count`, some possibly empty).
+    pub fn count(&self) -> u32 {
+        self.count
+    }
+
+    /// The label of every pixel, row-major.
+    pub fn labels(&self) -> &[u32] {
+        &self.labels
+    }
+
+    /// The palette class of region `label`.
+    pub fn class(&self, label: u32) -> usize {
+        self.classes[label as usize]
+    }
+
+    /// Gives every pixel of region `l` the label `to[l]` (labels of merged regions).
+    pub fn relabel(&mut self, to: &[u32]) {
+        for l in &mut self.labels {
+            if *l != OUTSIDE {
+                *l = to[*l as usize];
+            }
+        }
+    }
+
+    /// Pixel count of every label.
+    pub fn areas(&self) -> Vec<u32> {
+        let mut areas = vec![0u32; self.count as usize];
+        for &l in &self.labels {
+            if l != OUTSIDE {
+                areas[l as usize] += 1;
+            }
+        }
+        areas
+    }
+
+    /// Relabels every pixel whose region is not `keep`'s: it joins the kept region it
+    /// touches most, repeatedly, so kept regions grow over the others; pixels that touch no
+    /// kept region (a piece apart from every kept one) end [`OUTSIDE`].
+    pub fn keep_only(&mut self, keep: &[bool]) {
+        for l in &mut self.labels {
+            if *l != OUTSIDE && !keep[*l as usize] {
+                *l = OUTSIDE;
+            }
+        }
+        self.grow();
+    }
+
+    /// Merges regions under `min_area` pixels (all of them, when every region is that
+    /// small) and the fringe into their neighbours.
+    fn absorb_small(&mut self, min_area: u32) {
+        let areas = self.areas();
+        let mut keep: Vec<bool> = areas.iter().map(|&a| a >= min_area).collect();
+        if !keep.iter().any(|&k| k) {
+            keep.fill(true);
+        }
+        self.keep_only(&keep);
+    }
+
+    /// Pass after pass, every visible pixel without a label takes the label most of its 8
+    /// neighbours carry (ties to the smaller label), until none changes.
+    fn grow(&mut self) {
+        let (w, h) = (self.width as usize, self.height as usize);
+        let mut todo: Vec<usize> = (0..w * h)
+            .filter(|&i| self.figure[i] && self.labels[i] == OUTSIDE)
+            .collect();
+        let mut votes: Vec<(u32, u32)> = Vec::with_capacity(8);
+        let mut assigned = Vec::new();
+        while !todo.is_empty() {
+            assigned.clear();
+            for &i in &todo {
+                votes.clear();
+                for j in neighbours8(i, w, h) {
+                    let l = self.labels[j];
+                    if l == OUTSIDE {
+                        continue;
+                    }
+                    match votes.iter_mut().find(|(label, _)| *label == l) {
+                        Some(v) => v.1 += 1,
+                        None => votes.push((l, 1)),
+                    }
+                }
+                if let Some(&(l, _)) = votes
+                    .iter()
+                    .max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0)))
+                {
+                    assigned.push((i, l));
+                }
+            }
+            if assigned.is_empty() {
+                break;
+            }
+            for &(i, l) in &assigned {
+                self.labels[i] = l;
+            }
+            todo.retain(|&i| self.labels[i] == OUTSIDE);
+        }
+    }
+}
+
+fn neighbours4(i: usize, w: usize, h: usize) -> impl Iterator<Item = usize> {
+    let (x, y) = (i % w, i / w);
+    [
+        (x > 0).then(|| i - 1),
+        (x + 1 < w).then(|| i + 1),
+        (y > 0).then(|| i - w),
+        (y + 1 < h).then(|| i + w),
+    ]
+    .into_iter()
+    .flatten()
+}
+
+fn neighbours8(i: usize, w: usize, h: usize) -> impl Iterator<Item = usize> {
+    let (x, y) = ((i % w) as i64, (i / w) as i64);
+    (-1i64..=1)
+        .flat_map(move |dy| (-1i64..=1).map(move |dx| (dx, dy)))
+        .filter(|&d| d != (0, 0))
+        .filter_map(move |(dx, dy)| {
+            let (nx, ny) = (x + dx, y + dy);
+            (nx >= 0 && ny >= 0 && nx < w as i64 && ny < h as i64)
+                .then(|| ny as usize * w + nx as usize)
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paint(p: &mut Pixmap, x0: u32, y0: u32, x1: u32, y1: u32, rgba: [u8; 4]) {
+        let w = p.width();
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let i = ((y * w + x) * 4) as usize;
+                p.data_mut()[i..i + 4].copy_from_slice(&rgba);
+            }
+        }
+    }
+
+    #[test]
+    fn colour_runs_become_regions_and_specks_join_a_neighbour() {
+        let mut p = Pixmap::new(20, 10);
+        paint(&mut p, 0, 0, 10, 10, [200, 0, 0, 255]);
+        paint(&mut p, 10, 0, 20, 10, [0, 0, 200, 255]);
+        // A 2x2 speck of a third colour inside the red half, and a red island far right.
+        paint(&mut p, 3, 3, 5, 5, [0, 200, 0, 255]);
+        let palette = Palette::fit(&[&p], 3).unwrap();
+        let map = RegionMap::split(&p, &palette, 10);
+        let label = |x: usize, y: usize| map.labels()[y * 20 + x];
+        assert_eq!(label(3, 3), label(0, 0), "the speck joins the red region");
+        assert_ne!(label(0, 0), label(15, 5));
+        let areas = map.areas();
+        assert_eq!(areas[label(0, 0) as usize], 100);
+        assert_eq!(areas[label(15, 5) as usize], 100);
+    }
+
+    #[test]
+    fn pieces_apart_from_every_kept_region_end_outside() {
+        let mut p = Pixmap::new(20, 4);
+        paint(&mut p, 0, 0, 8, 4, [200, 0, 0, 255]);
+        paint(&mut p, 12, 0, 20, 4, [0, 0, 200, 255]);
+        let palette = Palette::fit(&[&p], 2).unwrap();
+        let mut map = RegionMap::split(&p, &palette, 1);
+        let blue = map.labels()[15] as usize;
+        let mut keep = vec![true; map.count() as usize];
+        keep[blue] = false;
+        map.keep_only(&keep);
+        assert_eq!(map.labels()[15], OUTSIDE);
+        assert_ne!(map.labels()[0], OUTSIDE);
+    }
+}
