@@ -418,11 +418,15 @@ fn watch_loop<L: Loader, D>(
     D: notify_debouncer_full::FileIdCache + Send + 'static,
 {
     let folder_check = crossbeam_channel::tick(FOLDER_CHECK);
+    // A reload's replaced content is freed on the producer within a frame; the next
+    // folder check returns that memory (see `freed_memory`).
+    let mut trim_due = false;
     loop {
         let main = state.main.clone();
         select! {
             recv(events) -> batch => {
                 let Ok((paths, snapshot)) = batch else { return };
+                trim_due = true;
                 let touches = |p: &Path| paths.iter().any(|q| q == p);
                 let main_hit = touches(&state.main) || state.deps.iter().any(|d| touches(d));
                 let side_hit = state.side.as_deref().is_some_and(touches);
@@ -435,11 +439,16 @@ fn watch_loop<L: Loader, D>(
             }
             recv(requests) -> r => {
                 if r.is_ok() {
+                    trim_due = true;
                     let snapshot = read_file(&state.main);
                     supervised(state, &main, |s| s.reload_main(snapshot, true));
                 }
             }
-            recv(folder_check) -> _ => {}
+            recv(folder_check) -> _ => {
+                if std::mem::take(&mut trim_due) {
+                    super::freed_memory::return_freed_memory();
+                }
+            }
             recv(stop) -> _ => return,
         }
         if folders.refresh(state, debouncer) {
