@@ -2,7 +2,8 @@
 //! short version of the soak runs in CI):
 //!
 //! - `soak`: `play` of the garden scene while a mutated file (picture, scene, retarget,
-//!   model) is dropped in every 2 s and the good one restored a second later. It must not
+//!   model) is dropped in every 2 s (or once the last edit was seen, on a slow host) and
+//!   the good one restored a second later. It must not
 //!   exit, apply every good edit, reject every broken one with one log line, and keep its
 //!   resident memory flat within 5 MB. `SOAK_SECONDS` (default 600):
 //!   `cargo test --release --test soak -- --ignored --nocapture soak_ten_minutes`
@@ -91,6 +92,17 @@ fn counter(page: &str, name: &str) -> u64 {
         .unwrap_or_else(|| panic!("no {name} in {page}")) as u64
 }
 
+/// Waits (up to 30 s) until the metrics counter `name` reaches `at_least`.
+fn wait_for_counter(addr: SocketAddr, name: &str, at_least: u64) {
+    let started = Instant::now();
+    while started.elapsed() < Duration::from_secs(30) {
+        if get(addr, "/metrics").is_some_and(|page| counter(&page, name) >= at_least) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
 fn rss_kb(pid: u32) -> u64 {
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
     status
@@ -176,9 +188,17 @@ fn soak(seconds: u64) {
         let k = round % 4;
         break_file(&dir, k, &good.scene);
         std::thread::sleep(Duration::from_millis(1000));
+        // On a loaded host a reload can take longer than the second: each edit is
+        // seen on its own before the next one, so the counts below are exact.
+        wait_for_counter(addr, "inbetween_reloads_rejected_total", round as u64 + 1);
         restore_file(&dir, k, &good);
         std::thread::sleep(Duration::from_millis(1000));
+        wait_for_counter(addr, "inbetween_reloads_applied_total", round as u64 + 1);
         assert!(child.try_wait().unwrap().is_none(), "play exited");
+        // Sampled once the good scene plays and the old one is freed and returned (two
+        // folder checks after the reload): the resident size of one scene, not of a
+        // reload in progress with old and new both held.
+        std::thread::sleep(Duration::from_millis(2200));
         rss.push((started.elapsed().as_secs(), rss_kb(pid)));
         round += 1;
     }
@@ -202,10 +222,15 @@ fn soak(seconds: u64) {
         *settled.iter().min().unwrap(),
         *settled.iter().max().unwrap(),
     );
+    let third = (settled.len() / 3).max(1);
+    let mean = |v: &[u64]| v.iter().sum::<u64>() / v.len().max(1) as u64;
     println!(
         "soak {seconds} s: {round} rounds, applied {applied}, rejected {rejected}, rejection log \
-         lines {rejection_lines}, RSS {lo}..{hi} kB (spread {} kB), exit {status:?}",
-        hi - lo
+         lines {rejection_lines}, RSS {lo}..{hi} kB (spread {} kB; mean of the first third \
+         {} kB, of the last third {} kB), exit {status:?}",
+        hi - lo,
+        mean(&settled[..third]),
+        mean(&settled[settled.len() - third..]),
     );
     assert_eq!(status.code(), Some(0), "exit 0 on SIGTERM");
     assert_eq!(rejected, round as u64, "every broken file rejected");

@@ -418,15 +418,16 @@ fn watch_loop<L: Loader, D>(
     D: notify_debouncer_full::FileIdCache + Send + 'static,
 {
     let folder_check = crossbeam_channel::tick(FOLDER_CHECK);
-    // A reload's replaced content is freed on the producer within a frame; the next
-    // folder check returns that memory (see `freed_memory`).
-    let mut trim_due = false;
+    // A reload's replaced content is freed on the producer within a frame: the second
+    // folder check after the reload (at least a second later; the first may be one that
+    // queued while the reload ran) returns that memory (see `freed_memory`).
+    let mut trim_in: u8 = 0;
     loop {
         let main = state.main.clone();
         select! {
             recv(events) -> batch => {
                 let Ok((paths, snapshot)) = batch else { return };
-                trim_due = true;
+                trim_in = 2;
                 let touches = |p: &Path| paths.iter().any(|q| q == p);
                 let main_hit = touches(&state.main) || state.deps.iter().any(|d| touches(d));
                 let side_hit = state.side.as_deref().is_some_and(touches);
@@ -439,14 +440,17 @@ fn watch_loop<L: Loader, D>(
             }
             recv(requests) -> r => {
                 if r.is_ok() {
-                    trim_due = true;
+                    trim_in = 2;
                     let snapshot = read_file(&state.main);
                     supervised(state, &main, |s| s.reload_main(snapshot, true));
                 }
             }
             recv(folder_check) -> _ => {
-                if std::mem::take(&mut trim_due) {
-                    super::freed_memory::return_freed_memory();
+                if trim_in > 0 {
+                    trim_in -= 1;
+                    if trim_in == 0 {
+                        super::freed_memory::return_freed_memory();
+                    }
                 }
             }
             recv(stop) -> _ => return,
