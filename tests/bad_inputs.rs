@@ -206,3 +206,39 @@ fn bad_flag_values() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("--output"), "{err}");
 }
+
+#[test]
+fn a_path_csv_with_nan_and_an_unknown_retarget_layer_are_named() {
+    let path = "path = { to = [20, 0], source = \"walk.csv\", column = \"x\" }";
+    let (dir, scene) = scene_with(&format!("{SCENE}{path}\n"));
+    std::fs::write(dir.path().join("walk.csv"), "t,x\n0,0\n1,NaN\n2,4\n").unwrap();
+    let (code, err) = inbetween(&["check", &scene]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("scene.toml")
+            && err.contains("key `actor[0].path.source`")
+            && err.contains("walk.csv: line 3: `NaN` in column `x` is not a number"),
+        "{err}"
+    );
+    std::fs::write(dir.path().join("walk.csv"), "t,x\n0,0\n1,2\n2,4\n").unwrap();
+    let (code, err) = inbetween(&["check", &scene]);
+    assert_eq!(code, 0, "the same path with numbers checks out: {err}");
+    for (table, needle) in [
+        (
+            "[wave]\ncomponent = \"blob\"\nlayer = \"arm\"\nsource = \"pendulum\"\n",
+            "key `wave.layer`: no layer of `blob` holds a component `arm` (its layers: all)",
+        ),
+        (
+            "[wave]\ncomponent = \"blob\"\nsource = \"pendulum\"\n",
+            "key `wave.component`: `blob` is a character: give `layer = NAME`",
+        ),
+    ] {
+        std::fs::write(dir.path().join("retarget.toml"), table).unwrap();
+        let (code, err) = inbetween(&["check", &scene]);
+        assert_eq!(code, 2, "{err}");
+        assert!(
+            err.contains("retarget.toml") && err.contains(needle),
+            "{needle}: {err}"
+        );
+    }
+}

@@ -86,8 +86,9 @@ fn broken() -> [(Vec<u8>, &'static str); 10] {
             "sway.csv: no column `theta`",
         ),
         (
-            b"[bush]\ncomponent = \"adventurer\"\nsource = \"pendulum\"\n".to_vec(),
-            "`adventurer` is a character",
+            b"[bush]\ncomponent = \"adventurer\"\nlayer = \"arm\"\nsource = \"pendulum\"\n"
+                .to_vec(),
+            "key `bush.layer`: no layer of `adventurer` holds a component `arm`",
         ),
         (bush("pivot = [500, 10]\n"), "key `bush.pivot`"),
         (

@@ -134,6 +134,44 @@ fn steady_state_playback_of_the_garden_with_forecast_layers_allocates_nothing_pe
     assert_eq!(steady_state_allocations(garden, (480, 270), 60), 0);
 }
 
+#[test]
+fn steady_state_playback_of_a_character_with_a_path_and_a_retarget_allocates_nothing() {
+    // The garden's adventurer travels along a CSV path and a retarget drives her layer by a
+    // pendulum (her layer's own forecast aside). At 30 fps: a pendulum keeps her layer
+    // mid-way between the poses, so every frame is a full morph.
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/garden");
+    let dir = inbetween::testdata::TempDir::new("alloc-path").unwrap();
+    for entry in std::fs::read_dir(&src).unwrap() {
+        let entry = entry.unwrap();
+        std::fs::copy(entry.path(), dir.path().join(entry.file_name())).unwrap();
+    }
+    let scene = dir.path().join("scene.toml");
+    let text = std::fs::read_to_string(&scene).unwrap().replacen(
+        "overshoot = 0.05",
+        "path = { to = [80, -10], source = \"walk.csv\", column = \"x\" }\novershoot = 0.05",
+        1,
+    );
+    std::fs::write(&scene, text).unwrap();
+    let walk: String = (0..90)
+        .map(|k| format!("{k},{}\n", (k as f64 * 0.07).sin()))
+        .collect();
+    std::fs::write(dir.path().join("walk.csv"), format!("frame,x\n{walk}")).unwrap();
+    let retarget = std::fs::read_to_string(dir.path().join("retarget.toml")).unwrap();
+    std::fs::write(
+        dir.path().join("retarget.toml"),
+        format!(
+            "{retarget}\n[wave]\ncomponent = \"adventurer\"\nlayer = \"all\"\n\
+             source = \"pendulum\"\namplitude_deg = 15\nlength_m = 0.3\n"
+        ),
+    )
+    .unwrap();
+    let garden = SceneLoader::default().load(&scene).unwrap();
+    let adventurer = &garden.motions()[3];
+    assert!(adventurer.path.is_some() && adventurer.layers[0].drive.is_some());
+    assert_eq!(steady_state_allocations(garden, (480, 270), 30), 0);
+}
+
 /// A fresh copy of `scenes/demo/` in a temporary folder; returns its scene file.
 fn copy_demo(name: &str) -> PathBuf {
     let src = demo_scene().parent().unwrap().to_path_buf();

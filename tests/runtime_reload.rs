@@ -1,9 +1,10 @@
 //! Reload under fire, on real scene files: a copy of the demo scene plays headless for 20 s
 //! while another thread rewrites its scene.toml 30 times, 0.55 s apart (wider than the
 //! debounce), alternately valid and broken (truncated TOML, a missing picture, a corrupt
-//! PNG, a path outside the folder), and alternately by atomic rename and by one in-place
-//! write. The daemon must keep playing, present a picture at every deadline, and count
-//! exactly the applied and rejected reloads.
+//! PNG, a path outside the folder, motion keys out of range, a `path` CSV with NaN), and
+//! alternately by atomic rename and by one in-place write; some valid versions give the
+//! robot a path. The daemon must keep playing, present a picture at every deadline, and
+//! count exactly the applied and rejected reloads.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -33,10 +34,10 @@ fn edit(text: &str, from: &str, to: &str) -> String {
     text.replacen(from, to, 1)
 }
 
-/// The `k`-th broken rewrite of the demo text (six kinds in turn); files it needs beside
+/// The `k`-th broken rewrite of the demo text (seven kinds in turn); files it needs beside
 /// the scene (a corrupt PNG) are written first, completely, under their final name.
 fn broken(demo: &str, dir: &Path, k: usize) -> String {
-    match k % 6 {
+    match k % 7 {
         // Truncated TOML: cut inside an inline table, at a different place each time.
         0 => {
             let cut = demo.find("sway = {").unwrap() + 12 + k;
@@ -56,7 +57,19 @@ fn broken(demo: &str, dir: &Path, k: usize) -> String {
         // The robot's motion keys out of range: more than the fitted innovations, or a
         // negative overshoot.
         4 => edit(demo, "period = 0.9", "period = 0.9\nvariation = 2"),
-        _ => edit(demo, "period = 0.9", "period = 0.9\novershoot = -0.1"),
+        5 => edit(demo, "period = 0.9", "period = 0.9\novershoot = -0.1"),
+        // A path whose CSV holds NaN.
+        _ => {
+            let name = format!("walk-{k}.csv");
+            std::fs::write(dir.join(&name), "t,x\n0,0\n1,NaN\n2,3\n").unwrap();
+            edit(
+                demo,
+                "period = 0.9",
+                &format!(
+                    "period = 0.9\npath = {{ to = [20, 0], source = \"{name}\", column = \"x\" }}"
+                ),
+            )
+        }
     }
 }
 
@@ -101,11 +114,20 @@ fn thirty_rewrites_of_the_demo_half_broken_never_stop_playback() {
             // Valid and broken alternate; the way of writing alternates every two rewrites,
             // so both kinds are written both ways.
             let text = if i % 2 == 0 {
-                edit(
+                let moved = edit(
                     &demo,
                     "at = [196, 96]",
                     &format!("at = [{}, 96]", 150 + 3 * i),
-                )
+                );
+                if i % 4 == 0 {
+                    edit(
+                        &moved,
+                        "period = 0.9",
+                        "period = 0.9\npath = { to = [30, 0], source = \"pendulum\" }",
+                    )
+                } else {
+                    moved
+                }
             } else {
                 broken(&demo, &writer_dir, i / 2)
             };

@@ -16,6 +16,7 @@
 pub mod clock;
 pub mod content;
 pub mod display;
+pub mod drive;
 pub mod http;
 pub mod metrics;
 pub mod playback;

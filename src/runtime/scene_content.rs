@@ -431,7 +431,7 @@ mod tests {
         for (text, needle) in [
             (
                 "[a]\ncomponent = \"tree\"\nsource = \"pendulum\"",
-                "no actor `tree` in the scene (props: bush, flower)",
+                "no actor `tree` in the scene (props: bush, flower; characters: robot)",
             ),
             (
                 "[a]\ncomponent = \"robot\"\nsource = \"pendulum\"",

@@ -1,12 +1,14 @@
 //! What moves each actor of a scene, and how a retarget changes it while the scene plays.
 //!
 //! An actor's motion is immutable data ([`Motion`]: a character's base timing, a pendulum,
-//! a recorded series) plus, for a prop, its sway geometry (pivot, reach, bend). The scene
-//! file gives both; a retarget file ([`crate::trajectory::Retarget`]) replaces them for the
-//! props it names, resolved here against the prepared scene (actor names, picture grids) on
-//! the watcher thread. At the swap the producer keeps every source whose motion did not
-//! change and blends each changed actor from its old source and geometry into the new one
-//! over [`RETARGET_BLEND_SECONDS`] ([`MotionState`]), without touching the pictures.
+//! a recorded series) plus, for a prop, its sway geometry (pivot, reach, bend), and for a
+//! character one phase motion per layer and optionally a path ([`super::drive`]). The
+//! scene file gives them; a retarget file ([`crate::trajectory::Retarget`]) replaces the
+//! sway of the props it names, or the phase of a character's layers, or its path, resolved
+//! here against the prepared scene (actor names, layers, picture grids) on the watcher
+//! thread. At the swap the producer keeps every source whose motion did not change and
+//! blends each changed pose, layer phase and path from its old source into the new one over
+//! [`RETARGET_BLEND_SECONDS`] ([`MotionState`]), without touching the pictures.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -16,14 +18,17 @@ use glam::Vec2;
 use crate::error::InputError;
 use crate::motion::{MotionSource, PingPong, Resampled};
 use crate::render::{
-    LayerPoses, PreparedActor, PreparedCharacter, PreparedScene, PreparedSway, reach,
+    LayerPoses, PreparedActor, PreparedCharacter, PreparedProp, PreparedScene, PreparedSway,
+    default_model_path, reach,
 };
 use crate::scene::{ActorKind, Scene};
 use crate::trajectory::{
     ArmaModel, ForecastSource, LayerPhase, LoopedSeries, PendulumSway, PhasePlay, Retarget,
-    RetargetSource, StoredSeries, SwaySettings, block_seed, join_phase, load_series,
+    RetargetDrive, RetargetSource, StoredSeries, SwaySettings, block_seed, join_phase, load_series,
     read_csv_column,
 };
+
+use super::drive::{Drive, DriveOrigin, PATH_CLAMP, PathMotion};
 
 /// Seconds over which a retarget swap blends a prop from its old sway into the new one:
 /// short enough to feel immediate, long enough not to jump.
@@ -127,10 +132,30 @@ impl PartialEq for Motion {
 }
 
 impl Motion {
+    /// The same motion with its randomness (a pendulum's gusts, a forecast's innovations)
+    /// seeded by `seed`; motions without randomness are returned as they are.
+    pub fn with_seed(&self, seed: u64) -> Motion {
+        match self {
+            Motion::Sway(settings) => Motion::Sway(SwaySettings { seed, ..*settings }),
+            Motion::Forecast {
+                model,
+                history,
+                noise_scale,
+                ..
+            } => Motion::Forecast {
+                model: model.clone(),
+                history: history.clone(),
+                noise_scale: *noise_scale,
+                seed,
+            },
+            motion => motion.clone(),
+        }
+    }
+
     /// A fresh source for this motion sampled at `rates.play`, or `None` for no motion.
     /// Timing and pendulums are computed at the playback rate; recorded and fitted series
     /// step at the scene's rate and are resampled, so every source keeps wall time.
-    fn source(&self, rates: Rates) -> Option<Box<dyn MotionSource>> {
+    pub fn source(&self, rates: Rates) -> Option<Box<dyn MotionSource>> {
         match self {
             Motion::Cycle { period } => Some(Box::new(PingPong::new(*period, rates.play))),
             Motion::Sway(settings) => PendulumSway::new(SwaySettings {
@@ -176,6 +201,11 @@ impl Motion {
 pub struct LayerMotion {
     /// The layer's phase: the character's cycle, or its own forecast.
     pub phase: Motion,
+    /// A retarget's source driving the phase instead (its join no longer holds it; the
+    /// layers joined to it follow it).
+    pub drive: Option<Drive>,
+    /// The phases the layer may take, `[-overshoot, 1 + overshoot]` of its character.
+    pub range: [f64; 2],
 }
 
 /// One actor's motion and, for a swaying prop, the geometry of its sway.
@@ -194,38 +224,40 @@ pub struct ActorMotion {
     /// Joined layers of a character as (layer, the layer it is joined to), each after the
     /// one it is joined to: a layer's phase stays within [`JOINED_LAYER_BOUND`] of it.
     pub joins: Vec<(usize, usize)>,
+    /// A character's path: where its position goes (`None`: it stays where it is put).
+    pub path: Option<PathMotion>,
 }
 
 impl ActorMotion {
     /// A fresh source for this motion at `rates` under the playback `seed`.
     fn source(&self, rates: Rates, seed: u64) -> Option<Box<dyn MotionSource>> {
-        let Some(stream) = self.seed_stream else {
-            return self.motion.source(rates);
-        };
-        let seed = block_seed(seed, stream);
-        match &self.motion {
-            Motion::Sway(settings) => {
-                Motion::Sway(SwaySettings { seed, ..*settings }).source(rates)
-            }
-            Motion::Forecast {
-                model,
-                history,
-                noise_scale,
-                ..
-            } => Motion::Forecast {
-                model: model.clone(),
-                history: history.clone(),
-                noise_scale: *noise_scale,
-                seed,
-            }
-            .source(rates),
-            motion => motion.source(rates),
+        match self.seed_stream {
+            Some(stream) => self
+                .motion
+                .with_seed(block_seed(seed, stream))
+                .source(rates),
+            None => self.motion.source(rates),
         }
+    }
+
+    /// Whether `other` draws this actor's pose the same way (its layers and path aside).
+    fn same_pose(&self, other: &ActorMotion) -> bool {
+        self.motion == other.motion
+            && self.sway == other.sway
+            && self.seed_stream == other.seed_stream
+    }
+
+    /// A fresh source for the path's value under the playback `seed`.
+    fn path_source(&self, rates: Rates, seed: u64) -> Option<Box<dyn MotionSource>> {
+        self.path.as_ref()?.drive.source(rates, seed)
     }
 
     /// A fresh source for layer `l`'s phase under the playback `seed` (each layer's
     /// innovations their own stream).
     fn layer_source(&self, l: usize, rates: Rates, seed: u64) -> Option<Box<dyn MotionSource>> {
+        if let Some(drive) = &self.layers[l].drive {
+            return drive.source(rates, seed);
+        }
         match (&self.layers[l].phase, self.seed_stream) {
             (Motion::Phase { model, play }, Some(stream)) => Motion::Phase {
                 model: model.clone(),
@@ -274,14 +306,26 @@ pub fn layer_joins(c: &PreparedCharacter) -> Vec<(usize, usize)> {
     joins
 }
 
+/// Seed stream of a character's path (mixed with the actor's index).
+const PATH_STREAM: u64 = 0x7061_7468;
+
+/// Seed stream of a retarget driving layer `l` of actor `i` (its own, apart from the
+/// layer's forecast and the path).
+fn layer_drive_stream(i: usize, l: usize) -> u64 {
+    block_seed(block_seed(i as u64, PATH_STREAM), l as u64 + 1)
+}
+
 /// The motions the scene file gives its actors (sway seeds derived from the scene seed).
 /// `phase_models[i]` holds one fitted phase model per layer of actor `i` when that
-/// character plays with variation (see [`crate::runtime::scene_content`]).
+/// character plays with variation (see [`crate::runtime::scene_content`]). Reads the
+/// sources of characters' paths (CSV, BVH, the model file's series); errors name the scene
+/// file and the key.
 pub fn scene_motions(
     scene: &Scene,
     prepared: &PreparedScene,
     phase_models: &[Option<Vec<Arc<StoredSeries>>>],
 ) -> Result<Vec<ActorMotion>, InputError> {
+    let model_file = default_model_path(&scene.path);
     scene
         .actors
         .iter()
@@ -309,10 +353,19 @@ pub fn scene_motions(
                     None => Motion::Still,
                 },
             };
-            let (sway, layers, joins) = match (ready, &actor.kind) {
+            let mut out = ActorMotion {
+                motion,
+                sway: None,
+                seed_stream: Some(i as u64),
+                layers: Vec::new(),
+                joins: Vec::new(),
+                path: None,
+            };
+            match (ready, &actor.kind) {
                 (PreparedActor::Character(c), ActorKind::Character(spec)) => {
                     let models = phase_models.get(i).and_then(Option::as_ref);
-                    let layers = (0..c.layers.len())
+                    let range = [-spec.overshoot, 1.0 + spec.overshoot];
+                    out.layers = (0..c.layers.len())
                         .map(|l| LayerMotion {
                             phase: match models.and_then(|m| m.get(l)) {
                                 Some(model) if spec.variation > 0.0 => Motion::Phase {
@@ -329,29 +382,41 @@ pub fn scene_motions(
                                     period: spec.period,
                                 },
                             },
+                            drive: None,
+                            range,
                         })
                         .collect();
-                    (None, layers, layer_joins(c))
+                    out.joins = layer_joins(c);
+                    if let Some(path) = &spec.path {
+                        let key = format!("actor[{i}].path");
+                        let origin = DriveOrigin {
+                            file: &scene.path,
+                            key: &key,
+                            model_file: &model_file,
+                            scene_fps: scene.fps,
+                        };
+                        let stream = block_seed(i as u64, PATH_STREAM);
+                        let seed = path.seed.unwrap_or(block_seed(scene.seed, stream));
+                        let stream = path.seed.is_none().then_some(stream);
+                        out.path = Some(PathMotion {
+                            drive: origin.resolve(&path.source, seed, stream, PATH_CLAMP)?,
+                            to: path.to,
+                        });
+                    }
                 }
-                (PreparedActor::Prop(p), _) => (p.sway, Vec::new(), Vec::new()),
-                (PreparedActor::Character(_), _) => (None, Vec::new(), Vec::new()),
-            };
-            Ok(ActorMotion {
-                motion,
-                sway,
-                seed_stream: Some(i as u64),
-                layers,
-                joins,
-            })
+                (PreparedActor::Prop(p), _) => out.sway = p.sway,
+                (PreparedActor::Character(_), _) => {}
+            }
+            Ok(out)
         })
         .collect()
 }
 
 /// The motions after applying `retargets` (read from `path`) to `base`, the scene's own:
-/// each retarget replaces the motion and sway geometry of the prop it names; every other
-/// actor keeps its scene motion. `names` are the actors' names in scene order. Reads CSV
-/// sources, and `model_file` for `barma:NAME` sources. Errors name the retarget file and
-/// key.
+/// each retarget replaces the sway of the prop it names, or the phase source of the
+/// character layers it names, or the character's path; everything else keeps its scene
+/// motion. `names` are the actors' names in scene order. Reads CSV and BVH sources, and
+/// `model_file` for `barma:NAME` sources. Errors name the retarget file and key.
 pub fn retargeted(
     path: &Path,
     model_file: &Path,
@@ -367,92 +432,191 @@ pub fn retargeted(
     {
         let key = |k: &str| format!("{}.{k}", r.name);
         let i = names.iter().position(|n| n == component).ok_or_else(|| {
-            let props: Vec<&str> = names
-                .iter()
-                .zip(&prepared.actors)
-                .filter(|(_, a)| matches!(a, PreparedActor::Prop(_)))
-                .map(|(n, _)| n.as_str())
-                .collect();
+            let of_kind = |character: bool| {
+                names
+                    .iter()
+                    .zip(&prepared.actors)
+                    .filter(|(_, a)| matches!(a, PreparedActor::Character(_)) == character)
+                    .map(|(n, _)| n.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
             InputError::key(
                 path,
                 key("component"),
                 format!(
-                    "no actor `{}` in the scene (props: {})",
+                    "no actor `{}` in the scene (props: {}; characters: {})",
                     component,
-                    props.join(", ")
+                    of_kind(false),
+                    of_kind(true)
                 ),
             )
         })?;
-        let PreparedActor::Prop(prop) = &prepared.actors[i] else {
-            return Err(InputError::key(
-                path,
-                key("component"),
-                format!("`{}` is a character; retargets sway props", component),
-            ));
-        };
-        let pivot = r.pivot.or(prop.sway.map(|s| s.pivot)).ok_or_else(|| {
-            InputError::key(
-                path,
-                key("pivot"),
-                format!(
-                    "missing: `{}` has no sway in the scene to take a pivot from",
-                    component
-                ),
-            )
-        })?;
-        let grid = prop.source.grid();
-        let (lo, hi) = (grid.min(), grid.max());
-        if !(lo.x..=hi.x).contains(&pivot.x) || !(lo.y..=hi.y).contains(&pivot.y) {
-            return Err(InputError::key(
-                path,
-                key("pivot"),
-                format!(
-                    "[{}, {}] is outside the drawn part of `{}` (x {:.0} to {:.0}, y {:.0} to {:.0} pixels)",
-                    pivot.x, pivot.y, component, lo.x, hi.x, lo.y, hi.y
-                ),
-            ));
-        }
-        let reach = r.reach.unwrap_or_else(|| {
-            let rest: Vec<Vec2> = grid.vertices().collect();
-            reach(&rest, pivot)
-        });
         let seed = r
             .seed
             .unwrap_or_else(|| block_seed(prepared.seed, i as u64));
-        let motion = match &r.source {
-            RetargetSource::Pendulum(settings) => Motion::Sway(SwaySettings {
-                fps: prepared.fps as f64,
-                seed,
-                ..*settings
-            }),
-            RetargetSource::Csv { path: csv, column } => Motion::Series(
-                series_angles(csv, column)
-                    .map_err(|e| InputError::key(path, key("source"), e.to_string()))?,
-            ),
-            RetargetSource::Barma { name, noise } => {
-                let stored = load_series(model_file, name)
-                    .map_err(|e| InputError::key(path, key("source"), e.to_string()))?;
-                Motion::Forecast {
-                    noise_scale: noise * stored.model.innovation_scale,
-                    model: Arc::new(stored.model.clone()),
-                    history: Arc::new(stored.history.clone()),
+        let origin = DriveOrigin {
+            file: path,
+            key: &r.name,
+            model_file,
+            scene_fps: prepared.fps,
+        };
+        match (&prepared.actors[i], &r.drives) {
+            (PreparedActor::Prop(prop), RetargetDrive::Sway) => {
+                out[i] = retargeted_sway(
+                    (path, model_file),
+                    r,
+                    (prop, prepared.fps),
+                    (i, component),
                     seed,
+                )?;
+            }
+            (PreparedActor::Prop(_), drives) => {
+                let k = if matches!(drives, RetargetDrive::Path(_)) {
+                    "to"
+                } else {
+                    "layer"
+                };
+                return Err(InputError::key(
+                    path,
+                    key(k),
+                    format!(
+                        "`{component}` is a prop: `layer` and `to` drive a character (a prop \
+                         sways about its pivot)"
+                    ),
+                ));
+            }
+            (PreparedActor::Character(c), RetargetDrive::Sway) => {
+                return Err(InputError::key(
+                    path,
+                    key("component"),
+                    format!(
+                        "`{component}` is a character: give `layer = NAME` to drive a layer's \
+                         phase (its layers: {}) or `to = [dx, dy]` to drive its path",
+                        layer_names(c)
+                    ),
+                ));
+            }
+            (PreparedActor::Character(c), RetargetDrive::Layers(wanted)) => {
+                for name in wanted {
+                    let l = c
+                        .layers
+                        .iter()
+                        .position(|layer| layer.components.iter().any(|n| n == name))
+                        .ok_or_else(|| {
+                            InputError::key(
+                                path,
+                                key("layer"),
+                                format!(
+                                    "no layer of `{component}` holds a component `{name}` \
+                                     (its layers: {})",
+                                    layer_names(c)
+                                ),
+                            )
+                        })?;
+                    let stream = r.seed.is_none().then(|| layer_drive_stream(i, l));
+                    if let Some(layer) = out[i].layers.get_mut(l) {
+                        layer.drive = Some(origin.resolve(&r.source, seed, stream, layer.range)?);
+                    }
                 }
             }
-        };
-        out[i] = ActorMotion {
-            motion,
-            sway: Some(PreparedSway {
-                pivot,
-                reach,
-                bend: r.bend,
-            }),
-            seed_stream: r.seed.is_none().then_some(i as u64),
-            layers: Vec::new(),
-            joins: Vec::new(),
-        };
+            (PreparedActor::Character(_), RetargetDrive::Path(to)) => {
+                let stream = r
+                    .seed
+                    .is_none()
+                    .then_some(block_seed(i as u64, PATH_STREAM));
+                out[i].path = Some(PathMotion {
+                    drive: origin.resolve(&r.source, seed, stream, PATH_CLAMP)?,
+                    to: *to,
+                });
+            }
+        }
     }
     Ok(out)
+}
+
+/// The layers of `c` as a retarget names them: each by its components, `a+b`.
+fn layer_names(c: &PreparedCharacter) -> String {
+    c.layers
+        .iter()
+        .map(|l| l.components.join("+"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The motion and sway geometry of `prop` (actor `i`, `component`, in a scene at `fps`)
+/// under the sway retarget `r` read from `path` (its randomness seeded by `seed`).
+fn retargeted_sway(
+    (path, model_file): (&Path, &Path),
+    r: &Retarget,
+    (prop, fps): (&PreparedProp, u32),
+    (i, component): (usize, &str),
+    seed: u64,
+) -> Result<ActorMotion, InputError> {
+    let key = |k: &str| format!("{}.{k}", r.name);
+    let pivot = r.pivot.or(prop.sway.map(|s| s.pivot)).ok_or_else(|| {
+        InputError::key(
+            path,
+            key("pivot"),
+            format!("missing: `{component}` has no sway in the scene to take a pivot from"),
+        )
+    })?;
+    let grid = prop.source.grid();
+    let (lo, hi) = (grid.min(), grid.max());
+    if !(lo.x..=hi.x).contains(&pivot.x) || !(lo.y..=hi.y).contains(&pivot.y) {
+        return Err(InputError::key(
+            path,
+            key("pivot"),
+            format!(
+                "[{}, {}] is outside the drawn part of `{}` (x {:.0} to {:.0}, y {:.0} to {:.0} pixels)",
+                pivot.x, pivot.y, component, lo.x, hi.x, lo.y, hi.y
+            ),
+        ));
+    }
+    let reach = r.reach.unwrap_or_else(|| {
+        let rest: Vec<Vec2> = grid.vertices().collect();
+        reach(&rest, pivot)
+    });
+    let motion = match &r.source {
+        RetargetSource::Pendulum(settings) => Motion::Sway(SwaySettings {
+            fps: fps as f64,
+            seed,
+            ..*settings
+        }),
+        RetargetSource::Csv { path: csv, column } => Motion::Series(
+            series_angles(csv, column)
+                .map_err(|e| InputError::key(path, key("source"), e.to_string()))?,
+        ),
+        RetargetSource::Barma { name, noise } => {
+            let stored = load_series(model_file, name)
+                .map_err(|e| InputError::key(path, key("source"), e.to_string()))?;
+            Motion::Forecast {
+                noise_scale: noise * stored.model.innovation_scale,
+                model: Arc::new(stored.model.clone()),
+                history: Arc::new(stored.history.clone()),
+                seed,
+            }
+        }
+        RetargetSource::Style { .. } => {
+            return Err(InputError::key(
+                path,
+                key("source"),
+                "a style trajectory drives a character's layer or path, not a prop's sway",
+            ));
+        }
+    };
+    Ok(ActorMotion {
+        motion,
+        sway: Some(PreparedSway {
+            pivot,
+            reach,
+            bend: r.bend,
+        }),
+        seed_stream: r.seed.is_none().then_some(i as u64),
+        layers: Vec::new(),
+        joins: Vec::new(),
+        path: None,
+    })
 }
 
 /// A CSV column of angles in degrees, as radians, checked to stay within a sway's range.
@@ -471,27 +635,89 @@ fn series_angles(csv: &Path, column: &str) -> Result<Arc<[f64]>, InputError> {
     Ok(degrees.iter().map(|d| d.to_radians()).collect())
 }
 
-/// A changed actor blending out of its old motion.
-struct Fade {
+/// One value a retarget can change while it plays (an actor's pose, a layer's phase, a
+/// path's value): its source and, after a change, the old source it blends out of with
+/// what the old value came with (`T`: a prop's sway geometry, whether a layer was held by
+/// its join, a path's far end).
+struct Channel<T> {
     source: Option<Box<dyn MotionSource>>,
-    sway: Option<PreparedSway>,
+    fade: Option<Fade<T>>,
+}
+
+/// A changed value blending out of its old source since frame `start`.
+struct Fade<T> {
+    source: Option<Box<dyn MotionSource>>,
+    with: T,
     start: u64,
 }
 
-/// Per-playback motion state: one source per actor and per character layer, blends in
-/// progress after a retarget, and the poses, layer phases and sway geometry of the current
-/// frame.
+/// One frame of a [`Channel`]: the new source's value and, while a blend runs, the old
+/// one's, what it came with and the new value's weight.
+#[derive(Clone, Copy)]
+struct Sampled<T> {
+    now: f64,
+    was: Option<(f64, T, f64)>,
+}
+
+impl<T: Copy> Channel<T> {
+    fn new(source: Option<Box<dyn MotionSource>>) -> Self {
+        Channel { source, fade: None }
+    }
+
+    /// Starts a blend at frame `n` from the playing source (whose value came `with` this)
+    /// into `source`.
+    fn switch(&mut self, source: Option<Box<dyn MotionSource>>, with: T, n: u64) {
+        let old = std::mem::replace(&mut self.source, source);
+        self.fade = Some(Fade {
+            source: old,
+            with,
+            start: n,
+        });
+    }
+
+    /// Samples frame `n` of a channel whose blends last `blend_frames` (a finished blend
+    /// frees its old source). No allocation.
+    fn sample(&mut self, n: u64, blend_frames: u64) -> Sampled<T> {
+        let now = self.source.as_mut().map_or(0.0, |s| s.sample(n));
+        let fade = self
+            .fade
+            .as_mut()
+            .filter(|f| n >= f.start && n - f.start < blend_frames);
+        let was = match fade {
+            Some(f) => {
+                let old = f.source.as_mut().map_or(0.0, |s| s.sample(n));
+                Some((old, f.with, blend_weight(n - f.start, blend_frames)))
+            }
+            None => {
+                self.fade = None;
+                None
+            }
+        };
+        Sampled { now, was }
+    }
+}
+
+/// Per-playback motion state: one channel per actor (its pose), per character layer (its
+/// phase) and per actor with a path, and the poses, layer phases, offsets and sway geometry
+/// of the current frame.
 pub struct MotionState {
     seed: u64,
     rates: Rates,
-    sources: Vec<Option<Box<dyn MotionSource>>>,
-    fades: Vec<Option<Fade>>,
+    actors: Vec<Channel<Option<PreparedSway>>>,
     poses: Vec<f64>,
     sways: Vec<Option<PreparedSway>>,
-    /// Every character layer's phase source, characters in scene order.
-    layer_sources: Vec<Option<Box<dyn MotionSource>>>,
+    /// Every character layer's phase, characters in scene order; a blend remembers whether
+    /// the old phase was held by the layer's join.
+    layers: Vec<Channel<bool>>,
     /// Every character layer's phase this frame (what the renderer reads).
     layer_phases: Vec<f64>,
+    /// Each layer's own source's phase this frame and, while it blends, the old source's
+    /// (whether its join held it, the new phase's weight): before the joins are applied.
+    layer_raw: Vec<Sampled<bool>>,
+    /// Each actor's path value; a blend remembers the old path's far end.
+    paths: Vec<Channel<Vec2>>,
+    /// Each actor's canvas offset this frame.
+    offsets: Vec<Vec2>,
 }
 
 /// One frame of motion: per actor a pose and sway geometry, per character layer a phase.
@@ -500,118 +726,162 @@ pub struct FrameMotion<'a> {
     pub poses: &'a [f64],
     /// A prop's sway geometry (a retarget's), per actor.
     pub sways: &'a [Option<PreparedSway>],
-    /// Every character layer's phase.
+    /// Every character layer's phase and every actor's offset along its path.
     pub layers: LayerPoses<'a>,
 }
 
 impl MotionState {
     /// Fresh sources for `motions` at `rates` under the playback `seed`.
     pub fn new(motions: &[ActorMotion], rates: Rates, seed: u64) -> MotionState {
+        let layer_count = motions.iter().map(|m| m.layers.len()).sum();
         MotionState {
             seed,
             rates,
-            sources: motions.iter().map(|m| m.source(rates, seed)).collect(),
-            fades: motions.iter().map(|_| None).collect(),
+            actors: motions
+                .iter()
+                .map(|m| Channel::new(m.source(rates, seed)))
+                .collect(),
             poses: vec![0.0; motions.len()],
             sways: motions.iter().map(|m| m.sway).collect(),
-            layer_sources: layer_sources(motions, rates, seed),
-            layer_phases: vec![0.0; motions.iter().map(|m| m.layers.len()).sum()],
+            layers: layer_channels(motions, rates, seed),
+            layer_phases: vec![0.0; layer_count],
+            layer_raw: vec![
+                Sampled {
+                    now: 0.0,
+                    was: None
+                };
+                layer_count
+            ],
+            paths: motions
+                .iter()
+                .map(|m| Channel::new(m.path_source(rates, seed)))
+                .collect(),
+            offsets: vec![Vec2::ZERO; motions.len()],
         }
     }
 
-    /// Switches from `old` to `new` motions (same actors) at frame `n`: unchanged actors
-    /// keep their running source, changed ones start a blend. Returns false (changing
-    /// nothing) when the actor lists differ.
+    /// Switches from `old` to `new` motions (same actors) at frame `n`: unchanged poses,
+    /// layer phases and paths keep their running source, changed ones start a blend.
+    /// Returns false (changing nothing) when the actor lists or their layers differ.
     pub fn retarget(&mut self, old: &[ActorMotion], new: &[ActorMotion], n: u64) -> bool {
-        if old.len() != new.len() || new.len() != self.sources.len() {
+        if old.len() != new.len()
+            || new.len() != self.actors.len()
+            || old
+                .iter()
+                .zip(new)
+                .any(|(a, b)| a.layers.len() != b.layers.len() || a.joins != b.joins)
+        {
             return false;
         }
-        if old
-            .iter()
-            .zip(new)
-            .any(|(a, b)| a.layers != b.layers || a.joins != b.joins)
-        {
-            self.layer_sources = layer_sources(new, self.rates, self.seed);
-            self.layer_phases = vec![0.0; new.iter().map(|m| m.layers.len()).sum()];
-        }
+        let (rates, seed) = (self.rates, self.seed);
+        let mut first = 0;
         for (i, (was, now)) in old.iter().zip(new).enumerate() {
-            if was == now {
-                continue;
+            if !was.same_pose(now) {
+                self.actors[i].switch(now.source(rates, seed), was.sway, n);
             }
-            let source = std::mem::replace(&mut self.sources[i], now.source(self.rates, self.seed));
-            self.fades[i] = Some(Fade {
-                source,
-                sway: was.sway,
-                start: n,
-            });
+            for l in 0..now.layers.len() {
+                if was.layers[l] != now.layers[l] {
+                    let held = was.layers[l].drive.is_none();
+                    self.layers[first + l].switch(now.layer_source(l, rates, seed), held, n);
+                }
+            }
+            first += now.layers.len();
+            if was.path != now.path {
+                let to = was.path.as_ref().map_or(Vec2::ZERO, |p| p.to);
+                self.paths[i].switch(now.path_source(rates, seed), to, n);
+            }
         }
         true
     }
 
-    /// Samples every actor and character layer at frame `n` under `motions`: the poses,
-    /// layer phases and sway geometry to draw them with. No allocation (a finished blend
-    /// frees its old source).
+    /// Samples every actor, character layer and path at frame `n` under `motions`: the
+    /// poses, layer phases, offsets and sway geometry to draw them with. No allocation (a
+    /// finished blend frees its old source).
     pub fn sample(&mut self, motions: &[ActorMotion], n: u64) -> FrameMotion<'_> {
-        self.sample_actors(motions, n);
+        let blend_frames = self.rates.blend_frames();
+        for (i, channel) in self.actors.iter_mut().enumerate() {
+            let target = motions.get(i).and_then(|m| m.sway);
+            let Sampled { now, was } = channel.sample(n, blend_frames);
+            (self.poses[i], self.sways[i]) = match was {
+                Some((old, sway, w)) => (old + (now - old) * w, blend_sway(sway, target, w as f32)),
+                None => (now, target),
+            };
+        }
         let mut first = 0;
         for m in motions {
             let layers = first..first + m.layers.len();
             first = layers.end;
-            for (phase, source) in self.layer_phases[layers.clone()]
-                .iter_mut()
-                .zip(&mut self.layer_sources[layers.clone()])
-            {
-                *phase = source.as_mut().map_or(0.0, |s| s.sample(n));
-            }
-            let phases = &mut self.layer_phases[layers];
-            for &(layer, parent) in &m.joins {
-                phases[layer] = join_phase(phases[parent], phases[layer], JOINED_LAYER_BOUND);
-            }
+            self.sample_layers(m, layers, n, blend_frames);
+        }
+        for (i, channel) in self.paths.iter_mut().enumerate() {
+            let to = motions
+                .get(i)
+                .and_then(|m| m.path.as_ref())
+                .map_or(Vec2::ZERO, |p| p.to);
+            let Sampled { now, was } = channel.sample(n, blend_frames);
+            let offset = to * now as f32;
+            self.offsets[i] = match was {
+                Some((old, old_to, w)) => (old_to * old as f32).lerp(offset, w as f32),
+                None => offset,
+            };
         }
         FrameMotion {
             poses: &self.poses,
             sways: &self.sways,
             layers: LayerPoses {
                 phases: &self.layer_phases,
-                offsets: &[],
+                offsets: &self.offsets,
             },
         }
     }
 
-    fn sample_actors(&mut self, motions: &[ActorMotion], n: u64) {
-        let blend_frames = self.rates.blend_frames();
-        for i in 0..self.poses.len() {
-            let value = self.sources[i].as_mut().map_or(0.0, |s| s.sample(n));
-            let target = motions.get(i).and_then(|m| m.sway);
-            let fade = self.fades[i]
-                .as_mut()
-                .filter(|f| n >= f.start && n - f.start < blend_frames);
-            match fade {
-                Some(f) => {
-                    let old = f.source.as_mut().map_or(0.0, |s| s.sample(n));
-                    let w = blend_weight(n - f.start, blend_frames);
-                    self.poses[i] = old + (value - old) * w;
-                    self.sways[i] = blend_sway(f.sway, target, w as f32);
+    /// The phases of `m`'s layers (at `range` of every layer) at frame `n`: each its own
+    /// source's, a joined layer held near the layer it hangs on unless a retarget drives
+    /// it, a blend mixing the old and the new phase each after its own join.
+    fn sample_layers(
+        &mut self,
+        m: &ActorMotion,
+        range: std::ops::Range<usize>,
+        n: u64,
+        blend_frames: u64,
+    ) {
+        for l in range.clone() {
+            self.layer_raw[l] = self.layers[l].sample(n, blend_frames);
+        }
+        let mix = |now: f64, was: Option<(f64, bool, f64)>| match was {
+            Some((old, _, w)) => old + (now - old) * w,
+            None => now,
+        };
+        let raw = &self.layer_raw[range.clone()];
+        let phases = &mut self.layer_phases[range];
+        for (phase, &Sampled { now, was }) in phases.iter_mut().zip(raw) {
+            *phase = mix(now, was);
+        }
+        // Parents come before the layers joined to them, so each parent's phase is final.
+        for &(layer, parent) in &m.joins {
+            let held_now = m.layers.get(layer).is_some_and(|l| l.drive.is_none());
+            let base = phases[parent];
+            let hold = |own: f64, held: bool| {
+                if held {
+                    join_phase(base, own, JOINED_LAYER_BOUND)
+                } else {
+                    own
                 }
-                None => {
-                    self.fades[i] = None;
-                    self.poses[i] = value;
-                    self.sways[i] = target;
-                }
-            }
+            };
+            let Sampled { now, was } = raw[layer];
+            let was = was.map(|(v, held, w)| (hold(v, held), held, w));
+            phases[layer] = mix(hold(now, held_now), was);
         }
     }
 }
 
-/// A fresh phase source for every character layer of `motions`, in order.
-fn layer_sources(
-    motions: &[ActorMotion],
-    rates: Rates,
-    seed: u64,
-) -> Vec<Option<Box<dyn MotionSource>>> {
+/// A fresh phase channel for every character layer of `motions`, in order.
+fn layer_channels(motions: &[ActorMotion], rates: Rates, seed: u64) -> Vec<Channel<bool>> {
     motions
         .iter()
-        .flat_map(|m| (0..m.layers.len()).map(move |l| m.layer_source(l, rates, seed)))
+        .flat_map(|m| {
+            (0..m.layers.len()).map(move |l| Channel::new(m.layer_source(l, rates, seed)))
+        })
         .collect()
 }
 
@@ -656,6 +926,7 @@ mod tests {
             seed_stream: Some(1),
             layers: Vec::new(),
             joins: Vec::new(),
+            path: None,
         }
     }
 
@@ -667,6 +938,7 @@ mod tests {
             seed_stream: Some(0),
             layers: Vec::new(),
             joins: Vec::new(),
+            path: None,
         };
         let old = vec![still.clone(), sway(4.0)];
         let mut new = vec![still, sway(12.0)];

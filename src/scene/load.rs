@@ -191,6 +191,7 @@ impl Ctx<'_> {
             ("period", a.period.is_some()),
             ("variation", a.variation.is_some()),
             ("overshoot", a.overshoot.is_some()),
+            ("path", a.path.is_some()),
             ("correspondence", a.correspondence.is_some()),
         ] {
             if present {
@@ -361,6 +362,12 @@ impl Ctx<'_> {
                 ),
             ));
         }
+        let path = a
+            .path
+            .as_ref()
+            .map(|p| crate::trajectory::parse_path(self.path, &format!("{key}.path"), p))
+            .transpose()?
+            .map(Box::new);
         Ok(Character {
             poses,
             labels,
@@ -370,6 +377,7 @@ impl Ctx<'_> {
             period,
             variation,
             overshoot,
+            path,
             correspondence,
             matte,
         })

@@ -27,6 +27,8 @@ use std::path::PathBuf;
 
 use glam::Vec2;
 
+use crate::trajectory::PathSpec;
+
 pub use budget::{DEFAULT_MAX_MEMORY, check_memory, parse_memory_size};
 pub use load::{DEFAULT_OVERSHOOT, MAX_ACTORS, MAX_COORDINATE, MAX_OVERSHOOT, load, parse};
 
@@ -101,6 +103,9 @@ pub struct Character {
     pub variation: f64,
     /// How far past pose A (below phase 0) and pose B (above 1) a forecast phase may go.
     pub overshoot: f64,
+    /// Where the character's position goes: a trajectory source moving it from `at` to
+    /// `at + to` and back (`None`: it stays where it is put).
+    pub path: Option<Box<PathSpec>>,
     /// How correspondences are found.
     pub correspondence: CorrespondenceMode,
     /// Automatic matte of both poses, when their pictures have no alpha.

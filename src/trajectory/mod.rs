@@ -19,7 +19,8 @@
 //! - `stability` / `settle`: the fit-time million-step check, and the fit-validate-adjust
 //!   loop that picks a model a kiosk can play for weeks.
 //! - `plot`: the spatio-temporal and spatial diagrams (paper A, Figure 8) as a PNG.
-//! - `retarget`: `retarget.toml` (which source sways which component about which pivot);
+//! - `retarget`: `retarget.toml` (which source sways which prop about which pivot, or drives
+//!   a character's layers or path) and a scene's `path` tables;
 //!   `csv_series`: a column of a CSV file as a series, for CSV-driven retargets.
 //! - `stored`: fitted series kept by name in the scene's model file (`barma:NAME`).
 //! - `experiment`: the pendulum benchmark (fit one release, forecast fresh ones).
@@ -53,7 +54,9 @@ pub use phase::{
     fit_phase, join_phase,
 };
 pub use plot::{Curve, PlotError, write_trajectory_plot};
-pub use retarget::{Retarget, RetargetSource, load_retargets, parse_retargets};
+pub use retarget::{
+    PathSpec, Retarget, RetargetDrive, RetargetSource, load_retargets, parse_path, parse_retargets,
+};
 pub use settle::{
     SettleSettings, SettledModel, free_run_rms, make_stationary, settle_barma, settle_linear,
     spectral_radius,
