@@ -32,6 +32,7 @@
 //!   deadlines, sinks (window, PNG, GIF, y4m), hot reload, metrics. Generic over content.
 //! - [`error`]: the error kinds that map to the program's exit codes.
 //! - [`input_file`]: opening user files: regular files only, never blocking, size-capped.
+//! - [`thread_cpu`]: thread CPU clocks, so frame times can be told from descheduling.
 //!
 //! Offline work (`inbetween fit`, `render`, `eval`) is plain function calls over these
 //! modules; the real-time runtime only reads fitted, immutable data behind an `Arc` and keeps
@@ -54,5 +55,6 @@ pub mod shape;
 pub mod style;
 #[doc(hidden)]
 pub mod testdata;
+pub mod thread_cpu;
 pub mod trajectory;
 pub mod warp;

@@ -1,11 +1,13 @@
 //! `inbetween bench [FILE] --seconds N [--size WxH] [--json FILE]`: measures the real-time
-//! pipeline on two cores (producer and display loop pinned apart): production time,
-//! presentation jitter, misses, the highest frame rate the producer sustains, and control
-//! latency (a content swap every half second, timed to the first presented frame showing it).
-//! Fails (exit 1) when a budget is missed: any miss, p99 production over 8 ms, or control
-//! latency over two frame periods. Next to the pipeline it reports what the machine does
-//! to a constant workload ([`host_noise`](super::host_noise)), so a missed budget on a
-//! shared machine can be told apart from a slow renderer.
+//! pipeline on two cores (producer and display loop pinned apart): production time (wall
+//! clock, and CPU time of the producer and its band threads, which a descheduled frame
+//! does not inflate), presentation jitter, misses, the highest frame rate the producer
+//! sustains, and control latency (a content swap every half second, timed to the first
+//! presented frame showing it). Fails (exit 1) when a budget is missed: any miss, p99
+//! production over 8 ms, or control latency over two frame periods. Next to the pipeline
+//! it reports what the machine does to a constant workload
+//! ([`host_noise`](super::host_noise)), so a missed budget on a shared machine can be told
+//! apart from a slow renderer.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -62,6 +64,7 @@ struct Report {
     misses: u64,
     frames_skipped: u64,
     production: Summary,
+    production_cpu: Summary,
     presentation_interval: Summary,
     presentation_jitter: Summary,
     control_latency: Summary,
@@ -223,6 +226,7 @@ fn bench<C: Content>(
         misses: stats.misses,
         frames_skipped: stats.frames_skipped,
         production: stats.production,
+        production_cpu: stats.production_cpu,
         presentation_interval: stats.presentation_interval,
         presentation_jitter: stats.presentation_jitter,
         control_latency: stats.control_latency,
@@ -255,6 +259,7 @@ fn print_table(r: &Report) {
     );
     for (label, s) in [
         ("production", &r.production),
+        ("production CPU time", &r.production_cpu),
         ("presentation interval", &r.presentation_interval),
         ("presentation jitter", &r.presentation_jitter),
         ("control latency", &r.control_latency),

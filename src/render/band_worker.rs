@@ -11,6 +11,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError};
 use std::thread::JoinHandle;
 
+use crate::thread_cpu::{add_band_thread_cpu, thread_cpu_ns};
+
 /// The bands of one frame: band `i` is drawn by `draw(i)` for `i` in `0..count`.
 #[derive(Clone, Copy)]
 struct Job {
@@ -210,9 +212,13 @@ fn work(shared: &Shared) {
                 drop(slot);
                 // SAFETY: the job is alive until we report `Finished` (see `run`).
                 let draw = unsafe { &*job.draw };
+                let cpu_before = thread_cpu_ns();
                 let outcome = catch_unwind(AssertUnwindSafe(|| {
                     shared.take_bands(draw, job.count);
                 }));
+                if let (Some(before), Some(after)) = (cpu_before, thread_cpu_ns()) {
+                    add_band_thread_cpu(after.saturating_sub(before));
+                }
                 slot = shared.lock();
                 *slot = Slot::Finished {
                     panicked: outcome.is_err(),

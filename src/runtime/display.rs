@@ -126,6 +126,7 @@ fn display_loop<S: Sink>(sink: &mut S, parts: &mut DisplayParts) -> anyhow::Resu
                 fresh,
                 interval,
                 new_frame.then_some(current.render_ns),
+                new_frame.then_some(current.render_cpu_ns).flatten(),
                 latency,
             );
         }

@@ -198,7 +198,7 @@ mod tests {
         let listener = bind("127.0.0.1:0", false).unwrap();
         let addr = listener.local_addr().unwrap();
         let metrics = Arc::new(Metrics::new(30));
-        metrics.record_presentation(false, None, None, None);
+        metrics.record_presentation(false, None, None, None, None);
         serve(listener, metrics).unwrap();
         let m = get(addr, "/metrics");
         assert!(m.starts_with("HTTP/1.1 200 OK"), "{m}");

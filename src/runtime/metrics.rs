@@ -17,6 +17,7 @@ const MAX_TRACKED_NS: u64 = 60_000_000_000;
 
 struct Histograms {
     production: Histogram<u64>,
+    production_cpu: Histogram<u64>,
     interval: Histogram<u64>,
     jitter: Histogram<u64>,
     control_latency: Histogram<u64>,
@@ -105,8 +106,11 @@ pub struct Stats {
     pub reloads_rejected: u64,
     /// The last reload's outcome ("" before any).
     pub last_reload: String,
-    /// Time the producer took per frame.
+    /// Time the producer took per frame (wall clock, start to finish).
     pub production: Summary,
+    /// CPU time per frame: the producer thread's plus its band threads' (empty without a
+    /// thread CPU clock). Far below `production` means the threads waited for a core.
+    pub production_cpu: Summary,
     /// Time between consecutive presentations.
     pub presentation_interval: Summary,
     /// |interval - period| per presentation.
@@ -123,6 +127,7 @@ impl Metrics {
             started: Instant::now(),
             histograms: Mutex::new(Histograms {
                 production: histogram(),
+                production_cpu: histogram(),
                 interval: histogram(),
                 jitter: histogram(),
                 control_latency: histogram(),
@@ -140,12 +145,14 @@ impl Metrics {
     }
 
     /// Records one presentation: whether the frame was fresh, the interval since the last
-    /// presentation, and (for a fresh frame) its production time and any control latency.
+    /// presentation, and (for a fresh frame) its production time on the wall clock and in
+    /// CPU time, and any control latency.
     pub fn record_presentation(
         &self,
         fresh: bool,
         interval: Option<Duration>,
         production_ns: Option<u64>,
+        production_cpu_ns: Option<u64>,
         control_latency: Option<Duration>,
     ) {
         self.presented.fetch_add(1, Ordering::Relaxed);
@@ -163,6 +170,9 @@ impl Metrics {
         }
         if let Some(ns) = production_ns {
             h.production.saturating_record(ns.max(1));
+        }
+        if let Some(ns) = production_cpu_ns {
+            h.production_cpu.saturating_record(ns.max(1));
         }
         if let Some(lat) = control_latency {
             h.control_latency
@@ -255,6 +265,7 @@ impl Metrics {
                 .unwrap_or_else(|e| e.into_inner())
                 .clone(),
             production: Summary::of(&h.production),
+            production_cpu: Summary::of(&h.production_cpu),
             presentation_interval: Summary::of(&h.interval),
             presentation_jitter: Summary::of(&h.jitter),
             control_latency: Summary::of(&h.control_latency),
@@ -320,6 +331,11 @@ impl Stats {
                 &self.production,
             ),
             (
+                "production_cpu_seconds",
+                "Frame production CPU time (producer and band threads).",
+                &self.production_cpu,
+            ),
+            (
                 "presentation_interval_seconds",
                 "Time between presentations.",
                 &self.presentation_interval,
@@ -354,10 +370,11 @@ mod tests {
     #[test]
     fn presentations_feed_counts_and_histograms() {
         let m = Metrics::new(30);
-        m.record_presentation(true, None, Some(4_000_000), None);
+        m.record_presentation(true, None, Some(4_000_000), Some(3_000_000), None);
         m.record_presentation(
             false,
             Some(Duration::from_micros(33_833)),
+            None,
             None,
             Some(Duration::from_millis(40)),
         );
@@ -366,6 +383,7 @@ mod tests {
         assert_eq!((s.frames_presented, s.frames_fresh, s.misses), (2, 1, 1));
         assert_eq!(s.reloads_rejected, 1);
         assert!((s.production.p50_ms - 4.0).abs() < 0.01);
+        assert!((s.production_cpu.p50_ms - 3.0).abs() < 0.01);
         assert!((s.presentation_jitter.max_ms - 0.5).abs() < 0.01);
         assert!((s.control_latency.max_ms - 40.0).abs() < 0.05);
         let text = s.prometheus();

@@ -27,6 +27,9 @@ pub struct Frame {
     pub content_n: u64,
     /// How long the producer took to draw it, in nanoseconds.
     pub render_ns: u64,
+    /// The CPU time drawing it cost (the producer thread's and its band threads'), in
+    /// nanoseconds; `None` without a thread CPU clock.
+    pub render_cpu_ns: Option<u64>,
     /// The number of controls (swaps, key presses) applied before drawing it.
     pub control_seq: u64,
     /// When the newest of those controls was issued, for control-latency measurement.
@@ -40,6 +43,7 @@ impl Frame {
             deadline: 0,
             content_n: 0,
             render_ns: 0,
+            render_cpu_ns: None,
             control_seq: 0,
             control_issued: None,
         }

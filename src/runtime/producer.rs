@@ -19,6 +19,7 @@ use super::content::Content;
 use super::metrics::Metrics;
 use super::playback::Playback;
 use super::pool::ProducerRings;
+use crate::thread_cpu::FrameCpu;
 
 /// A playback control from the display loop (a key press) or a test.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -218,9 +219,10 @@ pub fn run_producer<C: Content>(parts: ProducerParts<C>) {
             sched.control_seq += 1;
             sched.control_issued = Some(swap.issued);
         }
-        let t = Instant::now();
+        let (t, cpu) = (Instant::now(), FrameCpu::start());
         playback.render(content_n, &mut frame.pixmap);
         frame.render_ns = t.elapsed().as_nanos() as u64;
+        frame.render_cpu_ns = cpu.finish();
         adaptive.record(frame.render_ns);
         frame.deadline = deadline;
         frame.content_n = content_n;
