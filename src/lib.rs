@@ -54,5 +54,6 @@ pub mod shape;
 pub mod style;
 #[doc(hidden)]
 pub mod testdata;
+pub mod toml_error;
 pub mod trajectory;
 pub mod warp;

@@ -159,10 +159,7 @@ fn truncated_toml() {
     let (_dir, scene) = scene_with(&SCENE[..SCENE.len() / 2]);
     let (code, err) = inbetween(&["check", &scene]);
     assert_eq!(code, 2, "{err}");
-    assert!(
-        err.contains("scene.toml") && err.contains("invalid scene TOML"),
-        "{err}"
-    );
+    assert!(err.contains("scene.toml") && err.contains("line "), "{err}");
 }
 
 /// CRC-32 (IEEE), for patching a PNG header by hand.

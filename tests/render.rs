@@ -122,7 +122,9 @@ fn two_picture_render_writes_an_rgba_in_between_the_size_of_the_inputs() {
         gif.to_str().unwrap(),
         "--debug",
     ]);
-    assert!(frames.join("frame_0000.png").is_file() && frames.join("frame_0004.png").is_file());
+    assert!(
+        frames.join("frame-00000000.png").is_file() && frames.join("frame-00000004.png").is_file()
+    );
     assert!(std::fs::metadata(&gif).unwrap().len() > 1000);
 }
 

@@ -62,7 +62,7 @@ fn broken() -> [(Vec<u8>, &'static str); 10] {
     [
         (
             b"[bush]\ncomponent = \"bush\"\nsource = \"pend".to_vec(),
-            "not valid TOML",
+            "key `bush.source`: line 3",
         ),
         (
             b"[bush]\ncomponent = \"bushes\"\nsource = \"pendulum\"\n".to_vec(),

@@ -256,12 +256,16 @@ fn y4m_and_gif_sinks_write_well_formed_files() {
     let mut decoder = gif::DecodeOptions::new()
         .read_info(std::fs::File::open(&gif_path).unwrap())
         .unwrap();
-    let mut frames = 0;
+    let (mut frames, mut hundredths) = (0, 0);
     while let Some(f) = decoder.read_next_frame().unwrap() {
         assert_eq!((f.width, f.height), (160, 90));
         frames += 1;
+        hundredths += u32::from(f.delay);
     }
-    assert_eq!(frames, 8);
+    // One image per fresh frame (a repeat lengthens the last one): 8 deadlines at 30 fps
+    // last 27 hundredths however many were fresh.
+    assert!((1..=8).contains(&frames), "{frames} images");
+    assert_eq!(hundredths, 27);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -352,7 +356,6 @@ fn bench_reports_the_pipeline_and_the_host_reference_as_json() {
         "1",
         "--size",
         "320x180",
-        "--no-assert",
         "--json",
         json.to_str().unwrap(),
     ]);

@@ -43,8 +43,13 @@ pub struct BenchArgs {
     /// Also write the report as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// Report only; do not fail when a budget is missed.
+    /// Exit 1 when a budget is missed (any miss, p99 production of 8 ms or more, control
+    /// latency over two periods), for a gate on a dedicated machine; without it the bench
+    /// only reports.
     #[arg(long)]
+    pub assert_budget: bool,
+    /// Report only (the default): accepted for scripts written when failing was.
+    #[arg(long, hide = true, conflicts_with = "assert_budget")]
     pub no_assert: bool,
 }
 
@@ -118,7 +123,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         None => {
             let demo = super::demo::extract()?;
             bench(
-                SceneLoader::default().load(&demo)?,
+                SceneLoader::default().load(demo.scene())?,
                 "embedded demo",
                 size,
                 &args,
@@ -236,10 +241,14 @@ fn bench<C: Content>(
     if let Some(path) = &args.json {
         write_json(&report, path)?;
     }
-    if !budgets_met && !args.no_assert {
-        anyhow::bail!(
-            "budget missed: need 0 misses, p99 production < {P99_BUDGET_MS} ms, control latency <= 2 periods"
+    if !budgets_met {
+        let need = format!(
+            "need 0 misses, p99 production < {P99_BUDGET_MS} ms, control latency <= 2 periods"
         );
+        if args.assert_budget {
+            anyhow::bail!("budget missed: {need}");
+        }
+        println!("budget missed ({need}); a report, not a failure: --assert-budget fails on it");
     }
     Ok(())
 }

@@ -69,6 +69,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         };
         println!("  {}: {kind}; {summary}", actor.name);
     }
+    for warning in scene::off_canvas_warnings(&scene)? {
+        println!("warning: {warning}");
+    }
     println!("ok");
     Ok(())
 }

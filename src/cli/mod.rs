@@ -9,6 +9,7 @@ mod host_noise;
 mod matte;
 mod play;
 mod render;
+mod signals;
 mod style;
 mod trajectory;
 
@@ -62,7 +63,9 @@ pub struct MemoryArgs {
     pub max_memory: u64,
 }
 
-/// Logs go to stderr, so stdout stays clean for piped output (y4m, CSV).
+/// Logs go to stderr, so stdout stays clean for piped output (y4m, CSV). Colours only on a
+/// terminal, and never with `NO_COLOR` set (<https://no-color.org>): a log file or a pipe
+/// gets plain text.
 pub fn init_logging(verbose: u8) {
     let default = match verbose {
         0 => "warn,inbetween=info",
@@ -75,7 +78,17 @@ pub fn init_logging(verbose: u8) {
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .with_target(false)
+        .with_ansi(log_colours(
+            std::io::IsTerminal::is_terminal(&std::io::stderr()),
+            std::env::var_os("NO_COLOR"),
+        ))
         .init();
+}
+
+/// Whether log lines carry ANSI colours: stderr is a terminal and `NO_COLOR` is unset or
+/// empty (the convention: any non-empty value turns colours off).
+fn log_colours(stderr_is_terminal: bool, no_color: Option<std::ffi::OsString>) -> bool {
+    stderr_is_terminal && no_color.is_none_or(|v| v.is_empty())
 }
 
 /// Runs the chosen subcommand.
@@ -93,5 +106,18 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Style(args) => style::run(args),
         Command::Matte(args) => matte::run(args),
         Command::Trajectory(args) => trajectory::run(args),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn colours_only_on_a_terminal_without_no_color() {
+        assert!(log_colours(true, None));
+        assert!(log_colours(true, Some("".into())));
+        assert!(!log_colours(true, Some("1".into())));
+        assert!(!log_colours(false, None));
     }
 }

@@ -44,10 +44,11 @@ pub struct PlayArgs {
     /// Stop after this many deadlines.
     #[arg(long)]
     pub frames: Option<u64>,
-    /// Frames drawn per second. Motion keeps wall time at any rate: a scene's own `fps` is
-    /// the rate of its recorded and fitted series, which are resampled to this clock.
-    #[arg(long, default_value_t = 30)]
-    pub fps: u32,
+    /// Frames drawn per second; default: the scene's own `[scene] fps` (30 for a show or a
+    /// scene without one). Motion keeps wall time at any rate: the scene's recorded and
+    /// fitted series are resampled to this clock.
+    #[arg(long)]
+    pub fps: Option<u32>,
     /// Seed of every random motion (wind gusts, innovations); default: the scene's
     /// `[scene] seed`.
     #[arg(long)]
@@ -164,32 +165,55 @@ pub fn check_writable_file(flag: &str, path: &Path) -> Result<(), InputError> {
     Ok(())
 }
 
+/// The clock of content that does not name one (a show, a test pattern).
+const DEFAULT_FPS: u32 = 30;
+
+/// How long playback lasts, from `--seconds` or `--frames`.
+#[derive(Clone, Copy)]
+enum Length {
+    Endless,
+    Seconds(f64),
+    Frames(u64),
+}
+
+impl Length {
+    /// The number of deadlines at `fps`, if the run is bounded.
+    fn frames(self, fps: u32) -> Option<u64> {
+        match self {
+            Length::Endless => None,
+            Length::Seconds(s) => Some((s * fps as f64).round().max(1.0) as u64),
+            Length::Frames(n) => Some(n),
+        }
+    }
+}
+
 /// Every command-line value checked before anything starts.
 struct Settings {
     sink: Option<SinkSpec>,
     size: Option<(u32, u32)>,
     rotation: Rotation,
-    frames: Option<u64>,
+    length: Length,
     metrics: Option<std::net::TcpListener>,
 }
 
 impl Settings {
     fn from_args(a: &PlayArgs) -> Result<Self, InputError> {
-        if a.fps == 0 || a.fps > 240 {
+        if let Some(fps) = a.fps.filter(|&f| f == 0 || f > 240) {
             return Err(InputError::value(
                 "--fps",
-                format!("{} is out of range 1..=240", a.fps),
+                format!("{fps} is out of range 1..=240"),
             ));
         }
-        let frames = match a.seconds {
-            Some(s) if !(s.is_finite() && s > 0.0) => {
+        let length = match (a.seconds, a.frames) {
+            (Some(s), _) if !(s.is_finite() && s > 0.0) => {
                 return Err(InputError::value(
                     "--seconds",
                     format!("{s} is not a positive duration"),
                 ));
             }
-            Some(s) => Some((s * a.fps as f64).round().max(1.0) as u64),
-            None => a.frames,
+            (Some(s), _) => Length::Seconds(s),
+            (None, Some(n)) => Length::Frames(n),
+            (None, None) => Length::Endless,
         };
         if a.frames == Some(0) {
             return Err(InputError::value("--frames", "must be at least 1"));
@@ -233,7 +257,7 @@ impl Settings {
                 .map(|s| parse_size("--size", s))
                 .transpose()?,
             rotation: Rotation::from_degrees(&a.rotate)?,
-            frames,
+            length,
             metrics: a
                 .metrics
                 .as_deref()
@@ -256,7 +280,7 @@ pub fn run(args: PlayArgs) -> anyhow::Result<()> {
         Some(file) if is_show_file(file) => play_file(
             ShowLoader::new(
                 SceneLoader::with_max_memory(args.memory.max_memory),
-                args.fps,
+                args.fps.unwrap_or(DEFAULT_FPS),
             ),
             file,
             None,
@@ -274,15 +298,16 @@ pub fn run(args: PlayArgs) -> anyhow::Result<()> {
             early,
         ),
         None => {
+            // Removed when this returns (or by the exit paths that skip destructors).
             let demo = super::demo::extract()?;
             tracing::info!(
                 "no scene given: playing the embedded demo ({})",
-                demo.display()
+                demo.scene().display()
             );
-            let side = retarget_beside(&demo);
+            let side = retarget_beside(demo.scene());
             play_file(
                 SceneLoader::with_max_memory(args.memory.max_memory),
-                &demo,
+                demo.scene(),
                 Some(side),
                 &args,
                 settings,
@@ -324,15 +349,11 @@ const EXITING: u8 = 2;
 
 impl EarlyStop {
     fn install(args: &PlayArgs) -> anyhow::Result<Self> {
-        let flag = Arc::new(AtomicBool::new(false));
-        for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-            signal_hook::flag::register(signal, flag.clone())
-                .context("cannot install signal handlers")?;
-        }
+        let flag = super::signals::stop_flag()?;
         let phase = Arc::new(AtomicU8::new(PREPARING));
         let (guard_flag, guard_phase) = (flag.clone(), phase.clone());
         let stats = args.stats.clone();
-        let fps = args.fps;
+        let fps = args.fps.unwrap_or(DEFAULT_FPS);
         std::thread::Builder::new()
             .name("early-stop".into())
             .spawn(move || {
@@ -351,6 +372,7 @@ impl EarlyStop {
                         if let Some(path) = &stats {
                             write_stats(&Metrics::new(fps).snapshot(), path);
                         }
+                        super::demo::remove_current();
                         std::process::exit(0);
                     }
                     std::thread::sleep(std::time::Duration::from_millis(20));
@@ -399,13 +421,15 @@ fn play<C: Content, L: Loader<Content = C>>(
         (None, true, Some(screen)) => Some(screen),
         _ => None,
     };
+    // The flag wins, then the content's own clock (a scene's `fps`).
+    let fps = args.fps.or(content.frame_rate()).unwrap_or(DEFAULT_FPS);
     let options = Options {
-        fps: args.fps,
+        fps,
         seed: args.seed,
         out_size,
         rotation: settings.rotation,
         crossfade_frames: args.crossfade_frames,
-        frames: settings.frames,
+        frames: settings.length.frames(fps),
         epoch: args.epoch,
         pin_cores: false,
         lead: None,
@@ -429,12 +453,15 @@ fn play<C: Content, L: Loader<Content = C>>(
         }
         _ => None,
     };
-    if let Some(path) = args.stats.clone() {
-        let m = metrics.clone();
-        let _ = DISPLAY_LOST_HOOK.set(Box::new(move || write_stats(&m.snapshot(), &path)));
-    }
+    let stats_path = args.stats.clone();
+    let m = metrics.clone();
+    let _ = DISPLAY_LOST_HOOK.set(Box::new(move || {
+        if let Some(path) = &stats_path {
+            write_stats(&m.snapshot(), path);
+        }
+        super::demo::remove_current();
+    }));
     let (w, h) = runtime.out_size();
-    let fps = args.fps;
     // A signal that came during preparation stops playback at its first frame.
     runtime.set_stop_flag(early.hand_over());
     let played = play_to_sink(runtime, &sink_spec, args, (w, h), fps);

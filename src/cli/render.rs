@@ -9,6 +9,7 @@ use inbetween::render::{
     Blend, DEFAULT_COLOUR_TOLERANCE, FitOptions, ModelOutcome, Motion, Overlay, PrepareSettings,
     PreparedActor, PreparedScene, Renderer, View, default_model_path, fit_in_place, prepare_fitted,
 };
+use inbetween::runtime::sink::PngDirSink;
 use inbetween::scene;
 
 /// Arguments of `render`.
@@ -28,7 +29,8 @@ pub struct Args {
     /// Write N frames from pose A to pose B (phases 0, 1/(N-1), ..., 1) instead of one.
     #[arg(long, value_name = "N")]
     pub frames: Option<u32>,
-    /// Output: a PNG file, or a folder (with --frames) that receives frame_0000.png, ...
+    /// Output: a PNG file, or a folder (with --frames) that receives frame-00000000.png, ...
+    /// (the names `play --sink png:DIR` writes)
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Also (or instead) write the frames as an animated GIF (A -> B -> A, looping).
@@ -58,6 +60,9 @@ pub struct Args {
     #[command(flatten)]
     pub memory: super::MemoryArgs,
 }
+
+/// The frame rate of `--gif`: 12 drawings a second, an animator's "on twos".
+const GIF_FPS: u32 = 12;
 
 /// Renders what was asked and writes it.
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -125,7 +130,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             std::fs::create_dir_all(out)
                 .map_err(|e| InputError::file(out, format!("cannot create folder: {e}")))?;
             for (i, f) in frames.iter().enumerate() {
-                f.save_png(&out.join(format!("frame_{i:04}.png")))?;
+                f.save_png(&PngDirSink::frame_path(out, i as u64))?;
             }
             eprintln!("wrote {} frames to {}", frames.len(), out.display());
         } else {
@@ -143,8 +148,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .skip(1)
                 .take(frames.len().saturating_sub(2)),
         );
-        let delay_cs = 100 / 12;
-        inbetween::raster::write_gif(gif, &order, delay_cs)
+        inbetween::raster::write_gif(gif, &order, GIF_FPS)
             .with_context(|| format!("writing {}", gif.display()))?;
         eprintln!("wrote {}", gif.display());
     }

@@ -9,7 +9,7 @@ use clap::{Args, Subcommand};
 
 use inbetween::error::InputError;
 use inbetween::runtime::sink::{GifSink, PngDirSink, Y4mSink, screen_size};
-use inbetween::runtime::{NullSink, Options, Runtime, SinkSpec, Stats};
+use inbetween::runtime::{NullSink, Options, Runtime, SinkSpec, Stats, StopReason};
 use inbetween::style::eval::{self, Holdout, Row};
 use inbetween::style::model::{FitOptions, Prepared, StyleModel, fit_count, fit_frames};
 use inbetween::style::pgmm::{CovarianceForm, FitKind, Synthesis};
@@ -393,20 +393,31 @@ fn play(a: PlayArgs) -> anyhow::Result<()> {
         }
     };
     let (steer, pad) = (content.steer(), content.pad());
-    let runtime = Runtime::new(content, options);
-    let (_, stats) = match spec {
+    let mut runtime = Runtime::new(content, options);
+    runtime.set_stop_flag(super::signals::stop_flag()?);
+    let metrics = runtime.metrics();
+    let played: anyhow::Result<(StopReason, Stats)> = (|| match spec {
         SinkSpec::Window => {
             let mut sink = StyleWindowSink::open("inbetween style", size, steer, pad)?;
-            runtime.run(&mut sink)?
+            runtime.run(&mut sink)
         }
-        SinkSpec::Null => runtime.run(&mut NullSink)?,
-        SinkSpec::PngDir(dir) => runtime.run(&mut PngDirSink::create(&dir)?)?,
-        SinkSpec::Gif(file) => runtime.run(&mut GifSink::create(&file, size.0, size.1, 30)?)?,
+        SinkSpec::Null => runtime.run(&mut NullSink),
+        SinkSpec::PngDir(dir) => runtime.run(&mut PngDirSink::create(&dir)?),
+        SinkSpec::Gif(file) => runtime.run(&mut GifSink::create(&file, size.0, size.1, 30)?),
         SinkSpec::Y4m(file) => {
-            runtime.run(&mut Y4mSink::create(file.as_deref(), size.0, size.1, 30)?)?
+            runtime.run(&mut Y4mSink::create(file.as_deref(), size.0, size.1, 30)?)
         }
-    };
-    report(&stats, a.stats.as_deref())
+    })();
+    match played {
+        Ok((_, stats)) => report(&stats, a.stats.as_deref()),
+        Err(e) => {
+            // A sink failing mid-run still leaves the stats of what played.
+            if let Some(p) = a.stats.as_deref() {
+                let _ = metrics.snapshot().write_json(p);
+            }
+            Err(e)
+        }
+    }
 }
 
 fn report(stats: &Stats, path: Option<&Path>) -> anyhow::Result<()> {
@@ -415,8 +426,7 @@ fn report(stats: &Stats, path: Option<&Path>) -> anyhow::Result<()> {
         stats.frames_presented, stats.misses, stats.production.p99_ms
     );
     if let Some(p) = path {
-        std::fs::write(p, serde_json::to_string_pretty(stats)?)
-            .with_context(|| format!("cannot write {}", p.display()))?;
+        stats.write_json(p)?;
     }
     Ok(())
 }

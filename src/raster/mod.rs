@@ -12,7 +12,7 @@ mod pixmap;
 mod png_chunks;
 mod rows;
 
-pub use animation::write_gif;
+pub use animation::{delay_cs, gif_size, quantised_frame, write_gif};
 pub use draw::{draw_closed_polyline, draw_dot, draw_line};
 pub use load::{
     MAX_PICTURE_FILE_BYTES, MAX_PICTURE_PIXELS, MAX_PICTURE_SIDE, decode_straight_rgba,

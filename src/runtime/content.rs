@@ -32,6 +32,12 @@ pub trait Content: Send + Sync + 'static {
     /// often frames are drawn, never how fast things move.
     fn new_state(&self, seed: Option<u64>, out_size: (u32, u32), fps: u32) -> Self::State;
 
+    /// The clock this content is made for (a scene's `[scene] fps`), which `play` uses
+    /// when `--fps` does not say otherwise. `None` (the default): no preference.
+    fn frame_rate(&self) -> Option<u32> {
+        None
+    }
+
     /// Draws frame `n` into `out`, painting every pixel (letterbox bars included).
     ///
     /// The picture must be a function of the content, the state's seed and `n` alone, so a

@@ -27,6 +27,18 @@ pub enum StopReason {
     Quit,
     /// The stop flag was set (SIGINT, SIGTERM, or the embedding program).
     Stopped,
+    /// The sink's reader went away (the other end of a pipe closed, as when `ffmpeg` is
+    /// stopped by the same Ctrl-C): playback is over, not failed.
+    OutputClosed,
+}
+
+/// Whether a sink error is its reader closing the output (a broken pipe), which ends
+/// playback like a stop signal instead of failing it.
+pub fn is_output_closed(err: &anyhow::Error) -> bool {
+    err.chain().any(|e| {
+        e.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
 }
 
 /// The display loop's inputs.
@@ -65,8 +77,12 @@ pub fn run_display<S: Sink>(sink: &mut S, mut parts: DisplayParts) -> anyhow::Re
     if let Some(n) = &parts.notifier {
         n.stopping();
     }
-    sink.finish()?;
-    reason
+    match (reason, sink.finish()) {
+        (Ok(reason), Ok(())) => Ok(reason),
+        (Ok(_), Err(e)) if is_output_closed(&e) => Ok(StopReason::OutputClosed),
+        (Ok(_), Err(e)) => Err(e),
+        (Err(e), _) => Err(e),
+    }
 }
 
 fn wait_first_frame(parts: &mut DisplayParts) -> anyhow::Result<Option<Frame>> {
@@ -105,7 +121,14 @@ fn display_loop<S: Sink>(sink: &mut S, parts: &mut DisplayParts) -> anyhow::Resu
         }
         parts.producer.unpark();
         let fresh = new_frame && current.deadline == deadline;
-        sink.present(&current, fresh)?;
+        match sink.present(&current, fresh) {
+            Ok(()) => {}
+            Err(e) if is_output_closed(&e) => {
+                tracing::info!("the output was closed by its reader: stopping");
+                return Ok(StopReason::OutputClosed);
+            }
+            Err(e) => return Err(e),
+        }
         let now = Instant::now();
         let latency = (new_frame && current.control_seq > last_seq)
             .then(|| {

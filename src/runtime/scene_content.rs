@@ -119,6 +119,10 @@ impl Content for SceneContent {
         self.prepared.size
     }
 
+    fn frame_rate(&self) -> Option<u32> {
+        Some(self.prepared.fps)
+    }
+
     fn new_state(&self, seed: Option<u64>, _out_size: (u32, u32), fps: u32) -> SceneState {
         let seed = seed.unwrap_or(self.prepared.seed);
         let rates = Rates {
@@ -254,6 +258,9 @@ impl Loader for SceneLoader {
     fn parse(&mut self, path: &Path, bytes: &[u8]) -> Result<Arc<SceneContent>, InputError> {
         let scene = scene::parse(path, utf8(path, bytes)?)?;
         scene::check_memory(&scene, self.max_memory)?;
+        for warning in scene::off_canvas_warnings(&scene)? {
+            tracing::warn!("{warning}");
+        }
         let mut content = SceneContent::new(&scene)?;
         let retarget = retarget_beside(path);
         // A retarget that exists but is no regular file (a FIFO) is an error, not absent.

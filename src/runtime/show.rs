@@ -260,8 +260,9 @@ impl<L: Loader> Loader for ShowLoader<L> {
     type Content = Show<L::Content>;
 
     fn parse(&mut self, path: &Path, bytes: &[u8]) -> Result<Arc<Self::Content>, InputError> {
-        let spec: ShowFile = toml::from_str(utf8(path, bytes)?)
-            .map_err(|e| InputError::file(path, format!("invalid show: {}", e.message())))?;
+        let text = utf8(path, bytes)?;
+        let spec: ShowFile = toml::from_str(text)
+            .map_err(|e| crate::toml_error::input_error(path, text, &e, "show TOML"))?;
         if spec.show.is_empty() {
             return Err(InputError::key(path, "show", "lists no entries"));
         }

@@ -217,8 +217,9 @@ struct BarColourFile {
 }
 
 fn parse_toml<T: serde::de::DeserializeOwned>(path: &Path, bytes: &[u8]) -> Result<T, InputError> {
-    toml::from_str(utf8(path, bytes)?)
-        .map_err(|e| InputError::file(path, format!("invalid: {}", e.message())))
+    let text = utf8(path, bytes)?;
+    toml::from_str(text)
+        .map_err(|e| crate::toml_error::input_error(path, text, &e, "test pattern TOML"))
 }
 
 /// Whether `path` is a test-pattern file (a TOML file with a `[test_pattern]` table).

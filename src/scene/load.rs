@@ -40,7 +40,7 @@ pub fn load(path: &Path) -> Result<Scene, InputError> {
 /// Validates scene text as if it were read from `path` (paths resolve against its folder).
 pub fn parse(path: &Path, text: &str) -> Result<Scene, InputError> {
     let raw: RawScene = toml::from_str(text)
-        .map_err(|e| InputError::file(path, format!("invalid scene TOML: {e}")))?;
+        .map_err(|e| crate::toml_error::input_error(path, text, &e, "scene TOML"))?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let dir = if dir.as_os_str().is_empty() {
         Path::new(".")

@@ -22,6 +22,7 @@
 pub mod budget;
 mod format;
 mod load;
+mod placement;
 
 use std::path::PathBuf;
 
@@ -29,6 +30,7 @@ use glam::Vec2;
 
 pub use budget::{DEFAULT_MAX_MEMORY, check_memory, parse_memory_size};
 pub use load::{DEFAULT_OVERSHOOT, MAX_ACTORS, MAX_COORDINATE, MAX_OVERSHOOT, load, parse};
+pub use placement::off_canvas_warnings;
 
 /// A parsed and validated scene: paths resolved, values checked, pictures not yet read.
 #[derive(Clone, Debug, PartialEq)]

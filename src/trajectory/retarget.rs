@@ -82,7 +82,7 @@ pub struct Retarget {
 /// Parses a retarget file's text; `path` names the file in errors and resolves CSV sources.
 pub fn parse_retargets(path: &Path, text: &str) -> Result<Vec<Retarget>, InputError> {
     let table: BTreeMap<String, toml::Value> = toml::from_str(text)
-        .map_err(|e| InputError::file(path, format!("not valid TOML: {}", e.message())))?;
+        .map_err(|e| crate::toml_error::input_error(path, text, &e, "retarget TOML"))?;
     if table.is_empty() {
         return Err(InputError::file(
             path,
@@ -431,7 +431,11 @@ reach = 250
             );
         }
         for (text, needle) in [
-            ("[a\ncomponent = 1", "not valid TOML"),
+            ("[a\ncomponent = 1", "line 1"),
+            (
+                "[a]\ncomponent = \"x\"\nsource = pendulum",
+                "key `a.source`: line 3",
+            ),
             ("", "no retargets"),
             ("[a]\npivot = [1, 2]\nsource = \"pendulum\"", "a.component"),
             ("[a]\ncomponent = []\nsource = \"pendulum\"", "a.component"),
