@@ -160,6 +160,7 @@ mod tests {
             deadline,
             content_n: deadline,
             render_ns: 0,
+            render_cpu_ns: None,
             control_seq: 0,
             control_issued: None,
         }
