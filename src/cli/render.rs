@@ -14,11 +14,11 @@ use inbetween::scene;
 
 /// Arguments of `render`.
 #[derive(clap::Args, Debug)]
-#[command(after_help = "Examples:\n  \
-    inbetween render scenes/robot/scene.toml --phase 0.5 -o mid.png\n  \
-    inbetween render walk0.png walk2.png --phase 0.5 -o mid.png\n  \
-    inbetween render walk0.png walk2.png --frames 12 -o frames/\n  \
-    inbetween render scenes/robot/scene.toml --frames 24 --gif walk.gif")]
+#[command(after_help = "Examples (from the repository's root):\n  \
+    inbetween render scenes/demo/scene.toml --phase 0.5 -o mid.png\n  \
+    inbetween render scenes/demo/robot_walk0.png scenes/demo/robot_walk2.png --phase 0.5 -o mid.png\n  \
+    inbetween render scenes/demo/robot_walk0.png scenes/demo/robot_walk2.png --frames 12 -o frames/\n  \
+    inbetween render scenes/demo/scene.toml --frames 24 --gif walk.gif")]
 pub struct Args {
     /// A scene file (.toml), or two pictures: pose A and pose B.
     #[arg(required = true, num_args = 1..=2, value_name = "SCENE | A.png B.png")]

@@ -331,7 +331,7 @@ mod tests {
         );
         std::fs::write(&bad, "[test_pattern\n").unwrap();
         let err = TestPatternLoader.load(&bad).unwrap_err().to_string();
-        assert!(err.contains("bad.toml") && err.contains("invalid"), "{err}");
+        assert!(err.contains("bad.toml") && err.contains("line 1"), "{err}");
         let side = dir.join("side.toml");
         std::fs::write(&side, "bar = [9, 9, 9]\n").unwrap();
         let recoloured = TestPatternLoader.apply_side_file(&p, &side).unwrap();
