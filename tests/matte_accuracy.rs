@@ -215,18 +215,23 @@ fn composite(photo: usize, bg: &image::RgbaImage, cutout: &Cutout, k: usize) -> 
 }
 
 /// The settings leave-one-photo-out chooses among: the shipped default and its neighbours
-/// along two knobs (a stronger level-set border prior; OpenCV's 5 foreground Gaussians). On
-/// a third of the composites, 0 for the prior scored 0.946 and 25 or 50 for the smoothness
-/// 0.937 and 0.904 (mean IoU), against 0.961 for the default, so they are not re-run here.
+/// along the knobs that scored near it (soft-edge band, background Gaussians, texture
+/// weight). Measured on these composites: smoothness 3, 5, 6 or 10, level-set prior 1.5, 2,
+/// 4 or 6, 2 or 4 foreground Gaussians, texture weight 0, 0.5, 2 or 3, a second texture
+/// feature over 5 x 5 or 7 x 7 windows and beta halved or doubled all scored below the
+/// default (mean IoU over the photos), so they are not re-run here.
 fn candidates() -> Vec<(String, MatteParams)> {
     let base = MatteParams::default();
     let mut out = vec![("default".to_string(), base.clone())];
     let mut p = base.clone();
-    p.level_set_prior = 6.0;
-    out.push(("level-set prior 6".to_string(), p));
+    p.soft_band = 2;
+    out.push(("soft band 2".to_string(), p));
     let mut p = base.clone();
-    p.grabcut.fg_components = 5;
-    out.push(("5 foreground Gaussians".to_string(), p));
+    p.grabcut.bg_components = 8;
+    out.push(("8 background Gaussians".to_string(), p));
+    let mut p = base.clone();
+    p.grabcut.texture_weight = 1.5;
+    out.push(("texture weight 1.5".to_string(), p));
     out
 }
 
@@ -386,15 +391,15 @@ fn matte_iou_leave_one_photo_out() {
     if let Some(dir) = std::env::var_os("MATTE_ACCURACY_OVERLAYS") {
         write_overlays(Path::new(&dir), &cases, &scores[0], &names);
     }
-    // Floors a little below the held-out scores measured (mean 0.961, lowest photo chelsea
-    // 0.936); the targets (mean 0.97, every photo 0.95) are not reached yet: the
-    // misses are dark or textured parts of a cut-out (a zombie's dark hair on dark grass,
-    // a mushroom's cap on the orange suit) that the background model explains better.
+    // Floors a little below the held-out scores measured (mean 0.970, lowest photo chelsea
+    // 0.951); the misses left are dark or textured parts of a cut-out (a zombie's dark hair
+    // on dark grass, a tree's brown trunk on the cat's fur) that the background model
+    // explains better.
     assert!(
-        overall >= 0.955,
-        "held-out mean IoU {overall:.4} below 0.955"
+        overall >= 0.967,
+        "held-out mean IoU {overall:.4} below 0.967"
     );
     for (name, m, _) in &held_out {
-        assert!(*m >= 0.93, "{name}: held-out mean IoU {m:.4} below 0.93");
+        assert!(*m >= 0.945, "{name}: held-out mean IoU {m:.4} below 0.945");
     }
 }

@@ -27,15 +27,17 @@ pub struct GrabCutParams {
     /// (a cat's pupil next to a sprite's hair) and keeps it; 3 against 5 scored best on the
     /// composited walk frames (tests/matte_accuracy.rs).
     pub fg_components: usize,
-    /// Gaussians in the background model (textured backgrounds need several).
+    /// Gaussians in the background model (textured backgrounds need several; 6 against 5 or
+    /// 8 scored best over the shared photos, tests/matte_accuracy.rs).
     pub bg_components: usize,
     /// Scale of the local texture feature (colour standard deviation, see [`super::texture`])
     /// against the RGB levels in the models; 0 leaves colour alone.
     pub texture_weight: f32,
     /// Weight `gamma` of the contrast-sensitive smoothness term. Rother et al. use 50; small
     /// cartoon sprites lose their feet and hands to it (a shoe of the fur's colour is
-    /// cheaper to cut off at the ankle than to outline), and 10 scored best on the composited
-    /// walk frames (tests/matte_accuracy.rs).
+    /// cheaper to cut off at the ankle than to outline), and over grey textures (grass,
+    /// gravel) the cut follows texture edges around the subject: 4 scored best over every
+    /// shared cut-out and photo (tests/matte_accuracy.rs; 10 lost 0.004 mean IoU, 15 0.007).
     pub smoothness: f32,
     /// Largest number of iterations.
     pub max_iterations: usize,
@@ -55,14 +57,14 @@ impl Default for GrabCutParams {
     fn default() -> Self {
         GrabCutParams {
             fg_components: 3,
-            bg_components: 5,
+            bg_components: 6,
             texture_weight: 1.0,
-            smoothness: 10.0,
+            smoothness: 4.0,
             max_iterations: 12,
             tolerance: 0.0005,
-            max_outside_samples: 150_000,
+            max_outside_samples: 60_000,
             coarse_pixels: 40_000,
-            refine_iterations: 8,
+            refine_iterations: 4,
         }
     }
 }

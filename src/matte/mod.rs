@@ -1,7 +1,7 @@
 //! Mattes for pictures without alpha (paper section 4.1): stage "matte", before `shape`.
 //!
 //! In: an opaque picture and a rectangle around the subject (or the whole picture). Out: an
-//! alpha [`Matte`] with a soft edge of a pixel or two, plus the level-set [`Partition`] whose
+//! alpha [`Matte`] with a soft edge of a pixel, plus the level-set [`Partition`] whose
 //! regions become moving components. Later stages take the matte as the picture's alpha.
 //!
 //! The stages, each a module with one job:
@@ -77,7 +77,11 @@ pub struct MatteParams {
     /// never comes back) and beats a foreground prior on interior regions (fragments of a
     /// textured background are interior too).
     pub level_set_prior: f32,
-    /// Width in pixels of the soft edge on each side of the cut (0 for a hard matte).
+    /// Width in pixels of the soft edge on each side of the cut (0 for a hard matte). One
+    /// pixel: the edge of a cut-out drawn with anti-aliasing is about that wide, and a wider
+    /// band re-estimates pixels from window means that a textured background makes
+    /// unreliable (held-out mean IoU 0.969 with 1, 0.964 with 2, 0.960 with 3 and 0.958
+    /// with 0, tests/matte_accuracy.rs).
     pub soft_band: usize,
 }
 
@@ -87,7 +91,7 @@ impl Default for MatteParams {
             method: Method::LevelSetGrabCut,
             level_set: LevelSetParams::default(),
             grabcut: GrabCutParams::default(),
-            soft_band: 2,
+            soft_band: 1,
             level_set_prior: 3.0,
         }
     }
