@@ -56,5 +56,6 @@ pub mod style;
 #[doc(hidden)]
 pub mod testdata;
 pub mod thread_cpu;
+pub mod toml_error;
 pub mod trajectory;
 pub mod warp;
