@@ -1,7 +1,8 @@
 //! Forecast step time: one frame of a BARMA trajectory (kernels over the lag vector's plane)
 //! and of the linear ARMA(10, 10), with innovations, as the producer thread runs it; plus a
 //! pendulum sway frame (8 RK4 substeps with wind, through the block wrapper) and one
-//! character layer's phase frame (`layer_phase_frame`). Target: a forecast step well under
+//! character layer's phase frame (`layer_phase_frame`, the garden adventurer's model; the
+//! bench prints whether it is BARMA or the linear fallback). Target: a forecast step well under
 //! a microsecond per layer. `barma_plain_predict` evaluates the model's plain
 //! definition (`ArmaModel::predict`, what a step computed before the forecaster compiled
 //! its model) on the same lags, for a before/after comparison in one run.
@@ -10,9 +11,10 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use inbetween::motion::MotionSource;
+use inbetween::runtime::scene_content::layer_phase_settings;
 use inbetween::trajectory::{
-    ArmaOrders, Forecaster, LayerPhase, Pendulum, PendulumSway, PhasePlay, PhaseSettings,
-    SettleSettings, SwaySettings, fit_phase, settle_barma, settle_linear,
+    ArmaOrders, Forecaster, LayerPhase, Pendulum, PendulumSway, PhasePlay, SettleSettings,
+    SwaySettings, fit_phase, settle_barma, settle_linear,
 };
 
 fn forecast_step(c: &mut Criterion) {
@@ -39,11 +41,24 @@ fn forecast_step(c: &mut Criterion) {
     });
     // One character layer's phase per frame as playback steps it: the forecast step, the
     // pull toward the base cycle, the block's share of warm-up and cross-fade, the clamp.
-    let phase = fit_phase(&PhaseSettings {
-        period_s: 0.9,
-        ..PhaseSettings::default()
-    })
-    .expect("phase fit");
+    // The model is the garden adventurer's (the settings `play` fits for her one layer).
+    let garden = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/garden/scene.toml");
+    let scene = inbetween::scene::load(&garden).expect("the garden scene");
+    let settings = layer_phase_settings(&scene, "adventurer", 0.9, 0);
+    let phase = fit_phase(&settings).expect("phase fit");
+    // Which model the layer bench measures: the settle loop may fall back to a linear ARMA.
+    eprintln!(
+        "layer phase model: {} kernels ({}), p = {}, q = {}; fit steps: {:?}",
+        phase.stored.model.kernels.len(),
+        if phase.stored.model.kernels.is_empty() {
+            "the linear fallback"
+        } else {
+            "BARMA"
+        },
+        phase.stored.model.p(),
+        phase.stored.model.q(),
+        phase.adjustments
+    );
     let mut layer = LayerPhase::new(
         &phase.stored,
         PhasePlay {
