@@ -1,11 +1,12 @@
 //! Scenes as runtime content: a prepared scene plus the motion that drives each actor.
 //!
 //! A character's phase follows its base timing (pose A -> B -> A, eased, once per
-//! `period`); a prop with a `sway` table swings from a wind-driven damped pendulum. A
-//! `retarget.toml` beside the scene (or given with `--retarget`) replaces the sway of the
-//! props it names; editing it swaps the new motion in while the pictures stay prepared
-//! (see [`super::scene_motion`]). Every source is a function of (scene, seed, n), so frame n
-//! is reproducible.
+//! `period`, or each layer by its BARMA forecast) and may travel along a `path`; a prop with
+//! a `sway` table swings from a wind-driven damped pendulum. A `retarget.toml` beside the
+//! scene (or given with `--retarget`) replaces the sway of the props it names, or the
+//! phase of a character's layers, or its path; editing it swaps the new motion in while the
+//! pictures stay prepared (see [`super::scene_motion`]). Every source is a function of
+//! (scene, seed, n), so frame n is reproducible.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

@@ -6,8 +6,9 @@
 //! - a *character* has two pictures (`poses = [A, B]`, RGBA with alpha as the matte), a
 //!   canvas position, optional component label images (one flat colour per moving
 //!   component), optional layers (groups of components in painter's order), an optional 2D
-//!   skeleton (named joints per pose, bones, which component hangs on which bone) and the
-//!   period of its A -> B -> A motion;
+//!   skeleton (named joints per pose, bones, which component hangs on which bone), the
+//!   period of its A -> B -> A motion and optionally a `path` its position follows (a
+//!   trajectory source, as in a retarget file);
 //! - a *prop* has one picture and may sway about a pivot like a damped pendulum.
 //!
 //! A picture without alpha (a painting, a photo, a scanned panel) gets its alpha from an
