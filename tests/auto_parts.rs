@@ -16,21 +16,11 @@ fn auto() -> PrepareSettings {
     }
 }
 
-fn paint(p: &mut Pixmap, (x0, y0, x1, y1): (u32, u32, u32, u32), rgba: [u8; 4]) {
-    let w = p.width();
-    for y in y0..y1 {
-        for x in x0..x1 {
-            let i = ((y * w + x) * 4) as usize;
-            p.data_mut()[i..i + 4].copy_from_slice(&rgba);
-        }
-    }
-}
-
 /// A red body with a blue arm beside it, the arm `arm_y` pixels down.
 fn body_and_arm(arm_y: u32) -> Pixmap {
     let mut p = Pixmap::new(80, 80);
-    paint(&mut p, (20, 10, 50, 70), [200, 40, 40, 255]);
-    paint(&mut p, (50, arm_y, 58, arm_y + 30), [40, 60, 210, 255]);
+    p.fill_rect([20, 10, 50, 70], [200, 40, 40, 255]);
+    p.fill_rect([50, arm_y, 58, arm_y + 30], [40, 60, 210, 255]);
     p
 }
 
@@ -108,23 +98,23 @@ fn identical_poses_stay_exact_with_automatic_parts() {
 #[test]
 fn one_part_unrelated_poses_and_a_part_in_one_pose_render() {
     let mut one = Pixmap::new(40, 40);
-    paint(&mut one, (5, 5, 30, 35), [90, 90, 90, 255]);
+    one.fill_rect([5, 5, 30, 35], [90, 90, 90, 255]);
     let mut shifted = Pixmap::new(40, 40);
-    paint(&mut shifted, (9, 5, 34, 35), [90, 90, 90, 255]);
+    shifted.fill_rect([9, 5, 34, 35], [90, 90, 90, 255]);
     let scene = prepare(&one, &shifted);
     assert_eq!(layers(&scene), 1, "one colour, one part");
     assert!(share_of(&draw(&scene, 0.5), [90, 90, 90]) > 0.9);
 
     let mut stranger = Pixmap::new(80, 80);
-    paint(&mut stranger, (0, 60, 80, 80), [20, 220, 20, 255]);
-    paint(&mut stranger, (30, 0, 34, 60), [250, 250, 250, 255]);
+    stranger.fill_rect([0, 60, 80, 80], [20, 220, 20, 255]);
+    stranger.fill_rect([30, 0, 34, 60], [250, 250, 250, 255]);
     let scene = prepare(&body_and_arm(12), &stranger);
     let mid = draw(&scene, 0.5);
     assert!(mid.data().chunks_exact(4).any(|px| px[3] > 0));
 
     // A green hand only in pose B, attached to the arm.
     let mut b = body_and_arm(36);
-    paint(&mut b, (58, 56, 66, 66), [30, 200, 60, 255]);
+    b.fill_rect([58, 56, 66, 66], [30, 200, 60, 255]);
     let scene = prepare(&body_and_arm(12), &b);
     assert_eq!(layers(&scene), 2, "the hand is no part of its own");
     let end = draw(&scene, 1.0);

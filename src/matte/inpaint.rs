@@ -15,6 +15,7 @@ use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use super::image::ColorImage;
+use crate::raster::neighbours4;
 
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum State {
@@ -75,18 +76,6 @@ pub fn inpaint(img: &mut ColorImage, hole: &[bool], radius: usize) {
             heap.push(Front(t[j], j));
         }
     }
-}
-
-fn neighbours4(i: usize, w: usize, h: usize) -> impl Iterator<Item = usize> {
-    let (x, y) = (i % w, i / w);
-    [
-        (x > 0).then(|| i - 1),
-        (x + 1 < w).then(|| i + 1),
-        (y > 0).then(|| i - w),
-        (y + 1 < h).then(|| i + w),
-    ]
-    .into_iter()
-    .flatten()
 }
 
 /// Distance of pixel `i` from the front given its settled neighbours.

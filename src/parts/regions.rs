@@ -6,7 +6,7 @@
 //! join the neighbour they share the most border with, and so do the half-transparent
 //! fringe pixels of the outline, so every visible pixel ends in a part.
 
-use crate::raster::Pixmap;
+use crate::raster::{Pixmap, neighbours4};
 
 use super::palette::{Palette, opaque_colour};
 
@@ -179,18 +179,6 @@ impl RegionMap {
     }
 }
 
-fn neighbours4(i: usize, w: usize, h: usize) -> impl Iterator<Item = usize> {
-    let (x, y) = (i % w, i / w);
-    [
-        (x > 0).then(|| i - 1),
-        (x + 1 < w).then(|| i + 1),
-        (y > 0).then(|| i - w),
-        (y + 1 < h).then(|| i + w),
-    ]
-    .into_iter()
-    .flatten()
-}
-
 fn neighbours8(i: usize, w: usize, h: usize) -> impl Iterator<Item = usize> {
     let (x, y) = ((i % w) as i64, (i / w) as i64);
     (-1i64..=1)
@@ -207,23 +195,13 @@ fn neighbours8(i: usize, w: usize, h: usize) -> impl Iterator<Item = usize> {
 mod tests {
     use super::*;
 
-    fn paint(p: &mut Pixmap, x0: u32, y0: u32, x1: u32, y1: u32, rgba: [u8; 4]) {
-        let w = p.width();
-        for y in y0..y1 {
-            for x in x0..x1 {
-                let i = ((y * w + x) * 4) as usize;
-                p.data_mut()[i..i + 4].copy_from_slice(&rgba);
-            }
-        }
-    }
-
     #[test]
     fn colour_runs_become_regions_and_specks_join_a_neighbour() {
         let mut p = Pixmap::new(20, 10);
-        paint(&mut p, 0, 0, 10, 10, [200, 0, 0, 255]);
-        paint(&mut p, 10, 0, 20, 10, [0, 0, 200, 255]);
+        p.fill_rect([0, 0, 10, 10], [200, 0, 0, 255]);
+        p.fill_rect([10, 0, 20, 10], [0, 0, 200, 255]);
         // A 2x2 speck of a third colour inside the red half, and a red island far right.
-        paint(&mut p, 3, 3, 5, 5, [0, 200, 0, 255]);
+        p.fill_rect([3, 3, 5, 5], [0, 200, 0, 255]);
         let palette = Palette::fit(&[&p], 3).unwrap();
         let map = RegionMap::split(&p, &palette, 10);
         let label = |x: usize, y: usize| map.labels()[y * 20 + x];
@@ -237,8 +215,8 @@ mod tests {
     #[test]
     fn pieces_apart_from_every_kept_region_end_outside() {
         let mut p = Pixmap::new(20, 4);
-        paint(&mut p, 0, 0, 8, 4, [200, 0, 0, 255]);
-        paint(&mut p, 12, 0, 20, 4, [0, 0, 200, 255]);
+        p.fill_rect([0, 0, 8, 4], [200, 0, 0, 255]);
+        p.fill_rect([12, 0, 20, 4], [0, 0, 200, 255]);
         let palette = Palette::fit(&[&p], 2).unwrap();
         let mut map = RegionMap::split(&p, &palette, 1);
         let blue = map.labels()[15] as usize;

@@ -5,27 +5,17 @@ use super::*;
 const RED: [u8; 4] = [210, 30, 30, 255];
 const BLUE: [u8; 4] = [30, 40, 200, 255];
 
-fn paint(p: &mut Pixmap, (x0, y0, x1, y1): (u32, u32, u32, u32), rgba: [u8; 4]) {
-    let w = p.width();
-    for y in y0..y1 {
-        for x in x0..x1 {
-            let i = ((y * w + x) * 4) as usize;
-            p.data_mut()[i..i + 4].copy_from_slice(&rgba);
-        }
-    }
-}
-
 /// A red horizontal bar and a blue vertical bar crossing it, drawn in the given order.
 fn crossed_bars(red_x: u32, blue_x: u32, red_on_top: bool) -> Pixmap {
     let mut p = Pixmap::new(64, 50);
-    let red = (red_x, 20, red_x + 40, 30);
-    let blue = (blue_x, 5, blue_x + 8, 45);
+    let red = [red_x, 20, red_x + 40, 30];
+    let blue = [blue_x, 5, blue_x + 8, 45];
     if red_on_top {
-        paint(&mut p, blue, BLUE);
-        paint(&mut p, red, RED);
+        p.fill_rect(blue, BLUE);
+        p.fill_rect(red, RED);
     } else {
-        paint(&mut p, red, RED);
-        paint(&mut p, blue, BLUE);
+        p.fill_rect(red, RED);
+        p.fill_rect(blue, BLUE);
     }
     p
 }
@@ -87,9 +77,9 @@ fn the_part_that_covers_the_other_in_both_poses_is_drawn_last() {
 #[test]
 fn one_part_or_unrelated_poses_give_no_parts() {
     let mut one = Pixmap::new(30, 30);
-    paint(&mut one, (5, 5, 25, 25), RED);
+    one.fill_rect([5, 5, 25, 25], RED);
     let mut moved = Pixmap::new(30, 30);
-    paint(&mut moved, (8, 5, 28, 25), RED);
+    moved.fill_rect([8, 5, 28, 25], RED);
     assert_eq!(
         find_parts([&one, &moved], Vec2::ZERO, &PartSettings::default()),
         None,
@@ -97,11 +87,9 @@ fn one_part_or_unrelated_poses_give_no_parts() {
     );
     // Different characters: nothing alike in colour, place or size.
     let mut other = Pixmap::new(30, 30);
-    paint(&mut other, (0, 0, 4, 4), [20, 220, 20, 255]);
-    paint(&mut other, (26, 26, 30, 30), [250, 250, 250, 255]);
+    other.fill_rect([0, 0, 4, 4], [20, 220, 20, 255]);
+    other.fill_rect([26, 26, 30, 30], [250, 250, 250, 255]);
     let bars = crossed_bars(5, 20, false);
-    let mut small = Pixmap::new(64, 50);
-    paint(&mut small, (0, 0, 64, 50), [0, 0, 0, 0]);
     assert_eq!(
         find_parts([&bars, &other], Vec2::ZERO, &PartSettings::default()),
         None
@@ -114,13 +102,13 @@ fn a_part_in_one_pose_only_joins_its_neighbour() {
     // patch at its end: no partner in A.
     let figure = |arm_y: u32| {
         let mut p = Pixmap::new(64, 70);
-        paint(&mut p, (10, 5, 40, 45), RED);
-        paint(&mut p, (40, arm_y, 48, arm_y + 25), BLUE);
+        p.fill_rect([10, 5, 40, 45], RED);
+        p.fill_rect([40, arm_y, 48, arm_y + 25], BLUE);
         p
     };
     let a = figure(8);
     let mut b = figure(26);
-    paint(&mut b, (40, 51, 48, 61), [20, 200, 40, 255]);
+    b.fill_rect([40, 51, 48, 61], [20, 200, 40, 255]);
     let found = find_parts([&a, &b], Vec2::ZERO, &PartSettings::default()).unwrap();
     assert_eq!(found.count, 2);
     let green = parts_under(&b, &found.labels[1], [20, 200, 40, 255]);

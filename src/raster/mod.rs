@@ -8,6 +8,7 @@
 mod animation;
 mod draw;
 mod load;
+mod neighbours;
 mod pixmap;
 mod png_chunks;
 mod rows;
@@ -18,6 +19,7 @@ pub use load::{
     MAX_PICTURE_FILE_BYTES, MAX_PICTURE_PIXELS, MAX_PICTURE_SIDE, decode_straight_rgba,
     load_picture, load_straight_rgba, picture_size,
 };
+pub use neighbours::neighbours4;
 pub use pixmap::Pixmap;
 pub(crate) use pixmap::mul_div_255;
 pub use rows::RowsMut;

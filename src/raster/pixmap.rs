@@ -120,6 +120,24 @@ impl Pixmap {
         self.data[(y as usize * self.width as usize + x as usize) * 4 + 3]
     }
 
+    /// Sets every pixel of the rectangle `[x0, y0, x1, y1)` to the premultiplied value `px`
+    /// (replacing, not compositing): backgrounds, test patterns and test figures. The
+    /// rectangle is clipped to the picture.
+    pub fn fill_rect(&mut self, rect: [u32; 4], px: [u8; 4]) {
+        let [x0, y0, x1, y1] = rect;
+        let (x1, y1) = (x1.min(self.width), y1.min(self.height));
+        if x1 <= x0 {
+            return;
+        }
+        let w = self.width as usize;
+        for y in y0 as usize..y1 as usize {
+            let row = &mut self.data[(y * w + x0 as usize) * 4..(y * w + x1 as usize) * 4];
+            for p in row.chunks_exact_mut(4) {
+                p.copy_from_slice(&px);
+            }
+        }
+    }
+
     /// Makes every pixel transparent, keeping the allocation (for reuse per frame).
     pub fn clear(&mut self) {
         self.data_mut().fill(0);

@@ -10,7 +10,7 @@ use crate::error::InputError;
 use crate::keymotion::{AttachedBone, SkeletonMotion};
 use crate::matte::MattedPictures;
 use crate::parts::{FoundParts, PartSettings, find_parts};
-use crate::raster::{Pixmap, load_picture};
+use crate::raster::{Pixmap, load_picture, neighbours4};
 use crate::scene::{ActorKind, Character, CorrespondenceMode, Scene, SkeletonSpec};
 use crate::shape::{self, AnchorSpacing, Component};
 use crate::trajectory::BEND_EXPONENT;
@@ -586,17 +586,10 @@ impl PosePair<'_> {
 
 /// `mask` (row-major, `width` wide) grown by one pixel in the four directions.
 fn grow_mask(mask: &[bool], width: usize) -> Vec<bool> {
-    let mut out = mask.to_vec();
-    for (i, &m) in mask.iter().enumerate() {
-        if !m {
-            let x = i % width;
-            out[i] = (x > 0 && mask[i - 1])
-                || (x + 1 < width && mask[i + 1])
-                || (i >= width && mask[i - width])
-                || mask.get(i + width).copied().unwrap_or(false);
-        }
-    }
-    out
+    let height = mask.len() / width.max(1);
+    (0..mask.len())
+        .map(|i| mask[i] || neighbours4(i, width, height).any(|j| mask[j]))
+        .collect()
 }
 
 /// The points of a layer's member components, concatenated in member order: in pose A and

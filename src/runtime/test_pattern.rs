@@ -114,21 +114,6 @@ fn opaque(rgb: [u8; 3]) -> [u8; 4] {
     [rgb[0], rgb[1], rgb[2], 255]
 }
 
-/// Fills a rectangle with one premultiplied pixel value.
-fn fill_rect(out: &mut Pixmap, x0: u32, y0: u32, x1: u32, y1: u32, px: [u8; 4]) {
-    if x1 <= x0 {
-        return;
-    }
-    let w = out.width() as usize;
-    let data = out.data_mut();
-    for y in y0 as usize..y1 as usize {
-        let row = &mut data[(y * w + x0 as usize) * 4..(y * w + x1 as usize) * 4];
-        for p in row.chunks_exact_mut(4) {
-            p.copy_from_slice(&px);
-        }
-    }
-}
-
 /// Output pixel bounds of a canvas rectangle (any quarter-turn keeps it axis-aligned).
 fn rect_bounds(view: &View, a: Vec2, b: Vec2) -> (u32, u32, u32, u32) {
     let (ow, oh) = view.out_size();
@@ -166,15 +151,15 @@ impl Content for TestPattern {
         // One pass: letterbox bars transparent black, the canvas in its colour, then the bar.
         let (w, h) = (out.width(), out.height());
         let (x0, y0, x1, y1) = view.canvas_bounds();
-        fill_rect(out, 0, 0, w, y0, [0; 4]);
-        fill_rect(out, 0, y1, w, h, [0; 4]);
-        fill_rect(out, 0, y0, x0, y1, [0; 4]);
-        fill_rect(out, x1, y0, w, y1, [0; 4]);
-        fill_rect(out, x0, y0, x1, y1, opaque(self.background));
+        out.fill_rect([0, 0, w, y0], [0; 4]);
+        out.fill_rect([0, y1, w, h], [0; 4]);
+        out.fill_rect([0, y0, x0, y1], [0; 4]);
+        out.fill_rect([x1, y0, w, y1], [0; 4]);
+        out.fill_rect([x0, y0, x1, y1], opaque(self.background));
         let origin = self.bar_origin(n, state.sway.value(n));
         let size = Vec2::new(self.bar_size.0, self.bar_size.1);
         let (x0, y0, x1, y1) = rect_bounds(view, origin, origin + size);
-        fill_rect(out, x0, y0, x1, y1, opaque(self.bar));
+        out.fill_rect([x0, y0, x1, y1], opaque(self.bar));
     }
 }
 

@@ -137,21 +137,11 @@ fn non_empty(contours: Vec<Contour>) -> Result<Vec<Contour>, ShapeError> {
 mod tests {
     use super::*;
 
-    fn fill(p: &mut Pixmap, x0: u32, y0: u32, x1: u32, y1: u32, rgba: [u8; 4]) {
-        let w = p.width();
-        for y in y0..y1 {
-            for x in x0..x1 {
-                let i = ((y * w + x) * 4) as usize;
-                p.data_mut()[i..i + 4].copy_from_slice(&rgba);
-            }
-        }
-    }
-
     #[test]
     fn no_label_image_makes_one_component_with_all_pieces() {
         let mut p = Pixmap::new(40, 20);
-        fill(&mut p, 2, 2, 12, 12, [9, 9, 9, 255]);
-        fill(&mut p, 20, 5, 24, 9, [9, 9, 9, 255]);
+        p.fill_rect([2, 2, 12, 12], [9, 9, 9, 255]);
+        p.fill_rect([20, 5, 24, 9], [9, 9, 9, 255]);
         let cs = extract_components(&p, None).unwrap();
         assert_eq!(cs.len(), 1);
         assert_eq!(cs[0].label, None);
@@ -163,10 +153,10 @@ mod tests {
     #[test]
     fn label_colours_split_the_matte() {
         let mut p = Pixmap::new(30, 20);
-        fill(&mut p, 2, 2, 22, 12, [50, 50, 50, 255]);
+        p.fill_rect([2, 2, 22, 12], [50, 50, 50, 255]);
         let mut l = Pixmap::new(30, 20);
-        fill(&mut l, 0, 0, 12, 20, [255, 0, 0, 255]);
-        fill(&mut l, 12, 0, 30, 20, [0, 0, 255, 255]);
+        l.fill_rect([0, 0, 12, 20], [255, 0, 0, 255]);
+        l.fill_rect([12, 0, 30, 20], [0, 0, 255, 255]);
         let cs = extract_components(&p, Some(&l)).unwrap();
         assert_eq!(cs.len(), 2);
         assert_eq!(cs[0].label, Some([255, 0, 0]));
@@ -185,12 +175,12 @@ mod tests {
     #[test]
     fn a_single_opaque_pixel_is_a_speck_not_a_transparent_picture() {
         let mut p = Pixmap::new(5, 5);
-        fill(&mut p, 2, 2, 3, 3, [9, 9, 9, 255]);
+        p.fill_rect([2, 2, 3, 3], [9, 9, 9, 255]);
         let err = extract_components(&p, None).unwrap_err();
         assert!(matches!(err, ShapeError::OnlySpecks { .. }), "{err}");
         assert!(!err.to_string().contains("transparent"), "{err}");
         let mut one = Pixmap::new(1, 1);
-        fill(&mut one, 0, 0, 1, 1, [9, 9, 9, 255]);
+        one.fill_rect([0, 0, 1, 1], [9, 9, 9, 255]);
         assert!(matches!(
             extract_components(&one, None),
             Err(ShapeError::OnlySpecks { .. })
@@ -205,7 +195,7 @@ mod tests {
             Err(ShapeError::EmptyMatte)
         );
         let mut p = Pixmap::new(8, 8);
-        fill(&mut p, 0, 0, 4, 8, [1, 1, 1, 255]);
+        p.fill_rect([0, 0, 4, 8], [1, 1, 1, 255]);
         let small = Pixmap::new(4, 4);
         let err = extract_components(&p, Some(&small)).unwrap_err();
         assert!(matches!(err, ShapeError::LabelSizeMismatch { .. }));
@@ -215,8 +205,8 @@ mod tests {
             Err(ShapeError::NoLabels)
         );
         let mut l = Pixmap::new(8, 8);
-        fill(&mut l, 0, 0, 4, 8, [255, 0, 0, 255]);
-        fill(&mut l, 4, 0, 8, 8, [0, 255, 0, 255]);
+        l.fill_rect([0, 0, 4, 8], [255, 0, 0, 255]);
+        l.fill_rect([4, 0, 8, 8], [0, 255, 0, 255]);
         let err = extract_components(&p, Some(&l)).unwrap_err();
         assert_eq!(
             err,
