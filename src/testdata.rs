@@ -110,7 +110,9 @@ pub fn write_whole(path: &Path, bytes: &[u8], by_rename: bool) {
     }
 }
 
-fn crc32(bytes: &[u8]) -> u32 {
+/// CRC-32 (IEEE), the checksum of a PNG chunk: for building PNG files by hand and
+/// patching their headers in tests.
+pub fn crc32(bytes: &[u8]) -> u32 {
     let mut crc = !0u32;
     for &b in bytes {
         crc ^= b as u32;

@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use inbetween::testdata::TempDir;
+use inbetween::testdata::{TempDir, crc32};
 
 fn inbetween(args: &[&str]) -> (i32, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_inbetween"))
@@ -160,22 +160,6 @@ fn truncated_toml() {
     let (code, err) = inbetween(&["check", &scene]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("scene.toml") && err.contains("line "), "{err}");
-}
-
-/// CRC-32 (IEEE), for patching a PNG header by hand.
-fn crc32(bytes: &[u8]) -> u32 {
-    let mut crc = 0xffff_ffffu32;
-    for &b in bytes {
-        crc ^= b as u32;
-        for _ in 0..8 {
-            crc = if crc & 1 != 0 {
-                (crc >> 1) ^ 0xedb8_8320
-            } else {
-                crc >> 1
-            };
-        }
-    }
-    !crc
 }
 
 #[test]
