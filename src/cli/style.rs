@@ -27,8 +27,8 @@ pub struct StyleArgs {
 
 #[derive(Subcommand, Debug)]
 enum StyleCommand {
-    /// Fit a style model to a BVH file: features, PCA, PGMM by EM, with M = 1..max and the
-    /// covariance form (full, diagonal, tied) chosen by block cross-validation.
+    /// Fit a style model to a BVH file: features, PCA, PGMM by EM, with M = 1..max, the
+    /// covariance floor (and with --covariance all the form) chosen by block cross-validation.
     Fit(FitArgs),
     /// Score a model on a BVH file with the model's joint tree (error, plausibility,
     /// smoothness; other bone lengths are played on the model's skeleton), or with
@@ -71,6 +71,10 @@ struct FitSettings {
     /// Largest number of mixture components model selection considers.
     #[arg(long, default_value_t = 8)]
     max_components: usize,
+    /// Covariance forms model selection considers: full (floored full covariances), diagonal,
+    /// tied, or all three.
+    #[arg(long, default_value = "full")]
+    covariance: String,
     /// Seed of the first EM restart.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -97,7 +101,8 @@ struct EvalArgs {
     #[arg(num_args = 1..=2, required = true)]
     files: Vec<PathBuf>,
     /// Hold out every 4th one-second block of the BVH file, choose and fit the model on the
-    /// rest with both fits, and score the chosen models and M = 1 on the held-out blocks.
+    /// rest with both fits, and score the chosen models and M = 1 (full covariance, smallest
+    /// floor) on the held-out blocks.
     #[arg(long)]
     holdout: bool,
     /// With --holdout: also fit and score every candidate of the selection tables.
@@ -171,9 +176,22 @@ fn fit_options(s: &FitSettings) -> Result<FitOptions, InputError> {
     if s.dims == Some(0) {
         return Err(InputError::value("--dims", "must be at least 1"));
     }
+    let forms: &'static [CovarianceForm] = match s.covariance.trim() {
+        "all" => &CovarianceForm::ALL,
+        "full" => &[CovarianceForm::Full],
+        "diagonal" => &[CovarianceForm::Diagonal],
+        "tied" => &[CovarianceForm::Tied],
+        other => {
+            return Err(InputError::value(
+                "--covariance",
+                format!("`{other}` is not a choice; use full, diagonal, tied or all"),
+            ));
+        }
+    };
     let mut o = FitOptions {
         dims: s.dims,
         max_components: s.max_components,
+        forms,
         ..FitOptions::default()
     };
     o.em.seed = s.seed;
@@ -196,16 +214,26 @@ fn progress_bar(total: usize, what: &str) -> indicatif::ProgressBar {
 }
 
 fn print_selection(rows: &[SelectionRow], chosen: &SelectionRow) {
-    println!("{:<9} {:>3} {:>7} {:>14}", "cov", "M", "K", "held-out LL");
+    println!(
+        "{:<9} {:>6} {:>3} {:>7} {:>14} {:>10} {:>13} {:>9}",
+        "cov", "floor", "M", "K", "held-out LL", "error", "plausibility", "jump/med"
+    );
     for r in rows {
-        let mark = if (r.m, r.form) == (chosen.m, chosen.form) {
+        let mark = if (r.m, r.form, r.floor) == (chosen.m, chosen.form, chosen.floor) {
             "  <- chosen"
         } else {
             ""
         };
+        let poses = r.poses.map_or(String::new(), |p| {
+            format!(
+                " {:>10.3} {:>13.3} {:>9.2}",
+                p.error, p.plausibility, p.jump_ratio
+            )
+        });
         println!(
-            "{:<9} {:>3} {:>7} {:>14.2}{mark}",
+            "{:<9} {:>6} {:>3} {:>7} {:>14.2}{poses}{mark}",
             r.form.name(),
+            r.floor,
             r.m,
             r.parameters,
             r.heldout_log_likelihood
@@ -234,10 +262,11 @@ fn fit(a: FitArgs) -> anyhow::Result<()> {
     let fitted = fit_frames(&prep, &frames, &options, kind, &|_| bar.inc(1));
     bar.finish_and_clear();
     let elapsed = started.elapsed();
+    let chosen = fitted.selection.best().clone();
     let model = StyleModel::from_fit(&prep, &frames, fitted);
     println!(
-        "{}: {} frames, {} features -> PCA {} dims ({:.1}% variance); M = 1..{} x {} covariance forms, \
-         {FOLDS}-fold cross-validation over one-second blocks, in {:.2} s",
+        "{}: {} frames, {} features -> PCA {} dims ({:.1}% variance); M = 1..{} x {} covariance forms \
+         x {} floors, {FOLDS}-fold cross-validation over one-second blocks, in {:.2} s",
         a.bvh.display(),
         prep.frames(),
         prep.codec.dims(),
@@ -245,15 +274,10 @@ fn fit(a: FitArgs) -> anyhow::Result<()> {
         100.0 * model.pca.explained,
         options.max_components,
         options.forms.len(),
+        options.floors.len(),
         elapsed.as_secs_f64()
     );
     println!("mean held-out log P(x | style) per frame:");
-    let chosen = SelectionRow {
-        m: model.pgmm.components.len(),
-        form: model.pgmm.form,
-        parameters: 0,
-        heldout_log_likelihood: 0.0,
-    };
     print_selection(&model.selection, &chosen);
     model.save(&a.output)?;
     println!("model written to {}", a.output.display());
@@ -262,7 +286,7 @@ fn fit(a: FitArgs) -> anyhow::Result<()> {
 
 fn print_rows(rows: &[Row]) {
     println!(
-        "{:<24} {:>10} {:>13} {:>10} {:>10} {:>12}",
+        "{:<36} {:>10} {:>13} {:>10} {:>10} {:>12}",
         "method", "error", "plausibility", "max jump", "jump/med", "held-out LL"
     );
     for r in rows {
@@ -271,7 +295,7 @@ fn print_rows(rows: &[Row]) {
             .heldout_log_likelihood
             .map_or("-".to_string(), |v| format!("{v:.2}"));
         println!(
-            "{:<24} {:>10.3} {:>13.3} {:>10.3} {:>10.2} {:>12}",
+            "{:<36} {:>10.3} {:>13.3} {:>10.3} {:>10.2} {:>12}",
             r.method, s.error, s.plausibility, s.max_jump, s.jump_ratio, ll
         );
     }
@@ -288,7 +312,7 @@ fn evaluate(a: EvalArgs) -> anyhow::Result<()> {
         let bar = progress_bar(2 * fit_count(&options) + 2, "EM (both fits)");
         let h = eval::holdout(&prep, &options, a.every_candidate, &|_| bar.inc(1));
         bar.finish_and_clear();
-        print_holdout(bvh, &kinds, &h);
+        print_holdout(bvh, &kinds, &h, &options);
         return Ok(());
     }
     let [model_path, bvh] = a.files.as_slice() else {
@@ -316,7 +340,7 @@ fn evaluate(a: EvalArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn print_holdout(bvh: &Path, kinds: &[StyleKind], h: &Holdout) {
+fn print_holdout(bvh: &Path, kinds: &[StyleKind], h: &Holdout, options: &FitOptions) {
     println!(
         "{}: style {}, {} training / {} held-out frames (every 4th one-second block), PCA {} dims",
         bvh.display(),
@@ -336,7 +360,7 @@ fn print_holdout(bvh: &Path, kinds: &[StyleKind], h: &Holdout) {
         print_selection(&sel.rows, sel.best());
     }
     print_rows(&h.rows);
-    let one = h.row(Synthesis::Gated, 1, CovarianceForm::Full);
+    let one = h.reference(Synthesis::Gated, options);
     if let (Some(one), Some(best)) = (one, h.chosen(Synthesis::Gated)) {
         let e = best.scores.error / one.scores.error;
         let p = 1.0 - best.scores.plausibility / one.scores.plausibility;

@@ -5,13 +5,15 @@
 
 use nalgebra::{DMatrix, Vector3};
 
-use super::features::canonical_positions;
+use super::bvh::Skeleton;
+use super::features::{FeatureCodec, canonical_positions};
 use super::fk::{Figure, Pose};
 use super::model::{
-    FitOptions, Prepared, StyleModel, Synthesiser, fit_candidate, fit_frames, training_matrices,
+    FitOptions, Prepared, StyleModel, fit_candidate, fit_frames, training_matrices,
 };
+use super::pca::Pca;
 use super::pgmm::{CovarianceForm, FitKind, Pgmm, Synthesis};
-use super::select::Selection;
+use super::select::{PoseScores, Selection};
 
 /// Canonical joint positions of one pose.
 pub type Joints = Vec<Vector3<f64>>;
@@ -125,22 +127,111 @@ trait Method {
     fn pose(&mut self, theta: &[f64], out: &mut [Vector3<f64>]);
 }
 
+/// A mixture's synthesis decoded to joint positions.
 struct Mixture<'a> {
-    model: &'a StyleModel,
-    synth: Synthesiser,
+    pgmm: &'a Pgmm,
+    pca: &'a Pca,
+    codec: &'a FeatureCodec,
+    skeleton: &'a Skeleton,
     mode: Synthesis,
+    x: Vec<f64>,
+    row: Vec<f64>,
+    pose: Pose,
     figure: Figure,
+}
+
+impl<'a> Mixture<'a> {
+    fn new(
+        pgmm: &'a Pgmm,
+        pca: &'a Pca,
+        codec: &'a FeatureCodec,
+        skeleton: &'a Skeleton,
+        mode: Synthesis,
+    ) -> Self {
+        Mixture {
+            pgmm,
+            pca,
+            codec,
+            skeleton,
+            mode,
+            x: vec![0.0; pca.dims()],
+            row: vec![0.0; codec.dims()],
+            pose: Pose::rest(skeleton),
+            figure: Figure::new(skeleton),
+        }
+    }
 }
 
 impl Method for Mixture<'_> {
     fn pose(&mut self, theta: &[f64], out: &mut [Vector3<f64>]) {
-        self.synth.synthesise(self.model, theta, self.mode);
-        canonical_positions(
-            &self.model.skeleton,
-            self.synth.pose(),
-            &mut self.figure,
-            out,
+        self.pgmm.synthesise(theta, self.mode, &mut self.x);
+        self.pca.reconstruct(&self.x, &mut self.row);
+        self.codec.decode(self.skeleton, &self.row, &mut self.pose);
+        canonical_positions(self.skeleton, &self.pose, &mut self.figure, out);
+    }
+}
+
+/// Scores the models of cross-validation folds on poses, for model selection (a
+/// [`super::select::PoseScorer`]): each fold's held-out frames are synthesised from their
+/// style values and compared with the true poses and with the fold's training poses.
+pub struct FoldPoses<'a> {
+    prep: &'a Prepared,
+    pca: &'a Pca,
+    mode: Synthesis,
+    /// Style values of the fitted frames, frame-major.
+    styles: Vec<f64>,
+    /// Canonical poses of the fitted frames.
+    poses: Vec<Joints>,
+}
+
+impl<'a> FoldPoses<'a> {
+    /// For the models of `frames` of a prepared file in the pose space of `pca`, synthesised
+    /// in `mode`.
+    pub fn new(prep: &'a Prepared, pca: &'a Pca, frames: &[usize], mode: Synthesis) -> Self {
+        let s = prep.kinds.len();
+        FoldPoses {
+            prep,
+            pca,
+            mode,
+            styles: frames
+                .iter()
+                .flat_map(|&n| prep.styles[n * s..(n + 1) * s].iter().copied())
+                .collect(),
+            poses: canonical_frames(prep, frames),
+        }
+    }
+
+    /// The pose scores of a fold's model (`train` and `test` index the fitted frames).
+    pub fn score(&self, pgmm: &Pgmm, train: &[usize], test: &[usize]) -> PoseScores {
+        let s = self.prep.kinds.len();
+        let pick = |rows: &[usize]| -> Vec<f64> {
+            rows.iter()
+                .flat_map(|&i| self.styles[i * s..(i + 1) * s].iter().copied())
+                .collect()
+        };
+        let training: Vec<Joints> = train.iter().map(|&i| self.poses[i].clone()).collect();
+        let held_out = TestSet {
+            styles: pick(test),
+            poses: test.iter().map(|&i| self.poses[i].clone()).collect(),
+            x: DMatrix::zeros(0, 0),
+        };
+        let curve = style_curve(&pick(train), s, CURVE_POINTS);
+        let skeleton = &self.prep.motion.skeleton;
+        let mut method = Mixture::new(pgmm, self.pca, &self.prep.codec, skeleton, self.mode);
+        let scores = score(
+            &mut method,
+            &held_out,
+            s,
+            &training,
+            &curve,
+            skeleton.joints.len(),
         );
+        let n = test.len() as f64;
+        PoseScores {
+            error_sum: scores.error * n,
+            plausibility_sum: scores.plausibility * n,
+            jump_ratio: scores.jump_ratio,
+        }
     }
 }
 
@@ -237,12 +328,7 @@ pub fn evaluate_mode(
     curve: &[f64],
 ) -> Row {
     let m = model.pgmm.components.len();
-    let mut method = Mixture {
-        model,
-        synth: Synthesiser::new(model),
-        mode,
-        figure: Figure::new(&model.skeleton),
-    };
+    let mut method = Mixture::new(&model.pgmm, &model.pca, &model.codec, &model.skeleton, mode);
     let s = model.style_dims();
     let mut scores = score(
         &mut method,
@@ -331,12 +417,13 @@ pub fn holdout_split(frames: usize, fps: usize) -> (Vec<usize>, Vec<usize>) {
     (0..frames).partition(|&n| (n / fps) % 4 != 3)
 }
 
-/// The holdout evaluation: on the training blocks, choose M and the covariance form by
-/// block cross-validation (both fits), then score the chosen models and M = 1 (full) on the
-/// held-out blocks, with the nearest-frame baseline.
+/// The holdout evaluation: on the training blocks, choose M, the covariance form and floor
+/// by block cross-validation (both fits), then score the chosen models and the reference
+/// (M = 1, full, smallest floor) on the held-out blocks, with the nearest-frame baseline.
 pub struct Holdout {
-    /// Per fit, `M=1 full` and the chosen model (once when they coincide): `paper ...` for
-    /// the conditional fit, `gated ...` for the joint fit; the baseline last.
+    /// Per fit, the reference and the chosen model (once when they coincide), named like
+    /// `gated M=4 full floor 0.3`: `paper ...` for the conditional fit, `gated ...` for the
+    /// joint fit; the baseline last.
     pub rows: Vec<Row>,
     /// The selection table of the conditional fit (paper mode).
     pub conditional: Selection,
@@ -349,10 +436,17 @@ pub struct Holdout {
 }
 
 impl Holdout {
-    /// The row of a synthesis mode with `m` components of `form`.
-    pub fn row(&self, mode: Synthesis, m: usize, form: CovarianceForm) -> Option<&Row> {
-        let method = format!("{} M={m} {}", mode_name(mode), form.name());
+    /// The row of a synthesis mode with `m` components of `form` fitted with `floor`.
+    pub fn row(&self, mode: Synthesis, m: usize, form: CovarianceForm, floor: f64) -> Option<&Row> {
+        let method = holdout_method(mode, m, form, floor);
         self.rows.iter().find(|r| r.method == method)
+    }
+
+    /// The reference of a synthesis mode: one Gaussian with a full covariance and the
+    /// smallest floor (the paper's single linear Gaussian).
+    pub fn reference(&self, mode: Synthesis, options: &FitOptions) -> Option<&Row> {
+        let floor = options.floors.first().copied().unwrap_or(options.em.floor);
+        self.row(mode, 1, CovarianceForm::Full, floor)
     }
 
     /// The row of the model cross-validation chose for a synthesis mode.
@@ -361,8 +455,13 @@ impl Holdout {
             Synthesis::Paper => self.conditional.best(),
             Synthesis::Gated => self.joint.best(),
         };
-        self.row(mode, best.m, best.form)
+        self.row(mode, best.m, best.form, best.floor)
     }
+}
+
+/// The name of a holdout row, e.g. `gated M=3 diagonal floor 0.03`.
+fn holdout_method(mode: Synthesis, m: usize, form: CovarianceForm, floor: f64) -> String {
+    format!("{} M={m} {} floor {floor}", mode_name(mode), form.name())
 }
 
 /// Runs the holdout evaluation on a prepared file; `progress` is called once per fit. With
@@ -387,27 +486,33 @@ pub fn holdout(
         let fitted = fit_frames(prep, &train, options, kind, progress);
         let best = fitted.selection.best().clone();
         dims = fitted.pca.dims();
-        let mut others: Vec<(usize, CovarianceForm)> = if every_candidate {
+        let reference_floor = options.floors.first().copied().unwrap_or(options.em.floor);
+        let mut others: Vec<(usize, CovarianceForm, f64)> = if every_candidate {
             fitted
                 .selection
                 .rows
                 .iter()
-                .map(|r| (r.m, r.form))
+                .map(|r| (r.m, r.form, r.floor))
                 .collect()
         } else {
-            vec![(1, CovarianceForm::Full)]
+            vec![(1, CovarianceForm::Full, reference_floor)]
         };
-        others.retain(|&c| c != (best.m, best.form));
+        others.retain(|&c| c != (best.m, best.form, best.floor));
         let mut models: Vec<_> = others
             .into_iter()
-            .map(|(m, form)| fit_candidate(prep, &train, options, kind, m, form))
+            .map(|(m, form, floor)| {
+                let (pca, pgmm) = fit_candidate(prep, &train, options, kind, m, form, floor);
+                (pca, pgmm, floor)
+            })
             .collect();
-        models.push((fitted.pca, fitted.pgmm));
-        for (pca, pgmm) in models {
+        models.push((fitted.pca, fitted.pgmm, best.floor));
+        for (pca, pgmm, floor) in models {
             let model = StyleModel::new(prep, &train, pca, pgmm, fitted.selection.rows.clone());
             let test = test_set(prep, &model, &test_frames);
             let curve = style_curve(&model.training_styles, model.style_dims(), CURVE_POINTS);
-            rows.push(evaluate_mode(&model, mode, &test, &training, &curve));
+            let mut row = evaluate_mode(&model, mode, &test, &training, &curve);
+            row.method = holdout_method(mode, model.pgmm.components.len(), model.pgmm.form, floor);
+            rows.push(row);
             if baseline.is_none() {
                 baseline = Some(nearest_row(&model, &training, &test, &curve));
             }

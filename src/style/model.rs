@@ -7,11 +7,12 @@ use std::path::Path;
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::bvh::{Joint, Motion, Skeleton};
+use super::eval::FoldPoses;
 use super::features::{FeatureCodec, canonical_positions};
 use super::fk::{Figure, Pose};
 use super::pca::Pca;
 use super::pgmm::{self, Component, CovarianceForm, Data, EmOptions, FitKind, Pgmm, Synthesis};
-use super::select::{self, Selection, SelectionRow};
+use super::select::{self, PoseCv, Selection, SelectionRow};
 use super::values::{BodyJoints, StyleKind, style_values};
 use crate::error::InputError;
 
@@ -73,6 +74,19 @@ impl Prepared {
     }
 }
 
+/// Covariance floors model selection tries, relative to each pose dimension's variance: from
+/// a negligible one (the plain maximum-likelihood fit, the reference's) to one that keeps
+/// every component at least 0.3 times as wide as the data in each direction.
+pub const FLOORS: [f64; 5] = [1e-3, 1e-2, 3e-2, 0.1, 0.3];
+
+/// The covariance forms model selection tries by default: full covariances, regularised by
+/// the floors. Measured with `inbetween style eval --holdout --every-candidate` on both
+/// shared takes: diagonal and tied mixtures score a higher cross-validated likelihood on
+/// the training blocks, but that advantage does not carry over to the held-out blocks
+/// (diagonal M = 2-3 chosen that way were 5-11 % less plausible there than the 15 % the
+/// floored full mixtures gain), so they are left to `--covariance`.
+pub const SELECTED_FORMS: [CovarianceForm; 1] = [CovarianceForm::Full];
+
 /// Fitting settings.
 #[derive(Clone, Copy, Debug)]
 pub struct FitOptions {
@@ -82,6 +96,9 @@ pub struct FitOptions {
     pub max_components: usize,
     /// The covariance forms model selection tries.
     pub forms: &'static [CovarianceForm],
+    /// The per-dimension covariance floors model selection tries ([`EmOptions::floor`]);
+    /// the first is the reference single Gaussian's.
+    pub floors: &'static [f64],
     /// What EM maximises.
     pub kind: FitKind,
     /// EM settings.
@@ -93,7 +110,8 @@ impl Default for FitOptions {
         FitOptions {
             dims: None,
             max_components: 8,
-            forms: &CovarianceForm::ALL,
+            forms: &SELECTED_FORMS,
+            floors: &FLOORS,
             kind: FitKind::Joint,
             em: EmOptions::default(),
         }
@@ -145,18 +163,26 @@ pub fn fit_frames(
     };
     let fps = prep.motion.fps();
     let blocks: Vec<usize> = frames.iter().map(|&n| n / fps).collect();
+    let mode = match kind {
+        FitKind::Conditional => Synthesis::Paper,
+        FitKind::Joint => Synthesis::Gated,
+    };
+    let poses = FoldPoses::new(prep, &pca, frames, mode);
     let selection = select::cross_validate(
         &data,
         &blocks,
         kind,
         options.max_components,
         options.forms,
+        options.floors,
         &options.em,
+        Some(&|pgmm: &Pgmm, train: &[usize], test: &[usize]| poses.score(pgmm, train, test)),
         progress,
     );
     let best = selection.best();
     let em = EmOptions {
         form: best.form,
+        floor: best.floor,
         ..options.em
     };
     let pgmm = pgmm::fit(&data, kind, best.m, &em);
@@ -171,10 +197,10 @@ pub fn fit_frames(
 /// How many fits [`fit_frames`] runs (cross-validation fits plus the final one), for
 /// progress bars.
 pub fn fit_count(options: &FitOptions) -> usize {
-    options.forms.len() * options.max_components * select::FOLDS + 1
+    options.forms.len() * options.floors.len().max(1) * options.max_components * select::FOLDS + 1
 }
 
-/// Fits one given candidate (M, form) on `frames`, with the PCA `fit_frames` would use (for
+/// Fits one given candidate (M, form, floor) on `frames`, with the PCA `fit_frames` would use (for
 /// comparisons with the chosen model).
 pub fn fit_candidate(
     prep: &Prepared,
@@ -183,6 +209,7 @@ pub fn fit_candidate(
     kind: FitKind,
     m: usize,
     form: CovarianceForm,
+    floor: f64,
 ) -> (Pca, Pgmm) {
     let pca = fit_pca(prep, frames, options);
     let (x, theta) = training_matrices(prep, &pca, frames);
@@ -190,7 +217,12 @@ pub fn fit_candidate(
         x: &x,
         theta: &theta,
     };
-    let pgmm = pgmm::fit(&data, kind, m, &EmOptions { form, ..options.em });
+    let em = EmOptions {
+        form,
+        floor,
+        ..options.em
+    };
+    let pgmm = pgmm::fit(&data, kind, m, &em);
     (pca, pgmm)
 }
 
@@ -391,8 +423,25 @@ struct ComponentFile {
 struct SelectionFile {
     m: usize,
     covariance: CovarianceForm,
+    /// Absent in files written before selection tried floors.
+    #[serde(default = "default_floor")]
+    floor: f64,
     parameters: usize,
     heldout_log_likelihood: f64,
+    /// Absent in files written before selection scored poses.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    poses: Option<PoseCvFile>,
+}
+
+fn default_floor() -> f64 {
+    FLOORS[0]
+}
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct PoseCvFile {
+    error: f64,
+    plausibility: f64,
+    jump_ratio: f64,
 }
 
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -460,8 +509,14 @@ impl ModelFile {
                 .map(|r| SelectionFile {
                     m: r.m,
                     covariance: r.form,
+                    floor: r.floor,
                     parameters: r.parameters,
                     heldout_log_likelihood: r.heldout_log_likelihood,
+                    poses: r.poses.map(|p| PoseCvFile {
+                        error: p.error,
+                        plausibility: p.plausibility,
+                        jump_ratio: p.jump_ratio,
+                    }),
                 })
                 .collect(),
             training_styles: m.training_styles.clone(),
@@ -572,8 +627,14 @@ impl ModelFile {
                 .map(|r| SelectionRow {
                     m: r.m,
                     form: r.covariance,
+                    floor: r.floor,
                     parameters: r.parameters,
                     heldout_log_likelihood: r.heldout_log_likelihood,
+                    poses: r.poses.map(|p| PoseCv {
+                        error: p.error,
+                        plausibility: p.plausibility,
+                        jump_ratio: p.jump_ratio,
+                    }),
                 })
                 .collect(),
             training_styles: self.training_styles,

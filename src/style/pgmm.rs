@@ -111,8 +111,11 @@ pub struct EmOptions {
     pub max_iterations: usize,
     /// Stop when the log-likelihood gains less than this per sample in one step.
     pub tolerance: f64,
-    /// Covariance floor relative to the smallest per-dimension variance of the data:
-    /// eigenvalues of each covariance are kept at or above it.
+    /// Covariance floor per pose dimension, relative to that dimension's variance in the
+    /// training data: every pose covariance is kept at or above `floor` times the diagonal
+    /// of those variances (in coordinates scaled by the data's standard deviations, no
+    /// eigenvalue below `floor`). A large floor keeps a component from shrinking onto a few
+    /// nearly identical frames; model selection chooses it ([`crate::style::select`]).
     pub floor: f64,
     /// Seed of the first restart (restart `r` uses `seed + r`).
     pub seed: u64,
@@ -475,20 +478,40 @@ struct Em<'a> {
     components: Vec<Component>,
     /// Residuals `X - Omega Z_l^T` of each component after the last M-step.
     residuals: Vec<DMatrix<f64>>,
-    floor: f64,
+    /// Per-dimension variance floor of the pose covariances.
+    floor: DVector<f64>,
     theta_floor: f64,
     history: Vec<f64>,
 }
 
-fn min_column_variance(m: &DMatrix<f64>) -> f64 {
-    let n = m.nrows() as f64;
-    m.column_iter()
-        .map(|c| {
+fn column_variances(m: &DMatrix<f64>) -> DVector<f64> {
+    let n = m.nrows().max(1) as f64;
+    DVector::from_iterator(
+        m.ncols(),
+        m.column_iter().map(|c| {
             let mean = c.sum() / n;
-            c.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n
-        })
-        .fold(f64::INFINITY, f64::min)
-        .max(1e-12)
+            (c.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).max(1e-12)
+        }),
+    )
+}
+
+fn min_column_variance(m: &DMatrix<f64>) -> f64 {
+    column_variances(m).min()
+}
+
+/// Floor of the style covariances, relative to the smallest style variance.
+const THETA_FLOOR: f64 = 1e-3;
+
+/// [`floor_covariance`] with a floor per dimension: the covariance nearest `s` (in
+/// likelihood) that is at least `diag(floor)`, found in the coordinates scaled by
+/// `floor^-1/2`, where the constraint becomes "no eigenvalue below 1".
+fn floor_covariance_per_dimension(s: DMatrix<f64>, floor: &DVector<f64>) -> DMatrix<f64> {
+    let root = floor.map(f64::sqrt);
+    let scaled = DMatrix::from_fn(s.nrows(), s.ncols(), |i, j| s[(i, j)] / (root[i] * root[j]));
+    let clipped = floor_covariance(scaled, 1.0);
+    DMatrix::from_fn(s.nrows(), s.ncols(), |i, j| {
+        clipped[(i, j)] * root[i] * root[j]
+    })
 }
 
 /// The covariance nearest `s` (in likelihood) whose eigenvalues are all at least `floor`:
@@ -526,8 +549,8 @@ impl<'a> Em<'a> {
             components: Vec::with_capacity(m),
             residuals: Vec::with_capacity(m),
             form: options.form,
-            floor: options.floor * min_column_variance(data.x),
-            theta_floor: options.floor * min_column_variance(data.theta),
+            floor: column_variances(data.x) * options.floor.max(1e-12),
+            theta_floor: THETA_FLOOR * min_column_variance(data.theta),
             history: Vec::new(),
         }
     }
@@ -575,10 +598,10 @@ impl<'a> Em<'a> {
             }
             let scatter = scaled.tr_mul(&scaled);
             let cov = match self.form {
-                CovarianceForm::Full => floor_covariance(scatter / nl, self.floor),
-                CovarianceForm::Diagonal => {
-                    DMatrix::from_diagonal(&(scatter.diagonal() / nl).map(|v| v.max(self.floor)))
-                }
+                CovarianceForm::Full => floor_covariance_per_dimension(scatter / nl, &self.floor),
+                CovarianceForm::Diagonal => DMatrix::from_diagonal(
+                    &(scatter.diagonal() / nl).zip_map(&self.floor, f64::max),
+                ),
                 CovarianceForm::Tied => {
                     pooled += &scatter;
                     scatter / nl
@@ -613,7 +636,7 @@ impl<'a> Em<'a> {
             }
         }
         if self.form == CovarianceForm::Tied {
-            let shared = floor_covariance(pooled / n as f64, self.floor);
+            let shared = floor_covariance_per_dimension(pooled / n as f64, &self.floor);
             for c in &mut self.components {
                 c.cov.clone_from(&shared);
             }
@@ -882,7 +905,9 @@ mod tests {
                 kind,
                 5,
                 &[CovarianceForm::Full],
+                &[options.floor],
                 &options,
+                None,
                 &|_| {},
             );
             let lls: Vec<f64> = sel.rows.iter().map(|r| r.heldout_log_likelihood).collect();
