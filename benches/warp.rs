@@ -1,6 +1,7 @@
 //! The warp's acceptance bench: one fully opaque 1920 x 1080 layer, a 50 x 50 grid and a
-//! swirl that moves every vertex, drawn on one core (target: under 4 ms per frame), next
-//! to a frame memcpy (the floor) and the BLOESS weight application and build.
+//! swirl that moves every vertex, drawn on one core, next to a frame memcpy (the floor),
+//! the one-pass in-between of two such poses (morphed as shape fields, the default, and
+//! cross-dissolved as pictures), and the BLOESS weight application and build.
 
 use std::hint::black_box;
 
@@ -8,21 +9,30 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use glam::Vec2;
 use inbetween::raster::Pixmap;
 use inbetween::warp::{
-    AccumBuffer, Blend, BloessParams, BloessWeights, Edges, Grid, WarpSource, warp,
+    Blend, BloessParams, BloessWeights, Edges, Grid, Morph, PairBlend, PairMap, WarpSource, warp,
+    warp_pair,
 };
 
 const W: u32 = 1920;
 const H: u32 = 1080;
 
-/// An opaque picture with detail everywhere (so no sampling shortcut applies).
-fn opaque_picture() -> Pixmap {
+/// An opaque picture with detail everywhere (so no sampling shortcut applies); `shade`
+/// tells the two poses apart.
+fn opaque_picture(shade: u32) -> Pixmap {
     let mut data = Vec::with_capacity((W * H * 4) as usize);
     for y in 0..H {
         for x in 0..W {
-            data.extend_from_slice(&[(x ^ y) as u8, (x * 3) as u8, (y * 5) as u8, 255]);
+            let r = (x ^ y) as u8;
+            data.extend_from_slice(&[r, (x * 3 + shade) as u8, (y * 5) as u8, 255]);
         }
     }
     Pixmap::from_premultiplied(W, H, data).expect("sized")
+}
+
+/// A picture's shape field on `grid`, the source a morph samples.
+fn field_source(picture: &Pixmap, grid: Grid) -> WarpSource {
+    let f = inbetween::shape::shape_field(picture);
+    WarpSource::shape_field((W, H), &f.colour, &f.distance, grid)
 }
 
 /// A swirl about the frame's centre plus a drift: no vertex stays put.
@@ -43,12 +53,11 @@ fn contour_points(n: usize) -> Vec<Vec2> {
 }
 
 fn bench_warp(c: &mut Criterion) {
-    let picture = opaque_picture();
+    let picture = opaque_picture(0);
     let grid = Grid::over_alpha(&picture, 50, 50, Grid::DEFAULT_MARGIN).expect("opaque");
     let source = WarpSource::new(&picture, grid, Edges::Transparent);
     let dst: Vec<Vec2> = grid.vertices().map(swirl).collect();
     let mut canvas = Pixmap::new(W, H);
-    let mut acc = AccumBuffer::new(W, H);
 
     c.bench_function("memcpy_1080p_frame", |b| {
         b.iter(|| canvas.data_mut().copy_from_slice(black_box(picture.data())))
@@ -56,26 +65,46 @@ fn bench_warp(c: &mut Criterion) {
     c.bench_function("warp_over_1080p_swirl", |b| {
         b.iter(|| warp(&source, black_box(&dst), Blend::Over(&mut canvas)))
     });
-    c.bench_function("inbetween_1080p_swirl_two_accumulates_and_composite", |b| {
+
+    // Pose B: another opaque picture; pose A's grid reaches it through a drift, so B is
+    // sampled at other positions than A.
+    let picture_b = opaque_picture(40);
+    let at_b: Vec<Vec2> = grid.vertices().map(|v| v + Vec2::new(-2.5, 1.75)).collect();
+    let source_b = WarpSource::new(&picture_b, grid, Edges::Transparent);
+    let pictures_map = PairMap::new(&source, &source_b, &at_b);
+    c.bench_function("inbetween_1080p_swirl_one_pass_dissolve", |b| {
         b.iter(|| {
-            acc.clear();
-            warp(
+            let blend = PairBlend::Dissolve { phase: 0.5 };
+            let into = canvas.rows_mut();
+            warp_pair(
                 &source,
-                &dst,
-                Blend::Accumulate {
-                    buffer: &mut acc,
-                    weight: 0.5,
-                },
-            );
-            warp(
-                &source,
-                &dst,
-                Blend::Accumulate {
-                    buffer: &mut acc,
-                    weight: 0.5,
-                },
-            );
-            acc.composite_onto(&mut canvas);
+                &source_b,
+                &pictures_map,
+                black_box(&dst),
+                blend,
+                into,
+            )
+        })
+    });
+    let (field_a, field_b) = (field_source(&picture, grid), field_source(&picture_b, grid));
+    let fields_map = PairMap::new(&field_a, &field_b, &at_b);
+    let morph = Morph {
+        phase: 0.5,
+        out_px_per_field_px: 1.0,
+        colour_tolerance: 208.0,
+    };
+    c.bench_function("inbetween_1080p_swirl_one_pass_morph", |b| {
+        b.iter(|| {
+            let blend = PairBlend::Morph(morph);
+            let into = canvas.rows_mut();
+            warp_pair(
+                &field_a,
+                &field_b,
+                &fields_map,
+                black_box(&dst),
+                blend,
+                into,
+            )
         })
     });
 

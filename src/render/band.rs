@@ -6,7 +6,7 @@
 use glam::Vec2;
 
 use crate::raster::{Pixmap, RowsMut};
-use crate::warp::{self, AccumBuffer};
+use crate::warp;
 
 use super::character::{Blend, PreparedCharacter, PreparedLayer};
 use super::retained::{Footprint, Rect};
@@ -37,9 +37,6 @@ pub(super) struct Frame<'a> {
 pub(super) struct Band {
     vertices: Vec<Vec2>,
     rest: Vec<Vec2>,
-    /// Accumulation buffers: a dissolve sums both warps into the first; a morph warps
-    /// each pose's shape field into its own.
-    accum: [Option<AccumBuffer>; 2],
     /// Where this frame's actors go in the whole output (not clipped to the band).
     pub footprint: Footprint,
 }
@@ -141,53 +138,34 @@ impl Band {
                     &self.vertices,
                     warp::Blend::OverRows(out.reborrow()),
                 );
-            } else if c.blend == Blend::Dissolve {
-                let mut acc = self.take_accum(0, size, out.rows());
-                for (p, side, weight) in [(0, a, 1.0 - s), (1, b, s)] {
-                    self.move_side(layer, p, s, c, at, view, size);
-                    let into = warp::Blend::Accumulate {
-                        buffer: &mut acc,
-                        weight,
-                    };
-                    warp::warp(&side.source, &self.vertices, into);
-                }
-                acc.composite_onto_rows(out);
-                self.accum[0] = Some(acc);
             } else {
-                let mut fields = [0, 1].map(|p| self.take_accum(p, size, out.rows()));
-                for (p, side) in [a, b].into_iter().enumerate() {
-                    self.move_side(layer, p, s, c, at, view, size);
-                    let into = warp::Blend::Accumulate {
-                        buffer: &mut fields[p],
-                        weight: 1.0,
-                    };
-                    warp::warp(&side.field, &self.vertices, into);
-                }
-                let morph = warp::Morph {
-                    phase: s,
-                    out_px_per_field_px: c.scale * view.scale(),
-                    colour_tolerance: c.colour_tolerance,
+                // One pass: pose A's grid at s samples both poses, pose B through A's grid
+                // carried to B.
+                self.move_side(layer, 0, s, c, at, view, size);
+                let (a, b, to_b, blend) = match c.blend {
+                    Blend::Dissolve => (
+                        &a.source,
+                        &b.source,
+                        layer.to_b(false),
+                        warp::PairBlend::Dissolve { phase: s },
+                    ),
+                    _ => {
+                        let morph = warp::Morph {
+                            phase: s,
+                            out_px_per_field_px: c.scale * view.scale(),
+                            colour_tolerance: c.colour_tolerance,
+                        };
+                        (
+                            &a.field,
+                            &b.field,
+                            layer.to_b(true),
+                            warp::PairBlend::Morph(morph),
+                        )
+                    }
                 };
-                warp::composite_morph_onto_rows(&fields[0], &fields[1], &morph, out);
-                let [fa, fb] = fields;
-                self.accum = [Some(fa), Some(fb)];
+                warp::warp_pair(a, b, to_b, &self.vertices, blend, out.reborrow());
             }
         }
-    }
-
-    /// Accumulation buffer `i` of this band, the size of the frame and cleared for `rows`.
-    fn take_accum(
-        &mut self,
-        i: usize,
-        size: (u32, u32),
-        rows: std::ops::Range<u32>,
-    ) -> AccumBuffer {
-        let mut acc = match self.accum[i].take() {
-            Some(a) if (a.width(), a.height()) == size => a,
-            _ => AccumBuffer::new(size.0, size.1),
-        };
-        acc.clear_for_rows(rows);
-        acc
     }
 
     /// Puts the grid vertices of side `p` (0 is pose A, 1 pose B) of `layer` at phase `s`

@@ -1,6 +1,7 @@
 //! A character between its two poses: per layer, the in-between contour at phase s comes
-//! from the layer's [`PointPaths`] (straight lines or fitted key-motions); pose A's texture
-//! is warped onto it and so is pose B's, morphed (or blended) by s, or pose A alone.
+//! from the layer's [`PointPaths`] (straight lines or fitted key-motions); pose A's grid is
+//! warped onto it, and in one pass samples pose A's texture and pose B's (through A's grid
+//! carried to pose B), morphed (or blended) by s, or pose A alone.
 //! Each side's grid vertices along the paths are precomputed ([`VertexPaths`]), so a frame
 //! only interpolates them.
 
@@ -9,7 +10,7 @@ use glam::Vec2;
 use crate::keymotion::AttachedBone;
 use crate::raster::Pixmap;
 use crate::shape;
-use crate::warp::{BloessParams, BloessWeights, Edges, Grid, WarpSource};
+use crate::warp::{BloessParams, BloessWeights, Edges, Grid, PairMap, WarpSource};
 
 use super::paths::PointPaths;
 use super::vertex_paths::VertexPaths;
@@ -114,6 +115,9 @@ pub struct PreparedLayer {
     sides: [PoseSide; 2],
     paths: PointPaths,
     vertex_paths: [VertexPaths; 2],
+    /// Pose A's grid carried to pose B along the paths, in B's picture: the one mesh an
+    /// in-between draws samples B's picture (index 0) and B's shape field (1) through it.
+    to_b: [PairMap; 2],
     /// Both sides are the same pixels on the same grid moving the same way: every phase
     /// is that one picture, drawn as it is (exact, and no morph to pay for).
     still: bool,
@@ -130,12 +134,14 @@ impl PreparedLayer {
     ) -> Self {
         let vertex_paths = [0, 1].map(|p| VertexPaths::new(&paths, &sides[p]));
         let still = is_still(&sides, &vertex_paths);
+        let to_b = pair_maps(&sides, &vertex_paths[0]);
         PreparedLayer {
             components,
             members,
             sides,
             paths,
             vertex_paths,
+            to_b,
             still,
         }
     }
@@ -154,6 +160,7 @@ impl PreparedLayer {
         side.weights = BloessWeights::build(side.source.grid(), &side.points, bloess);
         self.vertex_paths = [0, 1].map(|p| VertexPaths::new(&paths, &self.sides[p]));
         self.still = is_still(&self.sides, &self.vertex_paths);
+        self.to_b = pair_maps(&self.sides, &self.vertex_paths[0]);
         self.paths = paths;
     }
 
@@ -171,6 +178,24 @@ impl PreparedLayer {
     pub(super) fn vertex_paths(&self, p: usize) -> &VertexPaths {
         &self.vertex_paths[p]
     }
+
+    /// Pose A's grid in pose B's picture (`field`: in B's shape field), for one-pass
+    /// in-betweens.
+    pub(super) fn to_b(&self, field: bool) -> &PairMap {
+        &self.to_b[field as usize]
+    }
+}
+
+/// Pose A's grid carried to phase 1 (pose B) along `a_paths`, in B's picture coordinates,
+/// mapped into B's picture and into B's shape field.
+fn pair_maps(sides: &[PoseSide; 2], a_paths: &VertexPaths) -> [PairMap; 2] {
+    let [a, b] = sides;
+    let mut at_b = Vec::new();
+    a_paths.at(1.0, |v| v - b.origin, &mut at_b);
+    [
+        PairMap::new(&a.source, &b.source, &at_b),
+        PairMap::new(&a.field, &b.field, &at_b),
+    ]
 }
 
 /// Whether two sides show the same pixels on the same grid and their grids move alike.

@@ -7,7 +7,7 @@
 //! up to 4000 x 4000): a fixed base, a cost per layer (contour, anchors, 50 x 50 grid and
 //! its BLOESS weights), a cost per picture pixel (decoded, premultiplied, matte, layer
 //! copies), more for pictures matted automatically (GrabCut's models and graph), and a cost
-//! per canvas pixel (the frame pool, the accumulation buffer and the retained base).
+//! per canvas pixel (the frame pool, the retained base and the renderer's scratch).
 
 use super::{ActorKind, Scene};
 use crate::error::InputError;

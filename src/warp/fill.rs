@@ -172,18 +172,10 @@ pub(crate) fn rasterize<W: SpanWriter>(
             }
             let src = [(0, 0), (1, 0), (1, 1), (0, 1)]
                 .map(|(dc, dr)| grid.vertex(col + dc, row + dr).as_dvec2() - to_texel);
-            let [bx0, by0, bx1, by1] = source.sample_box(col, row);
-            let sub = (1 << SUB_BITS) as f64;
-            let clamp = [
-                (bx0 * sub).ceil() as i32,
-                (by0 * sub).ceil() as i32,
-                (bx1 * sub).floor() as i32,
-                (by1 * sub).floor() as i32,
-            ];
             let cell = Cell {
                 source,
                 kind,
-                clamp,
+                clamp: clamp_box(source.sample_box(col, row)),
             };
             cell.triangle([dst[0], dst[1], dst[2]], [src[0], src[1], src[2]], out);
             cell.triangle([dst[0], dst[2], dst[3]], [src[0], src[2], src[3]], out);
@@ -191,11 +183,23 @@ pub(crate) fn rasterize<W: SpanWriter>(
     }
 }
 
+/// A clamp box in texel sample coordinates as 1/64 texels, rounded inward.
+#[inline(always)]
+pub(crate) fn clamp_box([x0, y0, x1, y1]: [f64; 4]) -> [i32; 4] {
+    let sub = (1 << SUB_BITS) as f64;
+    [
+        (x0 * sub).ceil() as i32,
+        (y0 * sub).ceil() as i32,
+        (x1 * sub).floor() as i32,
+        (y1 * sub).floor() as i32,
+    ]
+}
+
 /// Whether a cell with corners `dst` covers no pixel centre of rows `rows`: every corner is
 /// above the first row's centre or below the last one's (a band drawn by another thread).
 /// NaN corners are left to the triangle setup, which skips them.
 #[inline(always)]
-fn outside_rows(dst: &[DVec2; 4], rows: &Range<usize>) -> bool {
+pub(crate) fn outside_rows(dst: &[DVec2; 4], rows: &Range<usize>) -> bool {
     let above = dst.iter().all(|p| p.y - 0.5 <= rows.start as f64);
     let below = dst.iter().all(|p| p.y - 0.5 > rows.end as f64 - 1.0);
     above || below
@@ -204,7 +208,7 @@ fn outside_rows(dst: &[DVec2; 4], rows: &Range<usize>) -> bool {
 /// Asks the cache for the texels of cell `(col, row)` while the previous cell is drawn:
 /// the first touch of each texture line would otherwise stall the sampling loop.
 #[inline(always)]
-fn prefetch_cell(source: &WarpSource, col: u32, row: u32) {
+pub(crate) fn prefetch_cell(source: &WarpSource, col: u32, row: u32) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
@@ -261,63 +265,156 @@ impl Cell<'_> {
     /// (texel sample coordinates) through the affine map between them.
     #[inline(always)]
     fn triangle<W: SpanWriter>(&self, dst: [DVec2; 3], src: [DVec2; 3], out: &mut W) {
+        let Some(map) = TexelMap::new(&dst, &src) else {
+            return;
+        };
+        let (w, rows) = out.bounds();
+        for (y, x0, x1) in TriangleSpans::new(dst, w, &rows) {
+            let mut s = map.sampler(&self.source.texels, self.source.stride, self.clamp, x0, y);
+            out.span(y, x0, x1, &mut s, self.kind);
+        }
+    }
+}
+
+/// The inverse affine map of one destination triangle onto its source triangle: the
+/// texel sample position of pixel `(x, y)`'s centre is `u00 + dudx * x + dudy * y` (and
+/// likewise `v`), in 32.32 fixed point so a span's start costs two integer multiply-adds.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TexelMap {
+    u00: i64,
+    dudx: i64,
+    dudy: i64,
+    v00: i64,
+    dvdx: i64,
+    dvdy: i64,
+    /// The per-pixel steps in 16.16.
+    du: i32,
+    dv: i32,
+}
+
+impl TexelMap {
+    /// The map taking destination triangle `dst` (pixels) onto `src` (texel sample
+    /// coordinates); `None` for a degenerate (or non-finite) triangle, which covers no
+    /// pixel centre.
+    #[inline(always)]
+    pub(crate) fn new(dst: &[DVec2; 3], src: &[DVec2; 3]) -> Option<TexelMap> {
         let (e1, e2) = (dst[1] - dst[0], dst[2] - dst[0]);
         let det = e1.perp_dot(e2);
-        // Degenerate (or non-finite) triangles cover no pixel centre.
         if det.is_nan() || det.abs() <= 1e-9 {
-            return;
+            return None;
         }
         let (f1, f2) = (src[1] - src[0], src[2] - src[0]);
         let m00 = (f1.x * e2.y - f2.x * e1.y) / det;
         let m01 = (f2.x * e1.x - f1.x * e2.x) / det;
         let m10 = (f1.y * e2.y - f2.y * e1.y) / det;
         let m11 = (f2.y * e1.x - f1.y * e2.x) / det;
-        // The sample position of pixel (x, y)'s centre is `u00 + dudx * x + dudy * y`, in
-        // 32.32 fixed point so a span's start costs two integer multiply-adds.
         let u00 = m00 * (0.5 - dst[0].x) + m01 * (0.5 - dst[0].y) + src[0].x;
         let v00 = m10 * (0.5 - dst[0].x) + m11 * (0.5 - dst[0].y) + src[0].y;
         let (u00, dudx, dudy) = (to_32_32(u00), to_32_32(m00), to_32_32(m01));
         let (v00, dvdx, dvdy) = (to_32_32(v00), to_32_32(m10), to_32_32(m11));
-        let (du, dv) = (to_16_16(dudx), to_16_16(dvdx));
+        Some(TexelMap {
+            u00,
+            dudx,
+            dudy,
+            v00,
+            dvdx,
+            dvdy,
+            du: to_16_16(dudx),
+            dv: to_16_16(dvdx),
+        })
+    }
 
+    /// The sampler of the span starting at pixel `(x0, y)` over `texels` (`stride` per
+    /// row), held inside `clamp` (1/64 texels).
+    #[inline(always)]
+    pub(crate) fn sampler<'a>(
+        &self,
+        texels: &'a [u32],
+        stride: usize,
+        clamp: [i32; 4],
+        x0: usize,
+        y: usize,
+    ) -> SpanSampler<'a> {
+        let (x, yi) = (x0 as i64, y as i64);
+        SpanSampler {
+            texels,
+            stride,
+            u: to_16_16(
+                self.u00
+                    .wrapping_add(self.dudx.wrapping_mul(x))
+                    .wrapping_add(self.dudy.wrapping_mul(yi)),
+            ),
+            v: to_16_16(
+                self.v00
+                    .wrapping_add(self.dvdx.wrapping_mul(x))
+                    .wrapping_add(self.dvdy.wrapping_mul(yi)),
+            ),
+            du: self.du,
+            dv: self.dv,
+            clamp,
+        }
+    }
+}
+
+/// The scanline runs `(y, x0, x1)` of pixels of rows `rows` (and columns `0..w`) whose
+/// centres a destination triangle covers under the top-left fill rule, top to bottom.
+///
+/// An iterator rather than a callback: a closure would not inherit the vector
+/// instruction set of the rasterizer it is defined in, and the span kernels it calls
+/// would then not inline.
+pub(crate) struct TriangleSpans {
+    /// The corners sorted by y.
+    v: [DVec2; 3],
+    long: Edge,
+    upper: Edge,
+    lower: Edge,
+    y: usize,
+    y_end: usize,
+    w: usize,
+}
+
+impl TriangleSpans {
+    /// The runs of triangle `dst` within `w` columns and rows `rows`.
+    #[inline(always)]
+    pub(crate) fn new(dst: [DVec2; 3], w: usize, rows: &Range<usize>) -> TriangleSpans {
         let mut v = dst;
         v.sort_by(|a, b| a.y.total_cmp(&b.y));
-        let (w, rows) = out.bounds();
         let y_start = ceil_to_int(v[0].y - 0.5).max(rows.start as i64) as usize;
         let y_end = ceil_to_int(v[2].y - 0.5).clamp(rows.start as i64, rows.end as i64) as usize;
-        let long = Edge::new(v[0], v[2]);
-        let (upper, lower) = (Edge::new(v[0], v[1]), Edge::new(v[1], v[2]));
-        for y in y_start..y_end {
+        TriangleSpans {
+            v,
+            long: Edge::new(v[0], v[2]),
+            upper: Edge::new(v[0], v[1]),
+            lower: Edge::new(v[1], v[2]),
+            y: y_start,
+            y_end,
+            w,
+        }
+    }
+}
+
+impl Iterator for TriangleSpans {
+    type Item = (usize, usize, usize);
+
+    #[inline(always)]
+    fn next(&mut self) -> Option<(usize, usize, usize)> {
+        while self.y < self.y_end {
+            let y = self.y;
+            self.y += 1;
             let yc = y as f64 + 0.5;
-            let xa = long.x_at(yc);
-            let xb = if yc < v[1].y {
-                upper.x_at(yc)
+            let xa = self.long.x_at(yc);
+            let xb = if yc < self.v[1].y {
+                self.upper.x_at(yc)
             } else {
-                lower.x_at(yc)
+                self.lower.x_at(yc)
             };
             let x0 = ceil_to_int(xa.min(xb) - 0.5).max(0) as usize;
-            let x1 = ceil_to_int(xa.max(xb) - 0.5).clamp(0, w as i64) as usize;
-            if x0 >= x1 {
-                continue;
+            let x1 = ceil_to_int(xa.max(xb) - 0.5).clamp(0, self.w as i64) as usize;
+            if x0 < x1 {
+                return Some((y, x0, x1));
             }
-            let (x, yi) = (x0 as i64, y as i64);
-            let mut s = SpanSampler {
-                texels: &self.source.texels,
-                stride: self.source.stride,
-                u: to_16_16(
-                    u00.wrapping_add(dudx.wrapping_mul(x))
-                        .wrapping_add(dudy.wrapping_mul(yi)),
-                ),
-                v: to_16_16(
-                    v00.wrapping_add(dvdx.wrapping_mul(x))
-                        .wrapping_add(dvdy.wrapping_mul(yi)),
-                ),
-                du,
-                dv,
-                clamp: self.clamp,
-            };
-            out.span(y, x0, x1, &mut s, self.kind);
         }
+        None
     }
 }
 

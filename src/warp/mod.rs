@@ -16,14 +16,19 @@
 //! - [`WarpSource`]: a layer's pixels prepared for sampling, with empty and opaque cells
 //!   marked so the rasterizer skips or copies them.
 //! - [`warp`] / [`warp_affine`]: scan conversion of the moved cells (two triangles each,
-//!   top-left fill rule, inverse-mapped bilinear sampling in fixed point), blended by
-//!   [`Blend`]: "over" a canvas, or weighted into an [`AccumBuffer`] for in-betweens.
+//!   top-left fill rule, inverse-mapped bilinear sampling in fixed point), "over" a canvas
+//!   ([`Blend`]).
+//! - [`warp_pair`]: an in-between in one pass: pose A's moved grid samples both poses
+//!   (pose B through a [`PairMap`]) and mixes them per pixel ([`PairBlend`]: a [`Morph`]
+//!   of shape fields, or a cross-dissolve) before laying the result over the canvas.
 //! - [`composite_over`]: a layer buffer over a canvas.
 
 mod blend;
 mod bloess;
 mod fill;
 mod grid;
+mod morph;
+mod pair;
 mod shape_code;
 #[cfg(target_arch = "x86_64")]
 mod simd;
@@ -32,11 +37,10 @@ mod simd512;
 mod source;
 mod texel;
 
-pub use blend::{
-    AccumBuffer, Blend, MORPH_SWITCH_SPAN, Morph, composite_morph_onto_rows, composite_over, warp,
-    warp_affine,
-};
+pub use blend::{Blend, composite_over, warp, warp_affine};
 pub use bloess::{BloessParams, BloessWeights};
 pub use grid::Grid;
+pub use morph::{MORPH_MIX_BAND, MORPH_SWITCH_SPAN, Morph};
+pub use pair::{PairBlend, PairMap, warp_pair};
 pub use shape_code::SHAPE_FIELD_RANGE;
 pub use source::{Edges, WarpSource};

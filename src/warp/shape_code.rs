@@ -1,7 +1,7 @@
 //! How a shape field (a signed distance and a colour per pixel, see
 //! [`crate::shape::shape_field`]) travels through the warp: as texels whose fourth byte is
-//! the coded distance, so the ordinary rasterizer moves and weights it like colour and an
-//! [`AccumBuffer`](super::AccumBuffer) sums two of them into the field of a shape between.
+//! the coded distance, so the ordinary rasterizer samples it like colour and a morph
+//! ([`warp_pair`](super::warp_pair)) mixes two samples into the field of a shape between.
 
 /// Distances are clamped to this many source pixels on either side of the outline.
 ///

@@ -12,7 +12,9 @@ use std::arch::x86_64::*;
 use glam::Vec2;
 
 use super::WarpSource;
+use super::blend::over_pixel;
 use super::fill::{SUB_BITS, SUB_ROUND, SpanSampler, SpanWriter, TO_SUB, rasterize};
+use super::pair::{Mix, PairMap, PairOverWriter, rasterize_pair};
 
 /// Whether this CPU runs the AVX2 kernels (detected once, then cached by `std`).
 pub(crate) fn available() -> bool {
@@ -33,8 +35,20 @@ pub(crate) unsafe fn rasterize_avx2<W: SpanWriter>(
     rasterize(source, vertex, out);
 }
 
-/// The accumulated 16-bit value of a full-weight opaque channel, 255 * 256.
-const FULL: i16 = (255 * 256) as i16;
+/// [`rasterize_pair`] compiled for AVX2, as [`rasterize_avx2`].
+///
+/// # Safety
+/// AVX2 must be [`available`].
+#[target_feature(enable = "avx2")]
+pub(crate) unsafe fn rasterize_pair_avx2<M: Mix>(
+    a: &WarpSource,
+    b: &WarpSource,
+    map: &PairMap,
+    dst: &[Vec2],
+    out: &mut PairOverWriter<M>,
+) {
+    rasterize_pair(a, b, map, dst, out);
+}
 
 /// A span's sampling state for eight consecutive pixels.
 struct Lanes {
@@ -268,37 +282,33 @@ pub(crate) unsafe fn over_span(dst: &mut [u8], s: &SpanSampler, opaque: bool) {
     }
 }
 
-/// Adds `weight` (at most 256) times the samples from `s` into a span of 16-bit
-/// accumulators (`acc`, one `u64` per pixel), saturating each channel at 255 * 256.
+/// Fills a span of RGBA8 pixels (`dst`, 4 bytes each) "over" with the mix of two
+/// samplers' samples: eight pixels of each sampled at once, then mixed pixel by pixel.
 /// Always inlined, as [`over_span`].
 ///
 /// # Safety
 /// As [`over_span`].
 #[inline(always)]
-pub(crate) unsafe fn accumulate_span(acc: &mut [u64], s: &SpanSampler, weight: u64) {
-    let n = acc.len();
-    let ptr = acc.as_mut_ptr() as *mut i64;
-    // SAFETY: as in `over_span`; each half touches pixels x..x + 4 and x + 4..x + 8 of
-    // `acc` only, masked to the span's end.
+pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &SpanSampler, mix: M) {
+    let n = dst.len() / 4;
+    // SAFETY: as in `over_span`; the stores write the two eight-texel arrays only.
     unsafe {
-        let mut lanes = Lanes::new(s);
-        let w = _mm256_set1_epi16(weight as i16);
-        let full = _mm256_set1_epi16(FULL);
-        let quad = _mm256_setr_epi64x(0, 1, 2, 3);
+        let (mut lanes_a, mut lanes_b) = (Lanes::new(a), Lanes::new(b));
+        let (mut ta, mut tb) = ([0u64; 8], [0u64; 8]);
         let mut x = 0;
         while x < n {
             let count = (n - x).min(8);
-            let (a, b) = lanes.next_wide();
-            for (half, samples) in [(0usize, a), (4, b)] {
-                let left = count as i64 - half as i64;
-                if left <= 0 {
-                    break;
+            for (lanes, out) in [(&mut lanes_a, &mut ta), (&mut lanes_b, &mut tb)] {
+                let (first, second) = lanes.next_wide();
+                let at = out.as_mut_ptr() as *mut __m256i;
+                _mm256_storeu_si256(at, first);
+                _mm256_storeu_si256(at.add(1), second);
+            }
+            let pixels = dst[x * 4..(x + count) * 4].chunks_exact_mut(4);
+            for ((px, &sa), &sb) in pixels.zip(&ta).zip(&tb) {
+                if let Some(src) = mix.of(sa, sb) {
+                    over_pixel(src, px);
                 }
-                let at = ptr.add(x + half);
-                let mask = _mm256_cmpgt_epi64(_mm256_set1_epi64x(left), quad);
-                let old = _mm256_maskload_epi64(at, mask);
-                let sum = _mm256_adds_epu16(old, _mm256_mullo_epi16(samples, w));
-                _mm256_maskstore_epi64(at, mask, _mm256_min_epu16(sum, full));
             }
             x += count;
         }

@@ -55,9 +55,6 @@ pub(crate) unsafe fn rasterize_avx512<W: SpanWriter>(
     rasterize(source, vertex, out);
 }
 
-/// The accumulated 16-bit value of a full-weight opaque channel, 255 * 256.
-const FULL: i16 = (255 * 256) as i16;
-
 /// A 128-bit byte pattern repeated over the four lanes of a 512-bit vector.
 macro_rules! lanes4 {
     ($($b:expr),* $(,)?) => {
@@ -232,40 +229,6 @@ pub(crate) unsafe fn over_span(dst: &mut [u8], s: &SpanSampler, opaque: bool) {
                 pack16(over8(a, d0), over8(b, d1))
             };
             _mm512_mask_storeu_epi32(at, mask, out);
-            x += count;
-        }
-    }
-}
-
-/// As `simd::accumulate_span`, sixteen pixels per step.
-///
-/// # Safety
-/// Only call from within [`rasterize_avx512`].
-#[inline(always)]
-pub(crate) unsafe fn accumulate_span(acc: &mut [u64], s: &SpanSampler, weight: u64) {
-    let n = acc.len();
-    let ptr = acc.as_mut_ptr() as *mut i64;
-    // SAFETY: AVX-512 is enabled in the caller; each half touches pixels x..x + 8 and
-    // x + 8..x + 16 of `acc` only, through its mask.
-    unsafe {
-        let mut lanes = Lanes::new(s);
-        let w = _mm512_set1_epi16(weight as i16);
-        let full = _mm512_set1_epi16(FULL);
-        let mut x = 0;
-        while x < n {
-            let count = (n - x).min(16);
-            let (a, b) = lanes.next_wide();
-            for (half, samples) in [(0usize, a), (8, b)] {
-                if count <= half {
-                    break;
-                }
-                let left = (count - half).min(8);
-                let mask: __mmask8 = if left == 8 { !0 } else { (1 << left) - 1 };
-                let at = ptr.add(x + half);
-                let old = _mm512_maskz_loadu_epi64(mask, at);
-                let sum = _mm512_adds_epu16(old, _mm512_mullo_epi16(samples, w));
-                _mm512_mask_storeu_epi64(at, mask, _mm512_min_epu16(sum, full));
-            }
             x += count;
         }
     }

@@ -70,9 +70,9 @@ impl WarpSource {
     /// A shape field (signed distances and spread colours of a picture's pixels, see
     /// [`crate::shape::shape_field`]) prepared for warping through `grid` like the picture
     /// itself: its texels hold the colour and, in place of alpha, the coded distance, so
-    /// only an [`AccumBuffer`](super::AccumBuffer) sum of such warps, read by
-    /// [`composite_morph_onto_rows`](super::composite_morph_onto_rows),
-    /// means anything. Outside the field everything is far outside.
+    /// only a morph of two of them ([`warp_pair`](super::warp_pair) with
+    /// [`PairBlend::Morph`](super::PairBlend::Morph)) means anything. Outside the field
+    /// everything is far outside.
     ///
     /// Panics when `colour` and `distance` do not both hold `size` pixels (a caller bug).
     pub fn shape_field(
@@ -179,7 +179,13 @@ impl WarpSource {
     }
 
     fn classify(&self, col: u32, row: u32) -> CellKind {
-        let [x0, y0, x1, y1] = self.sample_box(col, row);
+        self.classify_box(self.sample_box(col, row))
+    }
+
+    /// Which shortcut the texels that bilinear taps within `sample_box` (texel sample
+    /// coordinates, inside the texture) reach allow.
+    pub(crate) fn classify_box(&self, sample_box: [f64; 4]) -> CellKind {
+        let [x0, y0, x1, y1] = sample_box;
         let (x0, y0) = (x0.floor() as usize, y0.floor() as usize);
         let (x1, y1) = (x1.floor() as usize + 1, y1.floor() as usize + 1);
         let (mut any_visible, mut all_opaque) = (false, true);

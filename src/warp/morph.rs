@@ -1,0 +1,121 @@
+//! The morph of two shape fields ([`WarpSource::shape_field`](super::WarpSource::shape_field))
+//! into one in-between, pixel by pixel: what [`warp_pair`](super::warp_pair) computes from
+//! the two poses' samples of each output pixel.
+
+use super::texel::alpha;
+
+/// How a morph ([`PairBlend::Morph`](super::PairBlend::Morph)) turns two warped shape
+/// fields into one in-between.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Morph {
+    /// Phase of the in-between: 0 is pose A's warp, 1 is pose B's.
+    pub phase: f32,
+    /// How many output pixels one pixel of the fields' pictures spans (the layer's scale
+    /// times the view's), so edges stay one output pixel wide at any size.
+    pub out_px_per_field_px: f32,
+    /// Colours of the two warps closer than this (largest channel difference, 0..=255)
+    /// are mixed by the phase; farther apart they are two different features (an eye that
+    /// the correspondence put in two places) and the in-between shows one of them,
+    /// switching from A's to B's over [`MORPH_SWITCH_SPAN`] of phase from 0.5.
+    pub colour_tolerance: f32,
+}
+
+/// How far outside its own outline (field pixels) a warp's spread colour still takes part
+/// in a morph's colour mix: its own edge colour, a pixel or two past where it was drawn.
+pub const MORPH_MIX_BAND: f32 = 2.0;
+
+/// The span of phase over which a morph switches from pose A's colour to pose B's where
+/// the two disagree: about two frames of a 0.9 s walk cycle at 30 fps.
+pub const MORPH_SWITCH_SPAN: f32 = 0.15;
+
+/// The per-pixel arithmetic of a morph, its constants worked out once per draw: coverage is
+/// linear in the mixed distance code.
+///
+/// The outline is where the two signed distances, mixed by the phase, cross zero: one
+/// opaque shape between the two warps wherever they disagree, never two half-transparent
+/// ones. Inside it a pixel takes the colour of the warp it lies inside (both: their mix,
+/// or where their colours are far apart the one [`Morph::colour_tolerance`] picks), so
+/// no feature is double exposed either.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct MorphPixel {
+    /// Weight of pose B in the mixed distance and in agreeing colours.
+    s: f32,
+    /// Weight of pose B's colour where the two disagree beyond the tolerance.
+    switch: f32,
+    /// Coverage of a mixed code `c` is `offset + slope * c`, clamped to 0..=1.
+    offset: f32,
+    slope: f32,
+    /// Codes at or above this are within [`MORPH_MIX_BAND`] of their warp's outline.
+    near_code: u64,
+    colour_tolerance: f32,
+}
+
+impl MorphPixel {
+    pub(crate) fn new(morph: &Morph) -> Self {
+        let s = morph.phase.clamp(0.0, 1.0);
+        // outside = (127.5 - code) * RANGE / 127.5 * scale; coverage = 0.5 - outside.
+        let slope = super::shape_code::SHAPE_FIELD_RANGE / 127.5 * morph.out_px_per_field_px;
+        MorphPixel {
+            s,
+            switch: ((s - 0.5) / MORPH_SWITCH_SPAN).clamp(0.0, 1.0),
+            offset: 0.5 - 127.5 * slope,
+            slope,
+            near_code: super::shape_code::encode_distance(MORPH_MIX_BAND) as u64,
+            colour_tolerance: morph.colour_tolerance,
+        }
+    }
+
+    /// One pixel from the two warped field texels (spread: straight colour lanes, coded
+    /// distance in the alpha lane); `None` when it is outside the in-between.
+    #[inline(always)]
+    pub(crate) fn of(&self, ta: u64, tb: u64) -> Option<u64> {
+        let (code_a, code_b) = (alpha(ta), alpha(tb));
+        const COLOUR: u64 = 0x0000_FFFF_FFFF_FFFF;
+        // Deep inside one warp and far outside the other (they disagree by more than twice
+        // the field's range): the mixed distance would sit on the outline for a whole region
+        // near half way, a half-transparent patch. Show pose A's side before 0.5, B's after.
+        match (code_a, code_b) {
+            (255, 0) => return (self.s < 0.5).then_some((ta & COLOUR) | (255 << 48)),
+            (0, 255) => return (self.s >= 0.5).then_some((tb & COLOUR) | (255 << 48)),
+            _ => {}
+        }
+        let code = code_a as f32 + (code_b as f32 - code_a as f32) * self.s;
+        let coverage = (self.offset + self.slope * code).clamp(0.0, 1.0);
+        if coverage <= 0.0 {
+            return None;
+        }
+        let (colour_a, colour_b) = (ta & COLOUR, tb & COLOUR);
+        // Inside both (or both near): mix; else the colour of the warp the pixel is in.
+        let weight_b = if colour_a == colour_b {
+            0.0
+        } else if code_a >= self.near_code && code_b >= self.near_code {
+            let lane = |t: u64, k: u32| ((t >> (16 * k)) & 0xFF) as f32;
+            let differ = (0..3)
+                .map(|k| (lane(ta, k) - lane(tb, k)).abs())
+                .fold(0.0, f32::max);
+            if differ <= self.colour_tolerance {
+                self.s
+            } else {
+                self.switch
+            }
+        } else if code_a > code_b {
+            0.0
+        } else {
+            1.0
+        };
+        if coverage >= 1.0 && (weight_b == 0.0 || weight_b == 1.0) {
+            let colour = if weight_b == 0.0 { colour_a } else { colour_b };
+            return Some(colour | (255 << 48));
+        }
+        let a = (coverage * 255.0).round();
+        let channel = |k: u32| {
+            let (ca, cb) = (
+                ((ta >> (16 * k)) & 0xFF) as f32,
+                ((tb >> (16 * k)) & 0xFF) as f32,
+            );
+            let straight = ca + (cb - ca) * weight_b;
+            ((straight * coverage).round().min(a) as u64) << (16 * k)
+        };
+        Some(channel(0) | channel(1) | channel(2) | ((a as u64) << 48))
+    }
+}

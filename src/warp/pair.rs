@@ -1,0 +1,601 @@
+//! One-pass in-betweens: both poses of a layer drawn through one mesh, pose A's grid moved
+//! to the in-between, each vertex also knowing where it lies in pose B's picture, so one
+//! scan conversion samples both pictures (each under its own affine map per triangle),
+//! mixes the two samples in registers and lays the result over the canvas. No
+//! accumulation buffer, no second pass over the frame.
+//!
+//! Where a vertex lies in pose B's picture is fixed per layer ([`PairMap`]): the caller
+//! carries pose A's grid to pose B along the layer's motion, so the map from the
+//! in-between to B is the map from the in-between to A followed by A's grid at pose B.
+
+use std::ops::Range;
+
+use glam::{DVec2, Vec2};
+
+use super::Grid;
+use super::blend::{Kernel, over_pixel};
+use super::fill::{SpanSampler, TexelMap, TriangleSpans, clamp_box, outside_rows, prefetch_cell};
+use super::morph::{Morph, MorphPixel};
+use super::source::{CELL_SLACK, CellKind, WarpSource};
+use super::texel::{spread, unweight};
+use crate::raster::RowsMut;
+
+/// Where pose A's grid vertices lie in one pose-B source (its picture, or its shape field:
+/// sources cut by the same grid share their texel layout but not their cell shortcuts),
+/// with each A cell's clamp box and shortcut in B. Built once per layer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PairMap {
+    /// Pose A's grid, the mesh drawn.
+    a_grid: Grid,
+    /// [`WarpSource::id`] of the pose-B source this map was built for.
+    b_id: u64,
+    /// Texel sample coordinates in B of every A vertex (row-major, as the grid numbers them).
+    b_texel: Vec<DVec2>,
+    /// Per A cell: the clamp box in B (1/64 texels) and what B's texels there allow.
+    b_cells: Vec<([i32; 4], CellKind)>,
+}
+
+impl PairMap {
+    /// The map drawing `b` through `a`'s grid with A's vertex `j` at `b_positions[j]` in
+    /// B's picture (picture pixels).
+    ///
+    /// Panics when `b_positions` does not have one position per vertex of `a`'s grid (a
+    /// caller bug).
+    pub fn new(a: &WarpSource, b: &WarpSource, b_positions: &[Vec2]) -> PairMap {
+        let grid = *a.grid();
+        assert_eq!(
+            b_positions.len(),
+            grid.vertex_count(),
+            "one pose-B position per grid vertex"
+        );
+        let to_texel = b.origin.as_dvec2() + 0.5;
+        let b_texel: Vec<DVec2> = b_positions
+            .iter()
+            .map(|p| p.as_dvec2() - to_texel)
+            .collect();
+        let max = DVec2::new(
+            (b.stride - 1) as f64 - 1.0 / 64.0,
+            (b.rows - 1) as f64 - 1.0 / 64.0,
+        );
+        let per_row = grid.vertices_per_row();
+        let mut b_cells = Vec::with_capacity((grid.cols() * grid.rows()) as usize);
+        for row in 0..grid.rows() as usize {
+            for col in 0..grid.cols() as usize {
+                let i00 = row * per_row + col;
+                let corners = [i00, i00 + 1, i00 + per_row, i00 + per_row + 1].map(|j| b_texel[j]);
+                let lo = corners.iter().fold(DVec2::INFINITY, |m, c| m.min(*c));
+                let hi = corners.iter().fold(DVec2::NEG_INFINITY, |m, c| m.max(*c));
+                // Clamped into the texture on both sides (a cell may map outside B's
+                // picture, where B is transparent); NaN becomes 0 through `as`.
+                let lo = (lo - CELL_SLACK).clamp(DVec2::ZERO, max);
+                let hi = (hi + CELL_SLACK).clamp(DVec2::ZERO, max);
+                let sample_box = [lo.x, lo.y, hi.x.max(lo.x), hi.y.max(lo.y)];
+                let sample_box = if sample_box.iter().all(|v| v.is_finite()) {
+                    sample_box
+                } else {
+                    [0.0, 0.0, max.x, max.y]
+                };
+                b_cells.push((clamp_box(sample_box), b.classify_box(sample_box)));
+            }
+        }
+        PairMap {
+            a_grid: grid,
+            b_id: b.id(),
+            b_texel,
+            b_cells,
+        }
+    }
+}
+
+/// How [`warp_pair`] mixes the two poses' samples of a pixel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PairBlend {
+    /// The two sources are shape fields ([`WarpSource::shape_field`]): one shape between
+    /// the two outlines (see [`Morph`]).
+    Morph(Morph),
+    /// The two sources are pictures: `(1 - phase) * A + phase * B`, premultiplied, with
+    /// weights quantised to 1/256 (equal samples come back exactly).
+    Dissolve {
+        /// Weight of pose B, 0..=1.
+        phase: f32,
+    },
+}
+
+/// Draws the in-between of `a` and `b` "over" a band of a frame in one pass: `a`'s grid
+/// with its vertices moved to `dst_vertices` (row-major, output pixels), each pixel
+/// sampling `a` through its triangle and `b` through the same triangle's corners in
+/// `map`, the two samples mixed by `blend`. Allocates nothing.
+///
+/// Panics when `dst_vertices` does not have one position per vertex of `a`'s grid, or
+/// `map` was built for another grid or another pose-B source (caller bugs).
+pub fn warp_pair(
+    a: &WarpSource,
+    b: &WarpSource,
+    map: &PairMap,
+    dst_vertices: &[Vec2],
+    blend: PairBlend,
+    into: RowsMut,
+) {
+    warp_pair_with(a, b, map, dst_vertices, blend, into, Kernel::best());
+}
+
+/// [`warp_pair`] with a chosen kernel (tests compare them); `kernel` must run on this CPU.
+pub(crate) fn warp_pair_with(
+    a: &WarpSource,
+    b: &WarpSource,
+    map: &PairMap,
+    dst_vertices: &[Vec2],
+    blend: PairBlend,
+    mut into: RowsMut,
+    kernel: Kernel,
+) {
+    assert_eq!(
+        dst_vertices.len(),
+        a.grid().vertex_count(),
+        "one destination position per grid vertex"
+    );
+    assert!(
+        map.a_grid == *a.grid() && map.b_id == b.id(),
+        "pair map built for other sources"
+    );
+    let (width, rows) = (into.width() as usize, into.rows());
+    let rows = rows.start as usize..rows.end as usize;
+    let data = into.data_mut();
+    match blend {
+        PairBlend::Morph(morph) => {
+            let mut out = PairOverWriter {
+                data,
+                width,
+                rows,
+                kernel,
+                mix: MorphPixel::new(&morph),
+            };
+            run(a, b, map, dst_vertices, &mut out, kernel);
+        }
+        PairBlend::Dissolve { phase } => {
+            let quantised = |w: f32| (w.clamp(0.0, 1.0) * 256.0).round() as u64;
+            let weight_a = quantised(1.0 - phase);
+            let mix = DissolvePixel {
+                weight_a,
+                weight_b: quantised(phase).min(256 - weight_a),
+            };
+            let mut out = PairOverWriter {
+                data,
+                width,
+                rows,
+                kernel,
+                mix,
+            };
+            run(a, b, map, dst_vertices, &mut out, kernel);
+        }
+    }
+}
+
+/// Scan-converts with the rasterizer compiled for `kernel`'s instruction set, so the span
+/// kernel inlines into it. The pair kernel is AVX2 at most (an AVX-512 CPU runs it).
+fn run<M: Mix>(
+    a: &WarpSource,
+    b: &WarpSource,
+    map: &PairMap,
+    dst: &[Vec2],
+    out: &mut PairOverWriter<M>,
+    kernel: Kernel,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if kernel != Kernel::Scalar && super::simd::available() {
+        // SAFETY: AVX2 was just found on this CPU.
+        return unsafe { super::simd::rasterize_pair_avx2(a, b, map, dst, out) };
+    }
+    let _ = kernel;
+    rasterize_pair(a, b, map, dst, out);
+}
+
+/// How two samples of one pixel (spread texels, see [`super::texel`]) become the
+/// premultiplied pixel laid over the canvas; `None` draws nothing.
+pub(crate) trait Mix: Copy {
+    /// The pixel from pose A's sample `ta` and pose B's `tb`.
+    fn of(&self, ta: u64, tb: u64) -> Option<u64>;
+}
+
+impl Mix for MorphPixel {
+    #[inline(always)]
+    fn of(&self, ta: u64, tb: u64) -> Option<u64> {
+        MorphPixel::of(self, ta, tb)
+    }
+}
+
+/// The cross-dissolve's weights, summing to at most 256.
+#[derive(Clone, Copy, Debug)]
+struct DissolvePixel {
+    weight_a: u64,
+    weight_b: u64,
+}
+
+impl Mix for DissolvePixel {
+    #[inline(always)]
+    fn of(&self, ta: u64, tb: u64) -> Option<u64> {
+        // Premultiplied lanes are at most 255, so the weighted sum fits every lane.
+        Some(unweight(ta * self.weight_a + tb * self.weight_b))
+    }
+}
+
+/// A band of a canvas receiving mixed pixels "over" it.
+pub(crate) struct PairOverWriter<'a, M> {
+    /// The rows `rows` of the canvas.
+    data: &'a mut [u8],
+    width: usize,
+    rows: Range<usize>,
+    /// Which span kernels run (always one this CPU has).
+    kernel: Kernel,
+    mix: M,
+}
+
+impl<M: Mix> PairOverWriter<'_, M> {
+    /// Fills pixels `x0..x1` of row `y` from the two samplers, in order.
+    #[inline(always)]
+    fn span(&mut self, y: usize, x0: usize, x1: usize, a: &mut SpanSampler, b: &mut SpanSampler) {
+        let at = (y - self.rows.start) * self.width;
+        let row = &mut self.data[(at + x0) * 4..(at + x1) * 4];
+        // SAFETY: the vector kernel is only chosen when this CPU runs it, and then spans
+        // are drawn from within the rasterizer compiled for it (see `run`).
+        #[cfg(target_arch = "x86_64")]
+        if self.kernel != Kernel::Scalar {
+            return unsafe { super::simd::pair_span(row, a, b, self.mix) };
+        }
+        let n = x1 - x0;
+        if a.span_inside(n) && b.span_inside(n) {
+            pair_scalar::<false, M>(row, a, b, self.mix);
+        } else {
+            pair_scalar::<true, M>(row, a, b, self.mix);
+        }
+    }
+}
+
+/// The portable pair span: `CLAMP` as in [`SpanSampler::next`].
+#[inline(always)]
+fn pair_scalar<const CLAMP: bool, M: Mix>(
+    row: &mut [u8],
+    a: &mut SpanSampler,
+    b: &mut SpanSampler,
+    mix: M,
+) {
+    for px in row.chunks_exact_mut(4) {
+        let (ta, tb) = (spread(a.next::<CLAMP>()), spread(b.next::<CLAMP>()));
+        if let Some(src) = mix.of(ta, tb) {
+            over_pixel(src, px);
+        }
+    }
+}
+
+/// Draws every cell of `a`'s grid that is not empty in both sources, its vertices at
+/// `dst`, sampling `a` and (through `map`) `b`.
+///
+/// Always inlined, so that the AVX2 build compiles the scan conversion with the vector
+/// kernel inlined into it.
+#[inline(always)]
+pub(crate) fn rasterize_pair<M: Mix>(
+    a: &WarpSource,
+    b: &WarpSource,
+    map: &PairMap,
+    dst: &[Vec2],
+    out: &mut PairOverWriter<M>,
+) {
+    let grid = a.grid();
+    let per_row = grid.vertices_per_row();
+    let to_texel = a.origin.as_dvec2() + 0.5;
+    let (w, rows) = (out.width, out.rows.clone());
+    for row in 0..grid.rows() {
+        for col in 0..grid.cols() {
+            let cell = (row * grid.cols() + col) as usize;
+            let (clamp_b, kind_b) = map.b_cells[cell];
+            if a.cells[cell] == CellKind::Empty && kind_b == CellKind::Empty {
+                continue;
+            }
+            if col + 1 < grid.cols() {
+                prefetch_cell(a, col + 1, row);
+            }
+            let i00 = row as usize * per_row + col as usize;
+            let corners = [i00, i00 + 1, i00 + per_row + 1, i00 + per_row];
+            let to = corners.map(|i| dst[i].as_dvec2());
+            if outside_rows(&to, &rows) {
+                continue;
+            }
+            let from_a = [(0, 0), (1, 0), (1, 1), (0, 1)]
+                .map(|(dc, dr)| grid.vertex(col + dc, row + dr).as_dvec2() - to_texel);
+            let from_b = corners.map(|i| map.b_texel[i]);
+            let clamp_a = clamp_box(a.sample_box(col, row));
+            for [i, j, k] in [[0, 1, 2], [0, 2, 3]] {
+                let tri = [to[i], to[j], to[k]];
+                let (Some(map_a), Some(map_b)) = (
+                    TexelMap::new(&tri, &[from_a[i], from_a[j], from_a[k]]),
+                    TexelMap::new(&tri, &[from_b[i], from_b[j], from_b[k]]),
+                ) else {
+                    continue;
+                };
+                for (y, x0, x1) in TriangleSpans::new(tri, w, &rows) {
+                    let mut sa = map_a.sampler(&a.texels, a.stride, clamp_a, x0, y);
+                    let mut sb = map_b.sampler(&b.texels, b.stride, clamp_b, x0, y);
+                    out.span(y, x0, x1, &mut sa, &mut sb);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::raster::Pixmap;
+    use crate::warp::Edges;
+    use crate::warp::blend::tests::{disc, full_grid, kernels, moved, pattern, swirl};
+
+    /// The in-between of two pictures drawn where they are (identity warps, both on the
+    /// same full grid), morphed or dissolved.
+    fn pair_of(a: &Pixmap, b: &Pixmap, blend: PairBlend) -> Pixmap {
+        let (w, h) = (a.width(), a.height());
+        let [sa, sb] = [a, b].map(|p| {
+            let grid = full_grid(p, 4);
+            match blend {
+                PairBlend::Morph(_) => {
+                    let field = crate::shape::shape_field(p);
+                    WarpSource::shape_field((w, h), &field.colour, &field.distance, grid)
+                }
+                PairBlend::Dissolve { .. } => WarpSource::new(p, grid, Edges::Transparent),
+            }
+        });
+        let dst: Vec<Vec2> = sa.grid().vertices().collect();
+        let map = PairMap::new(&sa, &sb, &dst);
+        let mut out = Pixmap::new(w, h);
+        warp_pair(&sa, &sb, &map, &dst, blend, out.rows_mut());
+        out
+    }
+
+    /// The morph at `phase` of two pictures drawn where they are.
+    fn morph_of(a: &Pixmap, b: &Pixmap, phase: f32, colour_tolerance: f32) -> Pixmap {
+        let morph = Morph {
+            phase,
+            out_px_per_field_px: 1.0,
+            colour_tolerance,
+        };
+        pair_of(a, b, PairBlend::Morph(morph))
+    }
+
+    #[test]
+    fn a_morph_of_two_discs_is_one_opaque_shape_between_them() {
+        // Two discs of radius 10 whose centres are 6 px apart: halfway, the points whose
+        // mean distance to the two centres is below 10 (an ellipse with the centres as
+        // foci), opaque inside, an antialiased pixel wide at its outline; a dissolve shows
+        // each disc's crescent that the other lacks at half alpha instead.
+        let (w, h, r) = (64, 40, 10.0);
+        let (ca, cb) = (Vec2::new(27.0, 20.0), Vec2::new(33.0, 20.0));
+        let a = disc(w, h, ca, r, [200, 30, 30]);
+        let b = disc(w, h, cb, r, [30, 30, 200]);
+        let morph = morph_of(&a, &b, 0.5, 255.0);
+        let mut half = 0usize;
+        for y in 0..h {
+            for x in 0..w {
+                let p = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                let mean = 0.5 * ((p - ca).length() + (p - cb).length());
+                let alpha = morph.alpha(x, y);
+                if mean < r - 1.5 {
+                    assert_eq!(alpha, 255, "inside at ({x}, {y})");
+                } else if mean > r + 1.5 {
+                    assert_eq!(alpha, 0, "outside at ({x}, {y})");
+                }
+                half += (32..=223).contains(&alpha) as usize;
+            }
+        }
+        // Colours mix by the phase where both discs are.
+        let [r0, _, b0, _] = morph.pixel(30, 20);
+        assert!(r0.abs_diff(115) <= 3 && b0.abs_diff(115) <= 3, "{r0} {b0}");
+        // The dissolve of the same pair: the crescents show at half alpha.
+        let out = pair_of(&a, &b, PairBlend::Dissolve { phase: 0.5 });
+        assert!(
+            (120..=135).contains(&out.alpha(18, 20)),
+            "{}",
+            out.alpha(18, 20)
+        );
+        let dissolve_half = out
+            .data()
+            .chunks_exact(4)
+            .filter(|px| (32..=223).contains(&px[3]))
+            .count();
+        assert!(
+            dissolve_half > 2 * half,
+            "dissolve {dissolve_half}, morph {half}"
+        );
+    }
+
+    #[test]
+    fn a_part_far_from_its_other_pose_switches_whole_at_half_way_never_half_transparent() {
+        // Discs of radius 6 whose centres are 24 px apart: each centre is deep inside one
+        // pose and far outside the other, beyond the field's range on both sides.
+        let (w, h) = (64, 24);
+        let (ca, cb) = (Vec2::new(18.0, 12.0), Vec2::new(42.0, 12.0));
+        let a = disc(w, h, ca, 6.0, [200, 30, 30]);
+        let b = disc(w, h, cb, 6.0, [30, 30, 200]);
+        for (phase, a_alpha, b_alpha) in [(0.45, 255, 0), (0.5, 0, 255), (0.55, 0, 255)] {
+            let out = morph_of(&a, &b, phase, 255.0);
+            assert_eq!(out.alpha(18, 12), a_alpha, "pose A's centre at {phase}");
+            assert_eq!(out.alpha(42, 12), b_alpha, "pose B's centre at {phase}");
+        }
+    }
+
+    #[test]
+    fn a_morph_shows_one_of_two_far_apart_colours_and_switches_after_half_way() {
+        let (w, h) = (40, 40);
+        let centre = Vec2::new(20.0, 20.0);
+        let a = disc(w, h, centre, 12.0, [220, 20, 20]);
+        let b = disc(w, h, centre, 12.0, [20, 20, 220]);
+        for (phase, want) in [
+            (0.3, [220, 20, 20]),
+            (0.5, [220, 20, 20]),
+            (0.7, [20, 20, 220]),
+        ] {
+            let px = morph_of(&a, &b, phase, 48.0).pixel(20, 20);
+            assert_eq!(px, [want[0], want[1], want[2], 255], "phase {phase}");
+        }
+        // Within the tolerance they mix.
+        let px = morph_of(&a, &b, 0.25, 255.0).pixel(20, 20);
+        assert!(
+            px[0].abs_diff(170) <= 2 && px[2].abs_diff(70) <= 2,
+            "{px:?}"
+        );
+    }
+
+    #[test]
+    fn equal_poses_dissolve_back_to_the_picture_exactly() {
+        let src = pattern(97, 61, false);
+        let grid = Grid::over_alpha(&src, 50, 50, Grid::DEFAULT_MARGIN).unwrap();
+        let source = WarpSource::new(&src, grid, Edges::Transparent);
+        let same = source.clone();
+        let dst = moved(&grid, |v| v);
+        let map = PairMap::new(&source, &same, &dst);
+        for phase in [0.0, 0.3, 0.5, 1.0] {
+            let mut canvas = Pixmap::new(97, 61);
+            let blend = PairBlend::Dissolve { phase };
+            warp_pair(&source, &same, &map, &dst, blend, canvas.rows_mut());
+            assert_eq!(canvas, src, "phase {phase}");
+        }
+    }
+
+    #[test]
+    fn an_integer_shift_of_both_poses_moves_pixels_exactly_with_every_kernel() {
+        let src = pattern(64, 48, false);
+        let grid = Grid::over_alpha(&src, 7, 5, Grid::DEFAULT_MARGIN).unwrap();
+        let source = WarpSource::new(&src, grid, Edges::Transparent);
+        let map = PairMap::new(&source, &source, &moved(&grid, |v| v));
+        let shift = Vec2::new(-3.0, 2.0);
+        let dst = moved(&grid, |v| v + shift);
+        for kernel in kernels() {
+            let mut canvas = Pixmap::new(64, 48);
+            let blend = PairBlend::Dissolve { phase: 0.75 };
+            warp_pair_with(
+                &source,
+                &source,
+                &map,
+                &dst,
+                blend,
+                canvas.rows_mut(),
+                kernel,
+            );
+            for y in 0..48 {
+                for x in 0..64 {
+                    let (sx, sy) = (x as i32 + 3, y as i32 - 2);
+                    let want = if (0..64).contains(&sx) && (0..48).contains(&sy) {
+                        src.pixel(sx as u32, sy as u32)
+                    } else {
+                        [0; 4]
+                    };
+                    assert_eq!(canvas.pixel(x, y), want, "{kernel:?}, pixel ({x}, {y})");
+                }
+            }
+        }
+    }
+
+    /// Two different patterned poses, A's grid swirled into the output and carried into
+    /// B's picture by another swirl, over an opaque background; both as pictures and as
+    /// shape fields.
+    fn swirled_pair() -> (Pixmap, [WarpSource; 4], [PairMap; 2], Vec<Vec2>) {
+        let (pa, pb) = (pattern(150, 110, false), pattern(140, 120, false));
+        let ga = Grid::over_alpha(&pa, 9, 7, Grid::DEFAULT_MARGIN).unwrap();
+        let gb = Grid::over_alpha(&pb, 8, 8, Grid::DEFAULT_MARGIN).unwrap();
+        let field = |p: &Pixmap, g: Grid| {
+            let f = crate::shape::shape_field(p);
+            WarpSource::shape_field((p.width(), p.height()), &f.colour, &f.distance, g)
+        };
+        let sources = [
+            WarpSource::new(&pa, ga, Edges::Transparent),
+            WarpSource::new(&pb, gb, Edges::Transparent),
+            field(&pa, ga),
+            field(&pb, gb),
+        ];
+        let to_b = swirl(Vec2::new(70.0, 60.0), 40.0, -0.5);
+        let b_positions = moved(&ga, |v| to_b(v) + Vec2::new(-4.2, 3.7));
+        let maps = [
+            PairMap::new(&sources[0], &sources[1], &b_positions),
+            PairMap::new(&sources[2], &sources[3], &b_positions),
+        ];
+        let into_out = swirl(Vec2::new(80.0, 60.0), 50.0, 0.7);
+        let dst = moved(&ga, |v| into_out(v) + Vec2::new(6.3, 4.1));
+        (pattern(170, 130, true), sources, maps, dst)
+    }
+
+    fn pair_blends() -> [PairBlend; 2] {
+        let morph = Morph {
+            phase: 0.4,
+            out_px_per_field_px: 1.3,
+            colour_tolerance: 100.0,
+        };
+        [PairBlend::Morph(morph), PairBlend::Dissolve { phase: 0.4 }]
+    }
+
+    /// Which sources and map a blend draws.
+    fn drawn_by<'a>(
+        blend: &PairBlend,
+        sources: &'a [WarpSource; 4],
+        maps: &'a [PairMap; 2],
+    ) -> (&'a WarpSource, &'a WarpSource, &'a PairMap) {
+        match blend {
+            PairBlend::Morph(_) => (&sources[2], &sources[3], &maps[1]),
+            PairBlend::Dissolve { .. } => (&sources[0], &sources[1], &maps[0]),
+        }
+    }
+
+    #[test]
+    fn vector_and_scalar_pair_kernels_agree_on_a_swirl() {
+        let (background, sources, maps, dst) = swirled_pair();
+        for blend in pair_blends() {
+            let (a, b, map) = drawn_by(&blend, &sources, &maps);
+            let draws: Vec<(Kernel, Pixmap)> = kernels()
+                .into_iter()
+                .map(|kernel| {
+                    let mut canvas = background.clone();
+                    warp_pair_with(a, b, map, &dst, blend, canvas.rows_mut(), kernel);
+                    (kernel, canvas)
+                })
+                .collect();
+            assert_ne!(draws[0].1, background, "{blend:?} drew something");
+            for (kernel, canvas) in &draws[1..] {
+                assert!(*canvas == draws[0].1, "{kernel:?} differs on {blend:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn pair_bands_drawn_apart_make_the_same_frame_as_one_whole_draw() {
+        let (background, sources, maps, dst) = swirled_pair();
+        for blend in pair_blends() {
+            let (a, b, map) = drawn_by(&blend, &sources, &maps);
+            for kernel in kernels() {
+                let mut whole = background.clone();
+                warp_pair_with(a, b, map, &dst, blend, whole.rows_mut(), kernel);
+                for split in [0, 1, 47, 64, 129, 130] {
+                    let mut banded = background.clone();
+                    let (top, bottom) = banded.rows_mut().split_at(split);
+                    for band in [top, bottom] {
+                        warp_pair_with(a, b, map, &dst, blend, band, kernel);
+                    }
+                    assert!(banded == whole, "{kernel:?} {blend:?}, split at {split}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn wild_pose_b_positions_draw_without_panicking() {
+        let src = pattern(20, 20, false);
+        let grid = full_grid(&src, 4);
+        let source = WarpSource::new(&src, grid, Edges::Transparent);
+        let wild = [f32::NAN, f32::INFINITY, -1e12, 1e12, 3e-7, 16.0, -5.0];
+        let odd = |i: usize| Vec2::new(wild[i % 7], wild[(i * 3 + 1) % 7]);
+        let b_positions: Vec<Vec2> = (0..grid.vertex_count()).map(odd).collect();
+        let map = PairMap::new(&source, &source, &b_positions);
+        let dst = moved(&grid, |v| v * 1.5);
+        let mut canvas = Pixmap::new(32, 32);
+        let blend = PairBlend::Dissolve { phase: 0.5 };
+        warp_pair(&source, &source, &map, &dst, blend, canvas.rows_mut());
+        let wild_dst: Vec<Vec2> = (0..grid.vertex_count()).map(|i| odd(i * 5 + 2)).collect();
+        warp_pair(&source, &source, &map, &wild_dst, blend, canvas.rows_mut());
+    }
+}
