@@ -74,13 +74,14 @@ mod tests {
         };
         std::thread::sleep(std::time::Duration::from_millis(50));
         let slept = thread_cpu_ns().unwrap() - t0;
-        let start = std::time::Instant::now();
-        let mut x = 1u64;
-        while start.elapsed() < std::time::Duration::from_millis(30) {
-            x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
-        }
-        let worked = thread_cpu_ns().unwrap() - t0 - slept;
         assert!(slept < 10_000_000, "sleeping 50 ms cost {slept} ns of CPU");
-        assert!(worked > 5_000_000, "30 ms of spinning counted {worked} ns");
+        // Spin until the clock has counted 20 ms of work: however long a busy host keeps
+        // this thread from a core, the clock must get there (a stuck clock would not).
+        let (start, mut x) = (std::time::Instant::now(), 1u64);
+        while thread_cpu_ns().unwrap() - t0 - slept < 20_000_000 {
+            x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+            let waited = start.elapsed();
+            assert!(waited.as_secs() < 60, "no 20 ms of CPU time in {waited:?}");
+        }
     }
 }
