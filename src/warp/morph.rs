@@ -2,7 +2,8 @@
 //! into one in-between, pixel by pixel: what [`warp_pair`](super::warp_pair) computes from
 //! the two poses' samples of each output pixel.
 
-use super::texel::alpha;
+use super::pair::WideMix;
+use super::texel::{alpha, scale_by_alpha, unweight};
 
 /// How a morph ([`PairBlend::Morph`](super::PairBlend::Morph)) turns two warped shape
 /// fields into one in-between.
@@ -38,39 +39,60 @@ pub const MORPH_SWITCH_SPAN: f32 = 0.15;
 /// no feature is double exposed either.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct MorphPixel {
-    /// Weight of pose B in the mixed distance and in agreeing colours.
+    /// Weight of pose B in the mixed distance.
     s: f32,
-    /// Weight of pose B's colour where the two disagree beyond the tolerance.
-    switch: f32,
+    /// Weight of pose B in agreeing colours, in 1/256.
+    s_256: u64,
+    /// Weight of pose B's colour where the two disagree beyond the tolerance, in 1/256.
+    switch_256: u64,
     /// Coverage of a mixed code `c` is `offset + slope * c`, clamped to 0..=1.
     offset: f32,
     slope: f32,
     /// Codes at or above this are within [`MORPH_MIX_BAND`] of their warp's outline.
     near_code: u64,
-    colour_tolerance: f32,
+    /// [`Morph::colour_tolerance`] as a whole channel difference.
+    colour_tolerance: u64,
 }
+
+/// The three colour lanes of a spread texel (the fourth is its coded distance).
+const COLOUR: u64 = 0x0000_FFFF_FFFF_FFFF;
 
 impl MorphPixel {
     pub(crate) fn new(morph: &Morph) -> Self {
         let s = morph.phase.clamp(0.0, 1.0);
         // outside = (127.5 - code) * RANGE / 127.5 * scale; coverage = 0.5 - outside.
         let slope = super::shape_code::SHAPE_FIELD_RANGE / 127.5 * morph.out_px_per_field_px;
+        let in_256 = |w: f32| (w * 256.0).round() as u64;
         MorphPixel {
             s,
-            switch: ((s - 0.5) / MORPH_SWITCH_SPAN).clamp(0.0, 1.0),
+            s_256: in_256(s),
+            switch_256: in_256(((s - 0.5) / MORPH_SWITCH_SPAN).clamp(0.0, 1.0)),
             offset: 0.5 - 127.5 * slope,
             slope,
             near_code: super::shape_code::encode_distance(MORPH_MIX_BAND) as u64,
-            colour_tolerance: morph.colour_tolerance,
+            colour_tolerance: morph.colour_tolerance.clamp(0.0, 255.0).floor() as u64,
         }
+    }
+
+    /// The interior case vector kernels compute at once ([`WideMix::Interior`]), when a
+    /// pixel deep inside both poses is opaque at this scale.
+    pub(crate) fn opaque_interior(&self) -> Option<WideMix> {
+        let coverage = (self.offset + self.slope * 255.0).clamp(0.0, 1.0);
+        (coverage >= 1.0).then_some(WideMix::Interior {
+            agree: self.s_256,
+            differ: self.switch_256,
+            tolerance: self.colour_tolerance,
+        })
     }
 
     /// One pixel from the two warped field texels (spread: straight colour lanes, coded
     /// distance in the alpha lane); `None` when it is outside the in-between.
+    ///
+    /// Coverage comes from the mixed code in floating point; colours are mixed by weights
+    /// in 1/256 and premultiplied by the coverage in integer lanes, all three at once.
     #[inline(always)]
     pub(crate) fn of(&self, ta: u64, tb: u64) -> Option<u64> {
         let (code_a, code_b) = (alpha(ta), alpha(tb));
-        const COLOUR: u64 = 0x0000_FFFF_FFFF_FFFF;
         // Deep inside one warp and far outside the other (they disagree by more than twice
         // the field's range): the mixed distance would sit on the outline for a whole region
         // near half way, a half-transparent patch. Show pose A's side before 0.5, B's after.
@@ -87,35 +109,32 @@ impl MorphPixel {
         let (colour_a, colour_b) = (ta & COLOUR, tb & COLOUR);
         // Inside both (or both near): mix; else the colour of the warp the pixel is in.
         let weight_b = if colour_a == colour_b {
-            0.0
+            0
         } else if code_a >= self.near_code && code_b >= self.near_code {
-            let lane = |t: u64, k: u32| ((t >> (16 * k)) & 0xFF) as f32;
+            let lane = |t: u64, k: u32| (t >> (16 * k)) & 0xFF;
             let differ = (0..3)
-                .map(|k| (lane(ta, k) - lane(tb, k)).abs())
-                .fold(0.0, f32::max);
+                .map(|k| lane(ta, k).abs_diff(lane(tb, k)))
+                .fold(0, u64::max);
             if differ <= self.colour_tolerance {
-                self.s
+                self.s_256
             } else {
-                self.switch
+                self.switch_256
             }
         } else if code_a > code_b {
-            0.0
+            0
         } else {
-            1.0
+            256
         };
-        if coverage >= 1.0 && (weight_b == 0.0 || weight_b == 1.0) {
-            let colour = if weight_b == 0.0 { colour_a } else { colour_b };
-            return Some(colour | (255 << 48));
+        let straight = match weight_b {
+            0 => colour_a,
+            256 => colour_b,
+            w => unweight(colour_a * (256 - w) + colour_b * w),
+        };
+        if coverage >= 1.0 {
+            return Some(straight | (255 << 48));
         }
-        let a = (coverage * 255.0).round();
-        let channel = |k: u32| {
-            let (ca, cb) = (
-                ((ta >> (16 * k)) & 0xFF) as f32,
-                ((tb >> (16 * k)) & 0xFF) as f32,
-            );
-            let straight = ca + (cb - ca) * weight_b;
-            ((straight * coverage).round().min(a) as u64) << (16 * k)
-        };
-        Some(channel(0) | channel(1) | channel(2) | ((a as u64) << 48))
+        // Coverage is positive here, so adding a half and truncating rounds it.
+        let a = (coverage * 255.0 + 0.5) as u64;
+        Some(scale_by_alpha(straight, a) | (a << 48))
     }
 }

@@ -195,12 +195,45 @@ fn run<M: Mix>(
 pub(crate) trait Mix: Copy {
     /// The pixel from pose A's sample `ta` and pose B's `tb`.
     fn of(&self, ta: u64, tb: u64) -> Option<u64>;
+
+    /// What a vector kernel may compute for many pixels at once and get the same bytes
+    /// as [`Mix::of`]; `None`: only pixel by pixel.
+    fn wide(&self) -> Option<WideMix> {
+        None
+    }
+}
+
+/// The cases of a [`Mix`] vector kernels compute eight pixels at a time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum WideMix {
+    /// Every pixel is `(ta * weight_a + tb * weight_b + 128) >> 8` per lane.
+    Weighted {
+        /// Pose A's weight in 1/256.
+        weight_a: u64,
+        /// Pose B's weight in 1/256 (the two sum to at most 256).
+        weight_b: u64,
+    },
+    /// A morph whose pixels deep inside both poses (both codes 255) are opaque: their
+    /// colour is A's and B's mixed by `agree` (1/256 of B) where no channel differs by
+    /// more than `tolerance`, else by `differ`. Other pixels go through [`Mix::of`].
+    Interior {
+        /// B's weight where the colours agree.
+        agree: u64,
+        /// B's weight where they differ.
+        differ: u64,
+        /// The largest channel difference that still agrees.
+        tolerance: u64,
+    },
 }
 
 impl Mix for MorphPixel {
     #[inline(always)]
     fn of(&self, ta: u64, tb: u64) -> Option<u64> {
         MorphPixel::of(self, ta, tb)
+    }
+
+    fn wide(&self) -> Option<WideMix> {
+        self.opaque_interior()
     }
 }
 
@@ -216,6 +249,13 @@ impl Mix for DissolvePixel {
     fn of(&self, ta: u64, tb: u64) -> Option<u64> {
         // Premultiplied lanes are at most 255, so the weighted sum fits every lane.
         Some(unweight(ta * self.weight_a + tb * self.weight_b))
+    }
+
+    fn wide(&self) -> Option<WideMix> {
+        Some(WideMix::Weighted {
+            weight_a: self.weight_a,
+            weight_b: self.weight_b,
+        })
     }
 }
 

@@ -14,7 +14,7 @@ use glam::Vec2;
 use super::WarpSource;
 use super::blend::over_pixel;
 use super::fill::{SUB_BITS, SUB_ROUND, SpanSampler, SpanWriter, TO_SUB, rasterize};
-use super::pair::{Mix, PairMap, PairOverWriter, rasterize_pair};
+use super::pair::{Mix, PairMap, PairOverWriter, WideMix, rasterize_pair};
 
 /// Whether this CPU runs the AVX2 kernels (detected once, then cached by `std`).
 pub(crate) fn available() -> bool {
@@ -283,34 +283,110 @@ pub(crate) unsafe fn over_span(dst: &mut [u8], s: &SpanSampler, opaque: bool) {
 }
 
 /// Fills a span of RGBA8 pixels (`dst`, 4 bytes each) "over" with the mix of two
-/// samplers' samples: eight pixels of each sampled at once, then mixed pixel by pixel.
-/// Always inlined, as [`over_span`].
+/// samplers' samples, eight pixels of each sampled at once; mixed at once where the mix
+/// allows ([`Mix::wide`]), else pixel by pixel. Always inlined, as [`over_span`].
 ///
 /// # Safety
 /// As [`over_span`].
 #[inline(always)]
 pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &SpanSampler, mix: M) {
     let n = dst.len() / 4;
-    // SAFETY: as in `over_span`; the stores write the two eight-texel arrays only.
+    let ptr = dst.as_mut_ptr();
+    let wide = mix.wide();
+    // SAFETY: as in `over_span`: loads and stores touch pixels x..x + count of `dst` only
+    // (masked when fewer than 8 remain); the other stores write the two texel arrays.
     unsafe {
         let (mut lanes_a, mut lanes_b) = (Lanes::new(a), Lanes::new(b));
         let (mut ta, mut tb) = ([0u64; 8], [0u64; 8]);
         let mut x = 0;
         while x < n {
             let count = (n - x).min(8);
-            for (lanes, out) in [(&mut lanes_a, &mut ta), (&mut lanes_b, &mut tb)] {
-                let (first, second) = lanes.next_wide();
-                let at = out.as_mut_ptr() as *mut __m256i;
-                _mm256_storeu_si256(at, first);
-                _mm256_storeu_si256(at.add(1), second);
-            }
-            let pixels = dst[x * 4..(x + count) * 4].chunks_exact_mut(4);
-            for ((px, &sa), &sb) in pixels.zip(&ta).zip(&tb) {
-                if let Some(src) = mix.of(sa, sb) {
-                    over_pixel(src, px);
+            let (a0, a1) = lanes_a.next_wide();
+            let (b0, b1) = lanes_b.next_wide();
+            let at = ptr.add(x * 4);
+            let mask = first_lanes32(count);
+            let mixed = match wide {
+                Some(WideMix::Weighted { weight_a, weight_b }) => {
+                    let w = (weight_a as i16, weight_b as i16);
+                    let (m0, m1) = (weighted4(a0, b0, w), weighted4(a1, b1, w));
+                    let (d0, d1) = unpack8(_mm256_maskload_epi32(at as *const i32, mask));
+                    Some(pack8(over4(m0, d0), over4(m1, d1)))
+                }
+                Some(WideMix::Interior {
+                    agree,
+                    differ,
+                    tolerance,
+                }) if deep_inside8(a0, a1, b0, b1) => {
+                    let w = (agree as i16, differ as i16, tolerance as i16);
+                    Some(pack8(interior4(a0, b0, w), interior4(a1, b1, w)))
+                }
+                _ => None,
+            };
+            match mixed {
+                Some(out) if count == 8 => _mm256_storeu_si256(at as *mut __m256i, out),
+                Some(out) => _mm256_maskstore_epi32(at as *mut i32, mask, out),
+                None => {
+                    for (samples, out) in [((a0, a1), &mut ta), ((b0, b1), &mut tb)] {
+                        let to = out.as_mut_ptr() as *mut __m256i;
+                        _mm256_storeu_si256(to, samples.0);
+                        _mm256_storeu_si256(to.add(1), samples.1);
+                    }
+                    let pixels = dst[x * 4..(x + count) * 4].chunks_exact_mut(4);
+                    for ((px, &sa), &sb) in pixels.zip(&ta).zip(&tb) {
+                        if let Some(src) = mix.of(sa, sb) {
+                            over_pixel(src, px);
+                        }
+                    }
                 }
             }
             x += count;
         }
     }
+}
+
+/// `(a * wa + b * wb + 128) >> 8` on four 16-bit pixels (`wa + wb` at most 256).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn weighted4(a: __m256i, b: __m256i, (wa, wb): (i16, i16)) -> __m256i {
+    let sum = _mm256_add_epi16(
+        _mm256_mullo_epi16(a, _mm256_set1_epi16(wa)),
+        _mm256_mullo_epi16(b, _mm256_set1_epi16(wb)),
+    );
+    _mm256_srli_epi16::<8>(_mm256_add_epi16(sum, _mm256_set1_epi16(128)))
+}
+
+/// Whether all eight pixels of both poses' samples have code 255 (deep inside).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn deep_inside8(a0: __m256i, a1: __m256i, b0: __m256i, b1: __m256i) -> bool {
+    let all = _mm256_and_si256(_mm256_and_si256(a0, a1), _mm256_and_si256(b0, b1));
+    let code = _mm256_set1_epi64x(0x00FF << 48);
+    _mm256_movemask_epi8(_mm256_cmpeq_epi64(_mm256_and_si256(all, code), code)) == -1
+}
+
+/// Four opaque interior morph pixels (16-bit lanes, memory order): A's and B's colours
+/// mixed by `agree` (1/256 of B) where no channel differs by more than `tolerance`, else
+/// by `differ`; alpha 255. The same integer steps as `MorphPixel::of`.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn interior4(a: __m256i, b: __m256i, (agree, differ, tolerance): (i16, i16, i16)) -> __m256i {
+    let colour = _mm256_set1_epi64x(0x0000_FFFF_FFFF_FFFF);
+    let diff = _mm256_and_si256(_mm256_abs_epi16(_mm256_sub_epi16(a, b)), colour);
+    let diff = _mm256_max_epi16(diff, _mm256_srli_epi64::<16>(diff));
+    let diff = _mm256_max_epi16(diff, _mm256_srli_epi64::<32>(diff));
+    // The largest difference (in each pixel's low lane) over all four lanes.
+    let low_lane = _mm256_setr_epi8(
+        0, 1, 0, 1, 0, 1, 0, 1, 8, 9, 8, 9, 8, 9, 8, 9, 0, 1, 0, 1, 0, 1, 0, 1, 8, 9, 8, 9, 8, 9,
+        8, 9,
+    );
+    let diff = _mm256_shuffle_epi8(diff, low_lane);
+    let far = _mm256_cmpgt_epi16(diff, _mm256_set1_epi16(tolerance));
+    let wb = _mm256_blendv_epi8(_mm256_set1_epi16(agree), _mm256_set1_epi16(differ), far);
+    let wa = _mm256_sub_epi16(_mm256_set1_epi16(256), wb);
+    let sum = _mm256_add_epi16(_mm256_mullo_epi16(a, wa), _mm256_mullo_epi16(b, wb));
+    let mixed = _mm256_srli_epi16::<8>(_mm256_add_epi16(sum, _mm256_set1_epi16(128)));
+    _mm256_or_si256(
+        _mm256_and_si256(mixed, colour),
+        _mm256_set1_epi64x(0x00FF << 48),
+    )
 }

@@ -2,7 +2,7 @@
 //! integer multiply scales all four channels at once (SWAR).
 //!
 //! A spread pixel holds each channel in the low byte of its lane; products of a channel by
-//! a weight up to 256 fit a lane, which is what bilinear sampling and weighted accumulation
+//! a weight up to 256 fit a lane, which is what bilinear sampling and weighted mixes
 //! need. Byte order in memory is R, G, B, A, so alpha is the top lane.
 
 /// The low byte of every 16-bit lane.
@@ -55,13 +55,19 @@ pub(crate) fn bilinear(p00: u32, p01: u32, p10: u32, p11: u32, fx: u32, fy: u32)
 /// Premultiplied "over": `src + dst * (255 - src.a) / 255`, rounded per channel.
 #[inline(always)]
 pub(crate) fn over(src: u64, dst: u64) -> u64 {
-    let t = dst * (255 - alpha(src)) + LANE_HALF;
-    let scaled = ((t + ((t >> 8) & LANE_LOW)) >> 8) & LANE_LOW;
-    src + scaled
+    src + scale_by_alpha(dst, 255 - alpha(src))
 }
 
-/// Turns an accumulated sum of texels times weights summing to at most 256 back into a
-/// spread texel, rounded to nearest.
+/// Every lane of a spread pixel times `a / 255` (`a` at most 255), rounded to nearest:
+/// straight colour premultiplied by alpha `a`.
+#[inline(always)]
+pub(crate) fn scale_by_alpha(x: u64, a: u64) -> u64 {
+    let t = x * a + LANE_HALF;
+    ((t + ((t >> 8) & LANE_LOW)) >> 8) & LANE_LOW
+}
+
+/// Turns a sum of texels times weights summing to at most 256 back into a spread texel,
+/// rounded to nearest.
 #[inline(always)]
 pub(crate) fn unweight(acc: u64) -> u64 {
     ((acc + LANE_HALF) >> 8) & LANE_LOW
