@@ -9,15 +9,16 @@ use inbetween::render::{
     Blend, DEFAULT_COLOUR_TOLERANCE, FitOptions, ModelOutcome, Motion, Overlay, PrepareSettings,
     PreparedActor, PreparedScene, Renderer, View, default_model_path, fit_in_place, prepare_fitted,
 };
+use inbetween::runtime::sink::PngDirSink;
 use inbetween::scene;
 
 /// Arguments of `render`.
 #[derive(clap::Args, Debug)]
-#[command(after_help = "Examples:\n  \
-    inbetween render scenes/robot/scene.toml --phase 0.5 -o mid.png\n  \
-    inbetween render walk0.png walk2.png --phase 0.5 -o mid.png\n  \
-    inbetween render walk0.png walk2.png --frames 12 -o frames/\n  \
-    inbetween render scenes/robot/scene.toml --frames 24 --gif walk.gif")]
+#[command(after_help = "Examples (from the repository's root):\n  \
+    inbetween render scenes/demo/scene.toml --phase 0.5 -o mid.png\n  \
+    inbetween render scenes/demo/robot_walk0.png scenes/demo/robot_walk2.png --phase 0.5 -o mid.png\n  \
+    inbetween render scenes/demo/robot_walk0.png scenes/demo/robot_walk2.png --frames 12 -o frames/\n  \
+    inbetween render scenes/demo/scene.toml --frames 24 --gif walk.gif")]
 pub struct Args {
     /// A scene file (.toml), or two pictures: pose A and pose B.
     #[arg(required = true, num_args = 1..=2, value_name = "SCENE | A.png B.png")]
@@ -28,15 +29,21 @@ pub struct Args {
     /// Write N frames from pose A to pose B (phases 0, 1/(N-1), ..., 1) instead of one.
     #[arg(long, value_name = "N")]
     pub frames: Option<u32>,
-    /// Output: a PNG file, or a folder (with --frames) that receives frame_0000.png, ...
+    /// Output: a PNG file, or a folder (with --frames) that receives frame-00000000.png, ...
+    /// (the names `play --sink png:DIR` writes)
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Also (or instead) write the frames as an animated GIF (A -> B -> A, looping).
     #[arg(long, value_name = "FILE")]
     pub gif: Option<PathBuf>,
-    /// Overlay contours, correspondences and the warped grid.
+    /// Overlay contours, correspondences and the warped grid; with several layers (label
+    /// images or `--parts auto`) each layer's points in a colour of its own and a line from
+    /// where the layer is in pose A to where it is in pose B (its match).
     #[arg(long)]
     pub debug: bool,
+    /// How a character without label images is cut into moving parts.
+    #[arg(long, value_enum, default_value_t = super::PartsArg::default())]
+    pub parts: super::PartsArg,
     /// How the two warped poses make the in-between: morph (one shape between the two,
     /// never a double exposure), dissolve (a cross-dissolve of the two warps) or single
     /// (pose A warped alone).
@@ -59,6 +66,9 @@ pub struct Args {
     pub memory: super::MemoryArgs,
 }
 
+/// The frame rate of `--gif`: 12 drawings a second, an animator's "on twos".
+const GIF_FPS: u32 = 12;
+
 /// Renders what was asked and writes it.
 pub fn run(args: Args) -> anyhow::Result<()> {
     if args.output.is_none() && args.gif.is_none() {
@@ -80,6 +90,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let settings = PrepareSettings {
         blend: args.blend,
         colour_tolerance: args.colour_tolerance,
+        parts: args.parts.settings(),
         ..PrepareSettings::default()
     };
     let options = FitOptions {
@@ -125,7 +136,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             std::fs::create_dir_all(out)
                 .map_err(|e| InputError::file(out, format!("cannot create folder: {e}")))?;
             for (i, f) in frames.iter().enumerate() {
-                f.save_png(&out.join(format!("frame_{i:04}.png")))?;
+                f.save_png(&PngDirSink::frame_path(out, i as u64))?;
             }
             eprintln!("wrote {} frames to {}", frames.len(), out.display());
         } else {
@@ -143,8 +154,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .skip(1)
                 .take(frames.len().saturating_sub(2)),
         );
-        let delay_cs = 100 / 12;
-        inbetween::raster::write_gif(gif, &order, delay_cs)
+        inbetween::raster::write_gif(gif, &order, GIF_FPS)
             .with_context(|| format!("writing {}", gif.display()))?;
         eprintln!("wrote {}", gif.display());
     }

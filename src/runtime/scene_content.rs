@@ -1,11 +1,12 @@
 //! Scenes as runtime content: a prepared scene plus the motion that drives each actor.
 //!
 //! A character's phase follows its base timing (pose A -> B -> A, eased, once per
-//! `period`); a prop with a `sway` table swings from a wind-driven damped pendulum. A
-//! `retarget.toml` beside the scene (or given with `--retarget`) replaces the sway of the
-//! props it names; editing it swaps the new motion in while the pictures stay prepared
-//! (see [`super::scene_motion`]). Every source is a function of (scene, seed, n), so frame n
-//! is reproducible.
+//! `period`, or each layer by its BARMA forecast) and may travel along a `path`; a prop with
+//! a `sway` table swings from a wind-driven damped pendulum. A `retarget.toml` beside the
+//! scene (or given with `--retarget`) replaces the sway of the props it names, or the
+//! phase of a character's layers, or its path; editing it swaps the new motion in while the
+//! pictures stay prepared (see [`super::scene_motion`]). Every source is a function of
+//! (scene, seed, n), so frame n is reproducible.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -117,6 +118,10 @@ impl Content for SceneContent {
 
     fn canvas_size(&self) -> (u32, u32) {
         self.prepared.size
+    }
+
+    fn frame_rate(&self) -> Option<u32> {
+        Some(self.prepared.fps)
     }
 
     fn new_state(&self, seed: Option<u64>, _out_size: (u32, u32), fps: u32) -> SceneState {
@@ -254,6 +259,9 @@ impl Loader for SceneLoader {
     fn parse(&mut self, path: &Path, bytes: &[u8]) -> Result<Arc<SceneContent>, InputError> {
         let scene = scene::parse(path, utf8(path, bytes)?)?;
         scene::check_memory(&scene, self.max_memory)?;
+        for warning in scene::off_canvas_warnings(&scene)? {
+            tracing::warn!("{warning}");
+        }
         let mut content = SceneContent::new(&scene)?;
         let retarget = retarget_beside(path);
         // A retarget that exists but is no regular file (a FIFO) is an error, not absent.

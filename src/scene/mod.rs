@@ -6,8 +6,9 @@
 //! - a *character* has two pictures (`poses = [A, B]`, RGBA with alpha as the matte), a
 //!   canvas position, optional component label images (one flat colour per moving
 //!   component), optional layers (groups of components in painter's order), an optional 2D
-//!   skeleton (named joints per pose, bones, which component hangs on which bone) and the
-//!   period of its A -> B -> A motion;
+//!   skeleton (named joints per pose, bones, which component hangs on which bone), the
+//!   period of its A -> B -> A motion and optionally a `path` its position follows (a
+//!   trajectory source, as in a retarget file);
 //! - a *prop* has one picture and may sway about a pivot like a damped pendulum.
 //!
 //! A picture without alpha (a painting, a photo, a scanned panel) gets its alpha from an
@@ -22,6 +23,7 @@
 pub mod budget;
 mod format;
 mod load;
+mod placement;
 
 use std::path::PathBuf;
 
@@ -31,6 +33,7 @@ use crate::trajectory::PathSpec;
 
 pub use budget::{DEFAULT_MAX_MEMORY, check_memory, parse_memory_size};
 pub use load::{DEFAULT_OVERSHOOT, MAX_ACTORS, MAX_COORDINATE, MAX_OVERSHOOT, load, parse};
+pub use placement::off_canvas_warnings;
 
 /// A parsed and validated scene: paths resolved, values checked, pictures not yet read.
 #[derive(Clone, Debug, PartialEq)]
