@@ -9,8 +9,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use glam::Vec2;
 use inbetween::raster::Pixmap;
 use inbetween::warp::{
-    Blend, BloessParams, BloessWeights, Edges, Grid, Morph, PairBlend, PairMap, WarpSource, warp,
-    warp_pair,
+    Blend, BloessParams, BloessWeights, Edges, Grid, Morph, PairBlend, PairMap, PoseB, WarpSource,
+    locate_in_moved_grid, warp, warp_pair,
 };
 
 const W: u32 = 1920;
@@ -66,47 +66,56 @@ fn bench_warp(c: &mut Criterion) {
         b.iter(|| warp(&source, black_box(&dst), Blend::Over(&mut canvas)))
     });
 
-    // Pose B: another opaque picture; pose A's grid reaches it through a drift, so B is
-    // sampled at other positions than A.
+    // Pose B: another opaque picture whose grid is drawn through the same swirl after a
+    // drift, so pose A's vertices lie elsewhere in B; each in-between first finds them
+    // there (from a guess half a pixel off, as the layer's sampled phases give), as a
+    // frame does.
     let picture_b = opaque_picture(40);
-    let at_b: Vec<Vec2> = grid.vertices().map(|v| v + Vec2::new(-2.5, 1.75)).collect();
+    let drift = Vec2::new(-2.5, 1.75);
+    let moved_b: Vec<Vec2> = grid.vertices().map(|v| swirl(v - drift)).collect();
+    let guess: Vec<Vec2> = grid.vertices().map(|v| v + drift + 0.5).collect();
+    let mut at_b = guess.clone();
     let source_b = WarpSource::new(&picture_b, grid, Edges::Transparent);
-    let pictures_map = PairMap::new(&source, &source_b, &at_b);
-    c.bench_function("inbetween_1080p_swirl_one_pass_dissolve", |b| {
-        b.iter(|| {
-            let blend = PairBlend::Dissolve { phase: 0.5 };
-            let into = canvas.rows_mut();
-            warp_pair(
-                &source,
-                &source_b,
-                &pictures_map,
-                black_box(&dst),
-                blend,
-                into,
-            )
-        })
-    });
     let (field_a, field_b) = (field_source(&picture, grid), field_source(&picture_b, grid));
-    let fields_map = PairMap::new(&field_a, &field_b, &at_b);
+    let maps = [
+        PairMap::new(&source, &source_b, [&guess[..]]),
+        PairMap::new(&field_a, &field_b, [&guess[..]]),
+    ];
     let morph = Morph {
         phase: 0.5,
         out_px_per_field_px: 1.0,
         colour_tolerance: 208.0,
     };
-    c.bench_function("inbetween_1080p_swirl_one_pass_morph", |b| {
-        b.iter(|| {
-            let blend = PairBlend::Morph(morph);
-            let into = canvas.rows_mut();
-            warp_pair(
-                &field_a,
-                &field_b,
-                &fields_map,
-                black_box(&dst),
-                blend,
-                into,
-            )
-        })
-    });
+    let blends = [
+        (
+            "dissolve",
+            &source,
+            &source_b,
+            &maps[0],
+            PairBlend::Dissolve { phase: 0.5 },
+        ),
+        (
+            "morph",
+            &field_a,
+            &field_b,
+            &maps[1],
+            PairBlend::Morph(morph),
+        ),
+    ];
+    for (name, a, b, map, blend) in blends {
+        c.bench_function(&format!("inbetween_1080p_swirl_one_pass_{name}"), |bench| {
+            bench.iter(|| {
+                at_b.copy_from_slice(&guess);
+                locate_in_moved_grid(&grid, &moved_b, black_box(&dst), &mut at_b);
+                let pose_b = PoseB {
+                    source: b,
+                    map,
+                    at: &at_b,
+                };
+                warp_pair(a, pose_b, black_box(&dst), blend, canvas.rows_mut())
+            })
+        });
+    }
 
     let points = contour_points(1000);
     let params = BloessParams::default();

@@ -37,6 +37,10 @@ pub(super) struct Frame<'a> {
 pub(super) struct Band {
     vertices: Vec<Vec2>,
     rest: Vec<Vec2>,
+    /// A one-pass in-between's pose-B grid at the frame's phase (output pixels), and where
+    /// pose A's vertices lie in B's picture.
+    pose_b_vertices: Vec<Vec2>,
+    pose_b_at: Vec<Vec2>,
     /// Where this frame's actors go in the whole output (not clipped to the band).
     pub footprint: Footprint,
 }
@@ -139,9 +143,15 @@ impl Band {
                     warp::Blend::OverRows(out.reborrow()),
                 );
             } else {
-                // One pass: pose A's grid at s samples both poses, pose B through A's grid
-                // carried to B.
+                // One pass: pose A's grid at s samples both poses, pose B where B's own grid
+                // at s puts A's vertices.
+                self.move_side(layer, 1, s, c, at, view, size);
+                std::mem::swap(&mut self.vertices, &mut self.pose_b_vertices);
                 self.move_side(layer, 0, s, c, at, view, size);
+                layer.guess_b_positions(s, &mut self.pose_b_at);
+                let b_grid = b.source.grid();
+                let (moved_b, at_b) = (&self.pose_b_vertices, &mut self.pose_b_at);
+                warp::locate_in_moved_grid(b_grid, moved_b, &self.vertices, at_b);
                 let (a, b, to_b, blend) = match c.blend {
                     Blend::Dissolve => (
                         &a.source,
@@ -163,7 +173,12 @@ impl Band {
                         )
                     }
                 };
-                warp::warp_pair(a, b, to_b, &self.vertices, blend, out.reborrow());
+                let pose_b = warp::PoseB {
+                    source: b,
+                    map: to_b,
+                    at: &self.pose_b_at,
+                };
+                warp::warp_pair(a, pose_b, &self.vertices, blend, out.reborrow());
             }
         }
     }

@@ -1,7 +1,7 @@
 //! A character between its two poses: per layer, the in-between contour at phase s comes
 //! from the layer's [`PointPaths`] (straight lines or fitted key-motions); pose A's grid is
-//! warped onto it, and in one pass samples pose A's texture and pose B's (through A's grid
-//! carried to pose B), morphed (or blended) by s, or pose A alone.
+//! warped onto it, and in one pass samples pose A's texture and pose B's (where B's own grid
+//! at s puts A's vertices), morphed (or blended) by s, or pose A alone.
 //! Each side's grid vertices along the paths are precomputed ([`VertexPaths`]), so a frame
 //! only interpolates them.
 
@@ -13,6 +13,7 @@ use crate::shape;
 use crate::warp::{BloessParams, BloessWeights, Edges, Grid, PairMap, WarpSource};
 
 use super::paths::PointPaths;
+use super::pose_b_samples::PoseBSamples;
 use super::vertex_paths::VertexPaths;
 
 /// How the two warped poses make one in-between.
@@ -115,8 +116,11 @@ pub struct PreparedLayer {
     sides: [PoseSide; 2],
     paths: PointPaths,
     vertex_paths: [VertexPaths; 2],
-    /// Pose A's grid carried to pose B along the paths, in B's picture: the one mesh an
-    /// in-between draws samples B's picture (index 0) and B's shape field (1) through it.
+    /// Where pose A's grid vertices lie in pose B's picture at sampled phases: the first
+    /// guess of each frame's search, and the bounds of [`Self::to_b`].
+    b_samples: PoseBSamples,
+    /// What B's picture (index 0) and B's shape field (1) allow under each of A's cells:
+    /// the one mesh a one-pass in-between draws samples both through it.
     to_b: [PairMap; 2],
     /// Both sides are the same pixels on the same grid moving the same way: every phase
     /// is that one picture, drawn as it is (exact, and no morph to pay for).
@@ -134,13 +138,14 @@ impl PreparedLayer {
     ) -> Self {
         let vertex_paths = [0, 1].map(|p| VertexPaths::new(&paths, &sides[p]));
         let still = is_still(&sides, &vertex_paths);
-        let to_b = pair_maps(&sides, &vertex_paths[0]);
+        let (b_samples, to_b) = pair_maps(&sides, &vertex_paths, &paths);
         PreparedLayer {
             components,
             members,
             sides,
             paths,
             vertex_paths,
+            b_samples,
             to_b,
             still,
         }
@@ -160,7 +165,7 @@ impl PreparedLayer {
         side.weights = BloessWeights::build(side.source.grid(), &side.points, bloess);
         self.vertex_paths = [0, 1].map(|p| VertexPaths::new(&paths, &self.sides[p]));
         self.still = is_still(&self.sides, &self.vertex_paths);
-        self.to_b = pair_maps(&self.sides, &self.vertex_paths[0]);
+        (self.b_samples, self.to_b) = pair_maps(&self.sides, &self.vertex_paths, &paths);
         self.paths = paths;
     }
 
@@ -179,23 +184,33 @@ impl PreparedLayer {
         &self.vertex_paths[p]
     }
 
-    /// Pose A's grid in pose B's picture (`field`: in B's shape field), for one-pass
-    /// in-betweens.
+    /// What pose B's picture (`field`: its shape field) allows under each of pose A's
+    /// cells, for one-pass in-betweens.
     pub(super) fn to_b(&self, field: bool) -> &PairMap {
         &self.to_b[field as usize]
     }
+
+    /// Where pose A's grid vertices lie in pose B's picture near phase `s`: the first guess
+    /// for [`crate::warp::locate_in_moved_grid`], written over `out`.
+    pub(super) fn guess_b_positions(&self, s: f32, out: &mut Vec<Vec2>) {
+        self.b_samples.guess(s, out)
+    }
 }
 
-/// Pose A's grid carried to phase 1 (pose B) along `a_paths`, in B's picture coordinates,
-/// mapped into B's picture and into B's shape field.
-fn pair_maps(sides: &[PoseSide; 2], a_paths: &VertexPaths) -> [PairMap; 2] {
+/// Pose A's grid located in pose B's picture at sampled phases along the paths, and what
+/// B's picture and B's shape field allow under A's cells there.
+fn pair_maps(
+    sides: &[PoseSide; 2],
+    vertex_paths: &[VertexPaths; 2],
+    paths: &PointPaths,
+) -> (PoseBSamples, [PairMap; 2]) {
     let [a, b] = sides;
-    let mut at_b = Vec::new();
-    a_paths.at(1.0, |v| v - b.origin, &mut at_b);
-    [
-        PairMap::new(&a.source, &b.source, &at_b),
-        PairMap::new(&a.field, &b.field, &at_b),
-    ]
+    let samples = PoseBSamples::new(sides, vertex_paths, paths.phases());
+    let maps = [
+        samples.pair_map(&a.source, &b.source),
+        samples.pair_map(&a.field, &b.field),
+    ];
+    (samples, maps)
 }
 
 /// Whether two sides show the same pixels on the same grid and their grids move alike.

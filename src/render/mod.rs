@@ -14,6 +14,7 @@ mod character;
 mod fitted;
 mod overlay;
 mod paths;
+mod pose_b_samples;
 mod prepare;
 mod retained;
 mod sway;

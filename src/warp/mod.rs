@@ -19,7 +19,8 @@
 //!   top-left fill rule, inverse-mapped bilinear sampling in fixed point), "over" a canvas
 //!   ([`Blend`]).
 //! - [`warp_pair`]: an in-between in one pass: pose A's moved grid samples both poses
-//!   (pose B through a [`PairMap`]) and mixes them per pixel ([`PairBlend`]: a [`Morph`]
+//!   (pose B where [`locate_in_moved_grid`] finds A's vertices in it, within a
+//!   [`PairMap`]) and mixes them per pixel ([`PairBlend`]: a [`Morph`]
 //!   of shape fields, or a cross-dissolve) before laying the result over the canvas.
 //! - [`composite_over`]: a layer buffer over a canvas.
 
@@ -27,6 +28,7 @@ mod blend;
 mod bloess;
 mod fill;
 mod grid;
+mod locate;
 mod morph;
 mod pair;
 mod shape_code;
@@ -40,7 +42,8 @@ mod texel;
 pub use blend::{Blend, composite_over, warp, warp_affine};
 pub use bloess::{BloessParams, BloessWeights};
 pub use grid::Grid;
+pub use locate::locate_in_moved_grid;
 pub use morph::{MORPH_MIX_BAND, MORPH_SWITCH_SPAN, Morph};
-pub use pair::{PairBlend, PairMap, warp_pair};
+pub use pair::{PairBlend, PairMap, PoseB, warp_pair};
 pub use shape_code::SHAPE_FIELD_RANGE;
 pub use source::{Edges, WarpSource};

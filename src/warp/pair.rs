@@ -4,9 +4,10 @@
 //! mixes the two samples in registers and lays the result over the canvas. No
 //! accumulation buffer, no second pass over the frame.
 //!
-//! Where a vertex lies in pose B's picture is fixed per layer ([`PairMap`]): the caller
-//! carries pose A's grid to pose B along the layer's motion, so the map from the
-//! in-between to B is the map from the in-between to A followed by A's grid at pose B.
+//! Where a vertex lies in pose B's picture changes with the phase: it is the point that
+//! pose B's own moved grid puts under A's moved vertex ([`super::locate_in_moved_grid`]),
+//! found each frame. What B's texels allow under each of A's cells (the clamp box and the
+//! empty / opaque shortcut) is worked out once per layer over the phases ([`PairMap`]).
 
 use std::ops::Range;
 
@@ -20,51 +21,64 @@ use super::source::{CELL_SLACK, CellKind, WarpSource};
 use super::texel::{spread, unweight};
 use crate::raster::RowsMut;
 
-/// Where pose A's grid vertices lie in one pose-B source (its picture, or its shape field:
-/// sources cut by the same grid share their texel layout but not their cell shortcuts),
-/// with each A cell's clamp box and shortcut in B. Built once per layer.
+/// What one pose-B source's texels allow under each cell of pose A's grid, over every phase
+/// a layer is drawn at: the clamp box in B (1/64 texels) that holds all of the cell's B
+/// samples, and whether B is empty or opaque there. Sources cut by the same grid share
+/// their texel layout but not their cell shortcuts, so a picture and its shape field each
+/// have one. Built once per layer.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PairMap {
     /// Pose A's grid, the mesh drawn.
     a_grid: Grid,
     /// [`WarpSource::id`] of the pose-B source this map was built for.
     b_id: u64,
-    /// Texel sample coordinates in B of every A vertex (row-major, as the grid numbers them).
-    b_texel: Vec<DVec2>,
     /// Per A cell: the clamp box in B (1/64 texels) and what B's texels there allow.
     b_cells: Vec<([i32; 4], CellKind)>,
 }
 
 impl PairMap {
-    /// The map drawing `b` through `a`'s grid with A's vertex `j` at `b_positions[j]` in
-    /// B's picture (picture pixels).
+    /// The map drawing `b` through `a`'s grid when A's vertex `j` lies at `positions[j]` in
+    /// B's picture (picture pixels), for every `positions` of `phases` (the phases a layer
+    /// is drawn at, sampled finely enough that a frame's positions stay within a cell's
+    /// slack of them).
     ///
-    /// Panics when `b_positions` does not have one position per vertex of `a`'s grid (a
+    /// Panics when a `positions` does not have one position per vertex of `a`'s grid (a
     /// caller bug).
-    pub fn new(a: &WarpSource, b: &WarpSource, b_positions: &[Vec2]) -> PairMap {
+    pub fn new<'p>(
+        a: &WarpSource,
+        b: &WarpSource,
+        phases: impl IntoIterator<Item = &'p [Vec2]>,
+    ) -> PairMap {
         let grid = *a.grid();
-        assert_eq!(
-            b_positions.len(),
-            grid.vertex_count(),
-            "one pose-B position per grid vertex"
-        );
+        let cells = (grid.cols() * grid.rows()) as usize;
+        let per_row = grid.vertices_per_row();
         let to_texel = b.origin.as_dvec2() + 0.5;
-        let b_texel: Vec<DVec2> = b_positions
-            .iter()
-            .map(|p| p.as_dvec2() - to_texel)
-            .collect();
+        let mut bounds = vec![(DVec2::INFINITY, DVec2::NEG_INFINITY); cells];
+        for positions in phases {
+            assert_eq!(
+                positions.len(),
+                grid.vertex_count(),
+                "one pose-B position per grid vertex"
+            );
+            for row in 0..grid.rows() as usize {
+                for col in 0..grid.cols() as usize {
+                    let i00 = row * per_row + col;
+                    let (lo, hi) = &mut bounds[row * grid.cols() as usize + col];
+                    for j in [i00, i00 + 1, i00 + per_row, i00 + per_row + 1] {
+                        let texel = positions[j].as_dvec2() - to_texel;
+                        *lo = lo.min(texel);
+                        *hi = hi.max(texel);
+                    }
+                }
+            }
+        }
         let max = DVec2::new(
             (b.stride - 1) as f64 - 1.0 / 64.0,
             (b.rows - 1) as f64 - 1.0 / 64.0,
         );
-        let per_row = grid.vertices_per_row();
-        let mut b_cells = Vec::with_capacity((grid.cols() * grid.rows()) as usize);
-        for row in 0..grid.rows() as usize {
-            for col in 0..grid.cols() as usize {
-                let i00 = row * per_row + col;
-                let corners = [i00, i00 + 1, i00 + per_row, i00 + per_row + 1].map(|j| b_texel[j]);
-                let lo = corners.iter().fold(DVec2::INFINITY, |m, c| m.min(*c));
-                let hi = corners.iter().fold(DVec2::NEG_INFINITY, |m, c| m.max(*c));
+        let b_cells = bounds
+            .into_iter()
+            .map(|(lo, hi)| {
                 // Clamped into the texture on both sides (a cell may map outside B's
                 // picture, where B is transparent); NaN becomes 0 through `as`.
                 let lo = (lo - CELL_SLACK).clamp(DVec2::ZERO, max);
@@ -75,16 +89,27 @@ impl PairMap {
                 } else {
                     [0.0, 0.0, max.x, max.y]
                 };
-                b_cells.push((clamp_box(sample_box), b.classify_box(sample_box)));
-            }
-        }
+                (clamp_box(sample_box), b.classify_box(sample_box))
+            })
+            .collect();
         PairMap {
             a_grid: grid,
             b_id: b.id(),
-            b_texel,
             b_cells,
         }
     }
+}
+
+/// Pose B as a one-pass in-between samples it this frame.
+#[derive(Clone, Copy, Debug)]
+pub struct PoseB<'a> {
+    /// Pose B's picture or shape field.
+    pub source: &'a WarpSource,
+    /// What `source`'s texels allow under each cell of pose A's grid.
+    pub map: &'a PairMap,
+    /// Where each of pose A's grid vertices lies in pose B's picture this frame (picture
+    /// pixels, row-major as the grid numbers them).
+    pub at: &'a [Vec2],
 }
 
 /// How [`warp_pair`] mixes the two poses' samples of a pixel.
@@ -103,39 +128,31 @@ pub enum PairBlend {
 
 /// Draws the in-between of `a` and `b` "over" a band of a frame in one pass: `a`'s grid
 /// with its vertices moved to `dst_vertices` (row-major, output pixels), each pixel
-/// sampling `a` through its triangle and `b` through the same triangle's corners in
-/// `map`, the two samples mixed by `blend`. Allocates nothing.
+/// sampling `a` through its triangle and `b.source` through the same triangle's corners at
+/// `b.at`, the two samples mixed by `blend`. Allocates nothing.
 ///
-/// Panics when `dst_vertices` does not have one position per vertex of `a`'s grid, or
-/// `map` was built for another grid or another pose-B source (caller bugs).
-pub fn warp_pair(
-    a: &WarpSource,
-    b: &WarpSource,
-    map: &PairMap,
-    dst_vertices: &[Vec2],
-    blend: PairBlend,
-    into: RowsMut,
-) {
-    warp_pair_with(a, b, map, dst_vertices, blend, into, Kernel::best());
+/// Panics when `dst_vertices` or `b.at` does not have one position per vertex of `a`'s
+/// grid, or `b.map` was built for another grid or another pose-B source (caller bugs).
+pub fn warp_pair(a: &WarpSource, b: PoseB, dst_vertices: &[Vec2], blend: PairBlend, into: RowsMut) {
+    warp_pair_with(a, b, dst_vertices, blend, into, Kernel::best());
 }
 
 /// [`warp_pair`] with a chosen kernel (tests compare them); `kernel` must run on this CPU.
 pub(crate) fn warp_pair_with(
     a: &WarpSource,
-    b: &WarpSource,
-    map: &PairMap,
+    b: PoseB,
     dst_vertices: &[Vec2],
     blend: PairBlend,
     mut into: RowsMut,
     kernel: Kernel,
 ) {
-    assert_eq!(
-        dst_vertices.len(),
-        a.grid().vertex_count(),
-        "one destination position per grid vertex"
+    let vertices = a.grid().vertex_count();
+    assert!(
+        dst_vertices.len() == vertices && b.at.len() == vertices,
+        "one destination and one pose-B position per grid vertex"
     );
     assert!(
-        map.a_grid == *a.grid() && map.b_id == b.id(),
+        b.map.a_grid == *a.grid() && b.map.b_id == b.source.id(),
         "pair map built for other sources"
     );
     let (width, rows) = (into.width() as usize, into.rows());
@@ -150,7 +167,7 @@ pub(crate) fn warp_pair_with(
                 kernel,
                 mix: MorphPixel::new(&morph),
             };
-            run(a, b, map, dst_vertices, &mut out, kernel);
+            run(a, b, dst_vertices, &mut out, kernel);
         }
         PairBlend::Dissolve { phase } => {
             let quantised = |w: f32| (w.clamp(0.0, 1.0) * 256.0).round() as u64;
@@ -166,7 +183,7 @@ pub(crate) fn warp_pair_with(
                 kernel,
                 mix,
             };
-            run(a, b, map, dst_vertices, &mut out, kernel);
+            run(a, b, dst_vertices, &mut out, kernel);
         }
     }
 }
@@ -175,8 +192,7 @@ pub(crate) fn warp_pair_with(
 /// kernel inlines into it. The pair kernel is AVX2 at most (an AVX-512 CPU runs it).
 fn run<M: Mix>(
     a: &WarpSource,
-    b: &WarpSource,
-    map: &PairMap,
+    b: PoseB,
     dst: &[Vec2],
     out: &mut PairOverWriter<M>,
     kernel: Kernel,
@@ -184,10 +200,10 @@ fn run<M: Mix>(
     #[cfg(target_arch = "x86_64")]
     if kernel != Kernel::Scalar && super::simd::available() {
         // SAFETY: AVX2 was just found on this CPU.
-        return unsafe { super::simd::rasterize_pair_avx2(a, b, map, dst, out) };
+        return unsafe { super::simd::rasterize_pair_avx2(a, b, dst, out) };
     }
     let _ = kernel;
-    rasterize_pair(a, b, map, dst, out);
+    rasterize_pair(a, b, dst, out);
 }
 
 /// How two samples of one pixel (spread texels, see [`super::texel`]) become the
@@ -308,21 +324,22 @@ fn pair_scalar<const CLAMP: bool, M: Mix>(
 }
 
 /// Draws every cell of `a`'s grid that is not empty in both sources, its vertices at
-/// `dst`, sampling `a` and (through `map`) `b`.
+/// `dst`, sampling `a` and `b`.
 ///
 /// Always inlined, so that the AVX2 build compiles the scan conversion with the vector
 /// kernel inlined into it.
 #[inline(always)]
 pub(crate) fn rasterize_pair<M: Mix>(
     a: &WarpSource,
-    b: &WarpSource,
-    map: &PairMap,
+    pose_b: PoseB,
     dst: &[Vec2],
     out: &mut PairOverWriter<M>,
 ) {
     let grid = a.grid();
     let per_row = grid.vertices_per_row();
     let to_texel = a.origin.as_dvec2() + 0.5;
+    let PoseB { source: b, map, at } = pose_b;
+    let to_texel_b = b.origin.as_dvec2() + 0.5;
     let (w, rows) = (out.width, out.rows.clone());
     for row in 0..grid.rows() {
         for col in 0..grid.cols() {
@@ -342,7 +359,7 @@ pub(crate) fn rasterize_pair<M: Mix>(
             }
             let from_a = [(0, 0), (1, 0), (1, 1), (0, 1)]
                 .map(|(dc, dr)| grid.vertex(col + dc, row + dr).as_dvec2() - to_texel);
-            let from_b = corners.map(|i| map.b_texel[i]);
+            let from_b = corners.map(|i| at[i].as_dvec2() - to_texel_b);
             let clamp_a = clamp_box(a.sample_box(col, row));
             for [i, j, k] in [[0, 1, 2], [0, 2, 3]] {
                 let tri = [to[i], to[j], to[k]];
@@ -384,9 +401,14 @@ mod tests {
             }
         });
         let dst: Vec<Vec2> = sa.grid().vertices().collect();
-        let map = PairMap::new(&sa, &sb, &dst);
+        let map = PairMap::new(&sa, &sb, [&dst[..]]);
         let mut out = Pixmap::new(w, h);
-        warp_pair(&sa, &sb, &map, &dst, blend, out.rows_mut());
+        let b = PoseB {
+            source: &sb,
+            map: &map,
+            at: &dst,
+        };
+        warp_pair(&sa, b, &dst, blend, out.rows_mut());
         out
     }
 
@@ -490,11 +512,16 @@ mod tests {
         let source = WarpSource::new(&src, grid, Edges::Transparent);
         let same = source.clone();
         let dst = moved(&grid, |v| v);
-        let map = PairMap::new(&source, &same, &dst);
+        let map = PairMap::new(&source, &same, [&dst[..]]);
+        let b = PoseB {
+            source: &same,
+            map: &map,
+            at: &dst,
+        };
         for phase in [0.0, 0.3, 0.5, 1.0] {
             let mut canvas = Pixmap::new(97, 61);
             let blend = PairBlend::Dissolve { phase };
-            warp_pair(&source, &same, &map, &dst, blend, canvas.rows_mut());
+            warp_pair(&source, b, &dst, blend, canvas.rows_mut());
             assert_eq!(canvas, src, "phase {phase}");
         }
     }
@@ -504,21 +531,19 @@ mod tests {
         let src = pattern(64, 48, false);
         let grid = Grid::over_alpha(&src, 7, 5, Grid::DEFAULT_MARGIN).unwrap();
         let source = WarpSource::new(&src, grid, Edges::Transparent);
-        let map = PairMap::new(&source, &source, &moved(&grid, |v| v));
+        let at_b = moved(&grid, |v| v);
+        let map = PairMap::new(&source, &source, [&at_b[..]]);
+        let b = PoseB {
+            source: &source,
+            map: &map,
+            at: &at_b,
+        };
         let shift = Vec2::new(-3.0, 2.0);
         let dst = moved(&grid, |v| v + shift);
         for kernel in kernels() {
             let mut canvas = Pixmap::new(64, 48);
             let blend = PairBlend::Dissolve { phase: 0.75 };
-            warp_pair_with(
-                &source,
-                &source,
-                &map,
-                &dst,
-                blend,
-                canvas.rows_mut(),
-                kernel,
-            );
+            warp_pair_with(&source, b, &dst, blend, canvas.rows_mut(), kernel);
             for y in 0..48 {
                 for x in 0..64 {
                     let (sx, sy) = (x as i32 + 3, y as i32 - 2);
@@ -536,7 +561,7 @@ mod tests {
     /// Two different patterned poses, A's grid swirled into the output and carried into
     /// B's picture by another swirl, over an opaque background; both as pictures and as
     /// shape fields.
-    fn swirled_pair() -> (Pixmap, [WarpSource; 4], [PairMap; 2], Vec<Vec2>) {
+    fn swirled_pair() -> (Pixmap, [WarpSource; 4], [PairMap; 2], Vec<Vec2>, Vec<Vec2>) {
         let (pa, pb) = (pattern(150, 110, false), pattern(140, 120, false));
         let ga = Grid::over_alpha(&pa, 9, 7, Grid::DEFAULT_MARGIN).unwrap();
         let gb = Grid::over_alpha(&pb, 8, 8, Grid::DEFAULT_MARGIN).unwrap();
@@ -553,12 +578,12 @@ mod tests {
         let to_b = swirl(Vec2::new(70.0, 60.0), 40.0, -0.5);
         let b_positions = moved(&ga, |v| to_b(v) + Vec2::new(-4.2, 3.7));
         let maps = [
-            PairMap::new(&sources[0], &sources[1], &b_positions),
-            PairMap::new(&sources[2], &sources[3], &b_positions),
+            PairMap::new(&sources[0], &sources[1], [&b_positions[..]]),
+            PairMap::new(&sources[2], &sources[3], [&b_positions[..]]),
         ];
         let into_out = swirl(Vec2::new(80.0, 60.0), 50.0, 0.7);
         let dst = moved(&ga, |v| into_out(v) + Vec2::new(6.3, 4.1));
-        (pattern(170, 130, true), sources, maps, dst)
+        (pattern(170, 130, true), sources, maps, b_positions, dst)
     }
 
     fn pair_blends() -> [PairBlend; 2] {
@@ -570,28 +595,30 @@ mod tests {
         [PairBlend::Morph(morph), PairBlend::Dissolve { phase: 0.4 }]
     }
 
-    /// Which sources and map a blend draws.
+    /// Which sources and map a blend draws, pose B at `at`.
     fn drawn_by<'a>(
         blend: &PairBlend,
         sources: &'a [WarpSource; 4],
         maps: &'a [PairMap; 2],
-    ) -> (&'a WarpSource, &'a WarpSource, &'a PairMap) {
-        match blend {
+        at: &'a [Vec2],
+    ) -> (&'a WarpSource, PoseB<'a>) {
+        let (a, source, map) = match blend {
             PairBlend::Morph(_) => (&sources[2], &sources[3], &maps[1]),
             PairBlend::Dissolve { .. } => (&sources[0], &sources[1], &maps[0]),
-        }
+        };
+        (a, PoseB { source, map, at })
     }
 
     #[test]
     fn vector_and_scalar_pair_kernels_agree_on_a_swirl() {
-        let (background, sources, maps, dst) = swirled_pair();
+        let (background, sources, maps, at_b, dst) = swirled_pair();
         for blend in pair_blends() {
-            let (a, b, map) = drawn_by(&blend, &sources, &maps);
+            let (a, b) = drawn_by(&blend, &sources, &maps, &at_b);
             let draws: Vec<(Kernel, Pixmap)> = kernels()
                 .into_iter()
                 .map(|kernel| {
                     let mut canvas = background.clone();
-                    warp_pair_with(a, b, map, &dst, blend, canvas.rows_mut(), kernel);
+                    warp_pair_with(a, b, &dst, blend, canvas.rows_mut(), kernel);
                     (kernel, canvas)
                 })
                 .collect();
@@ -604,17 +631,17 @@ mod tests {
 
     #[test]
     fn pair_bands_drawn_apart_make_the_same_frame_as_one_whole_draw() {
-        let (background, sources, maps, dst) = swirled_pair();
+        let (background, sources, maps, at_b, dst) = swirled_pair();
         for blend in pair_blends() {
-            let (a, b, map) = drawn_by(&blend, &sources, &maps);
+            let (a, b) = drawn_by(&blend, &sources, &maps, &at_b);
             for kernel in kernels() {
                 let mut whole = background.clone();
-                warp_pair_with(a, b, map, &dst, blend, whole.rows_mut(), kernel);
+                warp_pair_with(a, b, &dst, blend, whole.rows_mut(), kernel);
                 for split in [0, 1, 47, 64, 129, 130] {
                     let mut banded = background.clone();
                     let (top, bottom) = banded.rows_mut().split_at(split);
                     for band in [top, bottom] {
-                        warp_pair_with(a, b, map, &dst, blend, band, kernel);
+                        warp_pair_with(a, b, &dst, blend, band, kernel);
                     }
                     assert!(banded == whole, "{kernel:?} {blend:?}, split at {split}");
                 }
@@ -630,12 +657,17 @@ mod tests {
         let wild = [f32::NAN, f32::INFINITY, -1e12, 1e12, 3e-7, 16.0, -5.0];
         let odd = |i: usize| Vec2::new(wild[i % 7], wild[(i * 3 + 1) % 7]);
         let b_positions: Vec<Vec2> = (0..grid.vertex_count()).map(odd).collect();
-        let map = PairMap::new(&source, &source, &b_positions);
+        let map = PairMap::new(&source, &source, [&b_positions[..]]);
+        let b = PoseB {
+            source: &source,
+            map: &map,
+            at: &b_positions,
+        };
         let dst = moved(&grid, |v| v * 1.5);
         let mut canvas = Pixmap::new(32, 32);
         let blend = PairBlend::Dissolve { phase: 0.5 };
-        warp_pair(&source, &source, &map, &dst, blend, canvas.rows_mut());
+        warp_pair(&source, b, &dst, blend, canvas.rows_mut());
         let wild_dst: Vec<Vec2> = (0..grid.vertex_count()).map(|i| odd(i * 5 + 2)).collect();
-        warp_pair(&source, &source, &map, &wild_dst, blend, canvas.rows_mut());
+        warp_pair(&source, b, &wild_dst, blend, canvas.rows_mut());
     }
 }

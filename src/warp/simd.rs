@@ -14,7 +14,7 @@ use glam::Vec2;
 use super::WarpSource;
 use super::blend::over_pixel;
 use super::fill::{SUB_BITS, SUB_ROUND, SpanSampler, SpanWriter, TO_SUB, rasterize};
-use super::pair::{Mix, PairMap, PairOverWriter, WideMix, rasterize_pair};
+use super::pair::{Mix, PairOverWriter, PoseB, WideMix, rasterize_pair};
 
 /// Whether this CPU runs the AVX2 kernels (detected once, then cached by `std`).
 pub(crate) fn available() -> bool {
@@ -42,12 +42,11 @@ pub(crate) unsafe fn rasterize_avx2<W: SpanWriter>(
 #[target_feature(enable = "avx2")]
 pub(crate) unsafe fn rasterize_pair_avx2<M: Mix>(
     a: &WarpSource,
-    b: &WarpSource,
-    map: &PairMap,
+    b: PoseB,
     dst: &[Vec2],
     out: &mut PairOverWriter<M>,
 ) {
-    rasterize_pair(a, b, map, dst, out);
+    rasterize_pair(a, b, dst, out);
 }
 
 /// A span's sampling state for eight consecutive pixels.
