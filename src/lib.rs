@@ -7,6 +7,7 @@
 //!
 //! The pipeline, stage by stage (each a module with one job):
 //!
+//! - [`author`]: making and arranging scenes without writing coordinates (`new`, `edit`).
 //! - [`raster`]: pixel buffers (premultiplied RGBA8) and picture loading with size guards.
 //! - [`scene`]: the scene file (TOML): loading and validation with errors naming file and key.
 //! - [`matte`]: mattes for pictures without alpha: level-set regions, GrabCut by max-flow,
@@ -41,6 +42,7 @@
 //! its own small mutable playback state.
 #![warn(missing_docs)]
 
+pub mod author;
 pub mod correspond;
 pub mod error;
 pub mod eval;

@@ -1,11 +1,11 @@
 //! `inbetween check SCENE`: validate a scene file and its pictures, print a summary.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use inbetween::render::{PreparedScene, default_model_path};
 use inbetween::runtime::scene_content::retarget_beside;
 use inbetween::runtime::scene_motion::{retargeted, scene_motions};
-use inbetween::scene::{self, ActorKind};
+use inbetween::scene::{self, ActorKind, Scene};
 use inbetween::trajectory::load_retargets;
 
 /// Arguments of `check`.
@@ -21,24 +21,7 @@ pub struct Args {
 /// its motions and the `retarget.toml` beside it exactly as `play` does, then prints what
 /// it holds. Any problem is an error naming the file and key.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let scene = scene::load(&args.scene)?;
-    scene::check_memory(&scene, args.memory.max_memory)?;
-    let prepared = PreparedScene::prepare(&scene, &Default::default())?;
-    // Phase models are fitted by `fit` or `play`; their absence only turns each layer's
-    // forecast into its cycle here, and every other motion is validated as `play` does.
-    let motions = scene_motions(&scene, &prepared, &[])?;
-    let retarget = retarget_beside(&args.scene);
-    if retarget.exists() {
-        let names: Vec<String> = scene.actors.iter().map(|a| a.name.clone()).collect();
-        retargeted(
-            &retarget,
-            &default_model_path(&args.scene),
-            &load_retargets(&retarget)?,
-            &prepared,
-            &names,
-            &motions,
-        )?;
-    }
+    let (scene, prepared) = validate(&args.scene, args.memory.max_memory)?;
     println!(
         "{}: canvas {} x {} at {} fps, seed {}, {} actor(s){}",
         args.scene.display(),
@@ -74,4 +57,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     println!("ok");
     Ok(())
+}
+
+/// What `check` validates, for every command that must leave a scene `play` accepts
+/// (`new`): loads and prepares the scene at `path` and checks its motions and the
+/// `retarget.toml` beside it. Returns the scene and its preparation.
+pub fn validate(path: &Path, max_memory: u64) -> anyhow::Result<(Scene, PreparedScene)> {
+    let scene = scene::load(path)?;
+    scene::check_memory(&scene, max_memory)?;
+    let prepared = PreparedScene::prepare(&scene, &Default::default())?;
+    // Phase models are fitted by `fit` or `play`; their absence only turns each layer's
+    // forecast into its cycle here, and every other motion is validated as `play` does.
+    let motions = scene_motions(&scene, &prepared, &[])?;
+    let retarget = retarget_beside(path);
+    if retarget.exists() {
+        let names: Vec<String> = scene.actors.iter().map(|a| a.name.clone()).collect();
+        retargeted(
+            &retarget,
+            &default_model_path(path),
+            &load_retargets(&retarget)?,
+            &prepared,
+            &names,
+            &motions,
+        )?;
+    }
+    Ok((scene, prepared))
 }

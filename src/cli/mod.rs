@@ -7,6 +7,7 @@ mod eval;
 mod fit;
 mod host_noise;
 mod matte;
+mod new;
 mod play;
 mod render;
 mod signals;
@@ -39,6 +40,9 @@ enum Command {
     Fit(fit::Args),
     /// Score in-betweens of a real drawn sequence against its real middle frames.
     Eval(eval::Args),
+    /// Make a scene folder from pictures: copies them, lays them out and writes a
+    /// commented scene.toml that plays at once.
+    New(new::Args),
     /// Play a scene or show in real time (window or headless sink), hot-reloading it.
     Play(play::PlayArgs),
     /// Measure the real-time pipeline on two cores: production time, jitter, misses,
@@ -122,6 +126,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(args) => render::run(args),
         Command::Fit(args) => fit::run(args),
         Command::Eval(args) => eval::run(args),
+        Command::New(args) => new::run(args),
         Command::Play(args) => play::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Style(args) => style::run(args),

@@ -1,0 +1,426 @@
+//! `inbetween new`: a scene folder from pictures alone.
+//!
+//! The character stands in the middle of the canvas and the props beside it (the first on
+//! its left, the second on its right, and so on outwards), everyone's drawn pixels resting
+//! on one ground line. The canvas is 16:9 and tall enough for the tallest picture with room
+//! above it (at least 480 x 270), or the background picture's shape, grown to hold the row.
+//! Each prop sways about the bottom centre of what it draws. The scene file explains each
+//! key in a comment, so arranging it further starts from a file that already plays.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use crate::error::InputError;
+use crate::raster::{Pixmap, load_picture};
+
+use super::atomic::write_atomically;
+
+/// The scene file `new` writes in the folder.
+pub const SCENE_FILE: &str = "scene.toml";
+
+/// What goes into a new scene: a character's two poses, props, an optional background.
+#[derive(Clone, Debug)]
+pub struct NewScene {
+    /// Pose A and pose B of the character (pictures with alpha).
+    pub poses: [PathBuf; 2],
+    /// Props, each one picture that sways.
+    pub props: Vec<PathBuf>,
+    /// A picture scaled to fill the canvas behind everything.
+    pub background: Option<PathBuf>,
+}
+
+/// The smallest canvas a new scene gets.
+const MIN_CANVAS: (u32, u32) = (480, 270);
+/// Canvas pixels between two actors' drawn pixels in the row.
+const GAP: u32 = 24;
+/// Canvas pixels between the row and the canvas's left and right edges.
+const MARGIN: u32 = 32;
+/// The sky colour under a scene without a background picture.
+const SKY: &str = "#9fd3f0";
+
+/// A new prop's sway: a small plant's (the demo bush's values).
+const SWAY_AMPLITUDE_DEG: f64 = 5.0;
+const SWAY_LENGTH_M: f64 = 1.5;
+const SWAY_DAMPING: f64 = 0.05;
+/// Seconds for the character's A -> B -> A cycle: a relaxed walking step.
+const PERIOD_S: f64 = 0.9;
+
+/// The bounding box of a picture's drawn pixels (alpha >= 128), exclusive ends.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Drawn {
+    /// Left column.
+    pub x0: u32,
+    /// Top row.
+    pub y0: u32,
+    /// One past the right column.
+    pub x1: u32,
+    /// One past the bottom row.
+    pub y1: u32,
+}
+
+impl Drawn {
+    /// The drawn box of `picture`, or `None` when it draws nothing.
+    pub fn of(picture: &Pixmap) -> Option<Drawn> {
+        let (w, h) = (picture.width(), picture.height());
+        let mut b: Option<Drawn> = None;
+        for y in 0..h {
+            for x in 0..w {
+                if picture.alpha(x, y) >= 128 {
+                    let d = b.get_or_insert(Drawn {
+                        x0: x,
+                        y0: y,
+                        x1: x + 1,
+                        y1: y + 1,
+                    });
+                    d.x0 = d.x0.min(x);
+                    d.x1 = d.x1.max(x + 1);
+                    d.y1 = y + 1;
+                }
+            }
+        }
+        b
+    }
+
+    fn width(&self) -> u32 {
+        self.x1 - self.x0
+    }
+
+    fn height(&self) -> u32 {
+        self.y1 - self.y0
+    }
+}
+
+/// Where a new scene puts everything.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layout {
+    /// Canvas width and height.
+    pub canvas: (u32, u32),
+    /// The character's `at` (pose A's top-left corner).
+    pub character: [i64; 2],
+    /// Each prop's `at`, in the order given.
+    pub props: Vec<[i64; 2]>,
+}
+
+/// Lays out a character (pose A's drawn box, and the wider of the two poses' drawn widths)
+/// and props (their drawn boxes) on one ground line, on a canvas of the background's
+/// shape when there is one (its size in pixels).
+pub fn layout(
+    character: Drawn,
+    character_width: u32,
+    props: &[Drawn],
+    background: Option<(u32, u32)>,
+) -> Layout {
+    let tallest = props
+        .iter()
+        .map(Drawn::height)
+        .chain([character.height()])
+        .max()
+        .unwrap_or(1);
+    let row: u32 = props.iter().map(|p| p.width() + GAP).sum::<u32>() + character_width;
+    let need_w = row + 2 * MARGIN;
+    let need_h = (tallest * 8).div_ceil(5).max(MIN_CANVAS.1);
+    let canvas = match background {
+        Some((bw, bh)) => {
+            let k = (need_w as f64 / bw as f64).max(need_h as f64 / bh as f64);
+            if k <= 1.0 {
+                (bw, bh)
+            } else {
+                let even = |v: f64| ((v / 2.0).ceil() * 2.0) as u32;
+                (even(bw as f64 * k), even(bh as f64 * k))
+            }
+        }
+        None => {
+            let h = need_h.next_multiple_of(2);
+            let w = (h * 16).div_ceil(9).max(need_w).max(MIN_CANVAS.0);
+            (w.next_multiple_of(2), h)
+        }
+    };
+    let ground = canvas.1 as i64 - (canvas.1 as i64 / 10).max(16);
+    // Left to right: the even-numbered props outwards from the character, the character,
+    // the odd-numbered props outwards.
+    let left: Vec<usize> = (0..props.len()).step_by(2).rev().collect();
+    let right: Vec<usize> = (1..props.len()).step_by(2).collect();
+    let mut x = (canvas.0 as i64 - row as i64) / 2;
+    let mut prop_at = vec![[0, 0]; props.len()];
+    let place = |d: Drawn, width: u32, x: &mut i64| {
+        let at = [*x - d.x0 as i64, ground - d.y1 as i64];
+        *x += (width + GAP) as i64;
+        at
+    };
+    for &i in &left {
+        prop_at[i] = place(props[i], props[i].width(), &mut x);
+    }
+    let character_at = place(character, character_width, &mut x);
+    for &i in &right {
+        prop_at[i] = place(props[i], props[i].width(), &mut x);
+    }
+    Layout {
+        canvas,
+        character: character_at,
+        props: prop_at,
+    }
+}
+
+/// A picture read for the new scene.
+struct Picture {
+    source: PathBuf,
+    /// Its file name in the scene folder.
+    name: String,
+    size: (u32, u32),
+    drawn: Drawn,
+}
+
+impl Picture {
+    /// Reads and decodes `source` (refusing what `check` would refuse), naming its copy
+    /// so it clashes with none of `taken`.
+    fn read(source: &Path, taken: &mut Vec<String>) -> Result<Picture, InputError> {
+        let pixels = load_picture(source)?;
+        let drawn = Drawn::of(&pixels).ok_or_else(|| {
+            InputError::file(
+                source,
+                "draws nothing (every pixel is transparent): nothing would be seen",
+            )
+        })?;
+        let file = source
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .filter(|n| !n.is_empty())
+            .ok_or_else(|| InputError::file(source, "is not a file name"))?;
+        let (stem, ext) = match file.rsplit_once('.') {
+            Some((s, e)) if !s.is_empty() => (s.to_string(), format!(".{e}")),
+            _ => (file.clone(), String::new()),
+        };
+        let mut name = file;
+        let mut k = 2;
+        while taken.contains(&name) || name == SCENE_FILE {
+            name = format!("{stem}_{k}{ext}");
+            k += 1;
+        }
+        taken.push(name.clone());
+        Ok(Picture {
+            source: source.to_path_buf(),
+            name,
+            size: (pixels.width(), pixels.height()),
+            drawn,
+        })
+    }
+
+    /// An actor name from the file name: letters, digits, `_` and `-`, unique among `taken`.
+    fn actor_name(&self, taken: &mut Vec<String>) -> String {
+        let stem = self.name.rsplit_once('.').map_or(&*self.name, |(s, _)| s);
+        let clean: String = stem
+            .chars()
+            .map(|c| {
+                if c.is_alphanumeric() || c == '-' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        let base = if clean.trim_matches('_').is_empty() {
+            "actor".to_string()
+        } else {
+            clean
+        };
+        let mut name = base.clone();
+        let mut k = 2;
+        while taken.contains(&name) {
+            name = format!("{base}_{k}");
+            k += 1;
+        }
+        taken.push(name.clone());
+        name
+    }
+}
+
+/// A TOML string literal.
+fn quoted(text: &str) -> String {
+    toml_edit::Value::from(text).to_string()
+}
+
+/// Makes the scene folder `dir` (refused when it exists, unless `force`): reads and checks
+/// every picture, copies them in, writes a commented `scene.toml` (atomically) and returns
+/// its path. Nothing is written when a picture is refused.
+pub fn create(dir: &Path, request: &NewScene, force: bool) -> Result<PathBuf, InputError> {
+    if let Ok(meta) = std::fs::symlink_metadata(dir) {
+        if !meta.is_dir() {
+            return Err(InputError::file(dir, "exists and is not a folder"));
+        }
+        if !force {
+            return Err(InputError::file(
+                dir,
+                "already exists; name a new folder, or pass --force to write the scene into \
+                 this one (files of the same names are replaced)",
+            ));
+        }
+    }
+    let mut files = Vec::new();
+    let poses = [
+        Picture::read(&request.poses[0], &mut files)?,
+        Picture::read(&request.poses[1], &mut files)?,
+    ];
+    let props = request
+        .props
+        .iter()
+        .map(|p| Picture::read(p, &mut files))
+        .collect::<Result<Vec<_>, _>>()?;
+    let background = request
+        .background
+        .as_deref()
+        .map(|p| Picture::read(p, &mut files))
+        .transpose()?;
+    let text = scene_text(&poses, &props, background.as_ref());
+    std::fs::create_dir_all(dir)
+        .map_err(|e| InputError::file(dir, format!("cannot make the folder: {e}")))?;
+    for picture in poses.iter().chain(&props).chain(&background) {
+        let to = dir.join(&picture.name);
+        std::fs::copy(&picture.source, &to).map_err(|e| {
+            InputError::file(
+                &to,
+                format!("cannot copy {}: {e}", picture.source.display()),
+            )
+        })?;
+    }
+    let scene = dir.join(SCENE_FILE);
+    write_atomically(&scene, text.as_bytes())
+        .map_err(|e| InputError::file(&scene, format!("cannot write: {e}")))?;
+    Ok(scene)
+}
+
+/// The commented scene file for the pictures.
+fn scene_text(poses: &[Picture; 2], props: &[Picture], background: Option<&Picture>) -> String {
+    let character_width = poses[0].drawn.width().max(poses[1].drawn.width());
+    let drawn: Vec<Drawn> = props.iter().map(|p| p.drawn).collect();
+    let plan = layout(
+        poses[0].drawn,
+        character_width,
+        &drawn,
+        background.map(|b| b.size),
+    );
+    let mut names = Vec::new();
+    let character = poses[0].actor_name(&mut names);
+    let prop_names: Vec<String> = props.iter().map(|p| p.actor_name(&mut names)).collect();
+    let mut t = String::new();
+    let (w, h) = plan.canvas;
+    // Writing to a String cannot fail.
+    let _ = writeln!(
+        t,
+        "# Made by `inbetween new`. Play it with `inbetween play {SCENE_FILE}`; a running player\n\
+         # reloads this file whenever it changes.\n\
+         # Positions are canvas pixels from the top-left corner, y pointing down.\n\
+         \n\
+         [scene]\n\
+         size = [{w}, {h}]               # canvas width and height in pixels\n\
+         fps = 30                        # frames per second of playback\n\
+         seed = 1                        # the wind's and the variation's randomness: frame n is reproducible"
+    );
+    match background {
+        Some(b) => {
+            let _ = writeln!(
+                t,
+                "background = {}   # scaled to fill the canvas",
+                quoted(&b.name)
+            );
+        }
+        None => {
+            let _ = writeln!(
+                t,
+                "background_color = \"{SKY}\"    # under everything (#rrggbb or #rrggbbaa)"
+            );
+        }
+    }
+    let _ = writeln!(
+        t,
+        "\n# Actors are drawn in file order: the first is furthest back."
+    );
+    for ((p, name), at) in props.iter().zip(&prop_names).zip(&plan.props) {
+        let pivot = [(p.drawn.x0 + p.drawn.x1) / 2, p.drawn.y1];
+        let _ = writeln!(
+            t,
+            "\n[[actor]]\n\
+             name = {}   # unique: messages and retarget files refer to it\n\
+             picture = {}   # a prop: one picture\n\
+             at = [{}, {}]   # canvas position of the picture's top-left corner\n\
+             # The prop sways like a damped pendulum in the wind, turning about `pivot` (picture\n\
+             # pixels: here the bottom centre of what it draws) by up to `amplitude_deg` degrees;\n\
+             # a longer pendulum (`length_m`, metres) swings slower, `damping` is per second.\n\
+             sway = {{ pivot = [{}, {}], amplitude_deg = {SWAY_AMPLITUDE_DEG}, length_m = {SWAY_LENGTH_M}, damping = {SWAY_DAMPING} }}",
+            quoted(name),
+            quoted(&p.name),
+            at[0],
+            at[1],
+            pivot[0],
+            pivot[1],
+        );
+    }
+    let [cx, cy] = plan.character;
+    let _ = writeln!(
+        t,
+        "\n[[actor]]\n\
+         name = {}\n\
+         # A character: pose A and pose B (alpha is the matte); playback in-betweens them.\n\
+         poses = [{}, {}]\n\
+         at = [{cx}, {cy}]   # canvas position of pose A's top-left corner (pose B stands on the same spot)\n\
+         scale = 1           # canvas pixels per picture pixel\n\
+         period = {PERIOD_S}        # seconds for one A -> B -> A cycle",
+        quoted(&character),
+        quoted(&poses[0].name),
+        quoted(&poses[1].name),
+    );
+    t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn boxed(x0: u32, y0: u32, x1: u32, y1: u32) -> Drawn {
+        Drawn { x0, y0, x1, y1 }
+    }
+
+    #[test]
+    fn drawn_box_follows_alpha() {
+        let mut p = Pixmap::new(10, 8);
+        p.fill_rect([2, 3, 6, 5], [255, 255, 255, 255]);
+        assert_eq!(Drawn::of(&p), Some(boxed(2, 3, 6, 5)));
+        assert_eq!(Drawn::of(&Pixmap::new(4, 4)), None);
+    }
+
+    #[test]
+    fn everyone_stands_on_one_ground_line_inside_the_canvas() {
+        // A 96 x 128 character drawn over (10..86, 4..128) and two 128 x 128 tiles drawing
+        // their lower halves.
+        let character = boxed(10, 4, 86, 128);
+        let tile = boxed(0, 64, 128, 128);
+        let plan = layout(character, 76, &[tile, tile], None);
+        assert_eq!(plan.canvas, (480, 270));
+        let ground = 270 - 27;
+        assert_eq!(plan.character[1] + 128, ground);
+        for at in &plan.props {
+            assert_eq!(at[1] + 128, ground);
+        }
+        // Left prop, character, right prop, with the gaps between their drawn pixels.
+        assert_eq!(plan.props[0][0] + 128 + GAP as i64, plan.character[0] + 10);
+        assert_eq!(plan.character[0] + 86 + GAP as i64, plan.props[1][0]);
+        // The row is centred.
+        let (left, right) = (plan.props[0][0], 480 - (plan.props[1][0] + 128));
+        assert!((left - right).abs() <= 1, "{left} {right}");
+    }
+
+    #[test]
+    fn a_long_row_widens_the_canvas_and_a_background_keeps_its_shape() {
+        let tile = boxed(0, 0, 128, 128);
+        let plan = layout(tile, 128, &[tile; 5], None);
+        assert_eq!(plan.canvas.0, 6 * 128 + 5 * GAP + 2 * MARGIN);
+        assert!(plan.props.iter().all(|p| p[0] >= MARGIN as i64));
+        let plan = layout(tile, 128, &[], Some((64, 64)));
+        assert_eq!(plan.canvas, (270, 270), "a square background stays square");
+        let plan = layout(tile, 128, &[], Some((1920, 1080)));
+        assert_eq!(
+            plan.canvas,
+            (1920, 1080),
+            "a big background is kept as it is"
+        );
+    }
+}

@@ -1,0 +1,48 @@
+//! `inbetween new DIR --poses A B [--prop P]... [--background P]`: a scene folder that
+//! plays at once, from pictures alone.
+
+use std::path::PathBuf;
+
+use inbetween::author::new_scene::{self, NewScene};
+
+/// Arguments of `new`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The scene folder to make (refused when it exists, unless --force).
+    pub dir: PathBuf,
+    /// The character's two poses, pose A and pose B (pictures with alpha).
+    #[arg(long, num_args = 2, value_names = ["A", "B"], required = true)]
+    pub poses: Vec<PathBuf>,
+    /// A prop: one picture that sways about the bottom centre of what it draws (repeat
+    /// the flag for more props).
+    #[arg(long = "prop", value_name = "PICTURE")]
+    pub props: Vec<PathBuf>,
+    /// A picture scaled to fill the canvas behind everything.
+    #[arg(long, value_name = "PICTURE")]
+    pub background: Option<PathBuf>,
+    /// Write into DIR even though it exists (files of the same names are replaced).
+    #[arg(long)]
+    pub force: bool,
+    #[command(flatten)]
+    pub memory: super::MemoryArgs,
+}
+
+/// Makes the folder, then validates the scene exactly as `check` does, so what `new`
+/// leaves is a scene `play` accepts.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let request = NewScene {
+        poses: [args.poses[0].clone(), args.poses[1].clone()],
+        props: args.props,
+        background: args.background,
+    };
+    let scene_file = new_scene::create(&args.dir, &request, args.force)?;
+    let (scene, _) = super::check::validate(&scene_file, args.memory.max_memory)?;
+    println!(
+        "{}: canvas {} x {}, {} actor(s)\n  play it: inbetween play {0}",
+        scene_file.display(),
+        scene.size[0],
+        scene.size[1],
+        scene.actors.len()
+    );
+    Ok(())
+}
