@@ -26,7 +26,7 @@ use inbetween::trajectory::fit_phase;
     version. For every character with `variation` above 0 it also fits the BARMA model \
     of each layer's phase, stored under a hash of its settings (period, scene fps, seed).\
     \n\nExamples:\n  inbetween fit scenes/demo/scene.toml\n  \
-    inbetween fit scene.toml -o /tmp/scene.model --mode rigid --seed 7"
+    inbetween fit scenes/demo/scene.toml -o other.model --mode rigid --seed 7"
 )]
 pub struct Args {
     /// The scene file (.toml).

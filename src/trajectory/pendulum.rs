@@ -40,6 +40,18 @@ impl Pendulum {
         (GRAVITY / self.length_m).sqrt()
     }
 
+    /// The angular frequency (rad/s) of a free swing of amplitude `theta0` radians: the
+    /// natural frequency slowed by the exact large-swing period, `T = 4 sqrt(L/g) K(k)`
+    /// with `k = sin(theta0 / 2)` (K by the arithmetic-geometric mean).
+    pub fn swing_frequency(&self, theta0: f64) -> f64 {
+        let k = (theta0 / 2.0).sin();
+        let (mut a, mut b) = (1.0f64, (1.0 - k * k).max(0.0).sqrt());
+        for _ in 0..8 {
+            (a, b) = (0.5 * (a + b), (a * b).sqrt());
+        }
+        self.natural_frequency() * a
+    }
+
     /// Angular acceleration at a state and a forcing (rad/s^2).
     fn acceleration(&self, theta: f64, omega: f64, forcing: f64) -> f64 {
         -(GRAVITY / self.length_m) * theta.sin() - self.damping_per_s * omega + forcing
@@ -104,9 +116,15 @@ impl Pendulum {
 /// Number of sinusoids in a gust signal.
 const GUST_COMPONENTS: usize = 3;
 
-/// A smooth, seeded wind forcing (rad/s^2): a few sinusoids near the pendulum's natural
-/// frequency whose beats make gusts, each scaled so its linear steady-state response has an
-/// equal share of the wanted sway amplitude.
+/// Each gust sinusoid's frequency relative to the swing's own, and its share of the wanted
+/// sway amplitude: one component at the swing frequency carries the amplitude, and two
+/// detuned ones of 8 % each beat against it (periods of tens of seconds), so every
+/// swing peaks between 0.84 and 1.16 times the amplitude and the peaks rise and fall slowly.
+const GUSTS: [(f64, f64); GUST_COMPONENTS] = [(0.93, 0.08), (1.0, 1.0), (1.06, 0.08)];
+
+/// A smooth, seeded wind forcing (rad/s^2): a few sinusoids near the pendulum's swing
+/// frequency whose beats make gusts, each scaled so its steady-state response has its share
+/// of the wanted sway amplitude (see [`GUSTS`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Wind {
     amplitude: [f64; GUST_COMPONENTS],
@@ -115,25 +133,32 @@ pub struct Wind {
 }
 
 impl Wind {
-    /// Wind that sways `pendulum` with a peak amplitude of about `sway_rad` (when the gusts
-    /// line up), seeded so two plants with different seeds never sway in step.
+    /// Wind that sways `pendulum` with peaks of `sway_rad` (each between 0.84 and 1.16 times
+    /// it, rising and falling over tens of seconds), seeded so two plants with different
+    /// seeds never sway in step. The gusts are tuned to the swing frequency at that
+    /// amplitude (a wide swing is slower than a small one), and the response gain is the
+    /// linear one of the pendulum linearised at that swing.
     pub fn for_sway(pendulum: &Pendulum, sway_rad: f64, seed: u64) -> Wind {
         let mut rng = StdRng::seed_from_u64(seed ^ 0x5749_4e44_5357_4159);
-        let w0 = pendulum.natural_frequency();
-        // Detunings around resonance: the response to each is strong, and their beat periods
-        // (tens of seconds) are the slow rise and fall of gusts.
-        let detune = [0.93, 1.0, 1.06];
+        let w0 = pendulum.swing_frequency(sway_rad);
+        let c = pendulum.damping_per_s;
         let mut wind = Wind {
             amplitude: [0.0; GUST_COMPONENTS],
             frequency: [0.0; GUST_COMPONENTS],
             phase: [0.0; GUST_COMPONENTS],
         };
-        for (k, detune) in detune.iter().enumerate() {
-            let w = w0 * detune * (1.0 + 0.01 * (rng.random::<f64>() - 0.5));
-            let c = pendulum.damping_per_s;
-            // Linear response gain of a damped oscillator driven at w.
+        for (k, (detune, share)) in GUSTS.iter().enumerate() {
+            // The carrier stays on the swing frequency; the detuned ones jitter a little
+            // so that two plants' beats differ.
+            let jitter = if *detune == 1.0 {
+                0.0
+            } else {
+                0.01 * (rng.random::<f64>() - 0.5)
+            };
+            let w = w0 * detune * (1.0 + jitter);
+            // Linear response gain of a damped oscillator of natural frequency w0 driven at w.
             let gain = 1.0 / ((w0 * w0 - w * w).powi(2) + (c * w).powi(2)).sqrt();
-            wind.amplitude[k] = sway_rad / GUST_COMPONENTS as f64 / gain;
+            wind.amplitude[k] = sway_rad * share / gain;
             wind.frequency[k] = w;
             wind.phase[k] = TAU * rng.random::<f64>();
         }
@@ -178,18 +203,12 @@ mod tests {
 
     #[test]
     fn large_swing_period_matches_the_elliptic_integral() {
-        // T = 4 sqrt(L/g) K(k), k = sin(theta0/2); K by the arithmetic-geometric mean.
         let p = Pendulum {
             length_m: 1.0,
             damping_per_s: 0.0,
         };
         let theta0 = 80f64.to_radians();
-        let k = (theta0 / 2.0).sin();
-        let (mut a, mut b) = (1.0f64, (1.0 - k * k).sqrt());
-        for _ in 0..20 {
-            (a, b) = (0.5 * (a + b), (a * b).sqrt());
-        }
-        let expected = 4.0 * (1.0 / GRAVITY).sqrt() * std::f64::consts::FRAC_PI_2 / a;
+        let expected = TAU / p.swing_frequency(theta0);
         let fps = 1000.0;
         let theta = p.simulate(theta0, fps, 3000, None);
         // First return to the release angle: the velocity changes sign at the maximum.

@@ -64,8 +64,9 @@ pub const MAX_SWAY_AMPLITUDE_DEG: f64 = 85.0;
 /// Parameters of a pendulum sway.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SwaySettings {
-    /// Peak sway angle in radians (with wind: the peak when gusts line up; without: the
-    /// release angle).
+    /// Peak sway angle in radians, the largest angle a swing reaches: with wind, each
+    /// swing's peak lies between 0.84 and 1.16 times it (gusts rise and fall over tens of
+    /// seconds), from the first frame on; without wind, the release angle.
     pub amplitude_rad: f64,
     /// Pendulum length in metres (a longer stem sways slower).
     pub length_m: f64,
@@ -136,7 +137,9 @@ struct SwayGenerator {
     /// Without wind the sway is below 1e-9 rad after this frame and is held there.
     still_after: u64,
     state: PendulumState,
-    frame: u64,
+    /// The frame the state is at; a warm-up starts before frame 0 (negative), so the first
+    /// frames already sway at full amplitude.
+    frame: i64,
 }
 
 impl SwayGenerator {
@@ -150,10 +153,12 @@ impl SwayGenerator {
 
 impl BlockGenerator for SwayGenerator {
     fn start(&mut self, _block: u64, first_frame: u64) {
+        let first_frame = first_frame as i64;
         let until = if self.wind.is_some() {
-            // The wind is a function of absolute time, so every block's warm-up sees the
-            // same gusts and all blocks agree to within the forgotten start.
-            self.frame = first_frame.saturating_sub(self.warmup);
+            // The wind is a function of absolute time, so every block's warm-up (the first
+            // one's before time 0) sees the same gusts and all blocks agree to within the
+            // forgotten start.
+            self.frame = first_frame - self.warmup as i64;
             self.state = PendulumState::default();
             first_frame
         } else {
@@ -162,7 +167,7 @@ impl BlockGenerator for SwayGenerator {
                 theta: self.release,
                 omega: 0.0,
             };
-            first_frame.min(self.still_after)
+            first_frame.min(self.still_after as i64)
         };
         while self.frame < until {
             self.advance();
@@ -172,7 +177,7 @@ impl BlockGenerator for SwayGenerator {
 
     fn next_value(&mut self) -> f64 {
         let theta = self.state.theta;
-        if self.wind.is_some() || self.frame < self.still_after {
+        if self.wind.is_some() || self.frame < self.still_after as i64 {
             self.advance();
         } else {
             self.frame += 1;
