@@ -21,7 +21,8 @@
 //! performed ones than the reference's (M = 1 with a full covariance and the first floor,
 //! the paper's single Gaussian), with at most [`ERROR_TOLERANCE`] times its pose error, and
 //! smooth along a style curve on every fold (largest jump at most [`JUMP_LIMIT`] times the
-//! median). Without a scorer, or when no candidate qualifies, the most likely candidate wins.
+//! median). When none gains plausibility, the most likely of those accurate and smooth enough
+//! wins; without a scorer, or when none is that either, the most likely candidate.
 //! Everything is measured on the training blocks given; in: training matrices and each
 //! frame's block; out: the [`Selection`] table (what `style fit` prints).
 
@@ -271,7 +272,8 @@ pub fn cross_validate(
 /// The index of the chosen row: with pose scores, the most likely candidate among those
 /// that are at least [`PLAUSIBILITY_GAIN`] more plausible than the reference, at most
 /// [`ERROR_TOLERANCE`] times its pose error and smooth on every fold (see the module
-/// documentation); without pose scores, or when no candidate qualifies, the most likely.
+/// documentation); when none gains plausibility, the most likely of those accurate and
+/// smooth enough; without pose scores, or when none is that either, the most likely.
 fn choose(rows: &[SelectionRow]) -> usize {
     let most_likely = |rows: &mut dyn Iterator<Item = (usize, &SelectionRow)>| {
         rows.max_by(|a, b| {
@@ -292,18 +294,21 @@ fn choose(rows: &[SelectionRow]) -> usize {
     else {
         return by_likelihood;
     };
-    let qualifies = |p: &PoseCv| {
-        p.plausibility <= (1.0 - PLAUSIBILITY_GAIN) * reference.plausibility
-            && p.error <= ERROR_TOLERANCE * reference.error
-            && p.jump_ratio <= JUMP_LIMIT
+    let accurate_and_smooth =
+        |p: &PoseCv| p.error <= ERROR_TOLERANCE * reference.error && p.jump_ratio <= JUMP_LIMIT;
+    let plausible =
+        |p: &PoseCv| p.plausibility <= (1.0 - PLAUSIBILITY_GAIN) * reference.plausibility;
+    let best_where = |keep: &dyn Fn(&PoseCv) -> bool| {
+        most_likely(
+            &mut rows
+                .iter()
+                .enumerate()
+                .filter(|(_, r)| r.poses.as_ref().is_some_and(keep)),
+        )
     };
-    most_likely(
-        &mut rows
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| r.poses.as_ref().is_some_and(qualifies)),
-    )
-    .unwrap_or(by_likelihood)
+    best_where(&|p| accurate_and_smooth(p) && plausible(p))
+        .or_else(|| best_where(&accurate_and_smooth))
+        .unwrap_or(by_likelihood)
 }
 
 #[cfg(test)]
@@ -357,8 +362,16 @@ mod tests {
             row(6, 0.1, -14.0, 2.0, 0.7, 3.5),
         ];
         assert_eq!(choose(&rows), 2);
-        // Without a qualifying candidate the most likely wins.
-        assert_eq!(choose(&rows[..1]), 0);
+        // Without a plausibility gain the most likely accurate and smooth candidate wins.
+        let mut no_gain = rows.clone();
+        no_gain.retain(|r| !matches!(r.m, 2 | 3));
+        no_gain[0].poses = Some(PoseCv {
+            jump_ratio: 3.2,
+            ..no_gain[0].poses.unwrap()
+        });
+        assert_eq!(choose(&no_gain), 2, "M = 5 is accurate and smooth");
+        // Without any such candidate the most likely wins.
+        assert_eq!(choose(&no_gain[..1]), 0);
         let mut without_poses = rows.clone();
         without_poses[2].poses = None;
         assert_eq!(choose(&without_poses), 0);
