@@ -226,3 +226,51 @@ attach = { body = "neck-hip", legs = "hip-foot" }
     ]);
     assert!(png.is_file());
 }
+
+/// `--debug` draws over the character without hiding it: most of the in-between's opaque
+/// pixels keep their colour (the grid is every fifth line, translucent; the full grid at
+/// its old opacity covered nearly every other pixel row and column of a 96 x 128 robot).
+#[test]
+fn the_debug_overlay_leaves_most_of_the_character_visible() {
+    let dir = TempDir::new("debug-overlay").unwrap();
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/demo");
+    let (a, b) = (demo.join("robot_walk0.png"), demo.join("robot_walk2.png"));
+    let (plain, debug) = (dir.path().join("plain.png"), dir.path().join("debug.png"));
+    let (a, b) = (a.to_str().unwrap(), b.to_str().unwrap());
+    run(&[
+        "render",
+        a,
+        b,
+        "--phase",
+        "0.5",
+        "-o",
+        plain.to_str().unwrap(),
+    ]);
+    run(&[
+        "render",
+        a,
+        b,
+        "--phase",
+        "0.5",
+        "--debug",
+        "-o",
+        debug.to_str().unwrap(),
+    ]);
+    let (plain, debug) = (load_picture(&plain).unwrap(), load_picture(&debug).unwrap());
+    let (mut opaque, mut changed) = (0u32, 0u32);
+    for (p, d) in plain
+        .data()
+        .chunks_exact(4)
+        .zip(debug.data().chunks_exact(4))
+    {
+        if p[3] >= 128 {
+            opaque += 1;
+            let far = p.iter().zip(d).any(|(x, y)| x.abs_diff(*y) > 38);
+            changed += far as u32;
+        }
+    }
+    let share = changed as f64 / opaque as f64;
+    println!("debug overlay changes {changed} of {opaque} character pixels ({share:.2})");
+    assert!(opaque > 2000, "the robot is drawn: {opaque}");
+    assert!(share < 0.35, "the overlay hides the character: {share:.2}");
+}

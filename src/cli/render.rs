@@ -36,7 +36,8 @@ pub struct Args {
     /// Also (or instead) write the frames as an animated GIF (A -> B -> A, looping).
     #[arg(long, value_name = "FILE")]
     pub gif: Option<PathBuf>,
-    /// Overlay contours, correspondences and the warped grid; with several layers (label
+    /// Overlay contours, correspondences and the warped grid (every fifth line, translucent,
+    /// so the character shows through); with several layers (label
     /// images or `--parts auto`) each layer's points in a colour of its own and a line from
     /// where the layer is in pose A to where it is in pose B (its match).
     #[arg(long)]

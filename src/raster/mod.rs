@@ -12,6 +12,7 @@ mod neighbours;
 mod pixmap;
 mod png_chunks;
 mod rows;
+pub mod text;
 
 pub use animation::{delay_cs, gif_size, quantised_frame, write_gif};
 pub use draw::{draw_closed_polyline, draw_dot, draw_line};

@@ -1,6 +1,7 @@
 //! Debug overlays: what the renderer believes, drawn over the frame it drew.
 //!
-//! Grid lines of each layer's pose-A warp as it is moved for the frame (grey), the layer's
+//! Every fifth grid line of each layer's pose-A warp as it is moved for the frame (thin and
+//! translucent, so the character shows through its cells), the layer's
 //! in-between contour points at the frame's phase (green), pose B's contour points where
 //! they are in pose B (magenta), and a correspondence line from every fifth point of A to
 //! its partner on B (orange). A character of several layers (label images, or automatic
@@ -15,7 +16,11 @@ use crate::raster::{Pixmap, draw_dot, draw_line};
 use super::character::PoseSide;
 use super::{Overlay, PreparedActor, PreparedCharacter, PreparedScene, Renderer, View};
 
-const GRID: [u8; 4] = [40, 40, 40, 110];
+const GRID: [u8; 4] = [30, 30, 30, 70];
+
+/// Every how many grid lines one is drawn: the full 50 x 50 grid is a line every 2 or 3
+/// pixels on a small character and hides it; every fifth still shows how the cells move.
+const GRID_STEP: usize = 5;
 const POINT_A: [u8; 4] = [0, 200, 60, 255];
 const POINT_B: [u8; 4] = [220, 0, 200, 255];
 const PAIR: [u8; 4] = [255, 140, 0, 200];
@@ -78,11 +83,14 @@ impl Renderer {
                     .at(s, actor_to_out, &mut self.vertices);
                 let per_row = a.source.grid().vertices_per_row();
                 let verts = &self.vertices;
+                let rows = verts.len() / per_row.max(1);
+                let drawn = |k: usize, count: usize| k.is_multiple_of(GRID_STEP) || k + 1 == count;
                 for (i, &v) in verts.iter().enumerate() {
-                    if (i + 1) % per_row != 0 {
+                    let (row, col) = (i / per_row, i % per_row);
+                    if col + 1 < per_row && drawn(row, rows) {
                         draw_line(out, v, verts[i + 1], GRID);
                     }
-                    if i + per_row < verts.len() {
+                    if i + per_row < verts.len() && drawn(col, per_row) {
                         draw_line(out, v, verts[i + per_row], GRID);
                     }
                 }

@@ -5,6 +5,7 @@
 use nalgebra::Vector3;
 
 use crate::raster::Pixmap;
+use crate::raster::text::{Anchor, draw_label};
 
 /// An opaque colour as `[r, g, b]`.
 pub type Rgb = [u8; 3];
@@ -18,6 +19,7 @@ const PAD: Rgb = [8, 8, 10];
 const PAD_BORDER: Rgb = [120, 120, 130];
 const DOT: Rgb = [200, 200, 200];
 const CURSOR: Rgb = [255, 70, 60];
+const PAD_TEXT: Rgb = [150, 152, 165];
 
 /// Fills the whole pixmap with one opaque colour.
 pub fn fill(p: &mut Pixmap, c: Rgb) {
@@ -196,8 +198,10 @@ impl PadLayout {
     }
 
     /// Draws the empty pad with the training style values as dots (`styles` frame-major
-    /// with `s` values each); done once, then copied every frame with [`PadLayout::blit`].
-    pub fn background(&self, styles: &[f64], s: usize) -> Pixmap {
+    /// with `s` values each) and its axes' names, units and ranges (`axes`: the first two
+    /// style dimensions as `(name, unit)`); done once, then copied every frame with
+    /// [`PadLayout::blit`].
+    pub fn background(&self, styles: &[f64], s: usize, axes: &[(&str, &str)]) -> Pixmap {
         let mut p = Pixmap::new(self.side, self.side);
         fill(&mut p, PAD);
         let me = PadLayout {
@@ -218,7 +222,42 @@ impl PadLayout {
         ] {
             line(&mut p, a, b, 0, PAD_BORDER);
         }
+        self.label_axes(&mut p, axes);
         p
+    }
+
+    /// Writes the axes' names, units and ranges into the pad picture `p`: the across axis
+    /// bottom right ("height (file units) ->", its range above), the up axis top left.
+    fn label_axes(&self, p: &mut Pixmap, axes: &[(&str, &str)]) {
+        let size = (self.side as f64 / 17.0).clamp(9.0, 15.0);
+        let inset = (size / 3.0).round() as i32 + 1;
+        let e = self.side as i32 - 1;
+        let range = |(a, b): (f64, f64)| format!("{a:.0} to {b:.0}");
+        // A label that cannot be drawn (a broken embedded font) leaves the pad unlabelled.
+        if let Some((name, unit)) = axes.first() {
+            let lines = [range(self.across), format!("{name} ({unit}) \u{2192}")];
+            let lines: Vec<&str> = lines.iter().map(String::as_str).collect();
+            let _ = draw_label(
+                p,
+                &lines,
+                (e - inset, e - inset),
+                size,
+                [PAD_TEXT, PAD],
+                Anchor::BottomRight,
+            );
+        }
+        if let (Some((name, unit)), Some(up)) = (axes.get(1), self.up) {
+            let lines = [format!("\u{2191} {name} ({unit})"), range(up)];
+            let lines: Vec<&str> = lines.iter().map(String::as_str).collect();
+            let _ = draw_label(
+                p,
+                &lines,
+                (inset, inset),
+                size,
+                [PAD_TEXT, PAD],
+                Anchor::TopLeft,
+            );
+        }
     }
 
     /// Copies a pad background into the picture and marks the current style value.

@@ -73,7 +73,8 @@ impl StyleContent {
         let s = model.style_dims();
         let ranges = model.style_ranges();
         let pad = PadLayout::new(size, &ranges);
-        let pad_background = pad.background(&model.training_styles, s);
+        let axes: Vec<(&str, &str)> = model.kinds.iter().map(|k| (k.name(), k.unit())).collect();
+        let pad_background = pad.background(&model.training_styles, s, &axes);
         let frames = model.training_frames().max(1) as f64;
         let mean: Vec<f64> = (0..s)
             .map(|k| model.training_styles.iter().skip(k).step_by(s).sum::<f64>() / frames)

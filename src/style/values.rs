@@ -39,6 +39,15 @@ impl StyleKind {
             .find(|k| k.name().eq_ignore_ascii_case(name.trim()))
     }
 
+    /// The unit its values are in: a BVH file's own length unit (the format does not say
+    /// which; the boxer's take looks like centimetres), per second for a speed.
+    pub fn unit(self) -> &'static str {
+        match self {
+            StyleKind::Speed => "file units/s",
+            _ => "file units",
+        }
+    }
+
     /// The name used on the command line and in model files.
     pub fn name(self) -> &'static str {
         match self {
