@@ -29,8 +29,11 @@ pub const DEFAULT_COLOUR_TOLERANCE: f32 = 208.0;
 /// Knobs of preparation; the defaults are what scenes get.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PrepareSettings {
-    /// Cells per side of each layer's warp grid.
+    /// Cells per side of each layer's warp grid, at most.
     pub grid_cells: u32,
+    /// The smallest side of a grid cell in picture pixels: a small picture gets fewer
+    /// cells ([`Grid::MIN_CELL_PX`]).
+    pub min_cell_px: f32,
     /// Arc-length spacing of anchor points along contours, in picture pixels.
     pub anchor_spacing: f32,
     /// Radius, in pixels of contour, of the median filter applied to correspondence
@@ -53,6 +56,7 @@ impl Default for PrepareSettings {
     fn default() -> Self {
         PrepareSettings {
             grid_cells: Grid::DEFAULT_CELLS,
+            min_cell_px: Grid::MIN_CELL_PX,
             anchor_spacing: 2.0,
             displacement_smoothing: 24.0,
             bloess: BloessParams::default(),
@@ -243,10 +247,10 @@ fn layer_grid(
     settings: &PrepareSettings,
     path: &Path,
 ) -> Result<Grid, InputError> {
-    Grid::over_alpha(
+    Grid::over_alpha_sized(
         picture,
         settings.grid_cells,
-        settings.grid_cells,
+        settings.min_cell_px,
         Grid::DEFAULT_MARGIN,
     )
     .ok_or_else(|| InputError::file(path, "picture is fully transparent: nothing to draw"))

@@ -4,7 +4,7 @@
 //!
 //! The estimate is a sum of measured costs, rounded up (release build, `check` and `play`
 //! peak resident sizes on scenes of 1 to 50 characters, 40 to 1000 pixel pictures, canvases
-//! up to 4000 x 4000): a fixed base, a cost per layer (contour, anchors, 50 x 50 grid and
+//! up to 4000 x 4000): a fixed base, a cost per layer (contour, anchors, a grid of at most 50 x 50 cells and
 //! its BLOESS weights), a cost per picture pixel (decoded, premultiplied, matte, layer
 //! copies), more for pictures matted automatically (GrabCut's models and graph), and a cost
 //! per canvas pixel (the frame pool, the retained base and the renderer's scratch).

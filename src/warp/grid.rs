@@ -22,6 +22,14 @@ pub struct Grid {
 impl Grid {
     /// Cells per side of a layer's grid unless a scene asks otherwise (the paper's 50 x 50).
     pub const DEFAULT_CELLS: u32 = 50;
+    /// The smallest side of a cell, in source pixels, unless a scene asks otherwise: the
+    /// BLOESS field is smooth at that scale, so finer cells only add triangles. A small
+    /// sprite shown magnified (a 128-pixel prop at 4x) would otherwise be cut into
+    /// 10-pixel triangles whose per-scanline set-up costs more than their pixels: the
+    /// embedded demo's producer CPU time per frame fell from 9-10 ms to 5-5.5 ms at
+    /// 1920 x 1080 with cells of 6 pixels, and `inbetween eval` on the five shared walk
+    /// cycles moved by at most 0.0004 IoU (4, 6 and 8 pixels measured; PSNR up to +0.07 dB).
+    pub const MIN_CELL_PX: f32 = 8.0;
     /// Pixels added around a picture's alpha bounding box, so that bilinear sampling at the
     /// edge of the opaque area still sees the transparent pixels beyond it.
     pub const DEFAULT_MARGIN: f32 = 2.0;
@@ -54,6 +62,25 @@ impl Grid {
             cols,
             rows,
         )
+    }
+
+    /// A grid over the picture's non-transparent pixels grown by `margin` (as
+    /// [`Grid::over_alpha`]) with at most `max_cells` cells per side and each cell at least
+    /// `min_cell` pixels a side (one cell at least); `None` as for [`Grid::over_alpha`].
+    pub fn over_alpha_sized(
+        picture: &Pixmap,
+        max_cells: u32,
+        min_cell: f32,
+        margin: f32,
+    ) -> Option<Grid> {
+        let (lo, hi) = alpha_bounds(picture)?;
+        let (lo, hi) = (lo - Vec2::splat(margin), hi + Vec2::splat(margin));
+        let cells = |extent: f32| {
+            let fitting = (extent / min_cell.max(f32::MIN_POSITIVE)).floor();
+            (fitting.min(max_cells as f32) as u32).max(1)
+        };
+        let size = hi - lo;
+        Grid::new(lo, hi, cells(size.x), cells(size.y))
     }
 
     /// Number of cells across.
@@ -162,5 +189,22 @@ mod tests {
         assert_eq!(g.min(), Vec2::new(3.0, 5.0));
         assert!((g.max() - Vec2::new(23.0, 28.0)).length() < 1e-4);
         assert!(Grid::over_alpha(&Pixmap::new(8, 8), 50, 50, 2.0).is_none());
+    }
+
+    #[test]
+    fn sized_grids_keep_cells_at_least_the_minimum_up_to_the_cap() {
+        // Opaque from (0, 0) to (100, 40): with the 2 px margin, 104 x 44 pixels.
+        let mut p = Pixmap::new(100, 40);
+        p.data_mut().fill(255);
+        let g = Grid::over_alpha_sized(&p, 50, 8.0, 2.0).unwrap();
+        assert_eq!((g.cols(), g.rows()), (13, 5));
+        assert!(g.cell_size().x >= 8.0 && g.cell_size().y >= 8.0);
+        assert_eq!(g.min(), Vec2::new(-2.0, -2.0));
+        // The cap wins over the minimum, and a side shorter than one cell has one.
+        let g = Grid::over_alpha_sized(&p, 10, 2.0, 2.0).unwrap();
+        assert_eq!((g.cols(), g.rows()), (10, 10));
+        let g = Grid::over_alpha_sized(&p, 50, 64.0, 2.0).unwrap();
+        assert_eq!((g.cols(), g.rows()), (1, 1));
+        assert!(Grid::over_alpha_sized(&Pixmap::new(8, 8), 50, 8.0, 2.0).is_none());
     }
 }

@@ -10,7 +10,8 @@
 //! displacement; the caller adds it to the vertex's source position and applies its view
 //! transform; [`warp`] draws the cells.
 //!
-//! - [`Grid`]: the cell lattice over a layer's picture (default 50 x 50).
+//! - [`Grid`]: the cell lattice over a layer's picture (default at most 50 x 50, cells of at
+//!   least [`Grid::MIN_CELL_PX`]).
 //! - [`BloessWeights`]: contour-point displacements to grid-vertex displacements, one short
 //!   dot product per vertex (DESIGN 4.5).
 //! - [`WarpSource`]: a layer's pixels prepared for sampling, with empty and opaque cells
