@@ -5,7 +5,8 @@
 //! on one ground line. The canvas is 16:9 and tall enough for the tallest picture with room
 //! above it (at least 480 x 270), or the background picture's shape, grown to hold the row.
 //! Each prop sways about the bottom centre of what it draws. The scene file explains each
-//! key in a comment, so arranging it further starts from a file that already plays.
+//! key in a comment, so arranging it further (`inbetween edit`, or a text editor) starts
+//! from a file that already plays.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -306,8 +307,8 @@ fn scene_text(poses: &[Picture; 2], props: &[Picture], background: Option<&Pictu
     // Writing to a String cannot fail.
     let _ = writeln!(
         t,
-        "# Made by `inbetween new`. Play it with `inbetween play {SCENE_FILE}`; a running player\n\
-         # reloads this file whenever it changes.\n\
+        "# Made by `inbetween new`. Play it with `inbetween play {SCENE_FILE}` and arrange it with\n\
+         # `inbetween edit {SCENE_FILE}`; a running player reloads this file whenever it changes.\n\
          # Positions are canvas pixels from the top-left corner, y pointing down.\n\
          \n\
          [scene]\n\

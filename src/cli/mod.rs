@@ -3,6 +3,7 @@
 mod bench;
 mod check;
 mod demo;
+mod edit;
 mod eval;
 mod fit;
 mod host_noise;
@@ -43,6 +44,9 @@ enum Command {
     /// Make a scene folder from pictures: copies them, lays them out and writes a
     /// commented scene.toml that plays at once.
     New(new::Args),
+    /// Arrange a scene in a window while it plays: drag actors and sway pivots, scale,
+    /// change sway values; every change is validated and saved (a running player reloads).
+    Edit(edit::Args),
     /// Play a scene or show in real time (window or headless sink), hot-reloading it.
     Play(play::PlayArgs),
     /// Measure the real-time pipeline on two cores: production time, jitter, misses,
@@ -127,6 +131,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Fit(args) => fit::run(args),
         Command::Eval(args) => eval::run(args),
         Command::New(args) => new::run(args),
+        Command::Edit(args) => edit::run(args),
         Command::Play(args) => play::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Style(args) => style::run(args),

@@ -38,7 +38,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let scene_file = new_scene::create(&args.dir, &request, args.force)?;
     let (scene, _) = super::check::validate(&scene_file, args.memory.max_memory)?;
     println!(
-        "{}: canvas {} x {}, {} actor(s)\n  play it: inbetween play {0}",
+        "{}: canvas {} x {}, {} actor(s)\n  play it:    inbetween play {0}\n  arrange it: inbetween edit {0}",
         scene_file.display(),
         scene.size[0],
         scene.size[1],

@@ -1,0 +1,374 @@
+//! The scene file as the editor changes it: a format-preserving TOML document
+//! (`toml_edit`), so every comment, the key order and the spacing the user wrote survive
+//! an edit; only the value that changed is rewritten, keeping the comment after it.
+//!
+//! Every change is validated before it is saved (the text it would write is parsed as
+//! `play` parses it, plus a check the caller gives: the motions), and saved atomically
+//! (temporary file + rename), so a player watching the file reloads each save once and
+//! never sees half of one. Undo and redo step through the texts saved in this session.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec2;
+use toml_edit::{DocumentMut, Item, TableLike, Value};
+
+use crate::error::InputError;
+use crate::scene::{self, Scene};
+
+use super::atomic::write_atomically;
+
+/// A value of a prop's sway the editor changes by keys.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SwayKey {
+    /// `amplitude_deg`: how far it swings, degrees.
+    Amplitude,
+    /// `length_m`: the pendulum's length, metres (longer swings slower).
+    Length,
+    /// `damping`: per second.
+    Damping,
+}
+
+impl SwayKey {
+    /// The key in the scene file's `sway` table.
+    pub fn key(self) -> &'static str {
+        match self {
+            SwayKey::Amplitude => "amplitude_deg",
+            SwayKey::Length => "length_m",
+            SwayKey::Damping => "damping",
+        }
+    }
+
+    /// The value of this key in `sway`.
+    pub fn of(self, sway: &scene::SwaySpec) -> f64 {
+        match self {
+            SwayKey::Amplitude => sway.amplitude_deg,
+            SwayKey::Length => sway.length_m,
+            SwayKey::Damping => sway.damping,
+        }
+    }
+}
+
+/// One change to one actor, in the units of the scene file.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Edit {
+    /// Its `at` (canvas pixels, written as whole numbers).
+    At(usize, Vec2),
+    /// Its `scale` (written with two decimals).
+    Scale(usize, f32),
+    /// A prop's `sway.pivot` (picture pixels, whole numbers).
+    Pivot(usize, Vec2),
+    /// One of a prop's sway values.
+    Sway(usize, SwayKey, f64),
+}
+
+impl Edit {
+    /// The actor it changes.
+    pub fn actor(self) -> usize {
+        match self {
+            Edit::At(i, _) | Edit::Scale(i, _) | Edit::Pivot(i, _) | Edit::Sway(i, _, _) => i,
+        }
+    }
+}
+
+/// A scene file open for editing: its document, the scene it validates to, and the texts
+/// to undo to and redo.
+#[derive(Debug)]
+pub struct SceneDocument {
+    path: PathBuf,
+    doc: DocumentMut,
+    text: String,
+    scene: Scene,
+    undo: Vec<String>,
+    redo: Vec<String>,
+}
+
+/// A number as the scene file writes it: whole numbers without a fraction, others rounded
+/// to `decimals` places.
+fn number(v: f64, decimals: i32) -> Value {
+    let k = 10f64.powi(decimals);
+    let r = (v * k).round() / k;
+    if r.fract() == 0.0 && r.abs() < 1e15 {
+        Value::from(r as i64)
+    } else {
+        Value::from(r)
+    }
+}
+
+fn pair(p: Vec2) -> Value {
+    Value::Array(toml_edit::Array::from_iter([
+        number(p.x as f64, 0),
+        number(p.y as f64, 0),
+    ]))
+}
+
+/// Sets `key` of `table` to `value`, keeping the old value's surrounding spaces and
+/// trailing comment, or adds the key when it is absent.
+fn set(table: &mut dyn TableLike, key: &str, mut value: Value) {
+    match table.get_mut(key) {
+        Some(Item::Value(old)) => {
+            *value.decor_mut() = old.decor().clone();
+            *old = value;
+        }
+        _ => {
+            table.insert(key, Item::Value(value));
+        }
+    }
+}
+
+impl SceneDocument {
+    /// Reads the scene file at `path` and validates it as `play` does (errors name the
+    /// file and the key).
+    pub fn open(path: &Path) -> Result<Self, InputError> {
+        let text = crate::input_file::read_text(path)?;
+        let scene = scene::parse(path, &text)?;
+        let doc = text
+            .parse::<DocumentMut>()
+            .map_err(|e| InputError::file(path, format!("cannot edit: {e}")))?;
+        Ok(SceneDocument {
+            path: path.to_path_buf(),
+            doc,
+            text,
+            scene,
+            undo: Vec::new(),
+            redo: Vec::new(),
+        })
+    }
+
+    /// The scene file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The scene as last saved (or opened).
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// The text last saved (or opened).
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+
+    /// Whether there is a save to undo, and one to redo.
+    pub fn history(&self) -> (usize, usize) {
+        (self.undo.len(), self.redo.len())
+    }
+
+    /// The actor table `i` (the `i`th `[[actor]]`).
+    fn actor_table<'a>(
+        doc: &'a mut DocumentMut,
+        path: &Path,
+        i: usize,
+    ) -> Result<&'a mut dyn TableLike, InputError> {
+        let key = format!("actor[{i}]");
+        match doc.get_mut("actor") {
+            Some(Item::ArrayOfTables(a)) => a
+                .get_mut(i)
+                .map(|t| t as &mut dyn TableLike)
+                .ok_or_else(|| InputError::key(path, key, "no such actor")),
+            Some(Item::Value(Value::Array(a))) => a
+                .get_mut(i)
+                .and_then(Value::as_inline_table_mut)
+                .map(|t| t as &mut dyn TableLike)
+                .ok_or_else(|| InputError::key(path, key, "no such actor")),
+            _ => Err(InputError::key(
+                path,
+                "actor",
+                "the scene has no actors to edit",
+            )),
+        }
+    }
+
+    /// The text `edit` makes of the current document, and the scene it validates to, or
+    /// why it does not validate. Changes nothing.
+    pub fn preview(&self, edit: Edit) -> Result<(DocumentMut, String, Scene), InputError> {
+        let mut doc = self.doc.clone();
+        let table = Self::actor_table(&mut doc, &self.path, edit.actor())?;
+        let sway = |table: &mut dyn TableLike| -> Result<(), InputError> {
+            match table.get_mut("sway") {
+                Some(Item::Value(Value::InlineTable(_))) | Some(Item::Table(_)) => Ok(()),
+                _ => Err(InputError::key(
+                    &self.path,
+                    format!("actor[{}].sway", edit.actor()),
+                    "this actor does not sway",
+                )),
+            }
+        };
+        match edit {
+            Edit::At(_, at) => set(table, "at", pair(at)),
+            Edit::Scale(_, s) => set(table, "scale", number(s as f64, 2)),
+            Edit::Pivot(_, p) => {
+                sway(table)?;
+                let t = table.get_mut("sway").and_then(Item::as_table_like_mut);
+                set(t.expect("checked above"), "pivot", pair(p));
+            }
+            Edit::Sway(_, key, v) => {
+                sway(table)?;
+                let decimals = if key == SwayKey::Damping { 3 } else { 2 };
+                let t = table.get_mut("sway").and_then(Item::as_table_like_mut);
+                set(t.expect("checked above"), key.key(), number(v, decimals));
+            }
+        }
+        let text = doc.to_string();
+        let scene = scene::parse(&self.path, &text)?;
+        Ok((doc, text, scene))
+    }
+
+    /// Applies `edit` when its scene validates and passes `check` too: saves the new text
+    /// atomically and makes it undoable. On any error nothing changes (file included).
+    pub fn apply(
+        &mut self,
+        edit: Edit,
+        check: impl FnOnce(&Scene) -> Result<(), InputError>,
+    ) -> Result<&Scene, InputError> {
+        let (doc, text, scene) = self.preview(edit)?;
+        check(&scene)?;
+        if text == self.text {
+            return Ok(&self.scene);
+        }
+        self.save(&text)?;
+        self.undo.push(std::mem::replace(&mut self.text, text));
+        self.redo.clear();
+        self.doc = doc;
+        self.scene = scene;
+        Ok(&self.scene)
+    }
+
+    /// Goes back to the text before the last change (saving it); `None` when there is
+    /// nothing to undo.
+    pub fn undo(&mut self) -> Option<Result<&Scene, InputError>> {
+        let text = self.undo.pop()?;
+        Some(self.restore(text, true))
+    }
+
+    /// Redoes the change last undone (saving it); `None` when there is nothing to redo.
+    pub fn redo(&mut self) -> Option<Result<&Scene, InputError>> {
+        let text = self.redo.pop()?;
+        Some(self.restore(text, false))
+    }
+
+    fn restore(&mut self, text: String, undoing: bool) -> Result<&Scene, InputError> {
+        let (stack_back, stack_keep) = if undoing {
+            (&mut self.undo, &mut self.redo)
+        } else {
+            (&mut self.redo, &mut self.undo)
+        };
+        // Texts on the stacks were valid when saved; a picture deleted since may make one
+        // invalid now: then it goes back on its stack and nothing changes.
+        let parsed = scene::parse(&self.path, &text).and_then(|scene| {
+            let doc = text
+                .parse::<DocumentMut>()
+                .map_err(|e| InputError::file(&self.path, format!("cannot edit: {e}")))?;
+            Ok((scene, doc))
+        });
+        let (scene, doc) = match parsed {
+            Ok(v) => v,
+            Err(e) => {
+                stack_back.push(text);
+                return Err(e);
+            }
+        };
+        if let Err(e) = write_atomically(&self.path, text.as_bytes()) {
+            stack_back.push(text);
+            return Err(InputError::file(&self.path, format!("cannot save: {e}")));
+        }
+        stack_keep.push(std::mem::replace(&mut self.text, text));
+        self.doc = doc;
+        self.scene = scene;
+        Ok(&self.scene)
+    }
+
+    fn save(&self, text: &str) -> Result<(), InputError> {
+        write_atomically(&self.path, text.as_bytes())
+            .map_err(|e| InputError::file(&self.path, format!("cannot save: {e}")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn demo_copy() -> crate::testdata::TempDir {
+        let dir = crate::testdata::TempDir::new("document").unwrap();
+        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/demo");
+        for entry in std::fs::read_dir(src).unwrap() {
+            let entry = entry.unwrap();
+            std::fs::copy(entry.path(), dir.path().join(entry.file_name())).unwrap();
+        }
+        dir
+    }
+
+    #[test]
+    fn edits_rewrite_only_their_value_and_keep_every_comment() {
+        let dir = demo_copy();
+        let file = dir.path().join("scene.toml");
+        let original = std::fs::read_to_string(&file).unwrap();
+        let mut doc = SceneDocument::open(&file).unwrap();
+        doc.apply(Edit::At(2, Vec2::new(236.0, 96.0)), |_| Ok(()))
+            .unwrap();
+        doc.apply(Edit::Pivot(0, Vec2::new(54.0, 120.0)), |_| Ok(()))
+            .unwrap();
+        doc.apply(Edit::Sway(0, SwayKey::Amplitude, 8.0), |_| Ok(()))
+            .unwrap();
+        doc.apply(Edit::Sway(1, SwayKey::Damping, 0.06000000001), |_| Ok(()))
+            .unwrap();
+        doc.apply(Edit::Scale(2, 1.2345), |_| Ok(())).unwrap();
+        let saved = std::fs::read_to_string(&file).unwrap();
+        let expected = original
+            .replace("at = [196, 96]", "at = [236, 96]")
+            .replace(
+                "pivot = [64, 128], amplitude_deg = 5,",
+                "pivot = [54, 120], amplitude_deg = 8,",
+            )
+            .replace(
+                "amplitude_deg = 9, length_m = 0.6, damping = 0.05",
+                "amplitude_deg = 9, length_m = 0.6, damping = 0.06",
+            )
+            .replace("scale = 1.15", "scale = 1.23");
+        assert_eq!(saved, expected);
+        let scene = crate::scene::load(&file).unwrap();
+        assert_eq!(scene.actors[2].at, Vec2::new(236.0, 96.0));
+        // Undo twice, redo once: the file follows.
+        doc.undo().unwrap().unwrap();
+        doc.undo().unwrap().unwrap();
+        doc.redo().unwrap().unwrap();
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert!(
+            text.contains("damping = 0.06") && text.contains("scale = 1.15"),
+            "{text}"
+        );
+        assert_eq!(doc.history(), (4, 1));
+    }
+
+    #[test]
+    fn a_value_that_does_not_validate_is_not_saved() {
+        let dir = demo_copy();
+        let file = dir.path().join("scene.toml");
+        let original = std::fs::read_to_string(&file).unwrap();
+        let mut doc = SceneDocument::open(&file).unwrap();
+        let err = doc
+            .apply(Edit::Scale(2, 0.0), |_| Ok(()))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("actor[2].scale"), "{err}");
+        let err = doc
+            .apply(Edit::Sway(0, SwayKey::Damping, -1.0), |_| {
+                Err(InputError::key(
+                    &file,
+                    "actor[0].sway",
+                    "damping must be positive",
+                ))
+            })
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("damping"), "{err}");
+        let err = doc
+            .apply(Edit::Pivot(2, Vec2::ZERO), |_| Ok(()))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("does not sway"), "{err}");
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), original);
+        assert_eq!(doc.history(), (0, 0));
+        assert!(doc.undo().is_none());
+    }
+}

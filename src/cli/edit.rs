@@ -1,0 +1,40 @@
+//! `inbetween edit SCENE`: arrange a scene in a window while it plays; every change is
+//! validated and saved to the scene file, which a running player reloads.
+
+use std::path::PathBuf;
+
+/// Arguments of `edit`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The scene file (TOML) to edit.
+    pub scene: PathBuf,
+    /// Window size WxH (default: the canvas at the largest whole zoom that fits the
+    /// screen).
+    #[arg(long)]
+    pub size: Option<String>,
+}
+
+/// Opens the editor; at exit prints its frame statistics.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let size = args
+        .size
+        .as_deref()
+        .map(|s| super::play::parse_size("--size", s))
+        .transpose()?;
+    let stats = inbetween::author::window::run(&args.scene, size)?;
+    let mean_ms = 1000.0 * stats.work_s / stats.frames.max(1) as f64;
+    let drag_fps = if stats.drag_s > 0.0 {
+        stats.drag_frames as f64 / stats.drag_s
+    } else {
+        0.0
+    };
+    tracing::info!(
+        "edit: {} frames, frame work mean {mean_ms:.2} ms (max {:.1} ms); while dragging \
+         {drag_fps:.1} fps over {} frames; {} saves",
+        stats.frames,
+        1000.0 * stats.work_max_s,
+        stats.drag_frames,
+        stats.saves
+    );
+    Ok(())
+}

@@ -1,0 +1,233 @@
+//! `inbetween edit` in a real window under Xvfb, driven by xdotool: a scripted session on
+//! a copy of the demo saves exactly the values dragged and typed, keeps every comment, and
+//! a `play` of the same file meanwhile applies one reload per save and rejects none; a
+//! `kill -9` in the middle of a save loop leaves the old or the new file, never a part.
+//! Without a display, and on a missing scene, `edit` exits 2 with a message. Window tests
+//! skip (with a printed reason) where Xvfb or xdotool is missing; in CI (`CI=true`, where
+//! `.ci/run` installs them) they must be there.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use inbetween::testdata::TempDir;
+
+fn have(tool: &str) -> bool {
+    Command::new("sh")
+        .args(["-c", &format!("command -v {tool}")])
+        .stdout(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+fn tools_or_skip(tools: &[&str]) -> bool {
+    let missing: Vec<&&str> = tools.iter().filter(|t| !have(t)).collect();
+    if missing.is_empty() {
+        return true;
+    }
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("CI=true but {missing:?} are not installed (.ci/run installs xvfb, xauth, xdotool)");
+    }
+    eprintln!("skipping: {missing:?} not installed (apt-get install xvfb xauth xdotool)");
+    false
+}
+
+fn demo_copy(tag: &str) -> TempDir {
+    let dir = TempDir::new(tag).unwrap();
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/demo");
+    for entry in std::fs::read_dir(src).unwrap() {
+        let entry = entry.unwrap();
+        std::fs::copy(entry.path(), dir.path().join(entry.file_name())).unwrap();
+    }
+    dir
+}
+
+fn xvfb(script: &str) {
+    let status = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x720x24", "sh", "-c", script])
+        .status()
+        .unwrap();
+    assert!(status.success(), "xvfb-run {script}");
+}
+
+/// Shell lines pressing and releasing a key (held 0.1 s, as a person types), then waiting
+/// `settle` seconds for the save to reach the player.
+fn key(keys: &str, settle: f64) -> String {
+    let down: Vec<String> = keys
+        .split('+')
+        .map(|k| format!("xdotool keydown {k}"))
+        .collect();
+    let up: Vec<String> = keys
+        .split('+')
+        .rev()
+        .map(|k| format!("xdotool keyup {k}"))
+        .collect();
+    format!(
+        "{}; sleep 0.1; {}; sleep {settle}",
+        down.join("; "),
+        up.join("; ")
+    )
+}
+
+/// Shell lines dragging with the left button from `from` through `to` (window pixels).
+fn drag(from: (i32, i32), to: (i32, i32)) -> String {
+    let mid = ((from.0 + to.0) / 2, (from.1 + to.1) / 2);
+    format!(
+        "xdotool mousemove --window $w {} {} mousedown 1; sleep 0.2; \
+         xdotool mousemove --window $w {} {}; sleep 0.2; \
+         xdotool mousemove --window $w {} {}; sleep 0.3; xdotool mouseup 1; sleep 1.2",
+        from.0, from.1, mid.0, mid.1, to.0, to.1
+    )
+}
+
+fn stats(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// Files in `dir` the editor may have left behind: hidden temporary files.
+fn temporary_files(dir: &Path) -> Vec<PathBuf> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.file_name().unwrap().to_string_lossy().ends_with(".tmp"))
+        .collect()
+}
+
+#[test]
+fn a_scripted_session_saves_the_expected_values_and_the_player_reloads_each_save() {
+    if !tools_or_skip(&["xvfb-run", "xdotool"]) {
+        return;
+    }
+    let dir = demo_copy("edit-session");
+    let scene = dir.path().join("scene.toml");
+    let original = std::fs::read_to_string(&scene).unwrap();
+    let play_stats = dir.path().join("play.json");
+    let edit_log = dir.path().join("edit.log");
+    // A 960x540 window shows the 480x270 canvas at zoom 2: a canvas pixel is 2 window
+    // pixels. The robot stands at [196, 96] (110 x 147 px at scale 1.15), the bush at
+    // [40, 126] with its pivot at [64, 128] of its picture: canvas (104, 254).
+    let script = [
+        format!(
+            "B='{bin}'; $B play '{scene}' --sink null --seconds 120 --stats '{stats}' & play=$!; sleep 2",
+            bin = env!("CARGO_BIN_EXE_inbetween"),
+            scene = scene.display(),
+            stats = play_stats.display()
+        ),
+        format!(
+            "$B edit '{scene}' --size 960x540 2>'{log}' & ed=$!",
+            scene = scene.display(),
+            log = edit_log.display()
+        ),
+        "w=$(xdotool search --sync --name 'inbetween edit' | head -n 1); sleep 1.5".into(),
+        // The robot, 40 canvas px right.
+        drag((502, 312), (582, 312)),
+        // Select the bush (press, release), then drag its pivot 10 left and 8 up.
+        "xdotool mousemove --window $w 208 420 mousedown 1; sleep 0.2; xdotool mouseup 1; sleep 0.5".into(),
+        drag((208, 508), (188, 492)),
+        key("a", 1.2),
+        key("a", 1.2),
+        key("a", 1.2),
+        key("ctrl+z", 1.5),
+        key("q", 0.0),
+        "wait $ed; edit=$?; sleep 1.5; kill -INT $play; wait $play; exit $edit".into(),
+    ]
+    .join("\n");
+    xvfb(&script);
+    let saved = std::fs::read_to_string(&scene).unwrap();
+    let expected = original
+        .replace("at = [196, 96]", "at = [236, 96]")
+        .replace(
+            "pivot = [64, 128], amplitude_deg = 5,",
+            "pivot = [54, 120], amplitude_deg = 7,",
+        );
+    assert_ne!(expected, original);
+    assert_eq!(saved, expected);
+    for line in original.lines().filter(|l| l.contains('#')) {
+        assert!(
+            saved.lines().any(|l| l == line),
+            "comment line kept: {line}"
+        );
+    }
+    let log = std::fs::read_to_string(&edit_log).unwrap();
+    eprintln!("{log}");
+    assert!(log.contains("; 6 saves"), "{log}");
+    let s = stats(&play_stats);
+    eprintln!(
+        "play: {} reloads applied, {} rejected, last: {}",
+        s["reloads_applied"], s["reloads_rejected"], s["last_reload"]
+    );
+    assert_eq!(s["reloads_applied"], 6, "one reload per save");
+    assert_eq!(s["reloads_rejected"], 0);
+    assert!(
+        temporary_files(dir.path()).is_empty(),
+        "no temporary file after a clean exit"
+    );
+}
+
+#[test]
+fn a_kill_9_in_a_save_loop_leaves_the_old_or_the_new_file() {
+    if !tools_or_skip(&["xvfb-run", "xdotool"]) {
+        return;
+    }
+    let dir = demo_copy("edit-kill");
+    let scene = dir.path().join("scene.toml");
+    let original = std::fs::read_to_string(&scene).unwrap();
+    let rounds = 8;
+    let snapshots = dir.path().join("snapshots");
+    std::fs::create_dir(&snapshots).unwrap();
+    // Amplitude keys three up, three down, over and over: one save per frame that sees
+    // them, each a new file; each round kills the editor at a different moment.
+    let pattern = "a a a shift+a shift+a shift+a ".repeat(60);
+    let script = format!(
+        "B='{bin}'\n\
+         for r in $(seq 1 {rounds}); do\n\
+           $B edit '{scene}' --size 480x270 2>/dev/null & ed=$!\n\
+           w=$(xdotool search --sync --name 'inbetween edit' | head -n 1); sleep 1\n\
+           xdotool mousemove --window $w 104 200 mousedown 1; sleep 0.2; xdotool mouseup 1; sleep 0.2\n\
+           xdotool key --delay 9 {pattern} &\n\
+           keys=$!\n\
+           sleep 0.$((300 + r * 77))\n\
+           kill -9 $ed; wait $ed 2>/dev/null; kill $keys 2>/dev/null; wait $keys 2>/dev/null\n\
+           cp '{scene}' '{snaps}/'$r.toml\n\
+         done; true",
+        bin = env!("CARGO_BIN_EXE_inbetween"),
+        scene = scene.display(),
+        snaps = snapshots.display(),
+    );
+    xvfb(&script);
+    let mut changed = 0;
+    for r in 1..=rounds {
+        let text = std::fs::read_to_string(snapshots.join(format!("{r}.toml"))).unwrap();
+        let whole = (0..=90).any(|deg| {
+            text == original.replace("amplitude_deg = 5,", &format!("amplitude_deg = {deg},"))
+        });
+        assert!(whole, "round {r}: the file is a whole save:\n{text}");
+        changed += (text != original) as u32;
+        inbetween::scene::parse(&scene, &text).unwrap();
+    }
+    eprintln!("{changed} of {rounds} kills left a changed file; every file whole");
+    assert!(changed > 0, "the save loop saved");
+}
+
+#[test]
+fn without_a_display_or_a_scene_edit_exits_2_saying_why() {
+    let dir = demo_copy("edit-bad");
+    let scene = dir.path().join("scene.toml");
+    let out = Command::new(env!("CARGO_BIN_EXE_inbetween"))
+        .arg("edit")
+        .arg(&scene)
+        .env_remove("DISPLAY")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("the editor needs a window"), "{err}");
+    let missing = dir.path().join("nothing.toml");
+    let out = Command::new(env!("CARGO_BIN_EXE_inbetween"))
+        .arg("edit")
+        .arg(&missing)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("nothing.toml: file not found"), "{err}");
+}
