@@ -17,6 +17,8 @@
 //!   commands (`| ffmpeg ...`) then end on their own.
 //! - `cargo test` and `cargo bench` lines are the suites this test belongs to (CI runs them);
 //!   they are listed as skipped.
+//! - `edit` opens a window, which this headless run has not: listed as skipped
+//!   (`tests/author_edit_window.rs` runs it under Xvfb, driven by xdotool).
 //!
 //! `cargo run --release -- ARGS` lines run as `inbetween ARGS` (the README: the same
 //! program). Without the shared data (a fresh clone, outside CI) a block's commands are
@@ -220,6 +222,11 @@ fn plan(command: &str) -> Plan {
         .copied()
         .collect();
     let has = |flag: &str| words.contains(&flag);
+    if subcommand.first() == Some(&"edit") {
+        return Plan::Skip(
+            "the editor needs a window; tests/author_edit_window.rs drives it under Xvfb",
+        );
+    }
     let plays = match subcommand.as_slice() {
         [] => command.trim_start().starts_with("inbetween"),
         ["play", ..] => true,
