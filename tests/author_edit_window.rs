@@ -41,7 +41,12 @@ fn demo_copy(tag: &str) -> TempDir {
     dir
 }
 
+/// The window tests run one at a time: each drives its own X server, but under a loaded
+/// host two at once can slow the editor to a frame per xdotool step.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn xvfb(script: &str) {
+    let _one_at_a_time = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let status = Command::new("xvfb-run")
         .args(["-a", "-s", "-screen 0 1280x720x24", "sh", "-c", script])
         .status()
@@ -72,8 +77,8 @@ fn key(keys: &str, settle: f64) -> String {
 fn drag(from: (i32, i32), to: (i32, i32)) -> String {
     let mid = ((from.0 + to.0) / 2, (from.1 + to.1) / 2);
     format!(
-        "xdotool mousemove --window $w {} {} mousedown 1; sleep 0.2; \
-         xdotool mousemove --window $w {} {}; sleep 0.2; \
+        "xdotool mousemove --window $w {} {} mousedown 1; sleep 0.5; \
+         xdotool mousemove --window $w {} {}; sleep 0.3; \
          xdotool mousemove --window $w {} {}; sleep 0.3; xdotool mouseup 1; sleep 1.2",
         from.0, from.1, mid.0, mid.1, to.0, to.1
     )
@@ -121,7 +126,7 @@ fn a_scripted_session_saves_the_expected_values_and_the_player_reloads_each_save
         // The robot, 40 canvas px right.
         drag((502, 312), (582, 312)),
         // Select the bush (press, release), then drag its pivot 10 left and 8 up.
-        "xdotool mousemove --window $w 208 420 mousedown 1; sleep 0.2; xdotool mouseup 1; sleep 0.5".into(),
+        "xdotool mousemove --window $w 208 420 mousedown 1; sleep 0.5; xdotool mouseup 1; sleep 0.5".into(),
         drag((208, 508), (188, 492)),
         key("a", 1.2),
         key("a", 1.2),
