@@ -437,10 +437,6 @@ fn play<C: Content, L: Loader<Content = C>>(
     };
     let mut runtime = Runtime::new(content.clone(), options);
     let metrics = runtime.metrics();
-    if let Some(listener) = settings.metrics {
-        tracing::info!("metrics on http://{}/metrics", listener.local_addr()?);
-        http::serve(listener, metrics.clone())?;
-    }
     let _watcher = match watch {
         Some((loader, file, side)) if !args.no_watch => {
             let spec = watcher::WatchSpec {
@@ -453,6 +449,12 @@ fn play<C: Content, L: Loader<Content = C>>(
         }
         _ => None,
     };
+    // Served once the watcher holds its first fingerprints: a client that sees `/health`
+    // answer knows that every change it makes from then on is reloaded (or rejected).
+    if let Some(listener) = settings.metrics {
+        tracing::info!("metrics on http://{}/metrics", listener.local_addr()?);
+        http::serve(listener, metrics.clone())?;
+    }
     let stats_path = args.stats.clone();
     let m = metrics.clone();
     let _ = DISPLAY_LOST_HOOK.set(Box::new(move || {
