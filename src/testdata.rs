@@ -27,6 +27,32 @@ pub fn shared_data() -> Option<PathBuf> {
     None
 }
 
+/// Whether every command in `tools` is on `PATH`. Outside CI a missing one skips the test
+/// (after printing which and how to install them); under `CI=true`, where `.ci/run`
+/// installs them all, a missing one is a failure, because a skip there hides a broken setup.
+pub fn tools_or_skip(tools: &[&str]) -> bool {
+    let missing: Vec<&str> = tools.iter().copied().filter(|t| !on_path(t)).collect();
+    if missing.is_empty() {
+        return true;
+    }
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("CI=true but {missing:?} are not installed (.ci/run installs them)");
+    }
+    eprintln!(
+        "skipping: {missing:?} not installed (apt-get install xvfb xauth imagemagick ffmpeg xdotool)"
+    );
+    false
+}
+
+/// Whether the shell finds `tool` as a command.
+fn on_path(tool: &str) -> bool {
+    Command::new("sh")
+        .args(["-c", &format!("command -v {tool}")])
+        .stdout(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
 /// A uniquely named temporary folder, removed with everything in it when dropped
 /// (std has none, and tests must not leave files behind or collide with each other).
 #[derive(Debug)]

@@ -7,29 +7,9 @@
 //! `.ci/run` installs them) they must be there.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 
-use inbetween::testdata::TempDir;
-
-fn have(tool: &str) -> bool {
-    Command::new("sh")
-        .args(["-c", &format!("command -v {tool}")])
-        .stdout(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success())
-}
-
-fn tools_or_skip(tools: &[&str]) -> bool {
-    let missing: Vec<&&str> = tools.iter().filter(|t| !have(t)).collect();
-    if missing.is_empty() {
-        return true;
-    }
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("CI=true but {missing:?} are not installed (.ci/run installs xvfb, xauth, xdotool)");
-    }
-    eprintln!("skipping: {missing:?} not installed (apt-get install xvfb xauth xdotool)");
-    false
-}
+use inbetween::testdata::{TempDir, tools_or_skip};
 
 fn demo_copy(tag: &str) -> TempDir {
     let dir = TempDir::new(tag).unwrap();

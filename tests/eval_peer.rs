@@ -6,29 +6,12 @@ use std::path::Path;
 use std::process::Command;
 
 use inbetween::raster::Pixmap;
-use inbetween::testdata::{TempDir, eval_report, run_ok, shared_data};
-
-/// Whether `ffmpeg` runs. Outside CI its absence skips the test with a printed reason; under
-/// `CI=true` (where `.ci/run` installs it) absence is a failure.
-fn ffmpeg_available() -> bool {
-    let runs = Command::new("ffmpeg")
-        .args(["-hide_banner", "-version"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !runs {
-        assert!(
-            !std::env::var("CI").is_ok_and(|v| v == "true"),
-            "CI=true but ffmpeg is not on PATH (.ci/run installs it)"
-        );
-        eprintln!("skipping: ffmpeg is not on PATH (install it to score the peer)");
-    }
-    runs
-}
+use inbetween::testdata::{TempDir, eval_report, run_ok, shared_data, tools_or_skip};
 
 #[test]
 fn the_ffmpeg_peer_is_scored_with_ghost_areas_on_a_real_walk_cycle() {
     let Some(data) = shared_data() else { return };
-    if !ffmpeg_available() {
+    if !tools_or_skip(&["ffmpeg"]) {
         return;
     }
     let tmp = TempDir::new("eval-peer").unwrap();

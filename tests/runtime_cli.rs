@@ -8,6 +8,8 @@ use std::path::PathBuf;
 use std::process::{Command, Output};
 use std::time::Duration;
 
+use inbetween::testdata::tools_or_skip;
+
 fn inbetween(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_inbetween"))
         .args(args)
@@ -269,22 +271,6 @@ fn y4m_and_gif_sinks_write_well_formed_files() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// Whether `ffmpeg` can be run; outside CI a missing one skips the test that needs it.
-fn ffmpeg_or_skip() -> bool {
-    let found = Command::new("ffmpeg")
-        .arg("-version")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !found {
-        assert!(
-            !std::env::var("CI").is_ok_and(|v| v == "true"),
-            "CI=true but ffmpeg is not installed (.ci/run installs it)"
-        );
-        eprintln!("skipping: ffmpeg not installed (apt-get install ffmpeg)");
-    }
-    found
-}
-
 /// Mean absolute difference per RGB channel (0..=255) of two PNG files of one size.
 fn png_difference(a: &std::path::Path, b: &std::path::Path) -> f64 {
     let (a, b) = (
@@ -303,7 +289,7 @@ fn png_difference(a: &std::path::Path, b: &std::path::Path) -> f64 {
 
 #[test]
 fn ffmpeg_decodes_the_y4m_stream_to_the_png_sinks_colours() {
-    if !ffmpeg_or_skip() {
+    if !tools_or_skip(&["ffmpeg"]) {
         return;
     }
     let dir = scratch("y4m-colours");

@@ -7,27 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-fn have(tool: &str) -> bool {
-    Command::new("sh")
-        .args(["-c", &format!("command -v {tool}")])
-        .stdout(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success())
-}
-
-fn tools_or_skip(tools: &[&str]) -> bool {
-    let missing: Vec<&&str> = tools.iter().filter(|t| !have(t)).collect();
-    if missing.is_empty() {
-        return true;
-    }
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!(
-            "CI=true but {missing:?} are not installed (.ci/run installs xvfb, xauth, imagemagick)"
-        );
-    }
-    eprintln!("skipping: {missing:?} not installed (apt-get install xvfb xauth imagemagick)");
-    false
-}
+use inbetween::testdata::tools_or_skip;
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("inbetween-{name}-{}", std::process::id()));

@@ -7,7 +7,7 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use inbetween::testdata::TempDir;
+use inbetween::testdata::{TempDir, tools_or_skip};
 
 fn inbetween() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_inbetween"));
@@ -54,24 +54,9 @@ fn frames_presented(stats: &Path) -> u64 {
     s["frames_presented"].as_u64().unwrap()
 }
 
-fn ffmpeg_or_skip() -> bool {
-    let found = Command::new("ffmpeg")
-        .arg("-version")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !found {
-        assert!(
-            !std::env::var("CI").is_ok_and(|v| v == "true"),
-            "CI=true but ffmpeg is not installed (.ci/run installs it)"
-        );
-        eprintln!("skipping: ffmpeg not installed (apt-get install ffmpeg)");
-    }
-    found
-}
-
 #[test]
 fn ctrl_c_on_a_y4m_pipe_to_ffmpeg_exits_0_with_the_stats() {
-    if !ffmpeg_or_skip() {
+    if !tools_or_skip(&["ffmpeg"]) {
         return;
     }
     let dir = TempDir::new("shutdown-y4m").unwrap();

@@ -1,34 +1,12 @@
 //! `inbetween style play` in a real window under Xvfb: the scripted style curve plays and a
 //! screenshot of the X screen shows the figure and the style pad; with xdotool, a simulated
 //! press-and-drag in the pad steers the figure. Skipped (with a printed reason) where the
-//! tools are not installed; in CI (`CI=true`) Xvfb and ImageMagick must be there.
+//! tools are not installed; in CI (`CI=true`, where `.ci/run` installs them) they must be there.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-fn have(tool: &str) -> bool {
-    Command::new("sh")
-        .args(["-c", &format!("command -v {tool}")])
-        .stdout(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success())
-}
-
-fn tools_or_skip(tools: &[&str], required_in_ci: bool) -> bool {
-    let missing: Vec<&&str> = tools.iter().filter(|t| !have(t)).collect();
-    if missing.is_empty() {
-        return true;
-    }
-    if required_in_ci && std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!(
-            "CI=true but {missing:?} are not installed (.ci/run installs xvfb, xauth, imagemagick)"
-        );
-    }
-    eprintln!(
-        "skipping: {missing:?} not installed (apt-get install xvfb xauth imagemagick xdotool)"
-    );
-    false
-}
+use inbetween::testdata::tools_or_skip;
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("inbetween-style-{name}-{}", std::process::id()));
@@ -77,7 +55,7 @@ fn head_row(img: &image::RgbImage) -> u32 {
 
 #[test]
 fn scripted_path_plays_in_a_window_and_the_screenshot_shows_figure_and_pad() {
-    if !tools_or_skip(&["xvfb-run", "import"], true) {
+    if !tools_or_skip(&["xvfb-run", "import"]) {
         return;
     }
     let dir = scratch("window");
@@ -114,7 +92,7 @@ fn scripted_path_plays_in_a_window_and_the_screenshot_shows_figure_and_pad() {
 
 #[test]
 fn dragging_in_the_pad_steers_the_figure() {
-    if !tools_or_skip(&["xvfb-run", "import", "xdotool"], false) {
+    if !tools_or_skip(&["xvfb-run", "import", "xdotool"]) {
         return;
     }
     let dir = scratch("drag");
