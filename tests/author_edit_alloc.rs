@@ -1,14 +1,16 @@
 //! Heap discipline of the scene editor, measured by a counting global allocator (as
 //! `runtime_alloc` measures the player): at 1280x720 its per-frame work (input, motion,
 //! drawing, overlays and text) allocates nothing while the demo plays, while an actor is
-//! dragged, and while a sway's pivot is dragged; only the saves at the drags' ends do.
+//! dragged, while a sway's pivot is dragged, while a character is held in a pose with its
+//! correspondences drawn and a skeleton joint is dragged, and in matte mode; only the saves
+//! at the drags' ends (and the preparation a joint's save starts) do.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::Vec2;
-use inbetween::author::editor::{Editor, Input};
+use inbetween::author::editor::{Editor, Input, Keys};
 use inbetween::testdata::TempDir;
 
 struct Counting;
@@ -36,6 +38,10 @@ unsafe impl GlobalAlloc for Counting {
 
 #[global_allocator]
 static COUNTING: Counting = Counting;
+
+/// The count is one for the process: tests take turns, so one's allocations (a scene
+/// being prepared) are not counted in the other's frames.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn demo_copy() -> TempDir {
     let dir = TempDir::new("edit-alloc").unwrap();
@@ -77,6 +83,7 @@ fn mouse(p: Vec2, left: bool) -> Input {
 
 #[test]
 fn playing_and_dragging_allocate_nothing_per_frame() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = demo_copy();
     let file = dir.path().join("scene.toml");
     let mut editor = Editor::open(&file, (1280, 720)).unwrap();
@@ -132,4 +139,76 @@ fn playing_and_dragging_allocate_nothing_per_frame() {
         1000.0 * stats.work_s / stats.frames as f64
     );
     assert_eq!((playing, moving, pivoting), (0, 0, 0));
+}
+
+#[test]
+fn holding_a_pose_dragging_a_joint_and_matte_mode_allocate_nothing_per_frame() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = demo_copy();
+    let file = dir.path().join("scene.toml");
+    let mut text = std::fs::read_to_string(&file).unwrap();
+    text += "correspondence = \"skeleton\"\n[actor.skeleton]\n\
+             joints = { neck = [[48, 40], [48, 40]], hip = [[48, 84], [48, 84]] }\n\
+             bones = [[\"neck\", \"hip\"]]\n";
+    std::fs::write(&file, text).unwrap();
+    let mut editor = Editor::open(&file, (1280, 720)).unwrap();
+    let mut buffer = vec![0u32; 1280 * 720];
+    let press = |editor: &mut Editor, buffer: &mut [u32], keys: Keys| {
+        let input = Input {
+            keys,
+            ..Input::default()
+        };
+        editor.frame(&input, 0.03, buffer);
+    };
+    // Select the robot, hold pose A and show the correspondences.
+    let robot = editor.to_screen(Vec2::new(196.0 + 55.0, 96.0 + 70.0));
+    editor.frame(&mouse(robot, true), 0.03, &mut buffer);
+    editor.frame(&mouse(robot, false), 0.03, &mut buffer);
+    for keys in [
+        Keys {
+            pose_view: true,
+            ..Keys::default()
+        },
+        Keys {
+            overlay: true,
+            ..Keys::default()
+        },
+    ] {
+        press(&mut editor, &mut buffer, keys);
+    }
+    let aside = editor.to_screen(Vec2::new(300.0, 30.0));
+    let holding = allocations(&mut editor, &mut buffer, 120, 30, |_| mouse(aside, false));
+
+    // Drag the hip (joint 0 of the sorted hip, neck) down by a screen pixel every 3 frames.
+    let hip = editor.joint_position(2, 0, 0).expect("the hip is drawn");
+    let dragging_joint = allocations(&mut editor, &mut buffer, 150, 30, |k| {
+        mouse(hip + Vec2::new(0.0, (k / 3) as f32), true)
+    });
+    editor.frame(&mouse(hip + Vec2::new(0.0, 50.0), false), 0.03, &mut buffer);
+    let started = std::time::Instant::now();
+    while editor.is_preparing() {
+        assert!(
+            started.elapsed().as_secs() < 120,
+            "preparing never finished"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        editor.frame(&mouse(aside, false), 0.03, &mut buffer);
+    }
+    assert_eq!(editor.stats().saves, 1, "the joint was saved");
+
+    // Matte mode on the robot: the scene over the flat backdrop, pose A held.
+    press(
+        &mut editor,
+        &mut buffer,
+        Keys {
+            matte: true,
+            ..Keys::default()
+        },
+    );
+    let matte_mode = allocations(&mut editor, &mut buffer, 120, 30, |_| mouse(aside, false));
+    eprintln!(
+        "allocations: holding pose A with correspondences {holding}, dragging a joint \
+         {dragging_joint}, matte mode {matte_mode}"
+    );
+    assert_eq!((holding, dragging_joint, matte_mode), (0, 0, 0));
 }

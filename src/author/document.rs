@@ -59,14 +59,40 @@ pub enum Edit {
     Pivot(usize, Vec2),
     /// One of a prop's sway values.
     Sway(usize, SwayKey, f64),
+    /// A character's skeleton joint (index into its sorted joints) in pose A (0) or pose B
+    /// (1), in that pose's picture pixels (whole numbers).
+    Joint {
+        /// The character.
+        actor: usize,
+        /// The joint, as [`crate::scene::SkeletonSpec::joints`] orders them.
+        joint: usize,
+        /// 0: pose A, 1: pose B.
+        pose: usize,
+        /// The new position.
+        at: Vec2,
+    },
+    /// The rectangle of an actor's automatic matte (`matte.rect`, `x, y, w, h` in picture
+    /// pixels); adds `matte = { rect = [...] }` when the actor has no matte yet.
+    MatteRect(usize, [u32; 4]),
 }
 
 impl Edit {
     /// The actor it changes.
     pub fn actor(self) -> usize {
         match self {
-            Edit::At(i, _) | Edit::Scale(i, _) | Edit::Pivot(i, _) | Edit::Sway(i, _, _) => i,
+            Edit::At(i, _)
+            | Edit::Scale(i, _)
+            | Edit::Pivot(i, _)
+            | Edit::Sway(i, _, _)
+            | Edit::Joint { actor: i, .. }
+            | Edit::MatteRect(i, _) => i,
         }
+    }
+
+    /// Whether the change needs the actor's pictures prepared again (a new matte, new
+    /// correspondences), not just drawn with other parameters.
+    pub fn prepares(self) -> bool {
+        matches!(self, Edit::Joint { .. } | Edit::MatteRect(..))
     }
 }
 
@@ -111,6 +137,21 @@ fn set(table: &mut dyn TableLike, key: &str, mut value: Value) {
         }
         _ => {
             table.insert(key, Item::Value(value));
+        }
+    }
+}
+
+/// Sets `matte.rect` of an actor's table, adding `matte = { rect = [...] }` when absent.
+fn set_matte_rect(table: &mut dyn TableLike, rect: [u32; 4]) {
+    let value = Value::Array(toml_edit::Array::from_iter(
+        rect.map(|v| Value::from(i64::from(v))),
+    ));
+    match table.get_mut("matte").and_then(Item::as_table_like_mut) {
+        Some(matte) => set(matte, "rect", value),
+        None => {
+            let mut matte = toml_edit::InlineTable::new();
+            matte.insert("rect", value);
+            table.insert("matte", Item::Value(Value::InlineTable(matte)));
         }
     }
 }
@@ -195,6 +236,13 @@ impl SceneDocument {
             }
         };
         match edit {
+            Edit::Joint {
+                actor,
+                joint,
+                pose,
+                at,
+            } => self.set_joint(table, actor, joint, pose, at)?,
+            Edit::MatteRect(_, rect) => set_matte_rect(table, rect),
             Edit::At(_, at) => set(table, "at", pair(at)),
             Edit::Scale(_, s) => set(table, "scale", number(s as f64, 2)),
             Edit::Pivot(_, p) => {
@@ -212,6 +260,60 @@ impl SceneDocument {
         let text = doc.to_string();
         let scene = scene::parse(&self.path, &text)?;
         Ok((doc, text, scene))
+    }
+
+    /// Writes joint `joint` of actor `actor` in `pose` into its `[actor.skeleton]` table.
+    fn set_joint(
+        &self,
+        table: &mut dyn TableLike,
+        actor: usize,
+        joint: usize,
+        pose: usize,
+        at: Vec2,
+    ) -> Result<(), InputError> {
+        let key = format!("actor[{actor}].skeleton");
+        let name = match self.scene.actors.get(actor).map(|a| &a.kind) {
+            Some(scene::ActorKind::Character(c)) => c
+                .skeleton
+                .as_ref()
+                .and_then(|s| s.joints.get(joint))
+                .map(|(name, _)| name.as_str()),
+            _ => None,
+        };
+        let (Some(name), Some(poses)) = (
+            name,
+            table
+                .get_mut("skeleton")
+                .and_then(Item::as_table_like_mut)
+                .and_then(|s| s.get_mut("joints"))
+                .and_then(Item::as_table_like_mut),
+        ) else {
+            return Err(InputError::key(
+                &self.path,
+                key,
+                "this actor has no `[actor.skeleton]` joints to move",
+            ));
+        };
+        let Some(Item::Value(Value::Array(both))) = poses.get_mut(name) else {
+            return Err(InputError::key(
+                &self.path,
+                format!("{key}.joints.{name}"),
+                "is not a pair of positions",
+            ));
+        };
+        match both.get_mut(pose) {
+            Some(old) => {
+                let mut value = pair(at);
+                *value.decor_mut() = old.decor().clone();
+                *old = value;
+                Ok(())
+            }
+            None => Err(InputError::key(
+                &self.path,
+                format!("{key}.joints.{name}"),
+                "has no position for this pose",
+            )),
+        }
     }
 
     /// Applies `edit` when its scene validates and passes `check` too: saves the new text
@@ -287,6 +389,7 @@ impl SceneDocument {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scene::ActorKind;
 
     fn demo_copy() -> crate::testdata::TempDir {
         let dir = crate::testdata::TempDir::new("document").unwrap();
@@ -370,5 +473,67 @@ mod tests {
         assert_eq!(std::fs::read_to_string(&file).unwrap(), original);
         assert_eq!(doc.history(), (0, 0));
         assert!(doc.undo().is_none());
+    }
+
+    #[test]
+    fn joints_and_matte_rectangles_are_written_in_place_or_added() {
+        let dir = demo_copy();
+        let file = dir.path().join("scene.toml");
+        let original = std::fs::read_to_string(&file).unwrap()
+            + "[actor.skeleton]   # the robot's bones\n\
+               joints = { neck = [[48, 40], [50, 40]], hip = [[48, 84], [50, 84]] }   # A, B\n\
+               bones = [[\"neck\", \"hip\"]]\n";
+        std::fs::write(&file, &original).unwrap();
+        let mut doc = SceneDocument::open(&file).unwrap();
+        // Joints sort by name: hip is 0, neck is 1.
+        let joint = |joint, pose, x, y| Edit::Joint {
+            actor: 2,
+            joint,
+            pose,
+            at: Vec2::new(x, y),
+        };
+        doc.apply(joint(1, 1, 52.0, 38.0), |_| Ok(())).unwrap();
+        doc.apply(joint(0, 0, 47.4, 90.6), |_| Ok(())).unwrap();
+        doc.apply(Edit::MatteRect(0, [4, 5, 60, 70]), |_| Ok(()))
+            .unwrap();
+        let saved = std::fs::read_to_string(&file).unwrap();
+        let expected = original
+            .replace(
+                "neck = [[48, 40], [50, 40]], hip = [[48, 84], [50, 84]] }",
+                "neck = [[48, 40], [52, 38]], hip = [[47, 91], [50, 84]] }",
+            )
+            .replace(
+                "sway = { pivot = [64, 128], amplitude_deg = 5, length_m = 1.5, damping = 0.05 }\n",
+                "sway = { pivot = [64, 128], amplitude_deg = 5, length_m = 1.5, damping = 0.05 }\n\
+                 matte = { rect = [4, 5, 60, 70] }\n",
+            );
+        assert_eq!(saved, expected);
+        let ActorKind::Prop(bush) = &doc.scene().actors[0].kind else {
+            panic!("the bush is a prop")
+        };
+        assert_eq!(bush.matte.as_ref().unwrap().rect, Some([4, 5, 60, 70]));
+        // A second rectangle replaces the first in place.
+        doc.apply(Edit::MatteRect(0, [1, 2, 30, 40]), |_| Ok(()))
+            .unwrap();
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert!(text.contains("matte = { rect = [1, 2, 30, 40] }"), "{text}");
+        // A prop has no joints to move: refused, nothing written.
+        let err = doc
+            .apply(
+                Edit::Joint {
+                    actor: 0,
+                    joint: 0,
+                    pose: 0,
+                    at: Vec2::ZERO,
+                },
+                |_| Ok(()),
+            )
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("actor[0].skeleton") && err.contains("no"),
+            "{err}"
+        );
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), text);
     }
 }

@@ -5,6 +5,7 @@
 use std::cell::RefCell;
 use std::path::Path;
 use std::rc::Rc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use glam::Vec2;
@@ -45,9 +46,10 @@ fn needs_a_window(detail: &str) -> InputError {
 }
 
 /// Edits the scene at `path` in a window of `size` (default: [`default_size`]) until the
-/// user quits; returns the frame statistics. Errors: the scene does not validate (exit 2),
-/// there is no display (exit 2).
-pub fn run(path: &Path, size: Option<(u32, u32)>) -> anyhow::Result<FrameStats> {
+/// user quits or `stop` is set (SIGTERM: what is pending is saved first, as on quitting);
+/// returns the frame statistics. Errors: the scene does not validate (exit 2), there is
+/// no display (exit 2).
+pub fn run(path: &Path, size: Option<(u32, u32)>, stop: &AtomicBool) -> anyhow::Result<FrameStats> {
     let scene = crate::scene::load(path)?;
     let screen = screen_size().ok_or_else(|| needs_a_window("no X display could be opened"))?;
     let (w, h) = size.unwrap_or_else(|| default_size((scene.size[0], scene.size[1]), screen));
@@ -65,7 +67,10 @@ pub fn run(path: &Path, size: Option<(u32, u32)>) -> anyhow::Result<FrameStats> 
         let dt = now.duration_since(last).as_secs_f64().min(0.25);
         last = now;
         let input = read_input(&window, &presses);
-        if editor.frame(&input, dt, &mut buffer) || !window.is_open() {
+        if editor.frame(&input, dt, &mut buffer)
+            || !window.is_open()
+            || stop.load(Ordering::Relaxed)
+        {
             break;
         }
         window
@@ -115,6 +120,9 @@ impl Presses {
             step: self.any(Key::Right) - self.any(Key::Left),
             help: self.any(Key::H) > 0,
             next_actor: self.any(Key::Tab) > 0,
+            pose_view: self.count(Key::J, PLAIN) > 0,
+            overlay: self.count(Key::C, PLAIN) > 0,
+            matte: self.count(Key::M, PLAIN) > 0,
             amplitude: value(Key::A),
             length: value(Key::L),
             damping: value(Key::D),

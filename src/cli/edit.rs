@@ -21,7 +21,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .as_deref()
         .map(|s| super::play::parse_size("--size", s))
         .transpose()?;
-    let stats = inbetween::author::window::run(&args.scene, size)?;
+    let stop = super::signals::stop_flag()?;
+    let stats = inbetween::author::window::run(&args.scene, size, &stop)?;
     let mean_ms = 1000.0 * stats.work_s / stats.frames.max(1) as f64;
     let drag_fps = if stats.drag_s > 0.0 {
         stats.drag_frames as f64 / stats.drag_s

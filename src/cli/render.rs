@@ -6,8 +6,9 @@ use anyhow::Context;
 use inbetween::error::InputError;
 use inbetween::raster::{Pixmap, load_picture};
 use inbetween::render::{
-    Blend, DEFAULT_COLOUR_TOLERANCE, FitOptions, ModelOutcome, Motion, Overlay, PrepareSettings,
-    PreparedActor, PreparedScene, Renderer, View, default_model_path, fit_in_place, prepare_fitted,
+    Blend, DEFAULT_COLOUR_TOLERANCE, FitOptions, LayerPoses, ModelOutcome, Motion, Overlay,
+    PrepareSettings, PreparedActor, PreparedScene, Renderer, View, default_model_path,
+    fit_in_place, prepare_fitted,
 };
 use inbetween::runtime::sink::PngDirSink;
 use inbetween::scene;
@@ -128,7 +129,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .collect();
             let mut out = Pixmap::new(prepared.size.0, prepared.size.1);
             renderer.render(&prepared, &poses, &view, [0; 4], &mut out);
-            renderer.draw_overlay(&prepared, &poses, &view, overlay, &mut out);
+            renderer.draw_overlay(
+                &prepared,
+                &poses,
+                LayerPoses::default(),
+                &view,
+                overlay,
+                &mut out,
+            );
             out
         })
         .collect();

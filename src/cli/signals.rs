@@ -1,7 +1,7 @@
-//! The one exit policy of the long-running commands (`play`, `style play`): SIGINT and
-//! SIGTERM finish the frame on screen, the stats are written, and the process exits 0, as
-//! it does when the reader of its output pipe goes away (the runtime's
-//! `StopReason::OutputClosed`).
+//! The one exit policy of the long-running commands (`play`, `style play`, `edit`): SIGINT
+//! and SIGTERM finish the frame on screen, what is pending is written (the stats; the
+//! editor's last change), and the process exits 0, as it does when the reader of its
+//! output pipe goes away (the runtime's `StopReason::OutputClosed`).
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;

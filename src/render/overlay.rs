@@ -14,7 +14,7 @@ use glam::Vec2;
 use crate::raster::{Pixmap, draw_dot, draw_line};
 
 use super::character::PoseSide;
-use super::{Overlay, PreparedActor, PreparedCharacter, PreparedScene, Renderer, View};
+use super::{LayerPoses, Overlay, PreparedActor, PreparedCharacter, PreparedScene, Renderer, View};
 
 const GRID: [u8; 4] = [30, 30, 30, 70];
 
@@ -37,17 +37,28 @@ const PART_COLOURS: [[u8; 4]; 8] = [
     [240, 50, 230, 255],
 ];
 
+/// Where one character is drawn: its pose, its layers' own phases (empty: all at `pose`)
+/// and its path offset.
+#[derive(Clone, Copy)]
+struct OverlayPlacement<'a> {
+    pose: f64,
+    phases: &'a [f64],
+    offset: Vec2,
+}
+
 /// Mean of a point set (zero when empty).
 fn centre(points: &[Vec2]) -> Vec2 {
     points.iter().copied().sum::<Vec2>() / points.len().max(1) as f32
 }
 
 impl Renderer {
-    /// Draws the chosen overlays for the same scene, poses and view as [`Renderer::render`].
+    /// Draws the chosen overlays for the same scene, poses, layer phases and offsets and
+    /// view as [`Renderer::render_layered`] (empty `layers`: as [`Renderer::render`]).
     pub fn draw_overlay(
         &mut self,
         scene: &PreparedScene,
         poses: &[f64],
+        layers: LayerPoses,
         view: &View,
         overlay: Overlay,
         out: &mut Pixmap,
@@ -55,10 +66,17 @@ impl Renderer {
         if overlay == Overlay::default() {
             return;
         }
+        let mut first_layer = 0;
         for (i, actor) in scene.actors.iter().enumerate() {
             if let PreparedActor::Character(c) = actor {
-                let s = poses.get(i).copied().unwrap_or(0.0) as f32;
-                self.overlay_character(c, s, view, overlay, out);
+                let range = first_layer..first_layer + c.layers.len();
+                first_layer = range.end;
+                let placed = OverlayPlacement {
+                    pose: poses.get(i).copied().unwrap_or(0.0),
+                    phases: layers.phases.get(range).unwrap_or(&[]),
+                    offset: layers.offsets.get(i).copied().unwrap_or(Vec2::ZERO),
+                };
+                self.overlay_character(c, placed, view, overlay, out);
             }
         }
     }
@@ -66,15 +84,17 @@ impl Renderer {
     fn overlay_character(
         &mut self,
         c: &PreparedCharacter,
-        s: f32,
+        placed: OverlayPlacement,
         view: &View,
         overlay: Overlay,
         out: &mut Pixmap,
     ) {
-        let actor_to_out = |v: Vec2| view.apply(c.at + v * c.scale);
+        let at = c.at + placed.offset;
+        let actor_to_out = |v: Vec2| view.apply(at + v * c.scale);
         let to_out = |side: &PoseSide, p: Vec2| actor_to_out(side.origin + p);
         let parts = c.layers.len() > 1;
         for (li, layer) in c.layers.iter().enumerate() {
+            let s = placed.phases.get(li).copied().unwrap_or(placed.pose) as f32;
             let [a, b] = layer.sides();
             // Several layers' grids over each other hide the figure: only one's is drawn.
             if overlay.grid && !parts {

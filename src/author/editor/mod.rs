@@ -8,6 +8,14 @@
 //! and allocates nothing; releasing the mouse turns the drag into one [`Edit`], which the
 //! [`SceneDocument`] validates and saves. A value that does not validate is shown in red
 //! with the reason, the live scene goes back to the saved one, and nothing is written.
+//!
+//! A change to what is prepared (a skeleton joint dragged in pose A or B, see [`joints`];
+//! a matte rectangle drawn, see [`matte_tool`]) is validated by preparing the changed scene
+//! on a thread ([`PendingPreparation`]) while the last one keeps playing; it is saved, and
+//! its pictures swapped in, when that succeeds.
+
+mod joints;
+mod matte_tool;
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -17,18 +25,16 @@ use std::time::{Duration, Instant};
 use glam::Vec2;
 
 use crate::error::InputError;
-use crate::raster::{Pixmap, picture_size};
-use crate::render::{
-    FitOptions, PrepareSettings, PreparedActor, PreparedScene, Renderer, Rotation, View,
-    default_model_path, prepare_fitted,
-};
-use crate::runtime::scene_content::phase_models;
+use crate::raster::Pixmap;
+use crate::render::{LayerPoses, Overlay, PreparedActor, PreparedScene, Renderer, Rotation, View};
 use crate::runtime::scene_motion::{ActorMotion, MotionState, Rates, scene_motions};
 use crate::scene::{ActorKind, Scene};
 use crate::trajectory::StoredSeries;
 
+use super::canvas::Canvas;
+use super::content::{EditorContent, PendingPreparation, prepares_differently};
 use super::document::{Edit, SceneDocument, SwayKey};
-use super::text::{GlyphAtlas, Line, blend};
+use super::text::{GlyphAtlas, Line};
 
 /// Seconds the time scrubber spans; playback loops over them.
 pub const SCRUB_SECONDS: f64 = 30.0;
@@ -52,6 +58,11 @@ const GREEN: u32 = 0x0070_e070;
 const RED: u32 = 0x00ff_5050;
 const SELECTION: u32 = 0x00ff_d700;
 const HANDLE: u32 = 0x00ff_7f00;
+/// A change being prepared (not saved yet).
+const PREPARING: u32 = 0x0080_c0ff;
+/// What matte mode draws behind the actors in place of the background (premultiplied
+/// RGBA): a flat green no photo has much of, so a cut-out's edge shows.
+const MATTE_BACKDROP: [u8; 4] = [40, 120, 60, 255];
 
 /// The keys pressed this frame, as the editor understands them.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -70,6 +81,14 @@ pub struct Keys {
     pub length: i32,
     /// D / Shift+D: raise or lower its damping.
     pub damping: i32,
+    /// J: for the selected character, show pose A, then pose B (to drag skeleton joints
+    /// on), then play again.
+    pub pose_view: bool,
+    /// C: show or hide characters' correspondences and parts (as `render --debug`).
+    pub overlay: bool,
+    /// M: on the selected actor, drag a matte rectangle (and see the cut-out) or move it
+    /// again.
+    pub matte: bool,
     /// Ctrl+Z.
     pub undo: bool,
     /// Ctrl+Y.
@@ -106,6 +125,18 @@ enum Drag {
         from: Vec2,
         grab: Vec2,
     },
+    /// A skeleton joint of a character shown in pose `pose`: where it is now (picture
+    /// pixels of that pose), where it was, and the offset from the mouse to it.
+    Joint {
+        actor: usize,
+        joint: usize,
+        pose: usize,
+        at: Vec2,
+        from: Vec2,
+        offset: Vec2,
+    },
+    /// A matte rectangle being drawn, from corner to corner (picture pixels).
+    Matte { actor: usize, from: Vec2, to: Vec2 },
     /// The time scrubber.
     Scrub,
 }
@@ -138,6 +169,8 @@ pub struct FrameStats {
 /// drag in progress, and the scratch it draws frames with.
 pub struct Editor {
     document: SceneDocument,
+    /// A change being prepared on its own thread (saved when it prepares).
+    pending: Option<PendingPreparation>,
     prepared: PreparedScene,
     phase_models: Vec<Option<Vec<Arc<StoredSeries>>>>,
     motions: Vec<ActorMotion>,
@@ -160,6 +193,17 @@ pub struct Editor {
     status: Line,
     status_rgb: u32,
     help: bool,
+    /// The pose (0: A, 1: B) the selected character is held in, to drag joints on.
+    pose_view: Option<usize>,
+    /// Whether characters' correspondences and parts are drawn.
+    overlay: bool,
+    /// Whether a drag on the selected actor draws a matte rectangle.
+    matte_mode: bool,
+    /// This frame's poses, layer phases and offsets, with the held pose applied (kept
+    /// between frames, so filling them allocates nothing).
+    frame_poses: Vec<f64>,
+    frame_phases: Vec<f64>,
+    frame_offsets: Vec<Vec2>,
     atlas: GlyphAtlas,
     last_frame: Option<Instant>,
     stats: FrameStats,
@@ -171,37 +215,24 @@ impl Editor {
     /// saving it) and starts it playing.
     pub fn open(path: &Path, out: (u32, u32)) -> Result<Editor, InputError> {
         let document = SceneDocument::open(path)?;
-        let scene = document.scene().clone();
-        let (prepared, _) = prepare_fitted(
-            &scene,
-            &PrepareSettings::default(),
-            &FitOptions::default(),
-            &default_model_path(path),
-            &|_, _| {},
-        )?;
-        let phase_models = phase_models(&scene, &prepared, &default_model_path(path))?;
-        let motions = scene_motions(&scene, &prepared, &phase_models)?;
+        let scene = document.scene();
+        let EditorContent {
+            prepared,
+            phase_models,
+            motions,
+            sizes,
+        } = EditorContent::prepare(scene)?;
         let rates = Rates {
             scene: scene.fps,
             play: scene.fps,
         };
         let motion = MotionState::new(&motions, rates, scene.seed);
-        let sizes = scene
-            .actors
-            .iter()
-            .map(|a| {
-                let size = |p: &Path| picture_size(p).map(|(w, h)| Vec2::new(w as f32, h as f32));
-                Ok(match &a.kind {
-                    ActorKind::Character(c) => [size(&c.poses[0])?, size(&c.poses[1])?],
-                    ActorKind::Prop(p) => [size(&p.picture)?; 2],
-                })
-            })
-            .collect::<Result<Vec<_>, InputError>>()?;
         let fps = scene.fps;
         Ok(Editor {
             view: View::fit(prepared.size, out, Rotation::None),
             pixmap: Pixmap::new(out.0, out.1),
             document,
+            pending: None,
             prepared,
             phase_models,
             motions,
@@ -219,16 +250,30 @@ impl Editor {
             status: Line::default(),
             status_rgb: GREY,
             help: false,
+            pose_view: None,
+            overlay: false,
+            matte_mode: false,
+            frame_poses: Vec::new(),
+            frame_phases: Vec::new(),
+            frame_offsets: Vec::new(),
             atlas: GlyphAtlas::new(15.0),
             last_frame: None,
             stats: FrameStats::default(),
         })
     }
 
-    /// Saves what is still pending (a scale the wheel turned a moment ago): call before
-    /// closing.
+    /// Saves what is still pending (a scale the wheel turned a moment ago, a change
+    /// being prepared, which it waits for): call before closing.
     pub fn close(&mut self) {
         self.settle_wheel(None);
+        if let Some(pending) = self.pending.take() {
+            self.finish_preparation(pending);
+        }
+    }
+
+    /// Whether a change is being prepared (and not yet saved).
+    pub fn is_preparing(&self) -> bool {
+        self.pending.is_some()
     }
 
     /// The scene as last saved.
@@ -362,8 +407,13 @@ impl Editor {
     }
 
     /// Validates and saves `edit`; a change that does not validate is remembered (shown
-    /// in red) and the live scene goes back to the saved one.
+    /// in red) and the live scene goes back to the saved one. A change to what is
+    /// prepared is saved once its scene has prepared ([`Self::begin_preparation`]).
     fn commit(&mut self, edit: Edit) {
+        if edit.prepares() {
+            self.begin_preparation(edit);
+            return;
+        }
         let (prepared, phase_models) = (&self.prepared, &self.phase_models);
         let result = self.document.apply(edit, |scene| {
             scene_motions(scene, prepared, phase_models).map(|_| ())
@@ -383,7 +433,89 @@ impl Editor {
         self.sync_to_saved();
     }
 
+    /// Starts preparing the scene `edit` makes, on its own thread; the change is saved
+    /// when that succeeds and refused (shown in red) when it does not. One at a time.
+    fn begin_preparation(&mut self, edit: Edit) {
+        if self.pending.is_some() {
+            self.say(
+                GREY,
+                format_args!("still preparing the last change: try again once it is saved"),
+            );
+            self.sync_to_saved();
+            return;
+        }
+        let started = self
+            .document
+            .preview(edit)
+            .and_then(|(_, _, scene)| PendingPreparation::start(scene, Some(edit)));
+        match started {
+            Ok(pending) => {
+                self.pending = Some(pending);
+                self.rejected = None;
+                let name = self.document.scene().actors[edit.actor()].name.clone();
+                self.say(
+                    PREPARING,
+                    format_args!("preparing {name} with the change..."),
+                );
+            }
+            Err(e) => {
+                self.rejected = Some(Rejected { edit });
+                self.say(RED, format_args!("not saved: {e}"));
+                self.sync_to_saved();
+            }
+        }
+    }
+
+    /// Takes in a preparation that has finished (checked every frame).
+    fn poll_preparation(&mut self) {
+        if let Some(pending) = self.pending.take_if(|p| p.is_finished()) {
+            self.finish_preparation(pending);
+        }
+    }
+
+    /// Saves the change a preparation validated and swaps its pictures in, or shows why
+    /// it failed (nothing saved, the last pictures keep playing).
+    fn finish_preparation(&mut self, pending: PendingPreparation) {
+        let edit = pending.edit;
+        match (pending.finish(self.document.path()), edit) {
+            (Ok(content), Some(edit)) => match self.document.apply(edit, |_| Ok(())) {
+                Ok(_) => {
+                    self.install(content);
+                    self.stats.saves += 1;
+                    let file = self.document.path().display().to_string();
+                    self.say(GREEN, format_args!("saved {file}"));
+                }
+                Err(e) => {
+                    self.rejected = Some(Rejected { edit });
+                    self.say(RED, format_args!("not saved: {e}"));
+                }
+            },
+            (Ok(content), None) => self.install(content),
+            (Err(e), Some(edit)) => {
+                self.rejected = Some(Rejected { edit });
+                self.say(RED, format_args!("not saved: {e}"));
+            }
+            (Err(e), None) => self.say(RED, format_args!("cannot prepare the saved scene: {e}")),
+        }
+        self.sync_to_saved();
+    }
+
+    /// Plays newly prepared pictures; [`Self::sync_to_saved`] then moves the motion over.
+    fn install(&mut self, content: EditorContent) {
+        self.prepared = content.prepared;
+        self.phase_models = content.phase_models;
+        self.sizes = content.sizes;
+    }
+
     fn undo_or_redo(&mut self, undo: bool) {
+        if self.pending.is_some() {
+            self.say(
+                GREY,
+                format_args!("still preparing the last change: undo once it is saved"),
+            );
+            return;
+        }
+        let before = self.document.scene().clone();
         let result = if undo {
             self.document.undo()
         } else {
@@ -397,6 +529,19 @@ impl Editor {
                 self.stats.saves += 1;
                 let file = self.document.path().display().to_string();
                 self.say(GREEN, format_args!("{word}: saved {file}"));
+                if prepares_differently(&before, self.document.scene()) {
+                    let scene = self.document.scene().clone();
+                    match PendingPreparation::start(scene, None) {
+                        Ok(pending) => {
+                            self.pending = Some(pending);
+                            self.say(
+                                PREPARING,
+                                format_args!("{word}: saved {file}; preparing..."),
+                            );
+                        }
+                        Err(e) => self.say(RED, format_args!("{e}")),
+                    }
+                }
             }
             Some(Err(e)) => self.say(RED, format_args!("cannot {word}: {e}")),
         }
@@ -470,6 +615,8 @@ impl Editor {
                     let scale = self.placement(actor).1;
                     self.set_live_pivot(actor, (from + (p - grab) / scale).round())
                 }
+                Some(Drag::Joint { .. }) => self.drag_joint(p),
+                Some(Drag::Matte { .. }) => self.drag_matte(p),
                 Some(Drag::Scrub) => self.scrub_to(m.x),
                 None => {}
             }
@@ -490,6 +637,24 @@ impl Editor {
                         self.commit(Edit::Pivot(actor, pivot));
                     }
                 }
+                Some(Drag::Joint {
+                    actor,
+                    joint,
+                    pose,
+                    at,
+                    from,
+                    ..
+                }) => {
+                    if at != from {
+                        self.commit(Edit::Joint {
+                            actor,
+                            joint,
+                            pose,
+                            at,
+                        });
+                    }
+                }
+                Some(Drag::Matte { actor, from, to }) => self.release_matte(actor, from, to),
                 Some(Drag::Scrub) | None => {}
             }
         }
@@ -520,7 +685,16 @@ impl Editor {
         }
         if keys.next_actor && !self.prepared.actors.is_empty() {
             let count = self.prepared.actors.len();
-            self.selected = Some(self.selected.map_or(0, |i| (i + 1) % count));
+            self.select(Some(self.selected.map_or(0, |i| (i + 1) % count)));
+        }
+        if keys.pose_view {
+            self.cycle_pose_view();
+        }
+        if keys.overlay {
+            self.overlay = !self.overlay;
+        }
+        if keys.matte {
+            self.toggle_matte_mode();
         }
         if keys.amplitude != 0 {
             self.step_sway(SwayKey::Amplitude, keys.amplitude, AMPLITUDE_STEP);
@@ -546,11 +720,28 @@ impl Editor {
         }
     }
 
-    /// What a press at output point `m` (canvas point `p`) takes hold of: the selected
-    /// prop's pivot handle, the scrubber, or the topmost actor there (selecting it).
+    /// Selects actor `i` (or none); the pose held and the matte mode belong to the last
+    /// selection and end with it.
+    fn select(&mut self, i: Option<usize>) {
+        if i != self.selected {
+            self.pose_view = None;
+            self.matte_mode = false;
+        }
+        self.selected = i;
+    }
+
+    /// What a press at output point `m` (canvas point `p`) takes hold of: the scrubber,
+    /// a new matte rectangle (in matte mode), a joint of the pose held, the selected
+    /// prop's pivot handle, or the topmost actor there (selecting it).
     fn grab(&mut self, m: Vec2, p: Vec2, height: f32) -> Option<Drag> {
         if m.y >= height - SCRUB_HEIGHT as f32 {
             return Some(Drag::Scrub);
+        }
+        if self.matte_mode {
+            return self.grab_matte(p);
+        }
+        if let Some(joint) = self.grab_joint(m, p) {
+            return Some(joint);
         }
         if let Some(i) = self.selected
             && let Some(pivot) = self.pivot_on_canvas(i)
@@ -563,7 +754,7 @@ impl Editor {
                 grab: p,
             });
         }
-        self.selected = self.actor_at(p);
+        self.select(self.actor_at(p));
         let i = self.selected?;
         Some(Drag::Move {
             actor: i,
@@ -583,25 +774,75 @@ impl Editor {
     /// nothing unless a change is saved.
     pub fn frame(&mut self, input: &Input, dt: f64, out: &mut [u32]) -> bool {
         let started = Instant::now();
+        self.poll_preparation();
         let quit = self.handle(input, started);
         if quit {
-            self.settle_wheel(None);
+            self.close();
         }
         if self.playing {
             let span = SCRUB_SECONDS * self.fps as f64;
             self.time = (self.time + dt * self.fps as f64) % span;
         }
         let n = self.frame_index();
+        let held = self
+            .held_pose()
+            .map(|(i, pose)| (i, pose, self.layer_range(i)));
         let frame = self.motion.sample(&self.motions, n);
+        self.frame_poses.clear();
+        self.frame_poses.extend_from_slice(frame.poses);
+        self.frame_phases.clear();
+        self.frame_phases.extend_from_slice(frame.layers.phases);
+        self.frame_offsets.clear();
+        self.frame_offsets.extend_from_slice(frame.layers.offsets);
+        if let Some((i, pose, layers)) = held.clone() {
+            self.frame_poses[i] = pose as f64;
+            if let Some(phases) = self.frame_phases.get_mut(layers) {
+                phases.fill(pose as f64);
+            }
+            if let Some(offset) = self.frame_offsets.get_mut(i) {
+                *offset = Vec2::ZERO;
+            }
+        }
+        let layers = LayerPoses {
+            phases: &self.frame_phases,
+            offsets: &self.frame_offsets,
+        };
+        // In matte mode the actors are drawn over a flat backdrop: the cut-out shows as it is.
+        let backdrop = self.matte_mode.then(|| {
+            let kept = (
+                self.prepared.background.take(),
+                self.prepared.background_color,
+            );
+            self.prepared.background_color = MATTE_BACKDROP;
+            kept
+        });
         self.renderer.render_layered(
             &self.prepared,
-            frame.poses,
+            &self.frame_poses,
             frame.sways,
-            frame.layers,
+            layers,
             &self.view,
             [0, 0, 0, 255],
             &mut self.pixmap,
         );
+        if let Some((background, colour)) = backdrop {
+            self.prepared.background = background;
+            self.prepared.background_color = colour;
+        }
+        if self.overlay || held.is_some() {
+            let overlay = Overlay {
+                grid: true,
+                contours: true,
+            };
+            self.renderer.draw_overlay(
+                &self.prepared,
+                &self.frame_poses,
+                layers,
+                &self.view,
+                overlay,
+                &mut self.pixmap,
+            );
+        }
         for (px, o) in self.pixmap.data().chunks_exact(4).zip(out.iter_mut()) {
             *o = (px[0] as u32) << 16 | (px[1] as u32) << 8 | px[2] as u32;
         }
@@ -611,8 +852,10 @@ impl Editor {
         s.frames += 1;
         s.work_s += work;
         s.work_max_s = s.work_max_s.max(work);
-        if matches!(self.drag, Some(Drag::Move { .. } | Drag::Pivot { .. }))
-            && let Some(last) = self.last_frame
+        if matches!(
+            self.drag,
+            Some(Drag::Move { .. } | Drag::Pivot { .. } | Drag::Joint { .. } | Drag::Matte { .. })
+        ) && let Some(last) = self.last_frame
         {
             s.drag_frames += 1;
             s.drag_s += started.duration_since(last).as_secs_f64();
@@ -637,6 +880,8 @@ impl Editor {
                 c.handle(self.view.apply(pivot), if grabbed { WHITE } else { HANDLE });
             }
         }
+        self.draw_skeleton(&mut c);
+        self.draw_matte(&mut c);
         self.draw_scrubber(&mut c);
         self.draw_panel(&mut c);
         if self.help {
@@ -657,8 +902,8 @@ impl Editor {
     fn draw_panel(&self, c: &mut Canvas) {
         let a = &self.atlas;
         let lh = a.line_height();
-        let lines = 4;
-        let panel_w = (c.width as i32).min(700);
+        let lines = 5;
+        let panel_w = (c.width as i32).min(760);
         c.shade(0, 0, panel_w, 6 + lines * lh, 150);
         let (x0, mut y) = (8, 4);
         let mut line = Line::default();
@@ -689,7 +934,7 @@ impl Editor {
                 "click an actor to select it; drag to move it",
                 GREY,
             );
-            c.text(a, x0, y + 2 * lh, self.status.as_str(), self.status_rgb);
+            c.text(a, x0, y + 3 * lh, self.status.as_str(), self.status_rgb);
             return;
         };
         let actor = &self.document.scene().actors[i];
@@ -739,22 +984,25 @@ impl Editor {
             ActorKind::Prop(_) => {
                 c.text(a, x0, y, "does not sway", GREY);
             }
-            ActorKind::Character(ch) => {
-                line.clear();
-                let _ = write!(line, "character, period {} s", ch.period);
-                c.text(a, x0, y, line.as_str(), GREY);
-            }
+            ActorKind::Character(_) => self.draw_character_line(c, x0, y, &mut line),
+        }
+        y += lh;
+        if self.matte_mode {
+            self.draw_matte_line(c, x0, y, &mut line);
         }
         y += lh;
         c.text(a, x0, y, self.status.as_str(), self.status_rgb);
     }
 
     fn draw_help(&self, c: &mut Canvas) {
-        const HELP: [(&str, &str); 12] = [
+        const HELP: [(&str, &str); 15] = [
             ("click", "select an actor (Tab: the next one)"),
             ("drag", "move it (its `at`)"),
             ("wheel", "scale it"),
             ("drag the handle", "move a sway's pivot"),
+            ("J", "character: hold pose A, then B, to drag its joints"),
+            ("C", "show characters' correspondences and parts"),
+            ("M", "draw a matte rectangle (see the cut-out)"),
             ("A / Shift+A", "sway amplitude up / down (1 deg)"),
             ("L / Shift+L", "pendulum length up / down (0.1 m)"),
             ("D / Shift+D", "damping up / down (0.01 /s)"),
@@ -786,60 +1034,5 @@ impl std::fmt::Display for Rounded {
     fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
         let r = (self.0 * 1000.0).round() / 1000.0;
         write!(f, "{r}")
-    }
-}
-
-/// The window buffer with drawing primitives (clipped).
-struct Canvas<'a> {
-    buffer: &'a mut [u32],
-    width: usize,
-    height: usize,
-}
-
-impl Canvas<'_> {
-    fn fill(&mut self, x0: i32, y0: i32, x1: i32, y1: i32, rgb: u32) {
-        let (x0, x1) = (x0.max(0) as usize, (x1.max(0) as usize).min(self.width));
-        let (y0, y1) = (y0.max(0) as usize, (y1.max(0) as usize).min(self.height));
-        for y in y0..y1 {
-            if x0 < x1 {
-                self.buffer[y * self.width + x0..y * self.width + x1].fill(rgb);
-            }
-        }
-    }
-
-    /// Darkens a rectangle (alpha 0..=255 of black over it), for text to stand out.
-    fn shade(&mut self, x0: i32, y0: i32, x1: i32, y1: i32, alpha: u32) {
-        let (x0, x1) = (x0.max(0) as usize, (x1.max(0) as usize).min(self.width));
-        let (y0, y1) = (y0.max(0) as usize, (y1.max(0) as usize).min(self.height));
-        for y in y0..y1 {
-            for p in &mut self.buffer[y * self.width + x0..y * self.width + x1.max(x0)] {
-                *p = blend(*p, 0, alpha);
-            }
-        }
-    }
-
-    fn outline(&mut self, a: Vec2, b: Vec2, rgb: u32) {
-        let (x0, y0, x1, y1) = (a.x as i32, a.y as i32, b.x as i32, b.y as i32);
-        self.fill(x0, y0, x1, y0 + 1, rgb);
-        self.fill(x0, y1 - 1, x1, y1, rgb);
-        self.fill(x0, y0, x0 + 1, y1, rgb);
-        self.fill(x1 - 1, y0, x1, y1, rgb);
-    }
-
-    /// A pivot's handle: a ring and a cross.
-    fn handle(&mut self, at: Vec2, rgb: u32) {
-        let (cx, cy) = (at.x.round() as i32, at.y.round() as i32);
-        for dy in -7i32..=7 {
-            for dx in -7i32..=7 {
-                let d2 = dx * dx + dy * dy;
-                if (30..=49).contains(&d2) || (dx == 0 || dy == 0) && d2 <= 16 {
-                    self.fill(cx + dx, cy + dy, cx + dx + 1, cy + dy + 1, rgb);
-                }
-            }
-        }
-    }
-
-    fn text(&mut self, atlas: &GlyphAtlas, x: i32, y: i32, text: &str, rgb: u32) -> i32 {
-        atlas.draw(self.buffer, self.width, x, y, text, rgb)
     }
 }
