@@ -117,6 +117,8 @@ fn a_scripted_session_saves_the_expected_values_and_the_player_reloads_each_save
     ]
     .join("\n");
     xvfb(&script);
+    let log = std::fs::read_to_string(&edit_log).unwrap();
+    eprintln!("{log}");
     let saved = std::fs::read_to_string(&scene).unwrap();
     let expected = original
         .replace("at = [196, 96]", "at = [236, 96]")
@@ -132,8 +134,6 @@ fn a_scripted_session_saves_the_expected_values_and_the_player_reloads_each_save
             "comment line kept: {line}"
         );
     }
-    let log = std::fs::read_to_string(&edit_log).unwrap();
-    eprintln!("{log}");
     assert!(log.contains("; 6 saves"), "{log}");
     let s = stats(&play_stats);
     eprintln!(

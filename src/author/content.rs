@@ -6,6 +6,7 @@
 use std::path::Path;
 use std::sync::Arc;
 use std::thread::JoinHandle;
+use std::time::Instant;
 
 use glam::Vec2;
 
@@ -75,6 +76,7 @@ pub struct PendingPreparation {
     /// The change this preparation validates, `None` when it refreshes the saved scene.
     pub edit: Option<Edit>,
     job: JoinHandle<Result<EditorContent, InputError>>,
+    started: Instant,
 }
 
 impl PendingPreparation {
@@ -85,7 +87,11 @@ impl PendingPreparation {
             .name("edit-prepare".into())
             .spawn(move || EditorContent::prepare(&scene))
             .map_err(|e| InputError::file(&path, format!("cannot start preparing: {e}")))?;
-        Ok(PendingPreparation { edit, job })
+        Ok(PendingPreparation {
+            edit,
+            job,
+            started: Instant::now(),
+        })
     }
 
     /// Whether the preparation has finished (checked every frame; allocates nothing).
@@ -93,15 +99,16 @@ impl PendingPreparation {
         self.job.is_finished()
     }
 
-    /// Waits for the preparation and gives its result (a panic in it, which would be a
-    /// bug, is reported as an error naming the scene).
-    pub fn finish(self, scene: &Path) -> Result<EditorContent, InputError> {
-        self.job.join().unwrap_or_else(|_| {
+    /// Waits for the preparation and gives its result with the seconds it took (a panic
+    /// in it, which would be a bug, is reported as an error naming the scene).
+    pub fn finish(self, scene: &Path) -> (Result<EditorContent, InputError>, f64) {
+        let result = self.job.join().unwrap_or_else(|_| {
             Err(InputError::file(
                 scene,
                 "preparing the changed scene failed unexpectedly",
             ))
-        })
+        });
+        (result, self.started.elapsed().as_secs_f64())
     }
 }
 

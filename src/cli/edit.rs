@@ -5,6 +5,18 @@ use std::path::PathBuf;
 
 /// Arguments of `edit`.
 #[derive(clap::Args, Debug)]
+#[command(after_help = "In the window (H shows this list there):\n  \
+    click / Tab       select an actor / the next one\n  \
+    drag, wheel       move it (`at`), scale it\n  \
+    drag the handle   move a sway's pivot; A L D (Shift: down) amplitude, length, damping\n  \
+    J                 hold the selected character in pose A, then B: drag its skeleton joints\n  \
+    C                 show characters' correspondences and parts\n  \
+    M                 draw a matte rectangle on the selected actor, over a flat backdrop\n  \
+    Space, Left/Right play or pause, step a frame; the bottom strip scrubs the time\n  \
+    Ctrl+Z / Ctrl+Y   undo / redo; Q or Esc quits\n\n\
+    Every change is validated, then saved into the scene file (temporary file + rename, \
+    comments kept); a joint or a matte rectangle is saved once the changed scene has \
+    prepared.\n\nExample:\n  inbetween edit scenes/demo/scene.toml --size 1280x720")]
 pub struct Args {
     /// The scene file (TOML) to edit.
     pub scene: PathBuf,

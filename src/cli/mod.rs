@@ -44,8 +44,9 @@ enum Command {
     /// Make a scene folder from pictures: copies them, lays them out and writes a
     /// commented scene.toml that plays at once.
     New(new::Args),
-    /// Arrange a scene in a window while it plays: drag actors and sway pivots, scale,
-    /// change sway values; every change is validated and saved (a running player reloads).
+    /// Arrange a scene in a window while it plays: drag actors, sway pivots and skeleton
+    /// joints, scale, change sway values, draw matte rectangles; every change is validated
+    /// and saved (a running player reloads).
     Edit(edit::Args),
     /// Play a scene or show in real time (window or headless sink), hot-reloading it.
     Play(play::PlayArgs),

@@ -477,13 +477,18 @@ impl Editor {
     /// it failed (nothing saved, the last pictures keep playing).
     fn finish_preparation(&mut self, pending: PendingPreparation) {
         let edit = pending.edit;
-        match (pending.finish(self.document.path()), edit) {
+        let (result, seconds) = pending.finish(self.document.path());
+        match (result, edit) {
             (Ok(content), Some(edit)) => match self.document.apply(edit, |_| Ok(())) {
                 Ok(_) => {
                     self.install(content);
                     self.stats.saves += 1;
                     let file = self.document.path().display().to_string();
-                    self.say(GREEN, format_args!("saved {file}"));
+                    self.say(
+                        GREEN,
+                        format_args!("saved {file} (prepared in {seconds:.1} s)"),
+                    );
+                    tracing::info!("edit: prepared the change in {seconds:.2} s and saved {file}");
                 }
                 Err(e) => {
                     self.rejected = Some(Rejected { edit });
