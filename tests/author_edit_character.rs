@@ -6,7 +6,8 @@
 //!   drawn; undo brings the old joint and the old correspondences back.
 //! - M on a photo without alpha draws a matte rectangle; the saved `matte.rect` is the one
 //!   drawn, and the cut-out follows it: what lies outside the new rectangle shows the
-//!   backdrop, not the picture.
+//!   backdrop, not the picture; a rectangle that cannot be matted (the photo broke on
+//!   disk) is not saved and the last cut-out plays on.
 
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -274,6 +275,22 @@ fn a_matte_rectangle_drawn_on_a_photo_is_saved_and_cuts_it_out() {
     assert!(
         share_after > 0.98,
         "outside the new rectangle only the backdrop shows ({share_after:.3}, was {share_before:.3})"
+    );
+
+    // The photo is broken on disk meanwhile: a new rectangle cannot be matted, so it is
+    // not saved, and the last cut-out keeps playing.
+    std::fs::write(dir.path().join("chelsea.png"), b"not a picture any more").unwrap();
+    let (from, to) = (
+        editor.to_screen(Vec2::new(30.0, 10.0)),
+        editor.to_screen(Vec2::new(300.0, 290.0)),
+    );
+    drag(&mut editor, &mut buffer, from, to);
+    settle(&mut editor, &mut buffer);
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), saved, "not saved");
+    let share_kept = backdrop_share(&buffer, right.0, right.1);
+    assert!(
+        share_kept > 0.98,
+        "the last cut-out plays on ({share_kept:.3})"
     );
 
     // A click without a drag explains and saves nothing.

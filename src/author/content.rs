@@ -12,11 +12,9 @@ use glam::Vec2;
 
 use crate::error::InputError;
 use crate::raster::picture_size;
-use crate::render::{
-    FitOptions, PrepareSettings, PreparedScene, default_model_path, prepare_fitted,
-};
-use crate::runtime::scene_content::phase_models;
-use crate::runtime::scene_motion::{ActorMotion, scene_motions};
+use crate::render::PreparedScene;
+use crate::runtime::scene_content::Playable;
+use crate::runtime::scene_motion::ActorMotion;
 use crate::scene::{ActorKind, Scene};
 use crate::trajectory::StoredSeries;
 
@@ -39,16 +37,11 @@ impl EditorContent {
     /// a `matte`), loads the fitted model beside the scene file or fits and saves it, and
     /// sets up every actor's motion.
     pub fn prepare(scene: &Scene) -> Result<EditorContent, InputError> {
-        let model = default_model_path(&scene.path);
-        let (prepared, _) = prepare_fitted(
-            scene,
-            &PrepareSettings::default(),
-            &FitOptions::default(),
-            &model,
-            &|_, _| {},
-        )?;
-        let phase_models = phase_models(scene, &prepared, &model)?;
-        let motions = scene_motions(scene, &prepared, &phase_models)?;
+        let Playable {
+            prepared,
+            phase_models,
+            motions,
+        } = Playable::prepare(scene)?;
         let sizes = scene
             .actors
             .iter()

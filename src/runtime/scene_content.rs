@@ -43,17 +43,22 @@ pub struct SceneContent {
     model_file: Arc<Path>,
 }
 
-/// Per-playback state: the actors' motion sources (and blends after a retarget) and the
-/// renderer's scratch buffers.
-pub struct SceneState {
-    motion: MotionState,
-    renderer: Renderer,
+/// A scene's prepared pictures with what drives them: what `play` and the editor play.
+pub struct Playable {
+    /// The pictures, traced and gridded, with the fitted key-motions attached.
+    pub prepared: PreparedScene,
+    /// Each character layer's fitted phase series, when it plays with variation.
+    pub phase_models: Vec<Option<Vec<Arc<StoredSeries>>>>,
+    /// Each actor's motion.
+    pub motions: Vec<ActorMotion>,
 }
 
-impl SceneContent {
-    /// Prepares `scene` (reads and traces every picture, loads the fitted model beside it or
-    /// fits and writes it) and sets up its actors' motion.
-    pub fn new(scene: &Scene) -> Result<Self, InputError> {
+impl Playable {
+    /// Prepares `scene`: reads and traces every picture (matting those with a `matte`),
+    /// loads the fitted model beside the scene file or fits and writes it (a model that
+    /// cannot be written is a warning: the next load fits again), and sets up every
+    /// actor's motion.
+    pub fn prepare(scene: &Scene) -> Result<Playable, InputError> {
         let model = default_model_path(&scene.path);
         let (prepared, outcome) = prepare_fitted(
             scene,
@@ -71,6 +76,29 @@ impl SceneContent {
         }
         let phase_models = phase_models(scene, &prepared, &model)?;
         let motions = scene_motions(scene, &prepared, &phase_models)?;
+        Ok(Playable {
+            prepared,
+            phase_models,
+            motions,
+        })
+    }
+}
+
+/// Per-playback state: the actors' motion sources (and blends after a retarget) and the
+/// renderer's scratch buffers.
+pub struct SceneState {
+    motion: MotionState,
+    renderer: Renderer,
+}
+
+impl SceneContent {
+    /// Prepares `scene` (reads and traces every picture, loads the fitted model beside it or
+    /// fits and writes it) and sets up its actors' motion.
+    pub fn new(scene: &Scene) -> Result<Self, InputError> {
+        let model = default_model_path(&scene.path);
+        let Playable {
+            prepared, motions, ..
+        } = Playable::prepare(scene)?;
         Ok(SceneContent {
             prepared: Arc::new(prepared),
             names: scene.actors.iter().map(|a| a.name.clone()).collect(),
