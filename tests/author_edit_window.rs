@@ -1,7 +1,8 @@
 //! `inbetween edit` in a real window under Xvfb, driven by xdotool: a scripted session on
 //! a copy of the demo saves exactly the values dragged and typed, keeps every comment, and
 //! a `play` of the same file meanwhile applies one reload per save and rejects none; a
-//! `kill -9` in the middle of a save loop leaves the old or the new file, never a part.
+//! `kill -9` in the middle of a save loop leaves the old or the new file, never a part;
+//! SIGTERM saves what is pending (a wheel turn) before the editor exits 0.
 //! Without a display, and on a missing scene, `edit` exits 2 with a message. Window tests
 //! skip (with a printed reason) where Xvfb or xdotool is missing; in CI (`CI=true`, where
 //! `.ci/run` installs them) they must be there.
@@ -32,6 +33,17 @@ fn xvfb(script: &str) {
         .status()
         .unwrap();
     assert!(status.success(), "xvfb-run {script}");
+}
+
+/// Shell lines that find the editor's window (as `$w`) and wait until the editor, whose
+/// log is `log`, has presented its first frame: input sent before that could be lost on a
+/// slow start.
+fn wait_for_editor(log: &Path) -> String {
+    format!(
+        "w=$(xdotool search --sync --name 'inbetween edit' | head -n 1)\n\
+         for i in $(seq 1 300); do grep -q 'edit: editing' '{}' && break; sleep 0.1; done; sleep 0.5",
+        log.display()
+    )
 }
 
 /// Shell lines pressing and releasing a key (held 0.1 s, as a person types), then waiting
@@ -102,7 +114,7 @@ fn a_scripted_session_saves_the_expected_values_and_the_player_reloads_each_save
             scene = scene.display(),
             log = edit_log.display()
         ),
-        "w=$(xdotool search --sync --name 'inbetween edit' | head -n 1); sleep 1.5".into(),
+        wait_for_editor(&edit_log),
         // The robot, 40 canvas px right.
         drag((502, 312), (582, 312)),
         // Select the bush (press, release), then drag its pivot 10 left and 8 up.
@@ -191,6 +203,40 @@ fn a_kill_9_in_a_save_loop_leaves_the_old_or_the_new_file() {
     }
     eprintln!("{changed} of {rounds} kills left a changed file; every file whole");
     assert!(changed > 0, "the save loop saved");
+}
+
+#[test]
+fn sigterm_right_after_a_wheel_turn_saves_the_new_scale_first() {
+    if !tools_or_skip(&["xvfb-run", "xdotool"]) {
+        return;
+    }
+    let dir = demo_copy("edit-term");
+    let scene = dir.path().join("scene.toml");
+    let log = dir.path().join("edit.log");
+    let original = std::fs::read_to_string(&scene).unwrap();
+    // Select the robot in a 960x540 window, turn the wheel up (one X button-4 click, which
+    // minifb reports as one or more notches of x 1.05 each) and send SIGTERM at once, long
+    // before the wheel's 0.4 s of rest would save the new scale.
+    let script = format!(
+        "B='{bin}'; $B edit '{scene}' --size 960x540 2>'{log}' & ed=$!\n\
+         {wait}\n\
+         xdotool mousemove --window $w 502 312 mousedown 1; sleep 0.3; xdotool mouseup 1; sleep 0.3\n\
+         xdotool click --window $w 4; sleep 0.1\n\
+         kill -TERM $ed; wait $ed",
+        bin = env!("CARGO_BIN_EXE_inbetween"),
+        scene = scene.display(),
+        log = log.display(),
+        wait = wait_for_editor(&log),
+    );
+    xvfb(&script);
+    eprintln!("{}", std::fs::read_to_string(&log).unwrap());
+    let saved = std::fs::read_to_string(&scene).unwrap();
+    let scaled = (1..=4).find(|&notches| {
+        let scale = (1.15f32 * 1.05f32.powi(notches) * 100.0).round() / 100.0;
+        saved == original.replace("scale = 1.15", &format!("scale = {scale}"))
+    });
+    assert!(scaled.is_some(), "the turned scale is saved:\n{saved}");
+    assert!(temporary_files(dir.path()).is_empty(), "no temporary file");
 }
 
 #[test]

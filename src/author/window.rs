@@ -76,6 +76,9 @@ pub fn run(path: &Path, size: Option<(u32, u32)>, stop: &AtomicBool) -> anyhow::
         window
             .update_with_buffer(&buffer, w as usize, h as usize)
             .map_err(|e| anyhow::anyhow!("window update failed: {e}"))?;
+        if editor.stats().frames == 1 {
+            tracing::info!("edit: editing {} in a {w}x{h} window", path.display());
+        }
     }
     editor.close();
     Ok(editor.stats())

@@ -6,8 +6,11 @@
 
 use std::fmt::Write as _;
 
+use std::path::Path;
+
 use glam::Vec2;
 
+use crate::raster::load_picture;
 use crate::scene::ActorKind;
 
 use super::super::canvas::Canvas;
@@ -22,6 +25,13 @@ const MIN_SIDE: f32 = 3.0;
 fn corners(r: [u32; 4]) -> (Vec2, Vec2) {
     let lo = Vec2::new(r[0] as f32, r[1] as f32);
     (lo, lo + Vec2::new(r[2] as f32, r[3] as f32))
+}
+
+/// Whether the picture at `path` has pixels that are not opaque (read when matte mode
+/// starts, not every frame; an unreadable picture counts as opaque, its preparation will
+/// say what is wrong).
+fn has_alpha(path: &Path) -> bool {
+    load_picture(path).is_ok_and(|p| p.data().chunks_exact(4).any(|px| px[3] < 255))
 }
 
 impl Editor {
@@ -40,8 +50,23 @@ impl Editor {
             );
             return;
         }
-        let name = &self.document.scene().actors[i].name;
-        let message = format!("matte on {name}: drag a rectangle around the subject (M: done)");
+        let actor = &self.document.scene().actors[i];
+        let (picture, matted) = match &actor.kind {
+            ActorKind::Character(c) => (&c.poses[0], c.matte.is_some()),
+            ActorKind::Prop(p) => (&p.picture, p.matte.is_some()),
+        };
+        let message = if !matted && has_alpha(picture) {
+            format!(
+                "matte on {}: its picture has alpha already, which a matte replaces (for \
+                 pictures without alpha); drag to do so anyway (M: done)",
+                actor.name
+            )
+        } else {
+            format!(
+                "matte on {}: drag a rectangle around the subject (M: done)",
+                actor.name
+            )
+        };
         self.say(GREY, format_args!("{message}"));
     }
 
