@@ -68,6 +68,8 @@ impl EditorContent {
 pub struct PendingPreparation {
     /// The change this preparation validates, `None` when it refreshes the saved scene.
     pub edit: Option<Edit>,
+    /// The scene being prepared.
+    pub scene: Scene,
     job: JoinHandle<Result<EditorContent, InputError>>,
     started: Instant,
 }
@@ -75,13 +77,14 @@ pub struct PendingPreparation {
 impl PendingPreparation {
     /// Starts preparing `scene` for `edit` (or for the saved scene).
     pub fn start(scene: Scene, edit: Option<Edit>) -> Result<PendingPreparation, InputError> {
-        let path = scene.path.clone();
+        let copy = scene.clone();
         let job = std::thread::Builder::new()
             .name("edit-prepare".into())
-            .spawn(move || EditorContent::prepare(&scene))
-            .map_err(|e| InputError::file(&path, format!("cannot start preparing: {e}")))?;
+            .spawn(move || EditorContent::prepare(&copy))
+            .map_err(|e| InputError::file(&scene.path, format!("cannot start preparing: {e}")))?;
         Ok(PendingPreparation {
             edit,
+            scene,
             job,
             started: Instant::now(),
         })

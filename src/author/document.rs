@@ -6,6 +6,12 @@
 //! `play` parses it, plus a check the caller gives: the motions), and saved atomically
 //! (temporary file + rename), so a player watching the file reloads each save once and
 //! never sees half of one. Undo and redo step through the texts saved in this session.
+//!
+//! Another program may change the file meanwhile (a text editor, a second `edit`): every
+//! save first reads the file, and when it is not what this document last saved it takes
+//! the file as it is now (if it validates) and applies the change to that, so nothing
+//! written elsewhere is lost; undo then starts from there. A file changed into something
+//! that does not validate (half-way through someone's edit) is never written over.
 
 use std::path::{Path, PathBuf};
 
@@ -106,6 +112,8 @@ pub struct SceneDocument {
     scene: Scene,
     undo: Vec<String>,
     redo: Vec<String>,
+    /// How many times the file was found changed by another program and taken as it was.
+    outside_changes: u64,
 }
 
 /// A number as the scene file writes it: whole numbers without a fraction, others rounded
@@ -172,6 +180,7 @@ impl SceneDocument {
             scene,
             undo: Vec::new(),
             redo: Vec::new(),
+            outside_changes: 0,
         })
     }
 
@@ -188,6 +197,42 @@ impl SceneDocument {
     /// The text last saved (or opened).
     pub fn text(&self) -> &str {
         &self.text
+    }
+
+    /// How many times the file was found changed by another program (and taken as it
+    /// was) before a save.
+    pub fn outside_changes(&self) -> u64 {
+        self.outside_changes
+    }
+
+    /// Takes the file as it is on disk when another program changed it since this
+    /// document last read or saved it: it becomes the document (undo and redo start from
+    /// it). Errors, with nothing changed, when it cannot be read or does not validate.
+    fn adopt_outside_change(&mut self) -> Result<(), InputError> {
+        let on_disk = crate::input_file::read_text(&self.path)?;
+        if on_disk == self.text {
+            return Ok(());
+        }
+        let not_taken = |e: InputError| {
+            InputError::file(
+                &self.path,
+                format!(
+                    "was changed by another program and does not validate now, so the editor \
+                     does not write over it ({e})"
+                ),
+            )
+        };
+        let scene = scene::parse(&self.path, &on_disk).map_err(not_taken)?;
+        let doc = on_disk
+            .parse::<DocumentMut>()
+            .map_err(|e| InputError::file(&self.path, format!("cannot edit: {e}")))?;
+        self.text = on_disk;
+        self.doc = doc;
+        self.scene = scene;
+        self.undo.clear();
+        self.redo.clear();
+        self.outside_changes += 1;
+        Ok(())
     }
 
     /// Whether there is a save to undo, and one to redo.
@@ -317,12 +362,14 @@ impl SceneDocument {
     }
 
     /// Applies `edit` when its scene validates and passes `check` too: saves the new text
-    /// atomically and makes it undoable. On any error nothing changes (file included).
+    /// atomically and makes it undoable. A file another program changed meanwhile is taken
+    /// as it is first, and the edit applied to it. On any error the file is not written.
     pub fn apply(
         &mut self,
         edit: Edit,
         check: impl FnOnce(&Scene) -> Result<(), InputError>,
     ) -> Result<&Scene, InputError> {
+        self.adopt_outside_change()?;
         let (doc, text, scene) = self.preview(edit)?;
         check(&scene)?;
         if text == self.text {
@@ -350,6 +397,23 @@ impl SceneDocument {
     }
 
     fn restore(&mut self, text: String, undoing: bool) -> Result<&Scene, InputError> {
+        let seen = self.outside_changes;
+        if let Err(e) = self.adopt_outside_change() {
+            (if undoing {
+                &mut self.undo
+            } else {
+                &mut self.redo
+            })
+            .push(text);
+            return Err(e);
+        }
+        if self.outside_changes != seen {
+            return Err(InputError::file(
+                &self.path,
+                "was changed by another program: the editor now shows it as it is, and undo \
+                 starts from there",
+            ));
+        }
         let (stack_back, stack_keep) = if undoing {
             (&mut self.undo, &mut self.redo)
         } else {
@@ -535,5 +599,43 @@ mod tests {
             "{err}"
         );
         assert_eq!(std::fs::read_to_string(&file).unwrap(), text);
+    }
+
+    #[test]
+    fn a_file_changed_by_another_program_is_taken_as_it_is_and_never_written_over() {
+        let dir = demo_copy();
+        let file = dir.path().join("scene.toml");
+        let original = std::fs::read_to_string(&file).unwrap();
+        let mut doc = SceneDocument::open(&file).unwrap();
+        doc.apply(Edit::Scale(2, 1.2), |_| Ok(())).unwrap();
+        // A text editor changes the flower's amplitude and adds a comment meanwhile.
+        let outside = std::fs::read_to_string(&file)
+            .unwrap()
+            .replace("amplitude_deg = 9,", "amplitude_deg = 12,")
+            .replace(
+                "[[actor]]\nname = \"robot\"",
+                "# moved by hand\n[[actor]]\nname = \"robot\"",
+            );
+        std::fs::write(&file, &outside).unwrap();
+        doc.apply(Edit::At(2, Vec2::new(200.0, 90.0)), |_| Ok(()))
+            .unwrap();
+        let saved = std::fs::read_to_string(&file).unwrap();
+        assert_eq!(saved, outside.replace("at = [196, 96]", "at = [200, 90]"));
+        assert_eq!(doc.outside_changes(), 1);
+        assert_eq!(doc.history(), (1, 0), "undo starts from the file as taken");
+        doc.undo().unwrap().unwrap();
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), outside);
+        // Half-way through someone's edit the file does not validate: nothing is written
+        // over it, by a change or by an undo.
+        let broken = outside.replace("size = [480, 270]", "size = [480,");
+        std::fs::write(&file, &broken).unwrap();
+        let err = doc
+            .apply(Edit::Scale(2, 1.3), |_| Ok(()))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("another program"), "{err}");
+        assert!(doc.redo().unwrap().is_err());
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), broken);
+        assert_ne!(original, broken);
     }
 }

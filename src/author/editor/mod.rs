@@ -414,6 +414,8 @@ impl Editor {
             self.begin_preparation(edit);
             return;
         }
+        let before = self.document.scene().clone();
+        let outside = self.document.outside_changes();
         let (prepared, phase_models) = (&self.prepared, &self.phase_models);
         let result = self.document.apply(edit, |scene| {
             scene_motions(scene, prepared, phase_models).map(|_| ())
@@ -423,7 +425,15 @@ impl Editor {
                 self.rejected = None;
                 self.stats.saves += 1;
                 let file = self.document.path().display().to_string();
-                self.say(GREEN, format_args!("saved {file}"));
+                if self.document.outside_changes() != outside {
+                    self.say(
+                        GREEN,
+                        format_args!("saved {file}, with the changes another program made to it"),
+                    );
+                } else {
+                    self.say(GREEN, format_args!("saved {file}"));
+                }
+                self.prepare_again_if_changed(&before);
             }
             Err(e) => {
                 self.rejected = Some(Rejected { edit });
@@ -477,6 +487,7 @@ impl Editor {
     /// it failed (nothing saved, the last pictures keep playing).
     fn finish_preparation(&mut self, pending: PendingPreparation) {
         let edit = pending.edit;
+        let prepared_for = pending.scene.clone();
         let (result, seconds) = pending.finish(self.document.path());
         match (result, edit) {
             (Ok(content), Some(edit)) => match self.document.apply(edit, |_| Ok(())) {
@@ -503,6 +514,23 @@ impl Editor {
             (Err(e), None) => self.say(RED, format_args!("cannot prepare the saved scene: {e}")),
         }
         self.sync_to_saved();
+        self.prepare_again_if_changed(&prepared_for);
+    }
+
+    /// Prepares the saved scene again (on its own thread) when it prepares differently
+    /// from `before`: after an undo or redo, or when the file another program changed
+    /// was taken as it is.
+    fn prepare_again_if_changed(&mut self, before: &Scene) {
+        if self.pending.is_some() || !prepares_differently(before, self.document.scene()) {
+            return;
+        }
+        match PendingPreparation::start(self.document.scene().clone(), None) {
+            Ok(pending) => {
+                self.pending = Some(pending);
+                let _ = self.status.write_str("; preparing...");
+            }
+            Err(e) => self.say(RED, format_args!("{e}")),
+        }
     }
 
     /// Plays newly prepared pictures; [`Self::sync_to_saved`] then moves the motion over.
@@ -534,23 +562,11 @@ impl Editor {
                 self.stats.saves += 1;
                 let file = self.document.path().display().to_string();
                 self.say(GREEN, format_args!("{word}: saved {file}"));
-                if prepares_differently(&before, self.document.scene()) {
-                    let scene = self.document.scene().clone();
-                    match PendingPreparation::start(scene, None) {
-                        Ok(pending) => {
-                            self.pending = Some(pending);
-                            self.say(
-                                PREPARING,
-                                format_args!("{word}: saved {file}; preparing..."),
-                            );
-                        }
-                        Err(e) => self.say(RED, format_args!("{e}")),
-                    }
-                }
             }
             Some(Err(e)) => self.say(RED, format_args!("cannot {word}: {e}")),
         }
         self.sync_to_saved();
+        self.prepare_again_if_changed(&before);
     }
 
     /// The sway value a key changes: a rejected attempt at it, else the saved value.
