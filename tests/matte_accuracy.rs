@@ -16,6 +16,9 @@
 //!   setting with the best mean IoU on the other seven photos scores it (its held-out fold);
 //!   the assertions are on those held-out scores only.
 //!
+//! `MATTE_ACCURACY_SCORES=FILE` writes every composite's IoU under every candidate (one
+//! tab-separated line per composite: index, photo, cut-out, then the candidates in order),
+//! for trying other candidate sets offline.
 //! `MATTE_ACCURACY_OVERLAYS=DIR` writes the debug overlay and an error map (false
 //! foreground red, missed foreground blue) of every composite under the shipped default
 //! whose IoU is below 0.95.
@@ -215,23 +218,25 @@ fn composite(photo: usize, bg: &image::RgbaImage, cutout: &Cutout, k: usize) -> 
 }
 
 /// The settings leave-one-photo-out chooses among: the shipped default and its neighbours
-/// along the knobs that scored near it (soft-edge band, background Gaussians, texture
-/// weight). Measured on these composites: smoothness 3, 5, 6 or 10, level-set prior 1.5, 2,
-/// 4 or 6, 2 or 4 foreground Gaussians, texture weight 0, 0.5, 2 or 3, a second texture
-/// feature over 5 x 5 or 7 x 7 windows and beta halved or doubled all scored below the
-/// default (mean IoU over the photos), so they are not re-run here.
+/// along the knobs that scored near it (the texture feature's compression, background
+/// Gaussians). The texture exponent is chosen here per fold among 1 (the raw standard
+/// deviation, the default until it scored 0.9696 held-out against 0.9720), 0.5, 0.35 and
+/// 0.25. Measured on these composites and not re-run here, all below the default of their
+/// time over the photos: smoothness 3, 5, 6 or 10, level-set prior 1.5, 2, 4 or 6, 2 or 4 foreground
+/// Gaussians, texture weight 0 to 3, a second texture feature over 5 x 5 or 7 x 7 windows,
+/// beta halved or doubled, a soft band of 2, and re-splitting the mixtures from scratch on
+/// every iteration (photo mean 0.959 for the foreground model, 0.953 for both).
 fn candidates() -> Vec<(String, MatteParams)> {
     let base = MatteParams::default();
     let mut out = vec![("default".to_string(), base.clone())];
-    let mut p = base.clone();
-    p.soft_band = 2;
-    out.push(("soft band 2".to_string(), p));
+    for exponent in [1.0, 0.5, 0.25] {
+        let mut p = base.clone();
+        p.grabcut.texture_exponent = exponent;
+        out.push((format!("texture exponent {exponent}"), p));
+    }
     let mut p = base.clone();
     p.grabcut.bg_components = 8;
     out.push(("8 background Gaussians".to_string(), p));
-    let mut p = base.clone();
-    p.grabcut.texture_weight = 1.5;
-    out.push(("texture weight 1.5".to_string(), p));
     out
 }
 
@@ -381,6 +386,17 @@ fn matte_iou_leave_one_photo_out() {
         println!();
         held_out.push((name.clone(), m, chosen));
     }
+    if let Some(path) = std::env::var_os("MATTE_ACCURACY_SCORES") {
+        let mut t = String::new();
+        for (i, k) in cases.iter().enumerate() {
+            t += &format!("{i}\t{}\t{}", names[k.photo], k.name);
+            for s in &scores {
+                t += &format!("\t{:.4}", s[i]);
+            }
+            t += "\n";
+        }
+        std::fs::write(path, t).unwrap();
+    }
     let overall = mean(held_out.iter().map(|h| h.1));
     println!(
         "held-out mean IoU {overall:.4} over {} composites ({} photos, {} cut-outs)",
@@ -391,15 +407,16 @@ fn matte_iou_leave_one_photo_out() {
     if let Some(dir) = std::env::var_os("MATTE_ACCURACY_OVERLAYS") {
         write_overlays(Path::new(&dir), &cases, &scores[0], &names);
     }
-    // Floors a little below the held-out scores measured (mean 0.970, lowest photo chelsea
-    // 0.951); the misses left are dark or textured parts of a cut-out (a zombie's dark hair
-    // on dark grass, a tree's brown trunk on the cat's fur) that the background model
-    // explains better.
+    // Floors a little below the held-out scores measured (mean 0.9720, lowest photo grass
+    // 0.9673, chelsea 0.9599); the misses left are dark or textured parts of a cut-out (a
+    // zombie's dark hair on dark grass, brown shoes on the cat's fur) that the background
+    // model explains better, and background parts inside the rectangle of a colour found
+    // nowhere outside it (the cat's eye beside a robot, the astronaut's lips).
     assert!(
-        overall >= 0.967,
-        "held-out mean IoU {overall:.4} below 0.967"
+        overall >= 0.971,
+        "held-out mean IoU {overall:.4} below 0.971"
     );
     for (name, m, _) in &held_out {
-        assert!(*m >= 0.945, "{name}: held-out mean IoU {m:.4} below 0.945");
+        assert!(*m >= 0.957, "{name}: held-out mean IoU {m:.4} below 0.957");
     }
 }

@@ -33,6 +33,17 @@ pub struct GrabCutParams {
     /// Scale of the local texture feature (colour standard deviation, see [`super::texture`])
     /// against the RGB levels in the models; 0 leaves colour alone.
     pub texture_weight: f32,
+    /// Exponent that compresses the texture feature before it is weighted:
+    /// `TEXTURE_REFERENCE * (t / TEXTURE_REFERENCE)^exponent` (1 keeps the standard deviation
+    /// as it is). A flat cartoon part has texture 0 and cat fur or grass has about 4 to 16
+    /// levels; on the raw scale that gap is within two standard deviations of the fur's own
+    /// spread, so a brown trunk or a dark shoe on fur or grass of its colour went to the
+    /// background. Compressed (0.35: 1 level becomes 6, 8 become 12.6, 64 become 26), flat
+    /// and lightly textured pixels sit apart while strong textures (gravel, grass) draw
+    /// closer together and a Gaussian or two covers them. Chosen by leave-one-photo-out
+    /// among 1, 0.5, 0.35 and 0.25 (tests/matte_accuracy.rs: held-out mean IoU 0.9720
+    /// against 0.9696 with the raw feature).
+    pub texture_exponent: f32,
     /// Weight `gamma` of the contrast-sensitive smoothness term. Rother et al. use 50; small
     /// cartoon sprites lose their feet and hands to it (a shoe of the fur's colour is
     /// cheaper to cut off at the ankle than to outline), and over grey textures (grass,
@@ -59,6 +70,7 @@ impl Default for GrabCutParams {
             fg_components: 3,
             bg_components: 6,
             texture_weight: 1.0,
+            texture_exponent: 0.35,
             smoothness: 4.0,
             max_iterations: 12,
             tolerance: 0.0005,
@@ -91,6 +103,19 @@ const FORWARD: [(isize, isize, f32); 4] = [
     (1, 1, std::f32::consts::SQRT_2),
     (-1, 1, std::f32::consts::SQRT_2),
 ];
+
+/// Texture (in 0..=255 levels) that [`GrabCutParams::texture_exponent`] leaves unchanged.
+const TEXTURE_REFERENCE: f32 = 16.0;
+
+/// The texture feature of a pixel before weighting: its local colour standard deviation,
+/// compressed by `exponent` (see [`GrabCutParams::texture_exponent`]).
+fn compressed_texture(t: f32, exponent: f32) -> f32 {
+    if exponent == 1.0 {
+        t
+    } else {
+        TEXTURE_REFERENCE * (t / TEXTURE_REFERENCE).powf(exponent)
+    }
+}
 
 /// Contrast-sensitive pairwise weights of the rectangle's pixels, fixed across iterations.
 struct Pairwise {
@@ -282,15 +307,13 @@ fn grabcut_level(
 ) -> Option<GrabCutResult> {
     let (rx, ry, rw, rh) = rect.as_usize();
     let n = rw * rh;
-    let texture = local_texture(img);
+    let texture: Vec<f32> = local_texture(img)
+        .into_iter()
+        .map(|t| params.texture_weight * compressed_texture(t, params.texture_exponent))
+        .collect();
     let feature = |x: usize, y: usize| -> [f32; 4] {
         let c = img.at(x, y);
-        [
-            c[0],
-            c[1],
-            c[2],
-            params.texture_weight * texture[y * img.width() + x],
-        ]
+        [c[0], c[1], c[2], texture[y * img.width() + x]]
     };
     let inside: Vec<[f32; 4]> = (0..n).map(|i| feature(rx + i % rw, ry + i / rw)).collect();
     let outside = outside_samples(img, rect, params.max_outside_samples, &feature);
