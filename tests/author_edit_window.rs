@@ -66,10 +66,12 @@ fn key(keys: &str, settle: f64) -> String {
 }
 
 /// Shell lines dragging with the left button from `from` through `to` (window pixels).
+/// The pointer arrives before the button goes down, as a hand's does: a press chained to
+/// the move in one xdotool call was now and then lost.
 fn drag(from: (i32, i32), to: (i32, i32)) -> String {
     let mid = ((from.0 + to.0) / 2, (from.1 + to.1) / 2);
     format!(
-        "xdotool mousemove --window $w {} {} mousedown 1; sleep 0.5; \
+        "xdotool mousemove --window $w {} {}; sleep 0.2; xdotool mousedown 1; sleep 0.5; \
          xdotool mousemove --window $w {} {}; sleep 0.3; \
          xdotool mousemove --window $w {} {}; sleep 0.3; xdotool mouseup 1; sleep 1.2",
         from.0, from.1, mid.0, mid.1, to.0, to.1
@@ -118,7 +120,7 @@ fn a_scripted_session_saves_the_expected_values_and_the_player_reloads_each_save
         // The robot, 40 canvas px right.
         drag((502, 312), (582, 312)),
         // Select the bush (press, release), then drag its pivot 10 left and 8 up.
-        "xdotool mousemove --window $w 208 420 mousedown 1; sleep 0.5; xdotool mouseup 1; sleep 0.5".into(),
+        "xdotool mousemove --window $w 208 420; sleep 0.2; xdotool mousedown 1; sleep 0.5; xdotool mouseup 1; sleep 0.5".into(),
         drag((208, 508), (188, 492)),
         key("a", 1.2),
         key("a", 1.2),
@@ -179,7 +181,7 @@ fn a_kill_9_in_a_save_loop_leaves_the_old_or_the_new_file() {
          for r in $(seq 1 {rounds}); do\n\
            $B edit '{scene}' --size 480x270 2>/dev/null & ed=$!\n\
            w=$(xdotool search --sync --name 'inbetween edit' | head -n 1); sleep 1\n\
-           xdotool mousemove --window $w 104 200 mousedown 1; sleep 0.2; xdotool mouseup 1; sleep 0.2\n\
+           xdotool mousemove --window $w 104 200; sleep 0.2; xdotool mousedown 1; sleep 0.2; xdotool mouseup 1; sleep 0.2\n\
            xdotool key --delay 9 {pattern} &\n\
            keys=$!\n\
            sleep 0.$((300 + r * 77))\n\
@@ -215,13 +217,13 @@ fn sigterm_right_after_a_wheel_turn_saves_the_new_scale_first() {
     let log = dir.path().join("edit.log");
     let original = std::fs::read_to_string(&scene).unwrap();
     // Select the robot in a 960x540 window, turn the wheel up (one X button-4 click, which
-    // minifb reports as one or more notches of x 1.05 each) and send SIGTERM at once, long
+    // minifb reports as one or more notches of x 1.05 each) and send SIGTERM 0.2 s later,
     // before the wheel's 0.4 s of rest would save the new scale.
     let script = format!(
         "B='{bin}'; $B edit '{scene}' --size 960x540 2>'{log}' & ed=$!\n\
          {wait}\n\
-         xdotool mousemove --window $w 502 312 mousedown 1; sleep 0.3; xdotool mouseup 1; sleep 0.3\n\
-         xdotool click --window $w 4; sleep 0.1\n\
+         xdotool mousemove --window $w 502 312; sleep 0.2; xdotool mousedown 1; sleep 0.3; xdotool mouseup 1; sleep 0.3\n\
+         xdotool click 4; sleep 0.2\n\
          kill -TERM $ed; wait $ed",
         bin = env!("CARGO_BIN_EXE_inbetween"),
         scene = scene.display(),

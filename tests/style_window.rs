@@ -110,7 +110,7 @@ fn dragging_in_the_pad_steers_the_figure() {
     xvfb(&format!(
         "'{bin}' style play '{model}' --sink window --frames 180 & pid=$!; \
          w=$(xdotool search --sync --name 'inbetween style' | head -n 1); sleep 1; \
-         xdotool mousemove --window $w {hx} {hy} mousedown 1; sleep 1; \
+         xdotool mousemove --window $w {hx} {hy}; sleep 0.2; xdotool mousedown 1; sleep 1; \
          import -window $w '{tall}'; \
          xdotool mousemove --window $w {mx} {my}; sleep 0.2; xdotool mousemove --window $w {lx} {ly}; \
          sleep 1; import -window $w '{crouch}'; xdotool mouseup 1; wait $pid",
