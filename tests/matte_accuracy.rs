@@ -225,7 +225,13 @@ fn composite(photo: usize, bg: &image::RgbaImage, cutout: &Cutout, k: usize) -> 
 /// time over the photos: smoothness 3, 5, 6 or 10, level-set prior 1.5, 2, 4 or 6, 2 or 4 foreground
 /// Gaussians, texture weight 0 to 3, a second texture feature over 5 x 5 or 7 x 7 windows,
 /// beta halved or doubled, a soft band of 2, and re-splitting the mixtures from scratch on
-/// every iteration (photo mean 0.959 for the foreground model, 0.953 for both).
+/// every iteration (photo mean 0.959 for the foreground model, 0.953 for both). Tried with
+/// the compressed texture and not kept: a covariance floor of 9 or 16 on the colour levels
+/// (photo mean up to 0.9737 against 0.9724, but chelsea falls to 0.951 and, as candidates,
+/// held-out 0.9714-0.9726 with chelsea chosen at 0.951-0.958), the floor raised for one
+/// model only (foreground 9: photo mean 0.9731, held-out 0.9719), more iterations (20:
+/// unchanged), level-set prior 2 or 4, and a second start from the level set's interior
+/// keeping the lower-energy run (photo mean 0.955: the lower energy often drops a limb).
 fn candidates() -> Vec<(String, MatteParams)> {
     let base = MatteParams::default();
     let mut out = vec![("default".to_string(), base.clone())];
