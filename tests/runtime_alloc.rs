@@ -1,6 +1,12 @@
 //! Heap discipline of the runtime, measured by a counting global allocator: steady-state
 //! playback (of the test pattern and of the demo scene) allocates nothing per frame, and
 //! 100 hot reloads leak nothing.
+//!
+//! The counter is one for the whole process, so this test has no libtest harness
+//! (`harness = false` in Cargo.toml): the harness's own threads allocate (its "has been
+//! running for over 60 seconds" notice for tests waiting their turn fell into a
+//! measurement once). `main` runs the cases one after another; an argument that is not a
+//! flag runs only the cases whose names contain it.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::PathBuf;
@@ -44,9 +50,6 @@ unsafe impl GlobalAlloc for Counting {
 
 #[global_allocator]
 static COUNTING: Counting = Counting;
-
-/// The tests share one process-wide counter: run them one at a time.
-static SERIAL: Mutex<()> = Mutex::new(());
 
 /// Records the allocation counter at two presentation counts.
 struct Probe {
@@ -103,9 +106,7 @@ fn steady_state_allocations<C: Content>(content: Arc<C>, out_size: (u32, u32), f
     probe.at[1] - probe.at[0]
 }
 
-#[test]
 fn steady_state_playback_allocates_nothing_per_frame() {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     assert_eq!(
         steady_state_allocations(TestPattern::default().shared(), (640, 480), 30),
         0
@@ -116,30 +117,24 @@ fn demo_scene() -> PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/demo/scene.toml")
 }
 
-#[test]
 fn steady_state_playback_of_the_demo_scene_allocates_nothing_per_frame() {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let demo = SceneLoader::default().load(&demo_scene()).unwrap();
     let size = demo.canvas_size();
     assert_eq!(steady_state_allocations(demo, size, 30), 0);
 }
 
-#[test]
 fn steady_state_playback_of_the_garden_with_forecast_layers_allocates_nothing_per_frame() {
     // The adventurer's layer is forecast by BARMA (variation = 1) and resampled when the
     // clock is faster than the scene: 60 fps here.
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/garden/scene.toml");
     let garden = SceneLoader::default().load(&path).unwrap();
     assert_eq!(steady_state_allocations(garden, (480, 270), 60), 0);
 }
 
-#[test]
 fn steady_state_playback_of_a_character_with_a_path_and_a_retarget_allocates_nothing() {
     // The garden's adventurer travels along a CSV path and a retarget drives her layer by a
     // pendulum (her layer's own forecast aside). At 30 fps: a pendulum keeps her layer
     // mid-way between the poses, so every frame is a full morph.
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/garden");
     let dir = inbetween::testdata::TempDir::new("alloc-path").unwrap();
     for entry in std::fs::read_dir(&src).unwrap() {
@@ -185,9 +180,7 @@ fn copy_demo(name: &str) -> PathBuf {
     dir.join("scene.toml")
 }
 
-#[test]
 fn hundred_reloads_of_the_demo_leave_the_heap_where_the_first_left_it() {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let file = copy_demo("leak");
     let watched = file.clone();
     let options = Options {
@@ -256,4 +249,40 @@ fn hundred_reloads_of_the_demo_leave_the_heap_where_the_first_left_it() {
         last - first
     );
     std::fs::remove_dir_all(watched.parent().unwrap()).unwrap();
+}
+
+fn main() {
+    let filters: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
+    let cases: [(&str, fn()); 5] = [
+        (
+            "steady_state_playback_allocates_nothing_per_frame",
+            steady_state_playback_allocates_nothing_per_frame,
+        ),
+        (
+            "steady_state_playback_of_the_demo_scene_allocates_nothing_per_frame",
+            steady_state_playback_of_the_demo_scene_allocates_nothing_per_frame,
+        ),
+        (
+            "steady_state_playback_of_the_garden_with_forecast_layers_allocates_nothing_per_frame",
+            steady_state_playback_of_the_garden_with_forecast_layers_allocates_nothing_per_frame,
+        ),
+        (
+            "steady_state_playback_of_a_character_with_a_path_and_a_retarget_allocates_nothing",
+            steady_state_playback_of_a_character_with_a_path_and_a_retarget_allocates_nothing,
+        ),
+        (
+            "hundred_reloads_of_the_demo_leave_the_heap_where_the_first_left_it",
+            hundred_reloads_of_the_demo_leave_the_heap_where_the_first_left_it,
+        ),
+    ];
+    for (name, case) in cases {
+        if filters.is_empty() || filters.iter().any(|f| name.contains(f.as_str())) {
+            println!("test {name} ...");
+            case();
+            println!("test {name} ... ok");
+        }
+    }
 }
