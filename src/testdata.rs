@@ -53,6 +53,20 @@ fn on_path(tool: &str) -> bool {
         .is_ok_and(|s| s.success())
 }
 
+/// A copy of the shipped scene folder `scenes/NAME` in a new temporary folder (named with
+/// `tag`), for tests that change a scene's files.
+pub fn scene_copy(name: &str, tag: &str) -> std::io::Result<TempDir> {
+    let dir = TempDir::new(tag)?;
+    let src = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name);
+    for entry in std::fs::read_dir(src)? {
+        let entry = entry?;
+        std::fs::copy(entry.path(), dir.path().join(entry.file_name()))?;
+    }
+    Ok(dir)
+}
+
 /// A uniquely named temporary folder, removed with everything in it when dropped
 /// (std has none, and tests must not leave files behind or collide with each other).
 #[derive(Debug)]

@@ -6,12 +6,11 @@
 //! at the drags' ends (and the preparation a joint's save starts) do.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::Vec2;
 use inbetween::author::editor::{Editor, Input, Keys};
-use inbetween::testdata::TempDir;
+use inbetween::testdata::{TempDir, scene_copy};
 
 struct Counting;
 
@@ -44,13 +43,7 @@ static COUNTING: Counting = Counting;
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn demo_copy() -> TempDir {
-    let dir = TempDir::new("edit-alloc").unwrap();
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/demo");
-    for entry in std::fs::read_dir(src).unwrap() {
-        let entry = entry.unwrap();
-        std::fs::copy(entry.path(), dir.path().join(entry.file_name())).unwrap();
-    }
-    dir
+    scene_copy("demo", "edit-alloc").unwrap()
 }
 
 /// Runs `frames` editor frames with the input `at(k)` for frame k; returns the

@@ -9,25 +9,16 @@
 //!   backdrop, not the picture; a rectangle that cannot be matted (the photo broke on
 //!   disk) is not saved and the last cut-out plays on.
 
-use std::path::Path;
 use std::time::{Duration, Instant};
 
 use glam::Vec2;
 use inbetween::author::editor::{Editor, Input, Keys};
-use inbetween::testdata::TempDir;
+use inbetween::testdata::{TempDir, scene_copy};
 
 const OUT: (u32, u32) = (960, 540);
 
 fn copy_scene(name: &str, tag: &str) -> TempDir {
-    let dir = TempDir::new(tag).unwrap();
-    let src = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenes")
-        .join(name);
-    for entry in std::fs::read_dir(src).unwrap() {
-        let entry = entry.unwrap();
-        std::fs::copy(entry.path(), dir.path().join(entry.file_name())).unwrap();
-    }
-    dir
+    scene_copy(name, tag).unwrap()
 }
 
 fn mouse(p: Vec2, left: bool) -> Input {

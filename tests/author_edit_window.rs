@@ -10,16 +10,10 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use inbetween::testdata::{TempDir, tools_or_skip};
+use inbetween::testdata::{TempDir, scene_copy, tools_or_skip};
 
 fn demo_copy(tag: &str) -> TempDir {
-    let dir = TempDir::new(tag).unwrap();
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/demo");
-    for entry in std::fs::read_dir(src).unwrap() {
-        let entry = entry.unwrap();
-        std::fs::copy(entry.path(), dir.path().join(entry.file_name())).unwrap();
-    }
-    dir
+    scene_copy("demo", tag).unwrap()
 }
 
 /// The window tests run one at a time: each drives its own X server, but under a loaded

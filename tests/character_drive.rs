@@ -10,7 +10,7 @@ use inbetween::motion::MotionSource;
 use inbetween::runtime::scene_content::{RETARGET_FILE, SceneContent, SceneLoader};
 use inbetween::runtime::scene_motion::{MotionState, Rates};
 use inbetween::runtime::{Content, Loader};
-use inbetween::testdata::TempDir;
+use inbetween::testdata::{TempDir, scene_copy};
 use inbetween::trajectory::{PendulumSway, SwaySettings};
 
 /// The robot's index in the demo scene (after the bush and the flower).
@@ -18,12 +18,7 @@ const ROBOT: usize = 2;
 
 /// A copy of `scenes/demo/` with `extra` appended to the robot's table.
 fn demo_with(extra: &str) -> (TempDir, PathBuf) {
-    let dir = TempDir::new("character-drive").unwrap();
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/demo");
-    for entry in std::fs::read_dir(src).unwrap() {
-        let entry = entry.unwrap();
-        std::fs::copy(entry.path(), dir.path().join(entry.file_name())).unwrap();
-    }
+    let dir = scene_copy("demo", "character-drive").unwrap();
     let file = dir.path().join("scene.toml");
     let text = std::fs::read_to_string(&file).unwrap();
     assert!(

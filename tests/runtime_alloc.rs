@@ -135,12 +135,7 @@ fn steady_state_playback_of_a_character_with_a_path_and_a_retarget_allocates_not
     // The garden's adventurer travels along a CSV path and a retarget drives her layer by a
     // pendulum (her layer's own forecast aside). At 30 fps: a pendulum keeps her layer
     // mid-way between the poses, so every frame is a full morph.
-    let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/garden");
-    let dir = inbetween::testdata::TempDir::new("alloc-path").unwrap();
-    for entry in std::fs::read_dir(&src).unwrap() {
-        let entry = entry.unwrap();
-        std::fs::copy(entry.path(), dir.path().join(entry.file_name())).unwrap();
-    }
+    let dir = inbetween::testdata::scene_copy("garden", "alloc-path").unwrap();
     let scene = dir.path().join("scene.toml");
     let text = std::fs::read_to_string(&scene).unwrap().replacen(
         "overshoot = 0.05",

@@ -456,13 +456,7 @@ mod tests {
     use crate::scene::ActorKind;
 
     fn demo_copy() -> crate::testdata::TempDir {
-        let dir = crate::testdata::TempDir::new("document").unwrap();
-        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/demo");
-        for entry in std::fs::read_dir(src).unwrap() {
-            let entry = entry.unwrap();
-            std::fs::copy(entry.path(), dir.path().join(entry.file_name())).unwrap();
-        }
-        dir
+        crate::testdata::scene_copy("demo", "document").unwrap()
     }
 
     #[test]
