@@ -68,23 +68,21 @@ impl EditorContent {
 pub struct PendingPreparation {
     /// The change this preparation validates, `None` when it refreshes the saved scene.
     pub edit: Option<Edit>,
-    /// The scene being prepared.
-    pub scene: Scene,
-    job: JoinHandle<Result<EditorContent, InputError>>,
+    /// Gives back the scene it prepared with the result.
+    job: JoinHandle<(Result<EditorContent, InputError>, Scene)>,
     started: Instant,
 }
 
 impl PendingPreparation {
     /// Starts preparing `scene` for `edit` (or for the saved scene).
     pub fn start(scene: Scene, edit: Option<Edit>) -> Result<PendingPreparation, InputError> {
-        let copy = scene.clone();
+        let path = scene.path.clone();
         let job = std::thread::Builder::new()
             .name("edit-prepare".into())
-            .spawn(move || EditorContent::prepare(&copy))
-            .map_err(|e| InputError::file(&scene.path, format!("cannot start preparing: {e}")))?;
+            .spawn(move || (EditorContent::prepare(&scene), scene))
+            .map_err(|e| InputError::file(&path, format!("cannot start preparing: {e}")))?;
         Ok(PendingPreparation {
             edit,
-            scene,
             job,
             started: Instant::now(),
         })
@@ -95,16 +93,11 @@ impl PendingPreparation {
         self.job.is_finished()
     }
 
-    /// Waits for the preparation and gives its result with the seconds it took (a panic
-    /// in it, which would be a bug, is reported as an error naming the scene).
-    pub fn finish(self, scene: &Path) -> (Result<EditorContent, InputError>, f64) {
-        let result = self.job.join().unwrap_or_else(|_| {
-            Err(InputError::file(
-                scene,
-                "preparing the changed scene failed unexpectedly",
-            ))
-        });
-        (result, self.started.elapsed().as_secs_f64())
+    /// Waits for the preparation and gives its result, the scene it prepared and the
+    /// seconds it took; `None` when the preparation panicked (a bug).
+    pub fn finish(self) -> Option<(Result<EditorContent, InputError>, Scene, f64)> {
+        let (result, scene) = self.job.join().ok()?;
+        Some((result, scene, self.started.elapsed().as_secs_f64()))
     }
 }
 

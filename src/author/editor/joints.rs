@@ -14,7 +14,7 @@ use crate::scene::{ActorKind, SkeletonSpec};
 use super::super::canvas::Canvas;
 use super::super::document::Edit;
 use super::super::text::Line;
-use super::{Drag, Editor, GREY, HANDLE_GRAB, PREPARING, RED, Rejected, WHITE};
+use super::{Drag, Editor, GREY, HANDLE_GRAB, WHITE};
 
 /// A joint at rest, and a bone.
 const JOINT: u32 = 0x0000_e0ff;
@@ -100,28 +100,18 @@ impl Editor {
         {
             return Some((at, WHITE));
         }
-        if let Some(Edit::Joint {
-            actor,
-            joint,
-            pose: p,
-            at,
-        }) = self.pending.as_ref().and_then(|p| p.edit)
+        if let Some((
+            Edit::Joint {
+                actor,
+                joint,
+                pose: p,
+                at,
+            },
+            rgb,
+        )) = self.unsaved_edit()
             && this(actor, joint, p)
         {
-            return Some((at, PREPARING));
-        }
-        if let Some(Rejected {
-            edit:
-                Edit::Joint {
-                    actor,
-                    joint,
-                    pose: p,
-                    at,
-                },
-        }) = self.rejected
-            && this(actor, joint, p)
-        {
-            return Some((at, RED));
+            return Some((at, rgb));
         }
         let (_, both) = self.skeleton(i)?.joints.get(j)?;
         Some((both[pose], JOINT))
@@ -237,14 +227,8 @@ impl Editor {
         };
         let shown = match self.drag {
             Some(Drag::Joint { joint, .. }) => Some(joint),
-            _ => match (self.pending.as_ref().and_then(|p| p.edit), self.rejected) {
-                (Some(Edit::Joint { joint, .. }), _) => Some(joint),
-                (
-                    _,
-                    Some(Rejected {
-                        edit: Edit::Joint { joint, .. },
-                    }),
-                ) => Some(joint),
+            _ => match self.unsaved_edit() {
+                Some((Edit::Joint { joint, .. }, _)) => Some(joint),
                 _ => None,
             },
         };

@@ -16,7 +16,7 @@ use crate::scene::ActorKind;
 use super::super::canvas::Canvas;
 use super::super::document::Edit;
 use super::super::text::Line;
-use super::{Drag, Editor, GREY, HANDLE, PREPARING, RED, Rejected, WHITE};
+use super::{Drag, Editor, GREY, HANDLE, WHITE};
 
 /// The smallest rectangle the matte takes (as the scene file checks it).
 const MIN_SIDE: f32 = 3.0;
@@ -122,17 +122,10 @@ impl Editor {
         {
             return Some(((from.min(to), from.max(to)), WHITE));
         }
-        if let Some(Edit::MatteRect(actor, r)) = self.pending.as_ref().and_then(|p| p.edit)
+        if let Some((Edit::MatteRect(actor, r), rgb)) = self.unsaved_edit()
             && actor == i
         {
-            return Some((corners(r), PREPARING));
-        }
-        if let Some(Rejected {
-            edit: Edit::MatteRect(actor, r),
-        }) = self.rejected
-            && actor == i
-        {
-            return Some((corners(r), RED));
+            return Some((corners(r), rgb));
         }
         let matte = match &self.document.scene().actors.get(i)?.kind {
             ActorKind::Character(c) => c.matte.as_ref(),

@@ -435,12 +435,24 @@ impl Editor {
                 }
                 self.prepare_again_if_changed(&before);
             }
-            Err(e) => {
-                self.rejected = Some(Rejected { edit });
-                self.say(RED, format_args!("not saved: {e}"));
-            }
+            Err(e) => self.refuse(edit, e),
         }
         self.sync_to_saved();
+    }
+
+    /// Remembers `edit` as refused (its value shown in red) and says why.
+    fn refuse(&mut self, edit: Edit, why: InputError) {
+        self.rejected = Some(Rejected { edit });
+        self.say(RED, format_args!("not saved: {why}"));
+    }
+
+    /// The change the overlays show in place of the saved value: the one being prepared
+    /// (in blue), else the last one refused (in red).
+    fn unsaved_edit(&self) -> Option<(Edit, u32)> {
+        let preparing = self.pending.as_ref().and_then(|p| p.edit);
+        preparing
+            .map(|e| (e, PREPARING))
+            .or(self.rejected.map(|r| (r.edit, RED)))
     }
 
     /// Starts preparing the scene `edit` makes, on its own thread; the change is saved
@@ -469,8 +481,7 @@ impl Editor {
                 );
             }
             Err(e) => {
-                self.rejected = Some(Rejected { edit });
-                self.say(RED, format_args!("not saved: {e}"));
+                self.refuse(edit, e);
                 self.sync_to_saved();
             }
         }
@@ -487,8 +498,18 @@ impl Editor {
     /// it failed (nothing saved, the last pictures keep playing).
     fn finish_preparation(&mut self, pending: PendingPreparation) {
         let edit = pending.edit;
-        let prepared_for = pending.scene.clone();
-        let (result, seconds) = pending.finish(self.document.path());
+        let Some((result, prepared_for, seconds)) = pending.finish() else {
+            let failed = InputError::file(
+                self.document.path(),
+                "preparing the changed scene failed unexpectedly",
+            );
+            match edit {
+                Some(edit) => self.refuse(edit, failed),
+                None => self.say(RED, format_args!("{failed}")),
+            }
+            self.sync_to_saved();
+            return;
+        };
         match (result, edit) {
             (Ok(content), Some(edit)) => match self.document.apply(edit, |_| Ok(())) {
                 Ok(_) => {
@@ -501,16 +522,10 @@ impl Editor {
                     );
                     tracing::info!("edit: prepared the change in {seconds:.2} s and saved {file}");
                 }
-                Err(e) => {
-                    self.rejected = Some(Rejected { edit });
-                    self.say(RED, format_args!("not saved: {e}"));
-                }
+                Err(e) => self.refuse(edit, e),
             },
             (Ok(content), None) => self.install(content),
-            (Err(e), Some(edit)) => {
-                self.rejected = Some(Rejected { edit });
-                self.say(RED, format_args!("not saved: {e}"));
-            }
+            (Err(e), Some(edit)) => self.refuse(edit, e),
             (Err(e), None) => self.say(RED, format_args!("cannot prepare the saved scene: {e}")),
         }
         self.sync_to_saved();
