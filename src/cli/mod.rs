@@ -5,6 +5,7 @@ mod check;
 mod demo;
 mod edit;
 mod eval;
+mod export;
 mod fit;
 mod host_noise;
 mod matte;
@@ -50,6 +51,10 @@ enum Command {
     Edit(edit::Args),
     /// Play a scene or show in real time (window or headless sink), hot-reloading it.
     Play(play::PlayArgs),
+    /// Write every frame of a scene or show, none dropped, faster than real time: a PNG
+    /// folder, a GIF, y4m, or MP4 / WebM through ffmpeg. Frame n is the frame `play` shows
+    /// at n with the same fps, seed and size.
+    Export(export::Args),
     /// Measure the real-time pipeline on two cores: production time, jitter, misses,
     /// sustained fps and control latency.
     Bench(bench::BenchArgs),
@@ -134,6 +139,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::New(args) => new::run(args),
         Command::Edit(args) => edit::run(args),
         Command::Play(args) => play::run(args),
+        Command::Export(args) => export::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Style(args) => style::run(args),
         Command::Matte(args) => matte::run(args),

@@ -43,6 +43,9 @@ impl Rotation {
     }
 }
 
+/// What a view paints behind everything unless told otherwise: a screen shows black.
+const OPAQUE_BLACK: [u8; 4] = [0, 0, 0, 255];
+
 /// The transform from content canvas pixels to output pixels: rotate about the canvas
 /// centre, scale to fit, centre in the output (letterbox or pillarbox bars around it).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -51,6 +54,7 @@ pub struct View {
     out_size: (u32, u32),
     scale: f32,
     rotation: Rotation,
+    backdrop: [u8; 4],
 }
 
 impl View {
@@ -68,7 +72,20 @@ impl View {
             out_size: out,
             scale,
             rotation,
+            backdrop: OPAQUE_BLACK,
         }
+    }
+
+    /// The same view over another backdrop: the premultiplied colour painted where nothing
+    /// is drawn (letterbox bars, a scene without a background picture). Playback paints
+    /// opaque black; `export --transparent` paints nothing, so formats with alpha keep it.
+    pub fn with_backdrop(self, backdrop: [u8; 4]) -> Self {
+        View { backdrop, ..self }
+    }
+
+    /// The premultiplied colour painted where nothing is drawn (see [`View::with_backdrop`]).
+    pub fn backdrop(&self) -> [u8; 4] {
+        self.backdrop
     }
 
     /// The canvas drawn 1:1 onto an output of the canvas's own size.

@@ -172,7 +172,7 @@ impl Content for SceneContent {
             frame.sways,
             frame.layers,
             view,
-            [0, 0, 0, 255],
+            view.backdrop(),
             out,
         );
     }

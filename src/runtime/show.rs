@@ -140,7 +140,10 @@ impl<C: Content> Content for Show<C> {
     }
 
     fn render(&self, state: &mut Self::State, n: u64, view: &View, out: &mut Pixmap) {
-        let entry_view = |c: &C| View::fit(c.canvas_size(), view.out_size(), view.rotation());
+        let entry_view = |c: &C| {
+            View::fit(c.canvas_size(), view.out_size(), view.rotation())
+                .with_backdrop(view.backdrop())
+        };
         let (i, fade) = self.locate(n);
         let current = &self.entries[i].content;
         match fade {
