@@ -28,6 +28,20 @@ pub struct NewScene {
     pub props: Vec<PathBuf>,
     /// A picture scaled to fill the canvas behind everything.
     pub background: Option<PathBuf>,
+    /// How pose and prop pictures without alpha (JPEG photos, opaque PNGs) are cut out.
+    pub matte: CutOut,
+}
+
+/// What `new` does with a pose or prop picture that has no transparent pixel, which would
+/// otherwise be drawn as one opaque block.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CutOut {
+    /// Refuse it, saying how to cut it out (`--matte`).
+    #[default]
+    Refuse,
+    /// Give its actor an automatic matte: `matte = {}` (the whole picture), or, for the
+    /// character's poses, `matte = { rect = [x, y, w, h] }` when a rectangle is given.
+    Matte(Option<[u32; 4]>),
 }
 
 /// The smallest canvas a new scene gets.
@@ -169,6 +183,8 @@ struct Picture {
     name: String,
     size: (u32, u32),
     drawn: Drawn,
+    /// No pixel is transparent: the actor needs a matte.
+    opaque: bool,
 }
 
 impl Picture {
@@ -176,6 +192,7 @@ impl Picture {
     /// so it clashes with none of `taken`.
     fn read(source: &Path, taken: &mut Vec<String>) -> Result<Picture, InputError> {
         let pixels = load_picture(source)?;
+        let opaque = pixels.data().chunks_exact(4).all(|px| px[3] == 255);
         let drawn = Drawn::of(&pixels).ok_or_else(|| {
             InputError::file(
                 source,
@@ -203,7 +220,26 @@ impl Picture {
             name,
             size: (pixels.width(), pixels.height()),
             drawn,
+            opaque,
         })
+    }
+
+    /// Reads a pose or prop picture: one without alpha is refused unless `cut_out` mattes it.
+    fn read_cut_out(
+        source: &Path,
+        taken: &mut Vec<String>,
+        cut_out: CutOut,
+    ) -> Result<Picture, InputError> {
+        let picture = Picture::read(source, taken)?;
+        if picture.opaque && cut_out == CutOut::Refuse {
+            return Err(InputError::file(
+                source,
+                "has no transparent pixel, so the whole picture would be drawn as one block; \
+                 add --matte to cut its subject out automatically (--rect x,y,w,h around the \
+                 character helps), or give a picture with alpha",
+            ));
+        }
+        Ok(picture)
     }
 
     /// An actor name from the file name: letters, digits, `_` and `-`, unique among `taken`.
@@ -258,20 +294,20 @@ pub fn create(dir: &Path, request: &NewScene, force: bool) -> Result<PathBuf, In
     }
     let mut files = Vec::new();
     let poses = [
-        Picture::read(&request.poses[0], &mut files)?,
-        Picture::read(&request.poses[1], &mut files)?,
+        Picture::read_cut_out(&request.poses[0], &mut files, request.matte)?,
+        Picture::read_cut_out(&request.poses[1], &mut files, request.matte)?,
     ];
     let props = request
         .props
         .iter()
-        .map(|p| Picture::read(p, &mut files))
+        .map(|p| Picture::read_cut_out(p, &mut files, request.matte))
         .collect::<Result<Vec<_>, _>>()?;
     let background = request
         .background
         .as_deref()
         .map(|p| Picture::read(p, &mut files))
         .transpose()?;
-    let text = scene_text(&poses, &props, background.as_ref());
+    let text = scene_text(&poses, &props, background.as_ref(), request.matte);
     std::fs::create_dir_all(dir)
         .map_err(|e| InputError::file(dir, format!("cannot make the folder: {e}")))?;
     for picture in poses.iter().chain(&props).chain(&background) {
@@ -290,7 +326,12 @@ pub fn create(dir: &Path, request: &NewScene, force: bool) -> Result<PathBuf, In
 }
 
 /// The commented scene file for the pictures.
-fn scene_text(poses: &[Picture; 2], props: &[Picture], background: Option<&Picture>) -> String {
+fn scene_text(
+    poses: &[Picture; 2],
+    props: &[Picture],
+    background: Option<&Picture>,
+    cut_out: CutOut,
+) -> String {
     let character_width = poses[0].drawn.width().max(poses[1].drawn.width());
     let drawn: Vec<Drawn> = props.iter().map(|p| p.drawn).collect();
     let plan = layout(
@@ -354,6 +395,9 @@ fn scene_text(poses: &[Picture; 2], props: &[Picture], background: Option<&Pictu
             pivot[0],
             pivot[1],
         );
+        if p.opaque {
+            t.push_str(&matte_line(None));
+        }
     }
     let [cx, cy] = plan.character;
     let _ = writeln!(
@@ -369,7 +413,30 @@ fn scene_text(poses: &[Picture; 2], props: &[Picture], background: Option<&Pictu
         quoted(&poses[0].name),
         quoted(&poses[1].name),
     );
+    if poses.iter().any(|p| p.opaque) {
+        let rect = match cut_out {
+            CutOut::Matte(rect) => rect,
+            CutOut::Refuse => None,
+        };
+        t.push_str(&matte_line(rect));
+    }
     t
+}
+
+/// The `matte` line of an actor whose pictures have no alpha.
+fn matte_line(rect: Option<[u32; 4]>) -> String {
+    let comment = "# the picture has no alpha: its subject is cut out automatically";
+    match rect {
+        Some([x, y, w, h]) => {
+            format!(
+                "matte = {{ rect = [{x}, {y}, {w}, {h}] }}   {comment} from this x, y, w, h rectangle\n"
+            )
+        }
+        None => format!(
+            "matte = {{}}   {comment}, learning the background from the picture's edges\n\
+             # (a rectangle around the subject helps: matte = {{ rect = [x, y, w, h] }}, or M in `inbetween edit`)\n"
+        ),
+    }
 }
 
 #[cfg(test)]

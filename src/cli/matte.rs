@@ -23,8 +23,8 @@ pub struct MatteArgs {
     /// The picture (PNG or JPEG); any alpha it has is ignored.
     pub picture: PathBuf,
     /// The rectangle around the subject, `x,y,w,h` in pixels; everything outside it is
-    /// background. Default: the whole picture (the level set then decides what is
-    /// background: the regions touching the picture's border).
+    /// background. Default: the whole picture less a thin frame at its edges (1/50 of the
+    /// shorter side), from which the background is learnt.
     #[arg(long)]
     pub rect: Option<String>,
     /// Where to write the cut-out: the picture with the matte as its alpha (PNG).
@@ -73,7 +73,7 @@ pub fn run(args: MatteArgs) -> anyhow::Result<()> {
     let (w, h) = (img.width(), img.height());
     let rect = match &args.rect {
         Some(text) => Rect::parse(text, "--rect")?.validate(w, h, "--rect")?,
-        None => Rect::whole(w, h),
+        None => Rect::inside_border(w, h),
     };
     let template = SkeletonTemplate::parse(&args.template).ok_or_else(|| {
         InputError::value(

@@ -3,7 +3,8 @@
 
 use std::path::PathBuf;
 
-use inbetween::author::new_scene::{self, NewScene};
+use inbetween::author::new_scene::{self, CutOut, NewScene};
+use inbetween::matte::image::Rect;
 
 /// Arguments of `new`.
 #[derive(clap::Args, Debug)]
@@ -20,6 +21,14 @@ pub struct Args {
     /// A picture scaled to fill the canvas behind everything.
     #[arg(long, value_name = "PICTURE")]
     pub background: Option<PathBuf>,
+    /// Cut the subject out of pose and prop pictures that have no alpha (JPEG photos,
+    /// opaque PNGs) with an automatic matte, instead of refusing them.
+    #[arg(long)]
+    pub matte: bool,
+    /// With --matte: the rectangle x,y,w,h (pose A's pixels) around the character, from
+    /// which its matte starts; default: the whole picture.
+    #[arg(long, requires = "matte")]
+    pub rect: Option<String>,
     /// Write into DIR even though it exists (files of the same names are replaced).
     #[arg(long)]
     pub force: bool,
@@ -30,10 +39,19 @@ pub struct Args {
 /// Makes the folder, then validates the scene exactly as `check` does, so what `new`
 /// leaves is a scene `play` accepts.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let matte = match (args.matte, &args.rect) {
+        (false, _) => CutOut::Refuse,
+        (true, None) => CutOut::Matte(None),
+        (true, Some(text)) => {
+            let r = Rect::parse(text, "--rect")?;
+            CutOut::Matte(Some([r.x, r.y, r.w, r.h]))
+        }
+    };
     let request = NewScene {
         poses: [args.poses[0].clone(), args.poses[1].clone()],
         props: args.props,
         background: args.background,
+        matte,
     };
     let scene_file = new_scene::create(&args.dir, &request, args.force)?;
     let (scene, _) = super::check::validate(&scene_file, args.memory.max_memory)?;

@@ -135,6 +135,22 @@ impl Rect {
         }
     }
 
+    /// The whole picture less a thin frame (1/50 of the shorter side, at least 2 pixels):
+    /// what a matte without a rectangle uses, so GrabCut learns the background from the
+    /// picture's edges, as it would from a rectangle drawn just inside them.
+    pub fn inside_border(width: usize, height: usize) -> Self {
+        let border = (width.min(height) / 50).max(2);
+        if width <= 2 * border + 2 || height <= 2 * border + 2 {
+            return Rect::whole(width, height);
+        }
+        Rect {
+            x: border as u32,
+            y: border as u32,
+            w: (width - 2 * border) as u32,
+            h: (height - 2 * border) as u32,
+        }
+    }
+
     /// Parses `x,y,w,h` as given on the command line or in a scene file; `what` names the
     /// flag or key in the error.
     pub fn parse(text: &str, what: &str) -> Result<Self, InputError> {

@@ -150,7 +150,7 @@ fn matte_picture(
     let img = ColorImage::from_pixmap(&picture);
     let (w, h) = (img.width(), img.height());
     let rect = match spec.rect {
-        None => Rect::whole(w, h),
+        None => Rect::inside_border(w, h),
         Some([x, y, rw, rh]) => {
             if x as usize + rw as usize > w || y as usize + rh as usize > h {
                 return Err(InputError::key(

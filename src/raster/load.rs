@@ -100,6 +100,23 @@ pub fn load_picture(path: &Path) -> Result<Pixmap, InputError> {
     Ok(Pixmap::from_straight(w, h, img.into_raw()).expect("decoder returns w*h*4 bytes"))
 }
 
+/// Decodes a pose or prop picture, which is drawn as a cut-out: refused when no pixel is
+/// transparent (a JPEG, a photo, a sprite on a painted backdrop), since the whole rectangle
+/// would then morph or sway as one opaque block. The message says how to cut it out.
+pub fn load_cut_out(path: &Path) -> Result<Pixmap, InputError> {
+    let picture = load_picture(path)?;
+    if picture.data().chunks_exact(4).all(|px| px[3] == 255) {
+        return Err(InputError::file(
+            path,
+            "has no transparent pixel, so the whole picture would be drawn as one block; cut \
+             the subject out: add `matte = { rect = [x, y, w, h] }` to its actor (`matte = {}` \
+             takes the whole picture), press M in `inbetween edit` and drag a rectangle, or \
+             make the scene with `inbetween new --matte`",
+        ));
+    }
+    Ok(picture)
+}
+
 fn check_size(path: &Path, w: u32, h: u32) -> Result<(), InputError> {
     if w == 0 || h == 0 {
         return Err(InputError::file(

@@ -18,7 +18,7 @@ pub use animation::{delay_cs, gif_size, quantised_frame, write_gif};
 pub use draw::{draw_closed_polyline, draw_dot, draw_line};
 pub use load::{
     MAX_PICTURE_FILE_BYTES, MAX_PICTURE_PIXELS, MAX_PICTURE_SIDE, decode_straight_rgba,
-    load_picture, load_straight_rgba, picture_size,
+    load_cut_out, load_picture, load_straight_rgba, picture_size,
 };
 pub use neighbours::neighbours4;
 pub use pixmap::Pixmap;

@@ -10,7 +10,7 @@ use crate::error::InputError;
 use crate::keymotion::{AttachedBone, SkeletonMotion};
 use crate::matte::MattedPictures;
 use crate::parts::{FoundParts, PartSettings, find_parts};
-use crate::raster::{Pixmap, load_picture, neighbours4};
+use crate::raster::{Pixmap, load_cut_out, load_picture, neighbours4};
 use crate::scene::{ActorKind, Character, CorrespondenceMode, Scene, SkeletonSpec};
 use crate::shape::{self, AnchorSpacing, Component};
 use crate::trajectory::BEND_EXPONENT;
@@ -144,7 +144,7 @@ impl PreparedScene {
                 ActorKind::Prop(p) => {
                     let picture = match matted.picture(i, 0) {
                         Some(cut) => cut.clone(),
-                        None => load_picture(&p.picture)?,
+                        None => load_cut_out(&p.picture)?,
                     };
                     let grid = layer_grid(&picture, settings, &p.picture)?;
                     let sway = p.sway.as_ref().map(|s| {
@@ -276,7 +276,7 @@ fn prepare_character(
         pictures: [0, 1]
             .map(|p| match matted.picture(index, p) {
                 Some(cut) => Ok(cut.clone()),
-                None => load_picture(&c.poses[p]),
+                None => load_cut_out(&c.poses[p]),
             })
             .try_map_all()?,
         labels,

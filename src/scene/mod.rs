@@ -120,7 +120,8 @@ pub struct Character {
 #[derive(Clone, Debug, PartialEq)]
 pub struct MatteSpec {
     /// The rectangle around the subject (`x, y, w, h` in picture pixels; everything outside
-    /// is background). `None`: the whole picture, and the level set decides.
+    /// is background). `None` (`matte = {}`): the whole picture less a thin frame at its
+    /// edges, from which the background is learnt.
     pub rect: Option<[u32; 4]>,
     /// The matte's moving components to keep, merged into the actor's one layer (numbers as
     /// `inbetween matte --components` lists them). Empty: the whole matte. Props only.
