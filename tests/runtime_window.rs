@@ -178,7 +178,9 @@ fn the_embedded_demo_plays_in_a_window() {
         .unwrap();
     assert!(status.success(), "demo under Xvfb: {status}");
     assert_eq!(stats(&stats_file)["frames_presented"], 120);
-    // The demo's sky (#9fd3f0) fills most of its 480x270 window, and the robot's blue is there.
+    // The 480x270 demo opens at zoom 2 on the 1280x720 screen (the largest whole zoom that
+    // fits 90 % of it): its sky (#9fd3f0) fills most of a 960x540 window, far more than the
+    // canvas's own 129,600 pixels, and the robot's blue is there.
     let img = image::open(&shot).unwrap().to_rgb8();
     let sky = img.pixels().filter(|p| p.0 == [0x9f, 0xd3, 0xf0]).count();
     let blue = img
@@ -189,6 +191,6 @@ fn the_embedded_demo_plays_in_a_window() {
         "demo screenshot {}: {sky} sky pixels, {blue} robot-blue pixels",
         shot.display()
     );
-    assert!(sky > 480 * 270 / 2, "sky pixels: {sky}");
+    assert!(sky > 960 * 540 / 2, "sky pixels: {sky}");
     assert!(blue > 500, "robot pixels: {blue}");
 }

@@ -12,26 +12,12 @@ use glam::Vec2;
 use minifb::{InputCallback, Key, MouseButton, MouseMode, Window, WindowOptions};
 
 use crate::error::InputError;
-use crate::runtime::sink::screen_size;
+use crate::runtime::sink::{default_window_size, screen_size};
 
 use super::editor::{Editor, FrameStats, Input, Keys};
 
 /// Frames per second the window is refreshed at, at most.
 const TARGET_FPS: usize = 60;
-
-/// The window size for a canvas on a screen: the canvas at the largest whole zoom that
-/// fits in 90% of the screen (so canvas pixels map to whole screen pixels), or scaled
-/// down to fit when even zoom 1 does not.
-pub fn default_size(canvas: (u32, u32), screen: (u32, u32)) -> (u32, u32) {
-    let room = (screen.0 as f64 * 0.9, screen.1 as f64 * 0.9);
-    let (cw, ch) = (canvas.0.max(1) as f64, canvas.1.max(1) as f64);
-    let fit = (room.0 / cw).min(room.1 / ch);
-    let zoom = if fit >= 1.0 { fit.floor() } else { fit };
-    (
-        ((cw * zoom).round() as u32).max(1),
-        ((ch * zoom).round() as u32).max(1),
-    )
-}
 
 /// The error when there is no display to open a window on.
 fn needs_a_window(detail: &str) -> InputError {
@@ -45,14 +31,15 @@ fn needs_a_window(detail: &str) -> InputError {
     )
 }
 
-/// Edits the scene at `path` in a window of `size` (default: [`default_size`]) until the
+/// Edits the scene at `path` in a window of `size` (default: [`default_window_size`]) until the
 /// user quits or `stop` is set (SIGTERM: what is pending is saved first, as on quitting);
 /// returns the frame statistics. Errors: the scene does not validate (exit 2), there is
 /// no display (exit 2).
 pub fn run(path: &Path, size: Option<(u32, u32)>, stop: &AtomicBool) -> anyhow::Result<FrameStats> {
     let scene = crate::scene::load(path)?;
     let screen = screen_size().ok_or_else(|| needs_a_window("no X display could be opened"))?;
-    let (w, h) = size.unwrap_or_else(|| default_size((scene.size[0], scene.size[1]), screen));
+    let (w, h) =
+        size.unwrap_or_else(|| default_window_size((scene.size[0], scene.size[1]), screen));
     let mut editor = Editor::open(path, (w, h))?;
     let title = format!("inbetween edit - {}", path.display());
     let mut window = Window::new(&title, w as usize, h as usize, WindowOptions::default())
@@ -203,12 +190,5 @@ mod tests {
         let keys = presses.borrow_mut().take();
         assert_eq!((keys.amplitude, keys.undo, keys.quit), (1, true, true));
         assert_eq!(presses.borrow_mut().take(), Keys::default());
-    }
-
-    #[test]
-    fn the_window_shows_the_canvas_at_a_whole_zoom_that_fits() {
-        assert_eq!(default_size((480, 270), (1280, 720)), (960, 540));
-        assert_eq!(default_size((480, 270), (1920, 1080)), (1440, 810));
-        assert_eq!(default_size((4000, 1000), (1280, 720)), (1152, 288));
     }
 }

@@ -12,7 +12,8 @@ use inbetween::error::InputError;
 use inbetween::runtime::scene_content::{SceneLoader, retarget_beside};
 use inbetween::runtime::show::{ShowLoader, is_show_file};
 use inbetween::runtime::sink::{
-    DISPLAY_LOST_HOOK, GifSink, PngDirSink, WindowOptions, WindowSink, Y4mSink, screen_size,
+    DISPLAY_LOST_HOOK, GifSink, PngDirSink, WindowOptions, WindowSink, Y4mSink,
+    default_window_size, screen_size,
 };
 use inbetween::runtime::test_pattern::{TestPatternLoader, is_test_pattern_file};
 use inbetween::runtime::{
@@ -30,6 +31,8 @@ pub struct PlayArgs {
     #[arg(long)]
     pub sink: Option<String>,
     /// Output size WxH: the content is rendered at this size, scaled to fit and letterboxed.
+    /// Default: in a window, the canvas at the largest whole zoom that fits the screen;
+    /// headless, the canvas size.
     #[arg(long)]
     pub size: Option<String>,
     /// Rotate the content clockwise by 0, 90, 180 or 270 degrees (portrait screens).
@@ -416,9 +419,14 @@ fn play<C: Content, L: Loader<Content = C>>(
             SinkSpec::Null
         }
     };
+    // A window shows the canvas at the largest whole zoom that fits the screen, as `edit`
+    // does; headless sinks draw the canvas's own size.
     let out_size = match (settings.size, args.kiosk, display) {
         (Some(s), _, _) => Some(s),
         (None, true, Some(screen)) => Some(screen),
+        (None, false, Some(screen)) if sink_spec == SinkSpec::Window => {
+            Some(default_window_size(content.canvas_size(), screen))
+        }
         _ => None,
     };
     // The flag wins, then the content's own clock (a scene's `fps`).

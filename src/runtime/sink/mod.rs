@@ -16,7 +16,10 @@ use super::pool::Frame;
 
 pub use gif_file::GifSink;
 pub use png_dir::PngDirSink;
-pub use window::{DISPLAY_LOST_HOOK, EXIT_DISPLAY_LOST, WindowOptions, WindowSink, screen_size};
+pub use window::{
+    DISPLAY_LOST_HOOK, EXIT_DISPLAY_LOST, WindowOptions, WindowSink, default_window_size,
+    screen_size,
+};
 pub use y4m::Y4mSink;
 
 /// Keys pressed since the last poll.

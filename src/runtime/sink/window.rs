@@ -42,6 +42,20 @@ fn install_display_lost_handler() {
     }
 }
 
+/// The window size for a canvas on a screen (the player's and the editor's): the canvas at the largest whole zoom that
+/// fits in 90% of the screen (so canvas pixels map to whole screen pixels), or scaled
+/// down to fit when even zoom 1 does not.
+pub fn default_window_size(canvas: (u32, u32), screen: (u32, u32)) -> (u32, u32) {
+    let room = (screen.0 as f64 * 0.9, screen.1 as f64 * 0.9);
+    let (cw, ch) = (canvas.0.max(1) as f64, canvas.1.max(1) as f64);
+    let fit = (room.0 / cw).min(room.1 / ch);
+    let zoom = if fit >= 1.0 { fit.floor() } else { fit };
+    (
+        ((cw * zoom).round() as u32).max(1),
+        ((ch * zoom).round() as u32).max(1),
+    )
+}
+
 /// The size of the default X screen, or `None` when no display can be opened.
 pub fn screen_size() -> Option<(u32, u32)> {
     let xlib = x11_dl::xlib::Xlib::open().ok()?;
@@ -185,5 +199,12 @@ mod tests {
         let mut out = [0u32; 2];
         pack_0rgb(&p, &mut out);
         assert_eq!(out, [0x0001_0203, 0x00c8_6432]);
+    }
+
+    #[test]
+    fn the_window_shows_the_canvas_at_a_whole_zoom_that_fits() {
+        assert_eq!(default_window_size((480, 270), (1280, 720)), (960, 540));
+        assert_eq!(default_window_size((480, 270), (1920, 1080)), (1440, 810));
+        assert_eq!(default_window_size((4000, 1000), (1280, 720)), (1152, 288));
     }
 }
