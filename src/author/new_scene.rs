@@ -131,8 +131,14 @@ pub fn layout(
         .chain([character.height()])
         .max()
         .unwrap_or(1);
-    let row: u32 = props.iter().map(|p| p.width() + GAP).sum::<u32>() + character_width;
-    let need_w = row + 2 * MARGIN;
+    // Left to right: the even-numbered props outwards from the character, the character,
+    // the odd-numbered props outwards. The character stands at the canvas's centre, so the
+    // canvas is wide enough for the wider side twice.
+    let left: Vec<usize> = (0..props.len()).step_by(2).collect();
+    let right: Vec<usize> = (1..props.len()).step_by(2).collect();
+    let side = |ids: &[usize]| ids.iter().map(|&i| props[i].width() + GAP).sum::<u32>();
+    let half = side(&left).max(side(&right));
+    let need_w = character_width + 2 * half + 2 * MARGIN;
     let need_h = (tallest * 8).div_ceil(5).max(MIN_CANVAS.1);
     let canvas = match background {
         Some((bw, bh)) => {
@@ -151,23 +157,19 @@ pub fn layout(
         }
     };
     let ground = canvas.1 as i64 - (canvas.1 as i64 / 10).max(16);
-    // Left to right: the even-numbered props outwards from the character, the character,
-    // the odd-numbered props outwards.
-    let left: Vec<usize> = (0..props.len()).step_by(2).rev().collect();
-    let right: Vec<usize> = (1..props.len()).step_by(2).collect();
-    let mut x = (canvas.0 as i64 - row as i64) / 2;
+    let stand = |d: Drawn, left_edge: i64| [left_edge - d.x0 as i64, ground - d.y1 as i64];
+    let centre_x = (canvas.0 as i64 - character_width as i64) / 2;
+    let character_at = stand(character, centre_x);
     let mut prop_at = vec![[0, 0]; props.len()];
-    let place = |d: Drawn, width: u32, x: &mut i64| {
-        let at = [*x - d.x0 as i64, ground - d.y1 as i64];
-        *x += (width + GAP) as i64;
-        at
-    };
+    let mut x = centre_x;
     for &i in &left {
-        prop_at[i] = place(props[i], props[i].width(), &mut x);
+        x -= (props[i].width() + GAP) as i64;
+        prop_at[i] = stand(props[i], x);
     }
-    let character_at = place(character, character_width, &mut x);
+    let mut x = centre_x + (character_width + GAP) as i64;
     for &i in &right {
-        prop_at[i] = place(props[i], props[i].width(), &mut x);
+        prop_at[i] = stand(props[i], x);
+        x += (props[i].width() + GAP) as i64;
     }
     Layout {
         canvas,
@@ -477,10 +479,28 @@ mod tests {
     }
 
     #[test]
+    fn the_character_stands_in_the_middle_with_one_prop_beside_it() {
+        // The README's first scene: a 96 x 128 robot drawn over (10..86, 4..128) and the
+        // bush tile drawing its lower half.
+        let character = boxed(10, 4, 86, 128);
+        let tile = boxed(0, 64, 128, 128);
+        let plan = layout(character, 76, &[tile], None);
+        let drawn_centre = plan.character[0] + 10 + 38;
+        assert!(
+            (drawn_centre - plan.canvas.0 as i64 / 2).abs() <= 1,
+            "the character's drawn pixels are centred: {drawn_centre} of {}",
+            plan.canvas.0
+        );
+        assert_eq!(plan.props[0][0] + 128 + GAP as i64, plan.character[0] + 10);
+        assert!(plan.props[0][0] >= MARGIN as i64);
+    }
+
+    #[test]
     fn a_long_row_widens_the_canvas_and_a_background_keeps_its_shape() {
         let tile = boxed(0, 0, 128, 128);
         let plan = layout(tile, 128, &[tile; 5], None);
-        assert_eq!(plan.canvas.0, 6 * 128 + 5 * GAP + 2 * MARGIN);
+        // Three props on the left, two on the right: the canvas holds the left side twice.
+        assert_eq!(plan.canvas.0, 128 + 2 * 3 * (128 + GAP) + 2 * MARGIN);
         assert!(plan.props.iter().all(|p| p[0] >= MARGIN as i64));
         let plan = layout(tile, 128, &[], Some((64, 64)));
         assert_eq!(plan.canvas, (270, 270), "a square background stays square");
