@@ -29,6 +29,13 @@ use super::play::parse_size;
 
 /// Arguments of `inbetween export`.
 #[derive(clap::Args, Debug)]
+#[command(
+    after_help = "Frames are drawn on both cores as fast as they go, never on the real-time \
+    clock, so none is dropped; frame n is the frame `play` shows at n with the same --fps, \
+    --seed and --size. A progress bar shows on a terminal.\
+    \n\nExamples:\n  inbetween export scenes/garden/scene.toml --seconds 10 -o garden_frames/\n  \
+    inbetween export scenes/demo/scene.toml --seconds 2 --size 640x640 --transparent -o demo.webm"
+)]
 pub struct Args {
     /// The scene or show file (a `[test_pattern]` file works too); without one, the
     /// embedded demo scene.
