@@ -33,7 +33,7 @@ use super::play::parse_size;
     after_help = "Frames are drawn on both cores as fast as they go, never on the real-time \
     clock, so none is dropped; frame n is the frame `play` shows at n with the same --fps, \
     --seed and --size. A progress bar shows on a terminal.\
-    \n\nExamples:\n  inbetween export scenes/garden/scene.toml --seconds 10 -o garden_frames/\n  \
+    \n\nExamples:\n  inbetween export scenes/garden/scene.toml --seconds 5 -o export_frames/\n  \
     inbetween export scenes/demo/scene.toml --seconds 2 --size 640x640 --transparent -o demo.webm"
 )]
 pub struct Args {
