@@ -1,10 +1,11 @@
-//! Every example command of README.md and of every `--help` text runs as documented.
+//! Every example command of README.md, of the pages in `docs/` and of every `--help` text
+//! runs as documented.
 //!
 //! The repository's files (everything but `target/` and dot folders) are copied to a
 //! temporary folder, with `../shared` beside the copy pointing at the shared test data, and
 //! each example runs there through `sh -c`, exactly as written, with the built `inbetween`
 //! first on `PATH` and no display (so `play` goes headless, as the README says it does).
-//! README examples are the lines of its unmarked code blocks (a trailing `\` continues a
+//! Page examples (README.md's and docs/'s) are the lines of their unmarked code blocks (a trailing `\` continues a
 //! line, `#` starts a comment); `--help` examples are the indented `inbetween ...` lines
 //! under an `Examples` heading of any subcommand's help. Each must exit 0, except:
 //!
@@ -81,11 +82,32 @@ fn strip_comment(line: &str) -> &str {
     line.trim_end()
 }
 
-/// The commands of README.md's unmarked (shell) code blocks.
-fn readme_examples(text: &str) -> Vec<Example> {
+/// The documentation whose examples run: README.md, then every page of `docs/` by name.
+fn documentation() -> Vec<(String, String)> {
+    let mut pages: Vec<PathBuf> = fs::read_dir(repo_root().join("docs"))
+        .map(|d| d.map(|e| e.unwrap().path()).collect())
+        .unwrap_or_default();
+    pages.retain(|p| p.extension().is_some_and(|e| e == "md"));
+    pages.sort();
+    std::iter::once(repo_root().join("README.md"))
+        .chain(pages)
+        .map(|path| {
+            let name = path
+                .strip_prefix(repo_root())
+                .unwrap()
+                .display()
+                .to_string();
+            (name, fs::read_to_string(&path).unwrap())
+        })
+        .collect()
+}
+
+/// The commands of the unmarked (shell) code blocks of the page `name` (its `text`),
+/// numbering its blocks on from `first_block`.
+fn page_examples(name: &str, text: &str, first_block: usize) -> Vec<Example> {
     let mut out = Vec::new();
     let mut fence: Option<bool> = None; // Some(is a shell block) inside a fence
-    let mut block = 0;
+    let mut block = first_block;
     let mut pending: Option<(usize, String)> = None;
     for (i, raw) in text.lines().enumerate() {
         if let Some(info) = raw.trim_start().strip_prefix("```") {
@@ -114,7 +136,7 @@ fn readme_examples(text: &str) -> Vec<Example> {
                 let command = command.trim().to_string();
                 if !command.is_empty() {
                     out.push(Example {
-                        origin: format!("README.md:{start}"),
+                        origin: format!("{name}:{start}"),
                         command,
                         block,
                     });
@@ -406,8 +428,11 @@ fn every_readme_and_help_example_runs_as_documented() {
         .canonicalize()
         .unwrap();
     let bin_dir = bin.parent().unwrap().to_path_buf();
-    let readme = fs::read_to_string(repo_root().join("README.md")).unwrap();
-    let mut examples = readme_examples(&readme);
+    let mut examples = Vec::new();
+    for (name, text) in documentation() {
+        let first_block = examples.last().map_or(0, |e: &Example| e.block);
+        examples.extend(page_examples(&name, &text, first_block));
+    }
     let readme_blocks = examples.last().map_or(0, |e| e.block);
     examples.extend(help_examples(&bin, readme_blocks));
     assert!(
@@ -491,10 +516,10 @@ fn every_readme_and_help_example_runs_as_documented() {
 /// (from its first line that is neither blank nor a comment).
 #[test]
 fn readme_samples_are_the_shipped_files() {
-    let readme = fs::read_to_string(repo_root().join("README.md")).unwrap();
+    let pages = documentation();
     let mut blocks = Vec::new();
     let mut current: Option<Vec<&str>> = None;
-    for line in readme.lines() {
+    for line in pages.iter().flat_map(|(_, text)| text.lines()) {
         match (&mut current, line.trim_start().strip_prefix("```")) {
             (None, Some("toml")) => current = Some(Vec::new()),
             (Some(_), Some(_)) => blocks.push(current.take().unwrap()),
@@ -538,11 +563,14 @@ fn commands_are_read_as_a_shell_reads_them() {
     );
     assert_eq!(strip_comment("sed -i 's/a#b/c/' f"), "sed -i 's/a#b/c/' f");
     let text = "```\na \\\n    b # c\nd\n```\n```toml\nx = 1\n```\n";
-    let found: Vec<String> = readme_examples(text)
-        .into_iter()
-        .map(|e| e.command)
-        .collect();
-    assert_eq!(found, ["a b", "d"]);
+    let found = page_examples("docs/x.md", text, 3);
+    let commands: Vec<&str> = found.iter().map(|e| e.command.as_str()).collect();
+    assert_eq!(commands, ["a b", "d"]);
+    assert_eq!(found[0].origin, "docs/x.md:2");
+    assert_eq!(
+        found[0].block, 4,
+        "blocks are numbered on from the page before"
+    );
     assert_eq!(runnable("cargo run --release"), "inbetween");
     assert_eq!(
         runnable("cargo run --release -- check x"),
