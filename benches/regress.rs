@@ -13,9 +13,9 @@ use std::hint::black_box;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use inbetween::raster::load_picture;
 use inbetween::regress::{FieldSettings, SamplerSettings, fit_displacement_field};
+use inbetween::seeded_rng::seeded_rng;
 use inbetween::shape::{extract_components, sample_contour};
 use nalgebra::{Point2, Rotation2, Vector2};
-use rand::{SeedableRng, rngs::StdRng};
 use rand_distr::{Distribution, Normal};
 
 /// Anchor positions and their positions in the other pose.
@@ -24,7 +24,7 @@ type AnchorPairs = (Vec<Point2<f64>>, Vec<Point2<f64>>);
 /// `n` anchors on a closed curve in a 96 x 128 box and their twisted, noisy targets.
 fn anchor_pairs(n: usize) -> AnchorPairs {
     let noise = Normal::new(0.0, 0.5).expect("valid normal");
-    let mut rng = StdRng::seed_from_u64(1);
+    let mut rng = seeded_rng(1);
     let centre = Point2::new(44.0, 58.0);
     let anchors: Vec<Point2<f64>> = (0..n)
         .map(|i| {

@@ -1,8 +1,8 @@
 //! Forecast step time: one frame of a BARMA trajectory (kernels over the lag vector's plane)
 //! and of the linear ARMA(10, 10), with innovations, as the producer thread runs it; plus a
 //! pendulum sway frame (8 RK4 substeps with wind, through the block wrapper) and one
-//! character layer's phase frame (`layer_phase_frame`, the garden adventurer's model; the
-//! bench prints whether it is BARMA or the linear fallback). Target: a forecast step well under
+//! character layer's phase frame (`layer_phase_frame`, the model every layer shares; the
+//! bench prints whether it is BARMA or the seasonal fallback). Target: a forecast step well under
 //! a microsecond per layer. `barma_plain_predict` evaluates the model's plain
 //! definition (`ArmaModel::predict`, what a step computed before the forecaster compiled
 //! its model) on the same lags, for a before/after comparison in one run.
@@ -11,10 +11,9 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use inbetween::motion::MotionSource;
-use inbetween::runtime::scene_content::layer_phase_settings;
 use inbetween::trajectory::{
-    ArmaOrders, Forecaster, LayerPhase, Pendulum, PendulumSway, PhasePlay, SettleSettings,
-    SwaySettings, fit_phase, settle_barma, settle_linear,
+    ArmaOrders, Forecaster, LayerPhase, PHASE_CYCLE_FRAMES, Pendulum, PendulumSway, PhasePlay,
+    PhaseSettings, SettleSettings, SwaySettings, fit_phase, settle_barma, settle_linear,
 };
 
 fn forecast_step(c: &mut Criterion) {
@@ -41,19 +40,15 @@ fn forecast_step(c: &mut Criterion) {
     });
     // One character layer's phase per frame as playback steps it: the forecast step, the
     // pull toward the base cycle, the block's share of warm-up and cross-fade, the clamp.
-    // The model is the garden adventurer's (the settings `play` fits for her one layer).
-    let garden = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/garden/scene.toml");
-    let scene = inbetween::scene::load(&garden).expect("the garden scene");
-    let settings = layer_phase_settings(&scene, "adventurer", 0.9, 0);
-    let phase = fit_phase(&settings).expect("phase fit");
-    // Which model the layer bench measures: the settle loop may fall back to a linear ARMA.
+    // The model is the one `play` fits for every layer (the garden adventurer's among them).
+    let phase = fit_phase(&PhaseSettings::default());
+    // Which model the layer bench measures: the fit may fall back to the seasonal model.
     eprintln!(
         "layer phase model: {} kernels ({}), p = {}, q = {}; fit steps: {:?}",
         phase.stored.model.kernels.len(),
-        if phase.stored.model.kernels.is_empty() {
-            "the linear fallback"
-        } else {
-            "BARMA"
+        match &phase.fallback {
+            Some(_) => "the seasonal fallback",
+            None => "BARMA",
         },
         phase.stored.model.p(),
         phase.stored.model.q(),
@@ -63,7 +58,7 @@ fn forecast_step(c: &mut Criterion) {
         &phase.stored,
         PhasePlay {
             period_s: 0.9,
-            fps: 30,
+            cycle_frames: PHASE_CYCLE_FRAMES,
             variation: 1.0,
             overshoot: 0.05,
             seed: 3,

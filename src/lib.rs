@@ -33,6 +33,7 @@
 //!   sway and character phase.
 //! - [`runtime`]: real-time playback: producer thread, frame pool, display loop on absolute
 //!   deadlines, sinks (window, PNG, GIF, y4m), hot reload, metrics. Generic over content.
+//! - [`seeded_rng`]: the one named generator (ChaCha8) behind every seeded stream.
 //! - [`error`]: the error kinds that map to the program's exit codes.
 //! - [`input_file`]: opening user files: regular files only, never blocking, size-capped.
 //! - [`thread_cpu`]: thread CPU clocks, so frame times can be told from descheduling.
@@ -56,6 +57,7 @@ pub mod regress;
 pub mod render;
 pub mod runtime;
 pub mod scene;
+pub mod seeded_rng;
 pub mod shape;
 pub mod style;
 #[doc(hidden)]

@@ -4,18 +4,17 @@
 //! playback, `variation = 0` draws the cycle's frames byte for byte, and the garden's
 //! adventurer (`variation = 1`) leaves the cycle.
 
-use std::collections::HashSet;
-use std::hash::{DefaultHasher, Hash, Hasher};
 use std::time::Instant;
 
-use inbetween::motion::MotionSource;
+use inbetween::motion::{MotionSource, Resampled};
 use inbetween::raster::Pixmap;
 use inbetween::render::{Renderer, View};
 use inbetween::runtime::scene_content::SceneLoader;
 use inbetween::runtime::scene_motion::{MotionState, Rates};
 use inbetween::runtime::{Content, Loader};
 use inbetween::trajectory::{
-    LayerPhase, PHASE_BLOCK_SECONDS, PhasePlay, PhaseSettings, StoredSeries, fit_phase, join_phase,
+    LayerPhase, PHASE_BLOCK_CYCLES, PHASE_CYCLE_FRAMES, PhasePlay, PhaseSettings, StoredSeries,
+    fit_phase, join_phase,
 };
 
 /// The garden's adventurer: a 0.9 s cycle at 30 fps.
@@ -27,17 +26,15 @@ const JOIN_BOUND: f64 = 0.1;
 fn fitted(seed: u64) -> StoredSeries {
     let t = Instant::now();
     let fit = fit_phase(&PhaseSettings {
-        period_s: PERIOD_S,
-        fps: FPS,
         seed,
         ..PhaseSettings::default()
-    })
-    .unwrap();
+    });
     eprintln!(
-        "layer fit (seed {seed}): {:.1} s, {} kernels, C = {:.2e}; {:?}",
+        "layer fit (seed {seed}): {:.1} s, {} kernels, C = {:.2e}, fallback {:?}; {:?}",
         t.elapsed().as_secs_f64(),
         fit.stored.model.kernels.len(),
         fit.stored.model.innovation_scale,
+        fit.fallback,
         fit.adjustments
     );
     fit.stored
@@ -46,7 +43,7 @@ fn fitted(seed: u64) -> StoredSeries {
 fn play(variation: f64, seed: u64) -> PhasePlay {
     PhasePlay {
         period_s: PERIOD_S,
-        fps: FPS,
+        cycle_frames: PHASE_CYCLE_FRAMES,
         variation,
         overshoot: OVERSHOOT,
         seed,
@@ -55,16 +52,16 @@ fn play(variation: f64, seed: u64) -> PhasePlay {
 
 /// Two joined layers: the body and a limb held within the join bound of it.
 struct Joined {
-    body: LayerPhase,
-    limb: LayerPhase,
+    body: Resampled<LayerPhase>,
+    limb: Resampled<LayerPhase>,
     range: [f64; 2],
 }
 
 impl Joined {
     fn new(models: &[StoredSeries; 2], variation: f64) -> Joined {
         Joined {
-            body: LayerPhase::new(&models[0], play(variation, 1)),
-            limb: LayerPhase::new(&models[1], play(variation, 2)),
+            body: LayerPhase::at_clock(&models[0], play(variation, 1), FPS),
+            limb: LayerPhase::at_clock(&models[1], play(variation, 2), FPS),
             range: [-OVERSHOOT, 1.0 + OVERSHOOT],
         }
     }
@@ -76,14 +73,40 @@ impl Joined {
     }
 }
 
+/// The RMS phase difference two 10 s windows must keep at the least: a 200th of the A-to-B
+/// stroke, far above rounding (a repeated window is 0 apart) and well below the departure
+/// of a varied forecast from the exact cycle (several hundredths).
+const MIN_WINDOW_DISTANCE: f64 = 0.005;
+
+/// The smallest RMS difference between two of `windows` (equal lengths but the last).
+/// Each pair stops adding once it is past the bound, so the search costs little when all
+/// differ.
+fn closest_windows(windows: &[Vec<f64>]) -> f64 {
+    let mut closest = f64::INFINITY;
+    for (i, a) in windows.iter().enumerate() {
+        for b in &windows[i + 1..] {
+            let len = a.len().min(b.len());
+            let stop = closest.min(1.0).powi(2) * len as f64;
+            let mut sum = 0.0;
+            for (x, y) in a[..len].iter().zip(&b[..len]) {
+                sum += (x - y).powi(2);
+                if sum > stop {
+                    break;
+                }
+            }
+            closest = closest.min((sum / len.max(1) as f64).sqrt());
+        }
+    }
+    closest
+}
+
 #[test]
 fn a_million_frames_never_repeat_and_keep_the_period() {
     let models = [fitted(11), fitted(12)];
     let mut character = Joined::new(&models, 1.0);
     let frames = 1_000_000u64;
     let window = 10 * FPS as u64;
-    let mut windows = HashSet::new();
-    let mut hasher = DefaultHasher::new();
+    let mut windows: Vec<Vec<f64>> = Vec::new();
     let (mut lo, mut hi, mut widest) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
     let mut crossings = 0u64;
     let mut last = character.at(0)[0];
@@ -93,30 +116,35 @@ fn a_million_frames_never_repeat_and_keep_the_period() {
         for p in phases {
             lo = lo.min(p);
             hi = hi.max(p);
-            p.to_bits().hash(&mut hasher);
+        }
+        if n % window == 0 {
+            windows.push(Vec::with_capacity(window as usize));
+        }
+        if let Some(w) = windows.last_mut() {
+            w.push(phases[0]);
         }
         widest = widest.max((phases[1] - phases[0]).abs());
         if last < 0.5 && phases[0] >= 0.5 {
             crossings += 1;
         }
         last = phases[0];
-        if (n + 1) % window == 0 {
-            windows.insert(hasher.finish());
-            hasher = DefaultHasher::new();
-        }
     }
     let elapsed = started.elapsed().as_secs_f64();
     let period = frames as f64 / crossings as f64 / FPS as f64;
-    let count = frames / window;
+    let closest = closest_windows(&windows);
     eprintln!(
-        "{frames} frames in {elapsed:.2} s ({:.0} ns per frame for two layers): {} distinct of \
-         {count} 10 s windows; mean period {period:.4} s vs {PERIOD_S} ({:+.2} %); phases in \
-         [{lo:.4}, {hi:.4}]; widest joined offset {widest:.4} (bound {JOIN_BOUND})",
+        "{frames} frames in {elapsed:.2} s ({:.0} ns per frame for two layers): the closest \
+         two of {} 10 s windows are {closest:.4} apart (RMS phase); mean period {period:.4} s \
+         vs {PERIOD_S} ({:+.2} %); phases in [{lo:.4}, {hi:.4}]; widest joined offset \
+         {widest:.4} (bound {JOIN_BOUND})",
         elapsed * 1e9 / frames as f64,
         windows.len(),
         100.0 * (period / PERIOD_S - 1.0)
     );
-    assert_eq!(windows.len() as u64, count, "a 10 s window repeated");
+    assert!(
+        closest > MIN_WINDOW_DISTANCE,
+        "two 10 s windows are only {closest} apart"
+    );
     assert!(
         (period / PERIOD_S - 1.0).abs() < 0.02,
         "mean period {period} s"
@@ -159,7 +187,8 @@ fn a_million_frames_never_repeat_and_keep_the_period() {
     let n = 100_000_000u64;
     let direct = Joined::new(&models, 1.0).at(n);
     let mut stepped = Joined::new(&models, 1.0);
-    let block = PHASE_BLOCK_SECONDS * FPS as u64;
+    // 0.9 s at 30 fps is one model step per frame.
+    let block = PHASE_BLOCK_CYCLES * PHASE_CYCLE_FRAMES as u64;
     let start = n - n % block - 40;
     let last = (start..=n).map(|m| stepped.at(m)).last().unwrap();
     assert_eq!(direct, last);

@@ -7,8 +7,8 @@ use inbetween::regress::{
     RegressError, RegressionData, SamplerSettings, fit_displacement_field, log_marginal_likelihood,
     sample,
 };
+use inbetween::seeded_rng::seeded_rng;
 use nalgebra::{DMatrix, Point2, Rotation2, Vector2};
-use rand::{SeedableRng, rngs::StdRng};
 use rand_distr::{Distribution, Normal};
 
 /// A closed, wobbly contour filling a 96 x 128 box, `n` anchors, and positions halfway
@@ -39,7 +39,7 @@ fn twist(u: &Point2<f64>) -> Vector2<f64> {
 fn recovers_a_twist_field_and_its_noise_level() {
     let (anchors, between) = contour(300);
     let noise = Normal::new(0.0, 0.5).unwrap();
-    let mut rng = StdRng::seed_from_u64(7);
+    let mut rng = seeded_rng(7);
     let targets: Vec<Point2<f64>> = anchors
         .iter()
         .map(|u| {

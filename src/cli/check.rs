@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use inbetween::render::{PreparedScene, default_model_path};
-use inbetween::runtime::scene_content::retarget_beside;
+use inbetween::runtime::scene_content::{phase_models, retarget_beside};
 use inbetween::runtime::scene_motion::{retargeted, scene_motions};
 use inbetween::scene::{self, ActorKind, Scene};
 use inbetween::trajectory::load_retargets;
@@ -66,9 +66,10 @@ pub fn validate(path: &Path, max_memory: u64) -> anyhow::Result<(Scene, Prepared
     let scene = scene::load(path)?;
     scene::check_memory(&scene, max_memory)?;
     let prepared = PreparedScene::prepare(&scene, &Default::default())?;
-    // Phase models are fitted by `fit` or `play`; their absence only turns each layer's
-    // forecast into its cycle here, and every other motion is validated as `play` does.
-    let motions = scene_motions(&scene, &prepared, &[])?;
+    // The layers' phase model as `play` prepares it (read from the model file, or fitted
+    // in memory: `check` writes no file), so the motions checked are the ones played.
+    let phase_models = phase_models(&scene, &prepared, &default_model_path(path), false);
+    let motions = scene_motions(&scene, &prepared, &phase_models)?;
     let retarget = retarget_beside(path);
     if retarget.exists() {
         let names: Vec<String> = scene.actors.iter().map(|a| a.name.clone()).collect();

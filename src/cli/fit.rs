@@ -11,9 +11,9 @@ use inbetween::render::{
     FitOptions, Motion, PrepareSettings, PreparedActor, PreparedScene, default_model_path,
     fit_model, scene_inputs_hash,
 };
-use inbetween::runtime::scene_content::layer_phase_settings;
 use inbetween::scene::{self, ActorKind};
-use inbetween::trajectory::fit_phase;
+use inbetween::thread_cpu;
+use inbetween::trajectory::{PhaseSettings, fit_phase};
 
 /// Arguments of `fit`.
 #[derive(clap::Args, Debug)]
@@ -23,8 +23,9 @@ use inbetween::trajectory::fit_phase;
     character's pose and label pictures and the settings. `render`, `eval` and `play` use \
     it while the hash matches and fit on demand otherwise, so running `fit` first only \
     saves time; run it again to rebuild a model file that is corrupt or of another \
-    version. For every character with `variation` above 0 it also fits the BARMA model \
-    of each layer's phase, stored under a hash of its settings (period, scene fps, seed).\
+    version. When a character plays with `variation` above 0 it also fits the BARMA model \
+    of the layers' phase (one for every layer and period, in cycle time), stored under a \
+    hash of its settings.\
     \n\nExamples:\n  inbetween fit scenes/demo/scene.toml\n  \
     inbetween fit scenes/demo/scene.toml -o other.model --mode rigid --seed 7"
 )]
@@ -123,44 +124,57 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// The name prefix of every layer phase model in the model file.
 const PHASE_PREFIX: &str = "phase:";
 
-/// Fits the BARMA phase model of every layer of every character that plays with
-/// variation into `model`'s series; one line per layer saying what was fitted.
+/// Fits the phase model every layer of every character that plays with variation shares
+/// (one per scene: it lives in cycle time, whatever the periods) into `model`'s series; one
+/// line saying what was fitted, for which actors, and in how much CPU time.
 fn fit_layer_phases(
     scene: &scene::Scene,
     prepared: &PreparedScene,
     model: &mut KeyMotionModel,
 ) -> anyhow::Result<Vec<String>> {
-    let mut lines = Vec::new();
-    for (actor, ready) in scene.actors.iter().zip(&prepared.actors) {
-        let (ActorKind::Character(spec), PreparedActor::Character(c)) = (&actor.kind, ready) else {
-            continue;
-        };
-        if spec.variation == 0.0 {
-            continue;
-        }
-        for l in 0..c.layers.len() {
-            let settings = layer_phase_settings(scene, &actor.name, spec.period, l);
-            let started = Instant::now();
-            let fitted = fit_phase(&settings).map_err(|e| {
-                InputError::file(&scene.path, format!("cannot fit a layer's phase: {e}"))
-            })?;
-            let m = &fitted.stored.model;
-            lines.push(format!(
-                "{} layer {l}: phase BARMA ARMA({}, {}) with {} kernels, innovation scale {:.2e}, {:.1} s",
-                actor.name,
-                m.p(),
-                m.q(),
-                m.kernels.len(),
-                m.innovation_scale,
-                started.elapsed().as_secs_f64()
-            ));
-            let value = serde_json::to_value(&fitted.stored)?;
-            let key = settings.key();
-            debug_assert!(key.starts_with(PHASE_PREFIX));
-            model.series.insert(key, value);
-        }
+    let actors: Vec<&str> = scene
+        .actors
+        .iter()
+        .zip(&prepared.actors)
+        .filter(|(actor, ready)| {
+            matches!(
+                (&actor.kind, ready),
+                (ActorKind::Character(spec), PreparedActor::Character(_)) if spec.variation > 0.0
+            )
+        })
+        .map(|(actor, _)| actor.name.as_str())
+        .collect();
+    if actors.is_empty() {
+        return Ok(Vec::new());
     }
-    Ok(lines)
+    let settings = PhaseSettings::default();
+    let cpu = thread_cpu::thread_cpu_ns();
+    let fitted = fit_phase(&settings);
+    let cpu = cpu
+        .zip(thread_cpu::thread_cpu_ns())
+        .map(|(a, b)| b.saturating_sub(a));
+    let seconds = cpu.map_or(f64::NAN, |ns| ns as f64 * 1e-9);
+    let m = &fitted.stored.model;
+    let kind = match &fitted.fallback {
+        None => format!(
+            "BARMA ARMA({}, {}) with {} kernels",
+            m.p(),
+            m.q(),
+            m.kernels.len()
+        ),
+        Some(why) => format!("the base cycle with its fitted innovations ({why})"),
+    };
+    let line = format!(
+        "{}: layer phases by {kind}, innovation scale {:.2e}, {seconds:.2} s CPU",
+        actors.join(", "),
+        m.innovation_scale
+    );
+    let key = settings.key();
+    debug_assert!(key.starts_with(PHASE_PREFIX));
+    model
+        .series
+        .insert(key, serde_json::to_value(&fitted.stored)?);
+    Ok(vec![line])
 }
 
 /// One row per component: what the chain did and how long it took.

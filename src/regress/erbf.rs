@@ -304,7 +304,6 @@ pub fn kmeans_kernels(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::SeedableRng;
 
     #[test]
     fn value_follows_the_semi_axes() {
@@ -346,7 +345,7 @@ mod tests {
         let values: Vec<f64> = (0..40).flat_map(|i| [i as f64, (i % 7) as f64]).collect();
         let anchors = InputPoints::from_rows(2, values).unwrap();
         let family = ErbfFamily::new(&anchors, 100.0, AxisPrior::default());
-        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        let mut rng = crate::seeded_rng::seeded_rng(3);
         for i in 0..1000 {
             let a = i % 40;
             let e = family.draw(a, anchors.row(a), &mut rng);
@@ -366,7 +365,7 @@ mod tests {
         }
         let anchors = InputPoints::from_rows(2, values).unwrap();
         let family = ErbfFamily::new(&anchors, 300.0, AxisPrior::default());
-        let mut rng = rand::rngs::StdRng::seed_from_u64(1);
+        let mut rng = crate::seeded_rng::seeded_rng(1);
         let kernels = kmeans_kernels(&anchors, 4, &family, &mut rng);
         assert_eq!(kernels.len(), 4);
         for e in &kernels {

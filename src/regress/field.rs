@@ -6,7 +6,6 @@
 //! any points, and carries the chain's diagnostics.
 
 use nalgebra::{DMatrix, Point2, Vector2};
-use rand::{SeedableRng, rngs::StdRng};
 
 use super::Erbf;
 use super::basis::InputPoints;
@@ -99,7 +98,7 @@ pub fn fit_displacement_field(
         outputs,
     )?;
     let family = ErbfFamily::new(&inputs, scale, settings.axes);
-    let mut init_rng = StdRng::seed_from_u64(settings.sampler.seed ^ 0x6b6d_6561_6e73);
+    let mut init_rng = crate::seeded_rng::seeded_rng(settings.sampler.seed ^ 0x6b6d_6561_6e73);
     let initial = kmeans_kernels(&inputs, settings.initial_kernels, &family, &mut init_rng);
     let posterior = sample(&family, &data, &initial, &settings.sampler)?;
     let fitted = posterior.mean(&family, data.inputs(), data.linear())?;

@@ -29,8 +29,10 @@
 use std::time::{Duration, Instant};
 
 use nalgebra::DMatrix;
-use rand::{RngExt, SeedableRng, rngs::StdRng};
+use rand::RngExt;
 use rand_distr::{Distribution, Gamma, StandardNormal};
+
+use crate::seeded_rng::{SeededRng, seeded_rng};
 
 use super::basis::{BasisFamily, InputPoints};
 use super::cholesky::{GrowingCholesky, solve_packed_lower_in_place};
@@ -552,7 +554,7 @@ struct Chain<'a, F: BasisFamily> {
     family: &'a F,
     data: &'a RegressionData,
     settings: &'a SamplerSettings,
-    rng: StdRng,
+    rng: SeededRng,
     n: usize,
     m0: usize,
     c: usize,
@@ -615,7 +617,7 @@ impl<'a, F: BasisFamily> Chain<'a, F> {
             family,
             data,
             settings,
-            rng: StdRng::seed_from_u64(settings.seed),
+            rng: seeded_rng(settings.seed),
             n,
             m0,
             c,

@@ -12,7 +12,6 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use crate::error::InputError;
-use crate::keymotion::file::InputHasher;
 use crate::raster::Pixmap;
 use crate::render::PreparedActor;
 use crate::render::{
@@ -21,7 +20,7 @@ use crate::render::{
 };
 use crate::scene::{self, ActorKind, Scene};
 use crate::trajectory::{
-    PhaseSettings, StoredSeries, block_seed, fit_phase, load_retargets, load_series, store_series,
+    PhaseSettings, StoredSeries, fit_phase, load_retargets, load_series, store_series,
 };
 
 use super::content::{Content, Loader, View, utf8};
@@ -74,7 +73,7 @@ impl Playable {
         {
             tracing::warn!("fitted the scene's key-motions but could not save them: {e}");
         }
-        let phase_models = phase_models(scene, &prepared, &model)?;
+        let phase_models = phase_models(scene, &prepared, &model, true);
         let motions = scene_motions(scene, &prepared, &phase_models)?;
         Ok(Playable {
             prepared,
@@ -187,69 +186,71 @@ impl Content for SceneContent {
     }
 }
 
-/// The settings of the phase model of layer `layer` of the character `name` in `scene`:
-/// the scene's period and rate, and a seed of its own for each layer, so every layer learns
-/// from (and forecasts) a timing of its own.
-pub fn layer_phase_settings(scene: &Scene, name: &str, period: f64, layer: usize) -> PhaseSettings {
-    let mut hasher = InputHasher::default();
-    hasher.add("actor", name.as_bytes());
-    let actor = u64::from_str_radix(&hasher.finish(), 16).unwrap_or(0);
-    PhaseSettings {
-        period_s: period,
-        fps: scene.fps,
-        seed: block_seed(scene.seed ^ actor, layer as u64),
-        ..PhaseSettings::default()
-    }
-}
-
 /// Every layer's fitted phase model for each character that plays with variation (`None`
-/// for the others and for props): read from the model file under its key, or fitted now
-/// and stored there (on the watcher thread; `inbetween fit` does it ahead of time).
+/// for the others and for props). One model serves them all (it lives in cycle time, see
+/// [`crate::trajectory::PhaseSettings`]): read from the model file under its key, or fitted
+/// now, and stored there when `store` says so (`play` on the watcher thread, `inbetween fit`
+/// ahead of time; `check` writes nothing but prepares the same model). Never fails: a fit
+/// that cannot keep the period falls back to one that does, and says so in one log line
+/// naming the actors.
 pub fn phase_models(
     scene: &Scene,
     prepared: &PreparedScene,
     model_file: &Path,
-) -> Result<Vec<Option<Vec<Arc<StoredSeries>>>>, InputError> {
-    scene
+    store: bool,
+) -> Vec<Option<Vec<Arc<StoredSeries>>>> {
+    let layers: Vec<Option<usize>> = scene
         .actors
         .iter()
         .zip(&prepared.actors)
-        .map(|(actor, ready)| {
-            let (ActorKind::Character(spec), PreparedActor::Character(c)) = (&actor.kind, ready)
-            else {
-                return Ok(None);
-            };
-            if spec.variation == 0.0 {
-                return Ok(None);
+        .map(|(actor, ready)| match (&actor.kind, ready) {
+            (ActorKind::Character(spec), PreparedActor::Character(c)) if spec.variation > 0.0 => {
+                Some(c.layers.len())
             }
-            (0..c.layers.len())
-                .map(|l| {
-                    let settings = layer_phase_settings(scene, &actor.name, spec.period, l);
-                    stored_or_fitted(&settings, model_file, &scene.path)
-                })
-                .collect::<Result<Vec<_>, _>>()
-                .map(Some)
+            _ => None,
         })
+        .collect();
+    let names: Vec<&str> = scene
+        .actors
+        .iter()
+        .zip(&layers)
+        .filter(|(_, l)| l.is_some())
+        .map(|(a, _)| a.name.as_str())
+        .collect();
+    if names.is_empty() {
+        return vec![None; layers.len()];
+    }
+    let model = stored_or_fitted(&PhaseSettings::default(), model_file, store, &names);
+    layers
+        .iter()
+        .map(|l| l.map(|count| vec![model.clone(); count]))
         .collect()
 }
 
-/// The phase model for `settings` from `model_file`, or fitted and stored there. A model
-/// file that cannot be written costs the next load another fit, nothing more.
+/// The phase model for `settings` from `model_file`, or fitted (and stored there when
+/// `store`). A model file that cannot be written costs the next load another fit, nothing
+/// more. `actors` are the characters that play it, named in the fallback's log line.
 fn stored_or_fitted(
     settings: &PhaseSettings,
     model_file: &Path,
-    scene: &Path,
-) -> Result<Arc<StoredSeries>, InputError> {
+    store: bool,
+    actors: &[&str],
+) -> Arc<StoredSeries> {
     let key = settings.key();
     if let Ok(stored) = load_series(model_file, &key) {
-        return Ok(stored);
+        return stored;
     }
-    let fitted = fit_phase(settings)
-        .map_err(|e| InputError::file(scene, format!("cannot fit a layer's phase: {e}")))?;
-    if let Err(e) = store_series(model_file, &key, &fitted.stored) {
-        tracing::warn!("fitted a layer's phase but could not save it: {e}");
+    let fitted = fit_phase(settings);
+    if let Some(why) = &fitted.fallback {
+        tracing::warn!(
+            "{}: phase forecast by the base cycle with its fitted innovations ({why})",
+            actors.join(", ")
+        );
     }
-    Ok(Arc::new(fitted.stored))
+    if store && let Err(e) = store_series(model_file, &key, &fitted.stored) {
+        tracing::warn!("fitted the layers' phase model but could not save it: {e}");
+    }
+    Arc::new(fitted.stored)
 }
 
 /// The retarget file beside `scene` (which may not exist).

@@ -23,9 +23,9 @@ use crate::render::{
 };
 use crate::scene::{ActorKind, Scene};
 use crate::trajectory::{
-    ArmaModel, ForecastSource, LayerPhase, LoopedSeries, PendulumSway, PhasePlay, Retarget,
-    RetargetDrive, RetargetSource, StoredSeries, SwaySettings, block_seed, join_phase, load_series,
-    read_csv_column,
+    ArmaModel, ForecastSource, LayerPhase, LoopedSeries, PHASE_CYCLE_FRAMES, PendulumSway,
+    PhasePlay, Retarget, RetargetDrive, RetargetSource, StoredSeries, SwaySettings, block_seed,
+    join_phase, load_series, read_csv_column,
 };
 
 use super::drive::{Drive, DriveOrigin, PATH_CLAMP, PathMotion};
@@ -186,11 +186,9 @@ impl Motion {
                 rates.scene,
                 rates.play,
             ))),
-            Motion::Phase { model, play } => Some(Box::new(Resampled::new(
-                LayerPhase::new(model, *play),
-                rates.scene,
-                rates.play,
-            ))),
+            Motion::Phase { model, play } => {
+                Some(Box::new(LayerPhase::at_clock(model, *play, rates.play)))
+            }
             Motion::Still => None,
         }
     }
@@ -372,7 +370,7 @@ pub fn scene_motions(
                                     model: model.clone(),
                                     play: PhasePlay {
                                         period_s: spec.period,
-                                        fps: scene.fps,
+                                        cycle_frames: PHASE_CYCLE_FRAMES,
                                         variation: spec.variation,
                                         overshoot: spec.overshoot,
                                         seed: 0,

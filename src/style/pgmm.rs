@@ -9,8 +9,9 @@
 //! synthesis allocates nothing.
 
 use nalgebra::{Cholesky, DMatrix, DVector};
-use rand::rngs::StdRng;
-use rand::{RngExt, SeedableRng};
+use rand::RngExt;
+
+use crate::seeded_rng::seeded_rng;
 
 /// Largest number of components a model may have (synthesis keeps gates on the stack).
 pub const MAX_COMPONENTS: usize = 64;
@@ -712,7 +713,7 @@ fn initial_responsibilities(data: &Data, m: usize, seed: u64) -> DMatrix<f64> {
     let n = data.x.nrows();
     let joint = standardised_joint(data);
     let dims = joint.ncols();
-    let mut rng = StdRng::seed_from_u64(seed);
+    let mut rng = seeded_rng(seed);
     let mut centres: Vec<DVector<f64>> = Vec::with_capacity(m);
     centres.push(joint.row(rng.random_range(0..n)).transpose());
     let mut nearest = vec![f64::INFINITY; n];
@@ -825,7 +826,7 @@ mod tests {
     /// Samples (x, theta) from the known 3-component PGMM (d = 3, s = 1); theta of each
     /// component is N(theta_mean_l, 0.7^2).
     fn sample(n: usize, seed: u64) -> (DMatrix<f64>, DMatrix<f64>) {
-        let mut rng = StdRng::seed_from_u64(seed);
+        let mut rng = seeded_rng(seed);
         let mut x = DMatrix::zeros(n, 3);
         let mut theta = DMatrix::zeros(n, 1);
         for i in 0..n {

@@ -19,12 +19,12 @@
 //! mean coefficient precision), so a forecast step evaluates a few dozen kernels.
 
 use nalgebra::{DMatrix, DVector};
-use rand::{SeedableRng, rngs::StdRng};
 
 use crate::regress::{
     AxisPrior, BasisFamily, ErbfFamily, GammaPrior, InputPoints, RegressError, RegressionData,
     SamplerDiagnostics, SamplerSettings, kmeans_kernels, sample,
 };
+use crate::seeded_rng::seeded_rng;
 
 use super::fit::{ArmaOrders, FitError, LagDesign};
 use super::model::{ArmaModel, MAX_KERNELS, PlaneKernel};
@@ -124,7 +124,7 @@ pub fn fit_barma(series: &[f64], settings: &BarmaSettings) -> Result<BarmaFit, B
     let mut sampler = settings.sampler.clone();
     let variance = design.target.variance().max(f64::MIN_POSITIVE);
     sampler.noise_prior.rate *= variance;
-    let mut rng = StdRng::seed_from_u64(sampler.seed ^ 0x00BA_12AA);
+    let mut rng = seeded_rng(sampler.seed ^ 0x00BA_12AA);
     let initial = kmeans_kernels(&inputs, settings.initial_kernels, &family, &mut rng);
     let posterior = sample(&family, &data, &initial, &sampler)?;
 

@@ -7,8 +7,9 @@
 //! within a margin of the training range, and counts each time it has to act: a kiosk must
 //! never show a NaN, and a model that needs the guard is a model to refit.
 
-use rand::{SeedableRng, rngs::StdRng};
 use rand_distr::{Distribution, StandardNormal};
+
+use crate::seeded_rng::{SeededRng, seeded_rng};
 
 use super::model::{ArmaModel, MAX_KERNELS, MAX_ORDER};
 
@@ -239,7 +240,7 @@ pub struct Forecaster {
     model: StepModel,
     lags: [f64; MAX_ORDER],
     innovations: [f64; MAX_ORDER],
-    rng: StdRng,
+    rng: SeededRng,
     noise_scale: f64,
     /// The run-time guard (public so tests can switch it off and read its count).
     pub guard: Guard,
@@ -265,7 +266,7 @@ impl Forecaster {
             model: StepModel::new(model),
             lags,
             innovations: [0.0; MAX_ORDER],
-            rng: StdRng::seed_from_u64(seed),
+            rng: seeded_rng(seed),
             noise_scale,
             guard: Guard::for_model(model),
         }

@@ -13,9 +13,10 @@
 //!   run-time guard.
 //! - `blocks` / `sources`: motion sources whose frame n is a function of (parameters, seed,
 //!   n): the pendulum sway and forecast series, by blocks with cross-fades.
-//! - `phase`: a character layer's phase along its key-motions, fitted on eased base-timing
-//!   cycles, forecast with innovations held `variation` of the way from the base cycle, and
-//!   the bounded offset between joined layers.
+//! - `phase`: a character layer's phase along its key-motions, one model in cycle time for
+//!   every period, fitted on eased base-timing cycles (a seasonal fallback when BARMA cannot
+//!   keep the period), forecast with innovations held `variation` of the way from the base
+//!   cycle, and the bounded offset between joined layers.
 //! - `stability` / `settle`: the fit-time million-step check, and the fit-validate-adjust
 //!   loop that picks a model a kiosk can play for weeks.
 //! - `plot`: the spatio-temporal and spatial diagrams (paper A, Figure 8) as a PNG.
@@ -50,8 +51,8 @@ pub use forecast::{Forecaster, GUARD_MARGIN, Guard};
 pub use model::{ArmaModel, KernelPlane, MAX_KERNELS, MAX_ORDER, PlaneKernel, series_amplitude};
 pub use pendulum::{GRAVITY, Pendulum, PendulumState, SUBSTEPS_PER_FRAME, Wind};
 pub use phase::{
-    FittedPhase, LayerPhase, PHASE_BLOCK_SECONDS, PhasePlay, PhaseSettings, base_timing_series,
-    fit_phase, join_phase,
+    FittedPhase, LayerPhase, PERIOD_TOLERANCE, PHASE_BLOCK_CYCLES, PHASE_CYCLE_FRAMES, PhasePlay,
+    PhaseSettings, base_timing_series, fit_phase, free_cycle, join_phase, seasonal_fallback,
 };
 pub use plot::{Curve, PlotError, write_trajectory_plot};
 pub use retarget::{

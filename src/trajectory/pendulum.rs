@@ -7,7 +7,9 @@
 
 use std::f64::consts::TAU;
 
-use rand::{RngExt, SeedableRng, rngs::StdRng};
+use rand::RngExt;
+
+use crate::seeded_rng::seeded_rng;
 
 /// Standard gravity in m/s^2.
 pub const GRAVITY: f64 = 9.81;
@@ -139,7 +141,7 @@ impl Wind {
     /// amplitude (a wide swing is slower than a small one), and the response gain is the
     /// linear one of the pendulum linearised at that swing.
     pub fn for_sway(pendulum: &Pendulum, sway_rad: f64, seed: u64) -> Wind {
-        let mut rng = StdRng::seed_from_u64(seed ^ 0x5749_4e44_5357_4159);
+        let mut rng = seeded_rng(seed ^ 0x5749_4e44_5357_4159);
         let w0 = pendulum.swing_frequency(sway_rad);
         let c = pendulum.damping_per_s;
         let mut wind = Wind {

@@ -9,8 +9,9 @@
 //! - dies out: the innovations are the model's only energy source, so the innovation scale
 //!   is raised until the stationary sway keeps at least the alive fraction of the fitted
 //!   amplitude (a fit to a noise-free damped release has a `C` near 1e-8);
-//! - non-finite or out of range: the next chain; then chains with half the kernels; then
-//!   the linear ARMA, made stationary if it is not.
+//! - non-finite or out of range: the next chain; then chains with half the kernels (as
+//!   many halvings as [`SettleSettings::halvings`] allows); then the linear ARMA, made
+//!   stationary if it is not.
 //!
 //! Every step taken is written to [`SettledModel::adjustments`].
 
@@ -31,6 +32,9 @@ pub struct SettleSettings {
     pub chains: usize,
     /// Steps of the stability check.
     pub check_steps: u64,
+    /// How many times the kernel budget is halved after a budget yields no stable chain,
+    /// before the linear ARMA (`u32::MAX`: down to no kernels).
+    pub halvings: u32,
 }
 
 impl Default for SettleSettings {
@@ -39,6 +43,7 @@ impl Default for SettleSettings {
             barma: BarmaSettings::default(),
             chains: 4,
             check_steps: CHECK_STEPS,
+            halvings: u32::MAX,
         }
     }
 }
@@ -74,6 +79,7 @@ pub fn settle_barma(series: &[f64], settings: &SettleSettings) -> Result<Settled
     let mut adjustments = Vec::new();
     let mut budget = settings.barma.sampler.k_max;
     let mut first_error = None;
+    let mut halved = 0u32;
     loop {
         let mut candidates: Vec<(f64, BarmaFit)> = Vec::new();
         for chain in 0..settings.chains.max(1) as u64 {
@@ -116,10 +122,11 @@ pub fn settle_barma(series: &[f64], settings: &SettleSettings) -> Result<Settled
                 )),
             }
         }
-        if budget == 0 {
+        if budget == 0 || halved >= settings.halvings {
             break;
         }
         budget /= 2;
+        halved += 1;
         adjustments.push(format!("retrying with k_max {budget}"));
     }
     let linear = settle_linear(series, settings.barma.orders, settings.check_steps)?;
