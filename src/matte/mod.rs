@@ -9,6 +9,7 @@
 //!   into regions of similar colour.
 //! - [`grabcut`]: colour mixture models ([`gmm`]) and iterated minimum cuts ([`maxflow`],
 //!   Boykov-Kolmogorov) on the 8-connected pixel grid, seeded by the level set's regions.
+//! - [`cleanup`]: small islands of the cut dropped.
 //! - [`soft_edge`]: alpha from local colour lines in a thin band around the cut.
 //! - [`components`]: moving components, the level-set regions inside the matte.
 //! - [`thinning`] and [`skeleton`]: morphological skeletons and the alignment of a
@@ -21,6 +22,7 @@
 //! [`extract_matte`] runs them in order and reports the time of each stage. Nothing here
 //! sees a thread or a clock beyond that stage timing.
 
+pub mod cleanup;
 pub mod components;
 pub mod gmm;
 pub mod grabcut;
@@ -83,6 +85,15 @@ pub struct MatteParams {
     /// unreliable (held-out mean IoU 0.969 with 1, 0.964 with 2, 0.960 with 3 and 0.958
     /// with 0, tests/matte_accuracy.rs).
     pub soft_band: usize,
+    /// Foreground pieces apart from the largest of at most this share of the cut's area
+    /// become background ([`cleanup::drop_islands`]): a bright star beside a sprite, specks
+    /// of fur below a cat's chin. Measured on tests/matte_accuracy.rs's composites: 0.002 and
+    /// 0.01 raise the photo mean IoU (0.9735 to 0.9736 and 0.9738), never lowering a photo's
+    /// mean; 0.03 is no better than 0.01. Filling enclosed holes the same way (a flower's
+    /// white centre on white) was not kept: 0.01 of the area moved the photo mean to 0.9736
+    /// but lowered brick, grass and gravel by 0.001-0.002, and 0.02 to 0.2 lowered the mean
+    /// (0.9723-0.9730), since a character's gaps between arm and body are holes too.
+    pub island_share: f32,
 }
 
 impl Default for MatteParams {
@@ -93,6 +104,7 @@ impl Default for MatteParams {
             grabcut: GrabCutParams::default(),
             soft_band: 1,
             level_set_prior: 3.0,
+            island_share: 0.01,
         }
     }
 }
@@ -290,9 +302,12 @@ pub fn extract_matte(
         ));
     }
 
+    let mut foreground = foreground;
+    let (rw, rh) = (rect.w as usize, rect.h as usize);
+    cleanup::drop_islands(&mut foreground, rw, rh, params.island_share);
     let t = Instant::now();
     let local = soft_edge::soft_alpha(img, rect, &foreground, params.soft_band);
-    let (rx, ry, rw, rh) = rect.as_usize();
+    let (rx, ry) = (rect.x as usize, rect.y as usize);
     let mut alpha = vec![0u8; img.width() * img.height()];
     for y in 0..rh {
         alpha[(ry + y) * img.width() + rx..][..rw].copy_from_slice(&local[y * rw..][..rw]);
