@@ -114,7 +114,7 @@ pub fn run(args: MatteArgs) -> anyhow::Result<()> {
     }
     if let (Some(path), Some(partition)) = (&args.components, &outcome.partition) {
         let t = Instant::now();
-        let comps = Components::find(partition, &outcome.matte, rect.area() / 500);
+        let comps = Components::of_subject(partition, &outcome.matte);
         print_stage(&StageTiming {
             stage: "components",
             seconds: t.elapsed().as_secs_f64(),
@@ -130,19 +130,34 @@ pub fn run(args: MatteArgs) -> anyhow::Result<()> {
     }
 
     let mut fitted = None;
+    let mut unsupported = None;
     if let Some(path) = &args.skeleton {
         let t = Instant::now();
         let mask = outcome.matte.mask(128);
-        let s = skeleton::align(template, &mask, w, h)
+        let aligned = skeleton::align_checked(template, &mask, w, h)
             .context("the matte is empty: no skeleton to align")?;
         print_stage(&StageTiming {
             stage: "skeleton",
             seconds: t.elapsed().as_secs_f64(),
-            note: format!("{} joints ({})", s.joints.len(), template.name()),
+            note: aligned.describe(),
         });
-        std::fs::write(path, s.to_toml())
-            .map_err(|e| InputError::file(path, format!("cannot write: {e}")))?;
-        fitted = Some(s);
+        if aligned.supported() {
+            std::fs::write(path, aligned.skeleton.to_toml())
+                .map_err(|e| InputError::file(path, format!("cannot write: {e}")))?;
+            fitted = Some(aligned.skeleton);
+        } else {
+            // Said after the other outputs are written, which stay good.
+            unsupported = Some(InputError::value(
+                "--template",
+                format!(
+                    "the matte's shape does not support the {} template ({}): no skeleton \
+                     written to {}",
+                    template.name(),
+                    aligned.describe(),
+                    path.display()
+                ),
+            ));
+        }
     }
 
     if let Some(path) = &args.clean_plate {
@@ -168,7 +183,10 @@ pub fn run(args: MatteArgs) -> anyhow::Result<()> {
         save(&overlay, path)?;
     }
     eprintln!("  {:<12} {:>8.3} s", "total", total.elapsed().as_secs_f64());
-    Ok(())
+    match unsupported {
+        Some(e) => Err(e.into()),
+        None => Ok(()),
+    }
 }
 
 fn save(p: &Pixmap, path: &std::path::Path) -> anyhow::Result<()> {

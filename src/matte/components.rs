@@ -11,6 +11,12 @@ use super::{Matte, Rect};
 /// No component: the pixel is background.
 pub const NO_COMPONENT: u32 = u32::MAX;
 
+/// Share of the subject's area (its pixels with alpha >= 128) under which a piece is not a
+/// component of its own but joins its neighbour: the shipped cat's 54 pieces at 1/500 of the
+/// rectangle included 1- and 2-pixel specks and slivers along the eyes' rims; at 1 % every
+/// component is a part one could name and move (an ear, an eye, the muzzle).
+pub const MIN_SHARE: f32 = 0.01;
+
 /// One moving component.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Component {
@@ -34,8 +40,17 @@ pub struct Components {
 }
 
 impl Components {
+    /// The components of the subject: [`Components::find`] with pieces under [`MIN_SHARE`]
+    /// of the subject's area joining their neighbour.
+    pub fn of_subject(partition: &Partition, matte: &Matte) -> Components {
+        let area = matte.alpha().iter().filter(|&&a| a >= 128).count();
+        Components::find(partition, matte, (MIN_SHARE * area as f32).ceil() as usize)
+    }
+
     /// Finds the components: 4-connected pieces of one level-set region with alpha >= 128.
-    /// Pieces under `min_area` pixels join the neighbouring piece they share most border with.
+    /// Pieces under `min_area` pixels join the neighbouring piece they share most border
+    /// with; one with no neighbour (an island of the matte) joins the piece whose centroid is
+    /// nearest.
     pub fn find(partition: &Partition, matte: &Matte, min_area: usize) -> Components {
         let (rx, ry, rw, rh) = partition.rect().as_usize();
         let region = partition.labels();
@@ -187,8 +202,8 @@ impl Components {
     }
 }
 
-/// Joins pieces smaller than `min_area` to the neighbouring piece sharing the longest border,
-/// until none is left (or a small piece has no neighbour).
+/// Joins pieces smaller than `min_area` to the neighbouring piece sharing the longest border
+/// (an island: to the piece with the nearest centroid), until none is left.
 fn merge_small(labels: &mut [u32], w: usize, h: usize, min_area: usize) {
     loop {
         let n = labels
@@ -237,7 +252,12 @@ fn merge_small(labels: &mut [u32], w: usize, h: usize, min_area: usize) {
                 best = Some((ar, a, b));
             }
         }
-        let Some((_, a, _)) = best else { return };
+        let Some((_, a, _)) = best else {
+            if join_island(labels, w, &area, min_area) {
+                continue;
+            }
+            return;
+        };
         let b = border
             .iter()
             .filter(|((x, _), _)| *x == a)
@@ -249,5 +269,70 @@ fn merge_small(labels: &mut [u32], w: usize, h: usize, min_area: usize) {
                 *l = b;
             }
         }
+    }
+}
+
+/// Joins the smallest piece under `min_area` (all of which have no neighbour) to the piece
+/// with the nearest centroid; false when there is no such pair.
+fn join_island(labels: &mut [u32], w: usize, area: &[usize], min_area: usize) -> bool {
+    let mut sum = vec![[0.0f64; 2]; area.len()];
+    for (i, &l) in labels.iter().enumerate() {
+        if l != NO_COMPONENT {
+            sum[l as usize][0] += (i % w) as f64;
+            sum[l as usize][1] += (i / w) as f64;
+        }
+    }
+    let centre = |l: usize| [sum[l][0] / area[l] as f64, sum[l][1] / area[l] as f64];
+    let live: Vec<usize> = (0..area.len()).filter(|&l| area[l] > 0).collect();
+    let Some(&a) = live
+        .iter()
+        .filter(|&&l| area[l] < min_area)
+        .min_by_key(|&&l| (area[l], l))
+    else {
+        return false;
+    };
+    let ca = centre(a);
+    let dist = |l: usize| {
+        let c = centre(l);
+        (c[0] - ca[0]).powi(2) + (c[1] - ca[1]).powi(2)
+    };
+    let Some(&b) = live
+        .iter()
+        .filter(|&&l| l != a)
+        .min_by(|&&x, &&y| dist(x).total_cmp(&dist(y)))
+    else {
+        return false;
+    };
+    for l in labels.iter_mut() {
+        if *l == a as u32 {
+            *l = b as u32;
+        }
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small_pieces_join_a_neighbour_and_islands_the_nearest_piece() {
+        // Two 10 x 10 pieces side by side (labels 0 and 1), a 2-pixel piece touching piece 1
+        // (label 2) and a lone pixel far right of piece 1 (label 3).
+        let (w, h) = (30, 10);
+        let mut labels = vec![NO_COMPONENT; w * h];
+        for y in 0..10 {
+            for x in 0..20 {
+                labels[y * w + x] = (x / 10) as u32;
+            }
+        }
+        labels[20] = 2;
+        labels[w + 20] = 2;
+        labels[5 * w + 28] = 3;
+        merge_small(&mut labels, w, h, 5);
+        assert_eq!(labels[20], 1, "the small piece joined the piece it touches");
+        assert_eq!(labels[5 * w + 28], 1, "the island joined the nearest piece");
+        assert_eq!(labels[0], 0);
+        assert_eq!(labels[5 * w + 15], 1);
     }
 }

@@ -187,7 +187,7 @@ fn matte_picture(
             .partition
             .as_ref()
             .expect("the default method runs the level set");
-        let comps = Components::find(partition, &matte, rect.area() / 500);
+        let comps = Components::of_subject(partition, &matte);
         let n = comps.parts().len() as u32;
         if let Some(bad) = spec.components.iter().find(|&&c| c >= n) {
             return Err(InputError::key(

@@ -159,6 +159,43 @@ impl FittedSkeleton {
     }
 }
 
+/// An aligned skeleton with how well the matte's shape supports the template.
+#[derive(Clone, Debug)]
+pub struct Alignment {
+    /// The aligned skeleton.
+    pub skeleton: FittedSkeleton,
+    /// Extremity joints (head top, hands, feet, tip) that found an end of the matte's own
+    /// skeleton near them, and how many the template has.
+    pub extremities_found: (usize, usize),
+    /// Share of the bones' straight segments (sampled each pixel) that lie on the matte.
+    pub bones_inside: f32,
+}
+
+/// Least share of the bones' length on the matte for [`Alignment::supported`].
+const MIN_BONES_INSIDE: f32 = 0.9;
+
+impl Alignment {
+    /// Whether the matte has the template's shape: every extremity found a skeleton end of
+    /// its own (a limb, a head, a tip) and the bones run over the matte. A cat's face has no
+    /// four legs and a tail: a quadruped placed on it finds ends for some and not others.
+    pub fn supported(&self) -> bool {
+        self.extremities_found.0 == self.extremities_found.1
+            && self.bones_inside >= MIN_BONES_INSIDE
+    }
+
+    /// Why [`Alignment::supported`] is false (or a summary when it is true), for the user.
+    pub fn describe(&self) -> String {
+        format!(
+            "{} of {} extremities of the {} template found a limb of the matte, {:.0} % of \
+             its bones lie on it",
+            self.extremities_found.0,
+            self.extremities_found.1,
+            self.skeleton.template.name(),
+            100.0 * self.bones_inside
+        )
+    }
+}
+
 /// Aligns `template` to the skeleton of `mask` (`w x h`). `None` for an empty mask.
 pub fn align(
     template: SkeletonTemplate,
@@ -166,6 +203,16 @@ pub fn align(
     w: usize,
     h: usize,
 ) -> Option<FittedSkeleton> {
+    align_checked(template, mask, w, h).map(|a| a.skeleton)
+}
+
+/// [`align`] with the measures of how well the matte supports the template.
+pub fn align_checked(
+    template: SkeletonTemplate,
+    mask: &[bool],
+    w: usize,
+    h: usize,
+) -> Option<Alignment> {
     let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
     for (i, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
         let (x, y) = (i % w, i / w);
@@ -202,6 +249,7 @@ pub fn align(
     let limit = 0.25 * size.max_element();
     let mut taken = vec![false; ends.len()];
     let mut out = Vec::new();
+    let mut found = 0;
     for ((name, _, extremity), &j) in template.joints().iter().zip(&joints) {
         let mut at = nearest(&points, j);
         if *extremity {
@@ -215,6 +263,7 @@ pub fn align(
             {
                 taken[k] = true;
                 at = e;
+                found += 1;
             }
         }
         out.push(Joint {
@@ -222,7 +271,9 @@ pub fn align(
             at: [at.x, at.y],
         });
     }
-    Some(FittedSkeleton {
+    let extremities = template.joints().iter().filter(|j| j.2).count();
+    let bones_inside = bones_on_mask(template, &out, mask, w, h);
+    let skeleton = FittedSkeleton {
         template,
         joints: out,
         bones: template
@@ -234,7 +285,46 @@ pub fn align(
                 to: t.to_string(),
             })
             .collect(),
+    };
+    Some(Alignment {
+        skeleton,
+        extremities_found: (found, extremities),
+        bones_inside,
     })
+}
+
+/// Share of points sampled a pixel apart along the bones' segments that fall on `mask`.
+fn bones_on_mask(
+    template: SkeletonTemplate,
+    joints: &[Joint],
+    mask: &[bool],
+    w: usize,
+    h: usize,
+) -> f32 {
+    let at = |name: &str| {
+        joints
+            .iter()
+            .find(|j| j.name == name)
+            .map(|j| Vec2::from(j.at))
+    };
+    let (mut on, mut all) = (0usize, 0usize);
+    for (_, from, to) in template.bones() {
+        let (Some(a), Some(b)) = (at(from), at(to)) else {
+            continue;
+        };
+        let steps = a.distance(b).ceil().max(1.0) as usize;
+        for k in 0..=steps {
+            let p = a.lerp(b, k as f32 / steps as f32).round();
+            all += 1;
+            let (x, y) = (p.x as usize, p.y as usize);
+            on += (p.x >= 0.0 && p.y >= 0.0 && x < w && y < h && mask[y * w + x]) as usize;
+        }
+    }
+    if all == 0 {
+        0.0
+    } else {
+        on as f32 / all as f32
+    }
 }
 
 fn nearest(points: &[Vec2], p: Vec2) -> Vec2 {
@@ -298,7 +388,9 @@ mod tests {
     #[test]
     fn biped_lands_on_a_stick_figure() {
         let (m, w, h) = stick_figure();
-        let sk = align(SkeletonTemplate::Biped, &m, w, h).unwrap();
+        let checked = align_checked(SkeletonTemplate::Biped, &m, w, h).unwrap();
+        assert!(checked.supported(), "{}", checked.describe());
+        let sk = checked.skeleton;
         let near = |name: &str, x: f32, y: f32, tol: f32| {
             let p = sk.joint(name).unwrap();
             assert!(
@@ -314,6 +406,17 @@ mod tests {
         // Round trip through the file format.
         let text = sk.to_toml();
         assert_eq!(FittedSkeleton::from_toml(&text).unwrap(), sk);
+    }
+
+    #[test]
+    fn a_disc_does_not_support_a_quadruped() {
+        // A filled disc: its thinned skeleton is a point or a short stub, no four legs.
+        let (w, h) = (80, 80);
+        let m: Vec<bool> = (0..w * h)
+            .map(|i| ((i % w) as f32 - 40.0).powi(2) + ((i / w) as f32 - 40.0).powi(2) < 900.0)
+            .collect();
+        let a = align_checked(SkeletonTemplate::Quadruped, &m, w, h).unwrap();
+        assert!(!a.supported(), "{}", a.describe());
     }
 
     #[test]
