@@ -130,7 +130,6 @@ pub fn run(args: MatteArgs) -> anyhow::Result<()> {
     }
 
     let mut fitted = None;
-    let mut unsupported = None;
     if let Some(path) = &args.skeleton {
         let t = Instant::now();
         let mask = outcome.matte.mask(128);
@@ -141,23 +140,18 @@ pub fn run(args: MatteArgs) -> anyhow::Result<()> {
             seconds: t.elapsed().as_secs_f64(),
             note: aligned.describe(),
         });
-        if aligned.supported() {
-            std::fs::write(path, aligned.skeleton.to_toml())
-                .map_err(|e| InputError::file(path, format!("cannot write: {e}")))?;
-            fitted = Some(aligned.skeleton);
-        } else {
-            // Said after the other outputs are written, which stay good.
-            unsupported = Some(InputError::value(
-                "--template",
-                format!(
-                    "the matte's shape does not support the {} template ({}): no skeleton \
-                     written to {}",
-                    template.name(),
-                    aligned.describe(),
-                    path.display()
-                ),
-            ));
+        if !aligned.supported() {
+            eprintln!(
+                "warning: the matte's shape does not fully support the {} template ({}): \
+                 check the joints in {} before using it",
+                template.name(),
+                aligned.describe(),
+                path.display()
+            );
         }
+        std::fs::write(path, aligned.skeleton.to_toml())
+            .map_err(|e| InputError::file(path, format!("cannot write: {e}")))?;
+        fitted = Some(aligned.skeleton);
     }
 
     if let Some(path) = &args.clean_plate {
@@ -183,10 +177,7 @@ pub fn run(args: MatteArgs) -> anyhow::Result<()> {
         save(&overlay, path)?;
     }
     eprintln!("  {:<12} {:>8.3} s", "total", total.elapsed().as_secs_f64());
-    match unsupported {
-        Some(e) => Err(e.into()),
-        None => Ok(()),
-    }
+    Ok(())
 }
 
 fn save(p: &Pixmap, path: &std::path::Path) -> anyhow::Result<()> {

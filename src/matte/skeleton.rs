@@ -175,9 +175,13 @@ pub struct Alignment {
 const MIN_BONES_INSIDE: f32 = 0.9;
 
 impl Alignment {
-    /// Whether the matte has the template's shape: every extremity found a skeleton end of
-    /// its own (a limb, a head, a tip) and the bones run over the matte. A cat's face has no
-    /// four legs and a tail: a quadruped placed on it finds ends for some and not others.
+    /// Whether the matte has the template's shape as far as these two measures see: every
+    /// extremity found a skeleton end of its own (a limb, a head, a tip) and the bones run
+    /// over the matte. A filled disc has no limbs: a quadruped placed on it finds ends for
+    /// few of its feet. A blob with enough bumps passes (the shipped cat's face as a
+    /// quadruped: 6 of 6 ends, 99 % of the bones on it), and a character whose arms hug its
+    /// body does not (the toon walk frames as bipeds: 2 or 3 of 5), so this warns rather
+    /// than refuses.
     pub fn supported(&self) -> bool {
         self.extremities_found.0 == self.extremities_found.1
             && self.bones_inside >= MIN_BONES_INSIDE
@@ -186,8 +190,8 @@ impl Alignment {
     /// Why [`Alignment::supported`] is false (or a summary when it is true), for the user.
     pub fn describe(&self) -> String {
         format!(
-            "{} of {} extremities of the {} template found a limb of the matte, {:.0} % of \
-             its bones lie on it",
+            "{} of {} extremities of the {} template found a skeleton end of the matte, \
+             {:.0} % of its bones lie on it",
             self.extremities_found.0,
             self.extremities_found.1,
             self.skeleton.template.name(),
