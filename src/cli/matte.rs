@@ -114,7 +114,7 @@ pub fn run(args: MatteArgs) -> anyhow::Result<()> {
     }
     if let (Some(path), Some(partition)) = (&args.components, &outcome.partition) {
         let t = Instant::now();
-        let comps = Components::find(partition, &outcome.matte, rect.area() / 500);
+        let comps = Components::of_subject(partition, &outcome.matte);
         print_stage(&StageTiming {
             stage: "components",
             seconds: t.elapsed().as_secs_f64(),
@@ -133,16 +133,25 @@ pub fn run(args: MatteArgs) -> anyhow::Result<()> {
     if let Some(path) = &args.skeleton {
         let t = Instant::now();
         let mask = outcome.matte.mask(128);
-        let s = skeleton::align(template, &mask, w, h)
+        let aligned = skeleton::align_checked(template, &mask, w, h)
             .context("the matte is empty: no skeleton to align")?;
         print_stage(&StageTiming {
             stage: "skeleton",
             seconds: t.elapsed().as_secs_f64(),
-            note: format!("{} joints ({})", s.joints.len(), template.name()),
+            note: aligned.describe(),
         });
-        std::fs::write(path, s.to_toml())
+        if !aligned.supported() {
+            eprintln!(
+                "warning: the matte's shape does not fully support the {} template ({}): \
+                 check the joints in {} before using it",
+                template.name(),
+                aligned.describe(),
+                path.display()
+            );
+        }
+        std::fs::write(path, aligned.skeleton.to_toml())
             .map_err(|e| InputError::file(path, format!("cannot write: {e}")))?;
-        fitted = Some(s);
+        fitted = Some(aligned.skeleton);
     }
 
     if let Some(path) = &args.clean_plate {
