@@ -152,6 +152,7 @@ impl Band {
                 let b_grid = b.source.grid();
                 let (moved_b, at_b) = (&self.pose_b_vertices, &mut self.pose_b_at);
                 warp::locate_in_moved_grid(b_grid, moved_b, &self.vertices, at_b);
+                let field = c.blend != Blend::Dissolve;
                 let (a, b, to_b, blend) = match c.blend {
                     Blend::Dissolve => (
                         &a.source,
@@ -179,6 +180,10 @@ impl Band {
                     at: &self.pose_b_at,
                 };
                 warp::warp_pair(a, pose_b, &self.vertices, blend, out.reborrow());
+                // What of B that mesh does not reach, through B's own grid at s, faded in.
+                if let Some(rest) = layer.uncovered_b(field) {
+                    rest.draw(&self.pose_b_vertices, blend, out.reborrow());
+                }
             }
         }
     }

@@ -10,7 +10,7 @@ use glam::Vec2;
 use crate::keymotion::AttachedBone;
 use crate::raster::Pixmap;
 use crate::shape;
-use crate::warp::{BloessParams, BloessWeights, Edges, Grid, PairMap, WarpSource};
+use crate::warp::{BloessParams, BloessWeights, Edges, Grid, PairMap, UncoveredB, WarpSource};
 
 use super::paths::PointPaths;
 use super::pose_b_samples::PoseBSamples;
@@ -122,6 +122,9 @@ pub struct PreparedLayer {
     /// What B's picture (index 0) and B's shape field (1) allow under each of A's cells:
     /// the one mesh a one-pass in-between draws samples both through it.
     to_b: [PairMap; 2],
+    /// What of B's picture (index 0) and shape field (1) that mesh leaves uncovered at some
+    /// phase, drawn after it through B's own grid.
+    uncovered_b: [Option<UncoveredB>; 2],
     /// Both sides are the same pixels on the same grid moving the same way: every phase
     /// is that one picture, drawn as it is (exact, and no morph to pay for).
     still: bool,
@@ -138,7 +141,7 @@ impl PreparedLayer {
     ) -> Self {
         let vertex_paths = [0, 1].map(|p| VertexPaths::new(&paths, &sides[p]));
         let still = is_still(&sides, &vertex_paths);
-        let (b_samples, to_b) = pair_maps(&sides, &vertex_paths, &paths);
+        let (b_samples, to_b, uncovered_b) = pair_maps(&sides, &vertex_paths, &paths);
         PreparedLayer {
             components,
             members,
@@ -147,6 +150,7 @@ impl PreparedLayer {
             vertex_paths,
             b_samples,
             to_b,
+            uncovered_b,
             still,
         }
     }
@@ -165,7 +169,8 @@ impl PreparedLayer {
         side.weights = BloessWeights::build(side.source.grid(), &side.points, bloess);
         self.vertex_paths = [0, 1].map(|p| VertexPaths::new(&paths, &self.sides[p]));
         self.still = is_still(&self.sides, &self.vertex_paths);
-        (self.b_samples, self.to_b) = pair_maps(&self.sides, &self.vertex_paths, &paths);
+        (self.b_samples, self.to_b, self.uncovered_b) =
+            pair_maps(&self.sides, &self.vertex_paths, &paths);
         self.paths = paths;
     }
 
@@ -190,6 +195,12 @@ impl PreparedLayer {
         &self.to_b[field as usize]
     }
 
+    /// What of pose B's picture (`field`: its shape field) the one-pass mesh leaves
+    /// uncovered at some phase, if anything.
+    pub(super) fn uncovered_b(&self, field: bool) -> Option<&UncoveredB> {
+        self.uncovered_b[field as usize].as_ref()
+    }
+
     /// Where pose A's grid vertices lie in pose B's picture near phase `s`: the first guess
     /// for [`crate::warp::locate_in_moved_grid`], written over `out`.
     pub(super) fn guess_b_positions(&self, s: f32, out: &mut Vec<Vec2>) {
@@ -197,20 +208,25 @@ impl PreparedLayer {
     }
 }
 
-/// Pose A's grid located in pose B's picture at sampled phases along the paths, and what
-/// B's picture and B's shape field allow under A's cells there.
+/// Pose A's grid located in pose B's picture at sampled phases along the paths, what B's
+/// picture and B's shape field allow under A's cells there, and what of each A's cells
+/// leave uncovered.
 fn pair_maps(
     sides: &[PoseSide; 2],
     vertex_paths: &[VertexPaths; 2],
     paths: &PointPaths,
-) -> (PoseBSamples, [PairMap; 2]) {
+) -> (PoseBSamples, [PairMap; 2], [Option<UncoveredB>; 2]) {
     let [a, b] = sides;
     let samples = PoseBSamples::new(sides, vertex_paths, paths.phases());
     let maps = [
         samples.pair_map(&a.source, &b.source),
         samples.pair_map(&a.field, &b.field),
     ];
-    (samples, maps)
+    let uncovered = [
+        samples.uncovered(&a.source, &b.source),
+        samples.uncovered(&a.field, &b.field),
+    ];
+    (samples, maps, uncovered)
 }
 
 /// Whether two sides show the same pixels on the same grid and their grids move alike.

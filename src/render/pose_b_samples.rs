@@ -9,7 +9,7 @@
 
 use glam::Vec2;
 
-use crate::warp::{PairMap, WarpSource, locate_in_moved_grid};
+use crate::warp::{PairMap, UncoveredB, WarpSource, locate_in_moved_grid};
 
 use super::character::PoseSide;
 use super::vertex_paths::VertexPaths;
@@ -77,6 +77,12 @@ impl PoseBSamples {
     /// What `b`'s texels allow under each of `a`'s cells at every sampled phase.
     pub fn pair_map(&self, a: &WarpSource, b: &WarpSource) -> PairMap {
         PairMap::new(a, b, self.positions.chunks_exact(self.count))
+    }
+
+    /// What of `b` no cell of `a`'s grid covers at some sampled phase (see
+    /// [`UncoveredB`]), `None` when nothing is.
+    pub fn uncovered(&self, a: &WarpSource, b: &WarpSource) -> Option<UncoveredB> {
+        UncoveredB::new(a.grid(), b, self.positions.chunks_exact(self.count))
     }
 }
 

@@ -23,6 +23,9 @@
 //!   (pose B where [`locate_in_moved_grid`] finds A's vertices in it, within a
 //!   [`PairMap`]) and mixes them per pixel ([`PairBlend`]: a [`Morph`]
 //!   of shape fields, or a cross-dissolve) before laying the result over the canvas.
+//! - [`UncoveredB`]: what of pose B that mesh leaves uncovered at some phase, drawn through
+//!   B's own moved grid and faded in with the phase, so nothing of B is clipped before
+//!   phase 1 or pops in at it.
 //! - [`composite_over`]: a layer buffer over a canvas.
 
 mod blend;
@@ -39,6 +42,7 @@ mod simd;
 mod simd512;
 mod source;
 mod texel;
+mod uncovered;
 
 pub use blend::{Blend, composite_over, warp, warp_affine};
 pub use bloess::{BloessParams, BloessWeights};
@@ -48,3 +52,4 @@ pub use morph::{MORPH_MIX_BAND, MORPH_SWITCH_SPAN, Morph};
 pub use pair::{PairBlend, PairMap, PoseB, warp_pair};
 pub use shape_code::SHAPE_FIELD_RANGE;
 pub use source::{Edges, WarpSource};
+pub use uncovered::UncoveredB;

@@ -29,6 +29,30 @@ pub const MORPH_MIX_BAND: f32 = 2.0;
 /// the two disagree: about two frames of a 0.9 s walk cycle at 30 fps.
 pub const MORPH_SWITCH_SPAN: f32 = 0.15;
 
+/// Codes below this (of 255, three field pixels outside a warp's outline) count as far
+/// outside that pose, and codes above [`DEEP_INSIDE_FROM`] plus this (three field pixels
+/// inside the other's outline) as deep inside: a pixel far outside one pose and deep
+/// inside the other is content of one pose, which no outline between the two reaches.
+/// Its coverage goes from the morph's to a fade of each pose's own coverage as the pixel
+/// lies farther outside one and deeper inside the other, with no edge in space or in
+/// phase between the two rules.
+const ONE_SIDED_SPAN: f32 = 32.0;
+
+/// Two field pixels inside a warp's outline, where "deep inside" starts (see
+/// [`ONE_SIDED_SPAN`]): nearer the outline the morph alone draws, so the in-between's
+/// outline stays where the mixed distances put it.
+const DEEP_INSIDE_FROM: f32 = 191.0;
+
+/// Where both poses' grids reach a pixel that only one of them draws, the correspondence
+/// put one feature in two places (a limb it did not follow): it crosses over from pose
+/// A's to pose B's over [`MORPH_SWITCH_SPAN`] of phase ending at half way, continuously,
+/// and at half way shows pose B's side alone, as the in-between's quality is measured.
+/// What only pose B has, beyond pose A's grid ([`super::UncoveredB`]), fades in linearly
+/// instead ([`MorphPixel::of_b_alone`]).
+fn cross_over(s: f32) -> f32 {
+    ((s - (0.5 - MORPH_SWITCH_SPAN)) / MORPH_SWITCH_SPAN).clamp(0.0, 1.0)
+}
+
 /// The per-pixel arithmetic of a morph, its constants worked out once per draw: coverage is
 /// linear in the mixed distance code.
 ///
@@ -41,11 +65,14 @@ pub const MORPH_SWITCH_SPAN: f32 = 0.15;
 pub(crate) struct MorphPixel {
     /// Weight of pose B in the mixed distance.
     s: f32,
+    /// Weight of pose B's coverage where one pose is far outside (see [`ONE_SIDED_SPAN`]).
+    fade_b: f32,
     /// Weight of pose B in agreeing colours, in 1/256.
     s_256: u64,
     /// Weight of pose B's colour where the two disagree beyond the tolerance, in 1/256.
     switch_256: u64,
-    /// Coverage of a mixed code `c` is `offset + slope * c`, clamped to 0..=1.
+    /// Coverage of a mixed code `c` is `offset + slope * c`, clamped to 0..=1: code 0 is
+    /// never covered and code 255 always is, at every scale.
     offset: f32,
     slope: f32,
     /// Codes at or above this are within [`MORPH_MIX_BAND`] of their warp's outline.
@@ -60,18 +87,36 @@ const COLOUR: u64 = 0x0000_FFFF_FFFF_FFFF;
 impl MorphPixel {
     pub(crate) fn new(morph: &Morph) -> Self {
         let s = morph.phase.clamp(0.0, 1.0);
-        // outside = (127.5 - code) * RANGE / 127.5 * scale; coverage = 0.5 - outside.
-        let slope = super::shape_code::SHAPE_FIELD_RANGE / 127.5 * morph.out_px_per_field_px;
+        // outside = (127.5 - code) * RANGE / 127.5 * scale; coverage = 0.5 - outside. The
+        // codes span RANGE field pixels either side of the outline: below a view scale of
+        // 1 / (2 RANGE) that is less than half an output pixel, so the ramp is widened to
+        // the codes' whole span, else a far-outside texel (code 0) would be partly covered
+        // and every cell drawn a translucent box.
+        let half_ramp = (super::shape_code::SHAPE_FIELD_RANGE * morph.out_px_per_field_px).max(0.5);
+        let slope = half_ramp / 127.5;
         let in_256 = |w: f32| (w * 256.0).round() as u64;
         MorphPixel {
             s,
+            fade_b: cross_over(s),
             s_256: in_256(s),
             switch_256: in_256(((s - 0.5) / MORPH_SWITCH_SPAN).clamp(0.0, 1.0)),
-            offset: 0.5 - 127.5 * slope,
+            offset: 0.5 - half_ramp,
             slope,
             near_code: super::shape_code::encode_distance(MORPH_MIX_BAND) as u64,
             colour_tolerance: morph.colour_tolerance.clamp(0.0, 255.0).floor() as u64,
         }
+    }
+
+    /// One pixel of what only pose B has, beyond pose A's grid, from B's warped field
+    /// texel `tb`: B's own coverage and colour, faded in linearly with the phase.
+    #[inline(always)]
+    pub(crate) fn of_b_alone(&self, tb: u64) -> Option<u64> {
+        let coverage = (self.offset + self.slope * alpha(tb) as f32).clamp(0.0, 1.0) * self.s;
+        if coverage <= 0.0 {
+            return None;
+        }
+        let a = (coverage * 255.0 + 0.5) as u64;
+        Some(scale_by_alpha(tb & COLOUR, a) | (a << 48))
     }
 
     /// The interior case vector kernels compute at once ([`WideMix::Interior`]), when a
@@ -93,16 +138,27 @@ impl MorphPixel {
     #[inline(always)]
     pub(crate) fn of(&self, ta: u64, tb: u64) -> Option<u64> {
         let (code_a, code_b) = (alpha(ta), alpha(tb));
-        // Deep inside one warp and far outside the other (they disagree by more than twice
-        // the field's range): the mixed distance would sit on the outline for a whole region
-        // near half way, a half-transparent patch. Show pose A's side before 0.5, B's after.
-        match (code_a, code_b) {
-            (255, 0) => return (self.s < 0.5).then_some((ta & COLOUR) | (255 << 48)),
-            (0, 255) => return (self.s >= 0.5).then_some((tb & COLOUR) | (255 << 48)),
-            _ => {}
+        if code_a == 0 && code_b == 0 {
+            // Far outside both: never covered (see `offset`).
+            return None;
         }
-        let code = code_a as f32 + (code_b as f32 - code_a as f32) * self.s;
-        let coverage = (self.offset + self.slope * code).clamp(0.0, 1.0);
+        let (ca, cb) = (code_a as f32, code_b as f32);
+        let cover = |code: f32| (self.offset + self.slope * code).clamp(0.0, 1.0);
+        let morphed = cover(ca + (cb - ca) * self.s);
+        // Deep inside one warp and far outside the other, the mixed distance would sit on
+        // the outline for a whole region near half way (a half-transparent patch), and a
+        // switch would pop: each pose's own coverage fades instead, that rule blended in
+        // as the pixel lies farther outside one pose, so no rim of either rule is left
+        // over where a region vanishes.
+        let far = 1.0 - (ca.min(cb) / ONE_SIDED_SPAN).min(1.0);
+        let deep = ((ca.max(cb) - DEEP_INSIDE_FROM) / ONE_SIDED_SPAN).clamp(0.0, 1.0);
+        let one_sided = far * deep;
+        let coverage = if one_sided > 0.0 {
+            let faded = cover(ca) + (cover(cb) - cover(ca)) * self.fade_b;
+            morphed + (faded - morphed) * one_sided
+        } else {
+            morphed
+        };
         if coverage <= 0.0 {
             return None;
         }

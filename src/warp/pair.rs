@@ -143,7 +143,7 @@ pub(crate) fn warp_pair_with(
     b: PoseB,
     dst_vertices: &[Vec2],
     blend: PairBlend,
-    mut into: RowsMut,
+    into: RowsMut,
     kernel: Kernel,
 ) {
     let vertices = a.grid().vertex_count();
@@ -155,37 +155,66 @@ pub(crate) fn warp_pair_with(
         b.map.a_grid == *a.grid() && b.map.b_id == b.source.id(),
         "pair map built for other sources"
     );
-    let (width, rows) = (into.width() as usize, into.rows());
-    let rows = rows.start as usize..rows.end as usize;
-    let data = into.data_mut();
     match blend {
         PairBlend::Morph(morph) => {
-            let mut out = PairOverWriter {
-                data,
-                width,
-                rows,
-                kernel,
-                mix: MorphPixel::new(&morph),
-            };
-            run(a, b, dst_vertices, &mut out, kernel);
+            draw_mixed(a, b, dst_vertices, MorphPixel::new(&morph), into, kernel)
         }
         PairBlend::Dissolve { phase } => {
-            let quantised = |w: f32| (w.clamp(0.0, 1.0) * 256.0).round() as u64;
-            let weight_a = quantised(1.0 - phase);
-            let mix = DissolvePixel {
-                weight_a,
-                weight_b: quantised(phase).min(256 - weight_a),
-            };
-            let mut out = PairOverWriter {
-                data,
-                width,
-                rows,
-                kernel,
-                mix,
-            };
-            run(a, b, dst_vertices, &mut out, kernel);
+            draw_mixed(a, b, dst_vertices, DissolvePixel::new(phase), into, kernel)
         }
     }
+}
+
+/// Draws what only pose B shows, `b_only`, through pose B's own grid moved to
+/// `dst_vertices` (row-major, output pixels) "over" a band of a frame, as `blend` draws it
+/// where pose A is far outside: faded in linearly with the phase. `map` and `rest` are `b_only`
+/// drawn where it is ([`PairMap::new`] of it with itself at its grid's vertices). Allocates
+/// nothing.
+pub(crate) fn warp_b_only(
+    b_only: &WarpSource,
+    map: &PairMap,
+    rest: &[Vec2],
+    dst_vertices: &[Vec2],
+    blend: PairBlend,
+    into: RowsMut,
+) {
+    let b = PoseB {
+        source: b_only,
+        map,
+        at: rest,
+    };
+    let kernel = Kernel::best();
+    match blend {
+        PairBlend::Morph(morph) => {
+            let mix = OnlyB(MorphPixel::new(&morph));
+            draw_mixed(b_only, b, dst_vertices, mix, into, kernel)
+        }
+        PairBlend::Dissolve { phase } => {
+            let mix = OnlyB(DissolvePixel::new(phase));
+            draw_mixed(b_only, b, dst_vertices, mix, into, kernel)
+        }
+    }
+}
+
+/// [`warp_pair_with`] once the pixel rule is chosen.
+fn draw_mixed<M: Mix>(
+    a: &WarpSource,
+    b: PoseB,
+    dst_vertices: &[Vec2],
+    mix: M,
+    mut into: RowsMut,
+    kernel: Kernel,
+) {
+    let (width, rows) = (into.width() as usize, into.rows());
+    let rows = rows.start as usize..rows.end as usize;
+    let mut out = PairOverWriter {
+        data: into.data_mut(),
+        width,
+        rows,
+        kernel,
+        mix,
+    };
+    run(a, b, dst_vertices, &mut out, kernel);
 }
 
 /// Scan-converts with the rasterizer compiled for `kernel`'s instruction set, so the span
@@ -211,6 +240,13 @@ fn run<M: Mix>(
 pub(crate) trait Mix: Copy {
     /// The pixel from pose A's sample `ta` and pose B's `tb`.
     fn of(&self, ta: u64, tb: u64) -> Option<u64>;
+
+    /// The pixel where only pose B has content, beyond pose A's grid (see
+    /// [`super::UncoveredB`]): by default as where A's sample is transparent.
+    #[inline(always)]
+    fn of_b_alone(&self, tb: u64) -> Option<u64> {
+        self.of(0, tb)
+    }
 
     /// What a vector kernel may compute for many pixels at once and get the same bytes
     /// as [`Mix::of`]; `None`: only pixel by pixel.
@@ -248,6 +284,11 @@ impl Mix for MorphPixel {
         MorphPixel::of(self, ta, tb)
     }
 
+    #[inline(always)]
+    fn of_b_alone(&self, tb: u64) -> Option<u64> {
+        MorphPixel::of_b_alone(self, tb)
+    }
+
     fn wide(&self) -> Option<WideMix> {
         self.opaque_interior()
     }
@@ -258,6 +299,42 @@ impl Mix for MorphPixel {
 struct DissolvePixel {
     weight_a: u64,
     weight_b: u64,
+}
+
+impl DissolvePixel {
+    /// The weights at `phase`, quantised to 1/256 (equal samples come back exactly).
+    fn new(phase: f32) -> Self {
+        let quantised = |w: f32| (w.clamp(0.0, 1.0) * 256.0).round() as u64;
+        let weight_a = quantised(1.0 - phase);
+        DissolvePixel {
+            weight_a,
+            weight_b: quantised(phase).min(256 - weight_a),
+        }
+    }
+}
+
+/// A pixel rule applied where pose A is far outside (a transparent sample, code 0): what
+/// only pose B shows, sampled as `tb`.
+#[derive(Clone, Copy, Debug)]
+struct OnlyB<M>(M);
+
+impl<M: Mix> Mix for OnlyB<M> {
+    #[inline(always)]
+    fn of(&self, _ta: u64, tb: u64) -> Option<u64> {
+        self.0.of_b_alone(tb)
+    }
+
+    fn wide(&self) -> Option<WideMix> {
+        // Pose A's weight multiplies zero; the interior case reads A's sample, so it stays
+        // pixel by pixel.
+        match self.0.wide() {
+            Some(WideMix::Weighted { weight_b, .. }) => Some(WideMix::Weighted {
+                weight_a: 0,
+                weight_b,
+            }),
+            _ => None,
+        }
+    }
 }
 
 impl Mix for DissolvePixel {
@@ -383,8 +460,8 @@ pub(crate) fn rasterize_pair<M: Mix>(
 mod tests {
     use super::*;
     use crate::raster::Pixmap;
-    use crate::warp::Edges;
     use crate::warp::blend::tests::{disc, full_grid, kernels, moved, pattern, swirl};
+    use crate::warp::{Edges, MORPH_SWITCH_SPAN};
 
     /// The in-between of two pictures drawn where they are (identity warps, both on the
     /// same full grid), morphed or dissolved.
@@ -469,17 +546,99 @@ mod tests {
     }
 
     #[test]
-    fn a_part_far_from_its_other_pose_switches_whole_at_half_way_never_half_transparent() {
+    fn a_part_far_from_its_other_pose_crosses_over_continuously_by_half_way() {
         // Discs of radius 6 whose centres are 24 px apart: each centre is deep inside one
-        // pose and far outside the other, beyond the field's range on both sides.
+        // pose and far outside the other, beyond the field's range on both sides. Pose A's
+        // disc is whole up to 0.35 and gone at 0.5, pose B's the other way round, and no
+        // step of 0.01 of phase changes either centre by more than its share of the span.
         let (w, h) = (64, 24);
         let (ca, cb) = (Vec2::new(18.0, 12.0), Vec2::new(42.0, 12.0));
         let a = disc(w, h, ca, 6.0, [200, 30, 30]);
         let b = disc(w, h, cb, 6.0, [30, 30, 200]);
-        for (phase, a_alpha, b_alpha) in [(0.45, 255, 0), (0.5, 0, 255), (0.55, 0, 255)] {
+        let mut last = (255u8, 0u8);
+        for step in 0..=100 {
+            let phase = step as f32 / 100.0;
             let out = morph_of(&a, &b, phase, 255.0);
-            assert_eq!(out.alpha(18, 12), a_alpha, "pose A's centre at {phase}");
-            assert_eq!(out.alpha(42, 12), b_alpha, "pose B's centre at {phase}");
+            let now = (out.alpha(18, 12), out.alpha(42, 12));
+            let span = 0.5 - MORPH_SWITCH_SPAN;
+            if phase <= span {
+                assert_eq!(now, (255, 0), "phase {phase}");
+            } else if phase >= 0.5 {
+                assert_eq!(now, (0, 255), "phase {phase}");
+            }
+            let most = (255.0 * 0.01 / MORPH_SWITCH_SPAN).ceil() as u8 + 1;
+            assert!(
+                now.0.abs_diff(last.0) <= most && now.1.abs_diff(last.1) <= most,
+                "phase {phase}: {last:?} -> {now:?}"
+            );
+            last = now;
+        }
+    }
+
+    #[test]
+    fn a_region_only_pose_a_has_fades_whole_without_a_rim_at_every_phase() {
+        // Pose B lacks A's disc (radius 12; B has only a small disc far away): at every
+        // phase no pixel of the frame is more opaque than the disc's centre, so no hollow
+        // rim is left where the region vanishes.
+        let (w, h) = (80, 40);
+        let a = disc(w, h, Vec2::new(20.0, 20.0), 12.0, [200, 30, 30]);
+        let b = disc(w, h, Vec2::new(70.0, 20.0), 3.0, [30, 30, 200]);
+        for step in 0..=40 {
+            let phase = step as f32 / 40.0;
+            let out = morph_of(&a, &b, phase, 255.0);
+            let centre = out.alpha(20, 20);
+            for y in 0..h {
+                for x in 0..50 {
+                    assert!(
+                        out.alpha(x, y) <= centre,
+                        "phase {phase}: ({x}, {y}) is {} over the centre's {centre}",
+                        out.alpha(x, y)
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_morph_far_smaller_than_its_fields_draws_no_box_around_the_shape() {
+        // A disc of radius 40 drawn at a twentieth of its size (below the old limit of an
+        // eighth): pixels more than a pixel and a half outside the small disc stay empty,
+        // those that far inside are opaque, at every phase.
+        let (w, h) = (200u32, 200u32);
+        let centre = Vec2::new(100.0, 100.0);
+        let a = disc(w, h, centre, 40.0, [200, 30, 30]);
+        let b = disc(w, h, centre + Vec2::new(6.0, 0.0), 40.0, [200, 30, 30]);
+        let [sa, sb] = [&a, &b].map(|p| {
+            let field = crate::shape::shape_field(p);
+            WarpSource::shape_field((w, h), &field.colour, &field.distance, full_grid(p, 8))
+        });
+        let rest: Vec<Vec2> = sa.grid().vertices().collect();
+        let map = PairMap::new(&sa, &sb, [&rest[..]]);
+        let scale = 0.05;
+        let dst: Vec<Vec2> = rest.iter().map(|v| *v * scale).collect();
+        for phase in [0.0, 0.25, 0.5, 0.75, 1.0] {
+            let morph = Morph {
+                phase,
+                out_px_per_field_px: scale,
+                colour_tolerance: 255.0,
+            };
+            let mut out = Pixmap::new(10, 10);
+            let b = PoseB {
+                source: &sb,
+                map: &map,
+                at: &rest,
+            };
+            warp_pair(&sa, b, &dst, PairBlend::Morph(morph), out.rows_mut());
+            let middle = (centre + Vec2::new(6.0 * phase, 0.0)) * scale;
+            for y in 0..10 {
+                for x in 0..10 {
+                    let d = (Vec2::new(x as f32 + 0.5, y as f32 + 0.5) - middle).length();
+                    if d > 40.0 * scale + 1.5 {
+                        assert_eq!(out.alpha(x, y), 0, "phase {phase}, ({x}, {y})");
+                    }
+                }
+            }
+            assert_eq!(out.alpha(5, 5), 255, "phase {phase}");
         }
     }
 

@@ -134,6 +134,34 @@ impl WarpSource {
         source
     }
 
+    /// This source with only the texels `keep` holds (one flag per texel, row-major over
+    /// the texture) and every other texel transparent, its cells classified anew: a part
+    /// of a picture drawn on its own through the same grid.
+    ///
+    /// Panics when `keep` does not hold one flag per texel (a caller bug).
+    pub(crate) fn masked(&self, keep: &[bool]) -> WarpSource {
+        assert_eq!(keep.len(), self.texels.len(), "one flag per texel");
+        let texels = self
+            .texels
+            .iter()
+            .zip(keep)
+            .map(|(&t, &k)| if k { t } else { 0 })
+            .collect();
+        let mut source = WarpSource {
+            texels,
+            cells: Vec::with_capacity(self.cells.len()),
+            id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
+            ..*self
+        };
+        for row in 0..self.grid.rows() {
+            for col in 0..self.grid.cols() {
+                let kind = source.classify(col, row);
+                source.cells.push(kind);
+            }
+        }
+        source
+    }
+
     /// A whole picture as one cell, for drawing it under a single affine transform (a
     /// background scaled to the output).
     pub fn whole(picture: &Pixmap, edges: Edges) -> WarpSource {
