@@ -150,12 +150,12 @@ impl MorphPixel {
         // switch would pop: each pose's own coverage fades instead, that rule blended in
         // as the pixel lies farther outside one pose, so no rim of either rule is left
         // over where a region vanishes.
-        let far = 1.0 - (ca.min(cb) / ONE_SIDED_SPAN).min(1.0);
-        let deep = ((ca.max(cb) - DEEP_INSIDE_FROM) / ONE_SIDED_SPAN).clamp(0.0, 1.0);
-        let one_sided = far * deep;
-        let coverage = if one_sided > 0.0 {
+        let (lo, hi) = (ca.min(cb), ca.max(cb));
+        let coverage = if lo < ONE_SIDED_SPAN && hi > DEEP_INSIDE_FROM {
+            let far = 1.0 - lo / ONE_SIDED_SPAN;
+            let deep = ((hi - DEEP_INSIDE_FROM) / ONE_SIDED_SPAN).min(1.0);
             let faded = cover(ca) + (cover(cb) - cover(ca)) * self.fade_b;
-            morphed + (faded - morphed) * one_sided
+            morphed + (faded - morphed) * (far * deep)
         } else {
             morphed
         };
