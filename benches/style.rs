@@ -1,5 +1,6 @@
 //! Style-space hot paths: one synthesis (style value to pose coordinates, and on to joint
-//! positions) and the whole offline fit (EM with BIC over M = 1..8 on Boxing_Toes.bvh).
+//! positions) and the whole offline fit (EM with hv-block model selection over M = 1..8 and
+//! five floors on Boxing_Toes.bvh).
 
 use std::hint::black_box;
 
@@ -7,6 +8,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use inbetween::style::bvh;
 use inbetween::style::model::{FitOptions, Prepared, StyleModel, Synthesiser, fit_frames};
 use inbetween::style::pgmm::{FitKind, Synthesis};
+use inbetween::style::select::Quiet;
 use inbetween::style::values::StyleKind;
 
 fn boxing() -> Option<Prepared> {
@@ -22,7 +24,7 @@ fn style(c: &mut Criterion) {
     let Some(prep) = boxing() else { return };
     let frames: Vec<usize> = (0..prep.frames()).collect();
     let options = FitOptions::default();
-    let fitted = fit_frames(&prep, &frames, &options, FitKind::Joint, &|_| {});
+    let fitted = fit_frames(&prep, &frames, &options, FitKind::Joint, &Quiet).expect("boxer fits");
     let model = StyleModel::from_fit(&prep, &frames, fitted);
     let m = model.pgmm.components.len();
     let theta = [model.training_styles[0], model.training_styles[1]];
@@ -41,9 +43,12 @@ fn style(c: &mut Criterion) {
     });
     let mut group = c.benchmark_group("fit");
     group.sample_size(10);
-    group.bench_function("EM + BIC over M = 1..8, Boxing_Toes.bvh (joint fit)", |b| {
-        b.iter(|| fit_frames(&prep, &frames, &options, FitKind::Joint, &|_| {}));
-    });
+    group.bench_function(
+        "EM + hv-block selection over M = 1..8, Boxing_Toes.bvh (joint fit)",
+        |b| {
+            b.iter(|| fit_frames(&prep, &frames, &options, FitKind::Joint, &Quiet));
+        },
+    );
     group.finish();
 }
 

@@ -322,3 +322,77 @@ fn a_taller_performer_plays_on_the_model_skeleton_and_a_renamed_joint_is_named()
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The boxer's take cut to its hierarchy and the given frame lines.
+fn take_with_frames(text: &str, frames: &[&str]) -> String {
+    let hierarchy = &text[..text.find("MOTION").unwrap()];
+    format!(
+        "{hierarchy}MOTION\nFrames: {}\nFrame Time: 0.01\n{}\n",
+        frames.len(),
+        frames.join("\n")
+    )
+}
+
+#[test]
+fn one_frame_two_frames_and_a_motionless_take_are_refused_naming_the_file() {
+    let Some(data) = inbetween::testdata::shared_data() else {
+        return;
+    };
+    let text = std::fs::read_to_string(data.join("public/mocap/Boxing_Toes.bvh")).unwrap();
+    let lines: Vec<&str> = text[text.find("Frame Time").unwrap()..]
+        .lines()
+        .skip(1)
+        .take(2)
+        .collect();
+    let dir = scratch("degenerate");
+    for (name, frames, why) in [
+        ("one.bvh", vec![lines[0]], "too short"),
+        ("two.bvh", vec![lines[0], lines[1]], "too short"),
+        (
+            "still.bvh",
+            vec![lines[0]; 600],
+            "pose is the same in all 600 frames",
+        ),
+    ] {
+        let bvh = dir.join(name);
+        std::fs::write(&bvh, take_with_frames(&text, &frames)).unwrap();
+        let model = dir.join(format!("{name}.json"));
+        let out = bin()
+            .args(["style", "fit"])
+            .arg(&bvh)
+            .args(["--style", "height,reach", "-o"])
+            .arg(&model)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(name) && err.contains(why), "{name}: {err}");
+        assert!(!err.contains("panicked"), "{name}: {err}");
+        assert!(!model.exists(), "{name}: no model written");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn two_runs_and_one_or_two_threads_write_the_same_model_bytes() {
+    let Some(data) = inbetween::testdata::shared_data() else {
+        return;
+    };
+    let dir = scratch("deterministic");
+    let fit = |threads: &str, name: &str| {
+        let model = dir.join(name);
+        run_ok(
+            bin()
+                .args(["style", "fit"])
+                .arg(data.join("public/mocap/131_01.bvh"))
+                .args(["--style", "height,stride", "--threads", threads, "-o"])
+                .arg(&model),
+        );
+        std::fs::read(&model).unwrap()
+    };
+    let one = fit("1", "one.json");
+    assert!(one.len() > 1000);
+    assert!(one == fit("2", "two.json"), "1 and 2 threads differ");
+    assert!(one == fit("2", "again.json"), "two runs differ");
+    std::fs::remove_dir_all(&dir).ok();
+}

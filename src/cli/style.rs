@@ -10,11 +10,12 @@ use clap::{Args, Subcommand};
 use inbetween::error::InputError;
 use inbetween::runtime::sink::{GifSink, PngDirSink, Y4mSink, screen_size};
 use inbetween::runtime::{NullSink, Options, Runtime, SinkSpec, Stats, StopReason};
-use inbetween::style::eval::{self, Holdout, Row};
-use inbetween::style::model::{FitOptions, Prepared, StyleModel, fit_count, fit_frames};
+use inbetween::style::eval::{self, Row};
+use inbetween::style::holdout::{self, Holdout};
+use inbetween::style::model::{FitOptions, Prepared, StyleModel, fit_frames};
 use inbetween::style::pgmm::{CovarianceForm, FitKind, Synthesis};
 use inbetween::style::play::{StyleContent, StyleWindowSink, read_style_path};
-use inbetween::style::select::{FOLDS, SelectionRow};
+use inbetween::style::select::{self, Progress, SelectionRow};
 use inbetween::style::values::StyleKind;
 use inbetween::style::{bvh, retarget};
 
@@ -28,7 +29,8 @@ pub struct StyleArgs {
 #[derive(Subcommand, Debug)]
 enum StyleCommand {
     /// Fit a style model to a BVH file: features, PCA, PGMM by EM, with M = 1..max, the
-    /// covariance floor (and with --covariance all the form) chosen by block cross-validation.
+    /// covariance floor (and with --covariance all the form) chosen by hv-block
+    /// cross-validation; --holdout also measures the choice on blocks it never saw.
     Fit(FitArgs),
     /// Score a model on a BVH file with the model's joint tree (error, plausibility,
     /// smoothness; other bone lengths are played on the model's skeleton), or with
@@ -78,6 +80,10 @@ struct FitSettings {
     /// Seed of the first EM restart.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Worker threads for the cross-validation fits (default: one per core); the model
+    /// written is the same with any number.
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 #[derive(Args, Debug)]
@@ -93,6 +99,10 @@ struct FitArgs {
     /// Where to write the model (JSON).
     #[arg(short, long, default_value = "style-model.json")]
     output: PathBuf,
+    /// Also hold out each hv-block test block in turn, fit on the rest (selection included)
+    /// and print the chosen models' figures on the blocks against one Gaussian's.
+    #[arg(long)]
+    holdout: bool,
 }
 
 #[derive(Args, Debug)]
@@ -100,9 +110,9 @@ struct EvalArgs {
     /// A model file, then a BVH file to score it on; with --holdout, only the BVH file.
     #[arg(num_args = 1..=2, required = true)]
     files: Vec<PathBuf>,
-    /// Hold out every 4th one-second block of the BVH file, choose and fit the model on the
-    /// rest with both fits, and score the chosen models and M = 1 (full covariance, smallest
-    /// floor) on the held-out blocks.
+    /// Hold out each hv-block test block of the BVH file in turn (a quarter of it, 1 s left
+    /// out on each side), choose and fit the model on the rest (joint fit), and score the
+    /// chosen models and M = 1 (full covariance, smallest floor) on the held-out blocks.
     #[arg(long)]
     holdout: bool,
     /// With --holdout: also fit and score every candidate of the selection tables.
@@ -188,10 +198,14 @@ fn fit_options(s: &FitSettings) -> Result<FitOptions, InputError> {
             ));
         }
     };
+    if s.threads == Some(0) {
+        return Err(InputError::value("--threads", "must be at least 1"));
+    }
     let mut o = FitOptions {
         dims: s.dims,
         max_components: s.max_components,
         forms,
+        threads: s.threads,
         ..FitOptions::default()
     };
     o.em.seed = s.seed;
@@ -203,14 +217,57 @@ fn prepare(path: &Path, kinds: &[StyleKind]) -> anyhow::Result<Prepared> {
     Ok(Prepared::new(motion, kinds).map_err(|e| InputError::file(path, e))?)
 }
 
-fn progress_bar(total: usize, what: &str) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(total as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} M ({elapsed})")
+/// Fits planned and finished, drawn as a bar on a terminal once a fit has run for
+/// [`BAR_AFTER`] (a quick fit prints nothing but its result).
+struct Bar {
+    bar: indicatif::ProgressBar,
+    started: std::time::Instant,
+    shown: std::sync::atomic::AtomicBool,
+}
+
+/// How long a fit runs before its progress bar appears.
+const BAR_AFTER: std::time::Duration = std::time::Duration::from_secs(2);
+
+impl Bar {
+    fn new(what: &str) -> Self {
+        let bar = indicatif::ProgressBar::with_draw_target(
+            Some(0),
+            indicatif::ProgressDrawTarget::hidden(),
+        );
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{msg} [{bar:30}] {pos}/{len} fits ({elapsed})",
+            )
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    bar.set_message(what.to_string());
-    bar
+        );
+        bar.set_message(what.to_string());
+        Bar {
+            bar,
+            started: std::time::Instant::now(),
+            shown: std::sync::atomic::AtomicBool::new(false),
+        }
+    }
+
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+impl Progress for Bar {
+    fn planned(&self, fits: usize) {
+        self.bar.inc_length(fits as u64);
+    }
+
+    fn finished(&self) {
+        self.bar.inc(1);
+        if self.started.elapsed() >= BAR_AFTER
+            && !self.shown.swap(true, std::sync::atomic::Ordering::Relaxed)
+        {
+            // `stderr` draws only on a terminal.
+            self.bar
+                .set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        }
+    }
 }
 
 fn print_selection(rows: &[SelectionRow], chosen: &SelectionRow) {
@@ -218,9 +275,12 @@ fn print_selection(rows: &[SelectionRow], chosen: &SelectionRow) {
         "{:<9} {:>6} {:>3} {:>7} {:>14} {:>10} {:>13} {:>9}",
         "cov", "floor", "M", "K", "held-out LL", "error", "plausibility", "jump/med"
     );
+    let folds = rows.iter().map(|r| r.folds).max().unwrap_or(0);
     for r in rows {
         let mark = if (r.m, r.form, r.floor) == (chosen.m, chosen.form, chosen.floor) {
             "  <- chosen"
+        } else if r.folds < folds {
+            "  (screened out: 1 fold)"
         } else {
             ""
         };
@@ -257,16 +317,28 @@ fn fit(a: FitArgs) -> anyhow::Result<()> {
     };
     let prep = prepare(&a.bvh, &kinds)?;
     let frames: Vec<usize> = (0..prep.frames()).collect();
-    let bar = progress_bar(fit_count(&options), "EM");
+    let bar = Bar::new("EM");
     let started = std::time::Instant::now();
-    let fitted = fit_frames(&prep, &frames, &options, kind, &|_| bar.inc(1));
-    bar.finish_and_clear();
+    let fitted = fit_frames(&prep, &frames, &options, kind, &bar);
+    bar.finish();
+    let fitted =
+        fitted.map_err(|e| InputError::file(&a.bvh, format!("cannot fit a style model: {e}")))?;
     let elapsed = started.elapsed();
     let chosen = fitted.selection.best().clone();
+    let (folds, stride) = (fitted.selection.folds, fitted.stride);
     let model = StyleModel::from_fit(&prep, &frames, fitted);
+    let used = if stride > 1 {
+        format!(
+            " (every {stride}th frame used: at most {} are)",
+            inbetween::style::model::MAX_FIT_FRAMES
+        )
+    } else {
+        String::new()
+    };
     println!(
-        "{}: {} frames, {} features -> PCA {} dims ({:.1}% variance); M = 1..{} x {} covariance forms \
-         x {} floors, {FOLDS}-fold cross-validation over one-second blocks, in {:.2} s",
+        "{}: {} frames{used}, {} features -> PCA {} dims ({:.1}% variance); M = 1..{} x {} covariance forms \
+         x {} floors, hv-block cross-validation: {folds} contiguous test blocks, {} s left out on each side, \
+         PCA per fold, screened on 1 fold then the best {} and M = 1 on all, in {:.2} s",
         a.bvh.display(),
         prep.frames(),
         prep.codec.dims(),
@@ -275,12 +347,21 @@ fn fit(a: FitArgs) -> anyhow::Result<()> {
         options.max_components,
         options.forms.len(),
         options.floors.len(),
+        select::GAP_SECONDS,
+        select::SCREEN_KEEP,
         elapsed.as_secs_f64()
     );
     println!("mean held-out log P(x | style) per frame:");
     print_selection(&model.selection, &chosen);
     model.save(&a.output)?;
     println!("model written to {}", a.output.display());
+    if a.holdout {
+        let bar = Bar::new("EM (held-out blocks)");
+        let h = holdout::holdout(&prep, &options, kind, false, &bar);
+        bar.finish();
+        let h = h.map_err(|e| InputError::file(&a.bvh, format!("cannot hold out blocks: {e}")))?;
+        print_holdout(&a.bvh, &kinds, &h);
+    }
     Ok(())
 }
 
@@ -309,10 +390,11 @@ fn evaluate(a: EvalArgs) -> anyhow::Result<()> {
         let kinds = parse_kinds(&a.settings.style)?;
         let options = fit_options(&a.settings)?;
         let prep = prepare(bvh, &kinds)?;
-        let bar = progress_bar(2 * fit_count(&options) + 2, "EM (both fits)");
-        let h = eval::holdout(&prep, &options, a.every_candidate, &|_| bar.inc(1));
-        bar.finish_and_clear();
-        print_holdout(bvh, &kinds, &h, &options);
+        let bar = Bar::new("EM (held-out blocks)");
+        let h = holdout::holdout(&prep, &options, FitKind::Joint, a.every_candidate, &bar);
+        bar.finish();
+        let h = h.map_err(|e| InputError::file(bvh, format!("cannot hold out blocks: {e}")))?;
+        print_holdout(bvh, &kinds, &h);
         return Ok(());
     }
     let [model_path, bvh] = a.files.as_slice() else {
@@ -340,38 +422,53 @@ fn evaluate(a: EvalArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn print_holdout(bvh: &Path, kinds: &[StyleKind], h: &Holdout, options: &FitOptions) {
+fn print_holdout(bvh: &Path, kinds: &[StyleKind], h: &Holdout) {
     println!(
-        "{}: style {}, {} training / {} held-out frames (every 4th one-second block), PCA {} dims",
+        "{}: style {}, held out: {} hv-block test blocks in turn, {} s left out on each side; \
+         PCA, selection and EM on the rest:",
         bvh.display(),
         kinds.iter().map(|k| k.name()).collect::<Vec<_>>().join(","),
-        h.split.0,
-        h.split.1,
-        h.dims
+        h.blocks.len(),
+        select::GAP_SECONDS
     );
-    for (name, sel) in [
-        ("conditional fit (paper mode)", &h.conditional),
-        ("joint fit (gated mode)", &h.joint),
-    ] {
+    println!(
+        "{:<11} {:>6} {:<22} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9}",
+        "test", "train", "chosen", "LL chosen", "LL M=1", "err ch", "err M=1", "pl ch", "pl M=1"
+    );
+    for b in &h.blocks {
+        let (c, one) = (&b.rows[0].scores, &b.rows[1].scores);
+        let ll = |s: &eval::Scores| s.heldout_log_likelihood.unwrap_or(f64::NAN);
         println!(
-            "{name}: mean held-out log P(x | style) per frame, {}-fold cross-validation over the training blocks:",
-            sel.folds
+            "{:<11} {:>6} {:<22} {:>10.2} {:>10.2} {:>9.3} {:>9.3} {:>9.3} {:>9.3}",
+            format!("{}-{}", b.test.0, b.test.1),
+            b.train,
+            format!(
+                "M={} {} floor {}",
+                b.chosen.m,
+                b.chosen.form.name(),
+                b.chosen.floor
+            ),
+            ll(c),
+            ll(one),
+            c.error,
+            one.error,
+            c.plausibility,
+            one.plausibility
         );
-        print_selection(&sel.rows, sel.best());
     }
+    println!("pooled over the blocks:");
     print_rows(&h.rows);
-    let one = h.reference(Synthesis::Gated, options);
-    if let (Some(one), Some(best)) = (one, h.chosen(Synthesis::Gated)) {
-        let e = best.scores.error / one.scores.error;
-        let p = 1.0 - best.scores.plausibility / one.scores.plausibility;
-        println!(
-            "{} vs gated M=1 full: error x{e:.3} (target <= 1.05), plausibility distance {:.1}% lower (target >= 15%), \
-             largest jump {:.2} x the median (target <= 3)",
-            best.method,
-            100.0 * p,
-            best.scores.jump_ratio
-        );
-    }
+    let (best, one) = (&h.chosen().scores, &h.reference().scores);
+    let ll = |s: &eval::Scores| s.heldout_log_likelihood.unwrap_or(f64::NAN);
+    println!(
+        "chosen vs {} M=1: held-out LL {:+.2} per frame, error x{:.3}, plausibility distance {:.1}% lower, \
+         largest jump {:.2} x the median",
+        eval::mode_name(h.mode),
+        ll(best) - ll(one),
+        best.error / one.error,
+        100.0 * (1.0 - best.plausibility / one.plausibility),
+        best.jump_ratio
+    );
 }
 
 fn play(a: PlayArgs) -> anyhow::Result<()> {

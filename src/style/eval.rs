@@ -8,12 +8,10 @@ use nalgebra::{DMatrix, Vector3};
 use super::bvh::Skeleton;
 use super::features::{FeatureCodec, canonical_positions};
 use super::fk::{Figure, Pose};
-use super::model::{
-    FitOptions, Prepared, StyleModel, fit_candidate, fit_frames, training_matrices,
-};
+use super::model::{Prepared, StyleModel, training_matrices};
 use super::pca::Pca;
-use super::pgmm::{CovarianceForm, FitKind, Pgmm, Synthesis};
-use super::select::{PoseScores, Selection};
+use super::pgmm::{CovarianceForm, Pgmm, Synthesis};
+use super::vptree::PoseTree;
 
 /// Canonical joint positions of one pose.
 pub type Joints = Vec<Vector3<f64>>;
@@ -21,23 +19,6 @@ pub type Joints = Vec<Vector3<f64>>;
 /// Mean distance between corresponding joints.
 pub fn pose_distance(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
     a.iter().zip(b).map(|(p, q)| (p - q).norm()).sum::<f64>() / a.len().max(1) as f64
-}
-
-/// Distance from `pose` to the nearest of `poses` (brute force with early exit).
-pub fn nearest_distance(pose: &[Vector3<f64>], poses: &[Joints]) -> f64 {
-    let n = pose.len().max(1) as f64;
-    let mut best = f64::INFINITY;
-    for other in poses {
-        let mut sum = 0.0;
-        for (p, q) in pose.iter().zip(other) {
-            sum += (p - q).norm();
-            if sum >= best * n {
-                break;
-            }
-        }
-        best = best.min(sum / n);
-    }
-    best
 }
 
 /// Scores of one synthesis method.
@@ -123,12 +104,12 @@ pub fn style_curve(training_styles: &[f64], s: usize, points: usize) -> Vec<f64>
 }
 
 /// Something that maps a style value to canonical joint positions.
-trait Method {
+pub(crate) trait Method {
     fn pose(&mut self, theta: &[f64], out: &mut [Vector3<f64>]);
 }
 
 /// A mixture's synthesis decoded to joint positions.
-struct Mixture<'a> {
+pub(crate) struct Mixture<'a> {
     pgmm: &'a Pgmm,
     pca: &'a Pca,
     codec: &'a FeatureCodec,
@@ -141,7 +122,7 @@ struct Mixture<'a> {
 }
 
 impl<'a> Mixture<'a> {
-    fn new(
+    pub(crate) fn new(
         pgmm: &'a Pgmm,
         pca: &'a Pca,
         codec: &'a FeatureCodec,
@@ -168,70 +149,6 @@ impl Method for Mixture<'_> {
         self.pca.reconstruct(&self.x, &mut self.row);
         self.codec.decode(self.skeleton, &self.row, &mut self.pose);
         canonical_positions(self.skeleton, &self.pose, &mut self.figure, out);
-    }
-}
-
-/// Scores the models of cross-validation folds on poses, for model selection (a
-/// [`super::select::PoseScorer`]): each fold's held-out frames are synthesised from their
-/// style values and compared with the true poses and with the fold's training poses.
-pub struct FoldPoses<'a> {
-    prep: &'a Prepared,
-    pca: &'a Pca,
-    mode: Synthesis,
-    /// Style values of the fitted frames, frame-major.
-    styles: Vec<f64>,
-    /// Canonical poses of the fitted frames.
-    poses: Vec<Joints>,
-}
-
-impl<'a> FoldPoses<'a> {
-    /// For the models of `frames` of a prepared file in the pose space of `pca`, synthesised
-    /// in `mode`.
-    pub fn new(prep: &'a Prepared, pca: &'a Pca, frames: &[usize], mode: Synthesis) -> Self {
-        let s = prep.kinds.len();
-        FoldPoses {
-            prep,
-            pca,
-            mode,
-            styles: frames
-                .iter()
-                .flat_map(|&n| prep.styles[n * s..(n + 1) * s].iter().copied())
-                .collect(),
-            poses: canonical_frames(prep, frames),
-        }
-    }
-
-    /// The pose scores of a fold's model (`train` and `test` index the fitted frames).
-    pub fn score(&self, pgmm: &Pgmm, train: &[usize], test: &[usize]) -> PoseScores {
-        let s = self.prep.kinds.len();
-        let pick = |rows: &[usize]| -> Vec<f64> {
-            rows.iter()
-                .flat_map(|&i| self.styles[i * s..(i + 1) * s].iter().copied())
-                .collect()
-        };
-        let training: Vec<Joints> = train.iter().map(|&i| self.poses[i].clone()).collect();
-        let held_out = TestSet {
-            styles: pick(test),
-            poses: test.iter().map(|&i| self.poses[i].clone()).collect(),
-            x: DMatrix::zeros(0, 0),
-        };
-        let curve = style_curve(&pick(train), s, CURVE_POINTS);
-        let skeleton = &self.prep.motion.skeleton;
-        let mut method = Mixture::new(pgmm, self.pca, &self.prep.codec, skeleton, self.mode);
-        let scores = score(
-            &mut method,
-            &held_out,
-            s,
-            &training,
-            &curve,
-            skeleton.joints.len(),
-        );
-        let n = test.len() as f64;
-        PoseScores {
-            error_sum: scores.error * n,
-            plausibility_sum: scores.plausibility * n,
-            jump_ratio: scores.jump_ratio,
-        }
     }
 }
 
@@ -265,11 +182,13 @@ impl Method for NearestStyle<'_> {
     }
 }
 
-fn score(
+/// Scores a method on a test set: error and plausibility (against `training_poses`) over
+/// its frames, jumps along `curve`.
+pub(crate) fn score(
     method: &mut dyn Method,
     test: &TestSet,
     s: usize,
-    training_poses: &[Joints],
+    training_poses: &PoseTree,
     curve: &[f64],
     joints: usize,
 ) -> Scores {
@@ -278,7 +197,7 @@ fn score(
     for (theta, truth) in test.styles.chunks_exact(s).zip(&test.poses) {
         method.pose(theta, &mut pose);
         error += pose_distance(&pose, truth);
-        plausibility += nearest_distance(&pose, training_poses);
+        plausibility += training_poses.nearest_distance(&pose);
     }
     let n = test.poses.len().max(1) as f64;
     let mut previous = vec![Vector3::zeros(); joints];
@@ -324,7 +243,7 @@ pub fn evaluate_mode(
     model: &StyleModel,
     mode: Synthesis,
     test: &TestSet,
-    training: &[Joints],
+    training: &PoseTree,
     curve: &[f64],
 ) -> Row {
     let m = model.pgmm.components.len();
@@ -351,18 +270,27 @@ pub fn evaluate_mode(
 /// Scores a fitted model on a test set: both synthesis modes it supports and the
 /// nearest-style baseline.
 pub fn evaluate_model(model: &StyleModel, test: &TestSet) -> Vec<Row> {
-    let training = model.training_positions();
+    let poses = model.training_positions();
+    let training = PoseTree::new(poses.clone());
     let curve = style_curve(&model.training_styles, model.style_dims(), CURVE_POINTS);
     let mut rows: Vec<Row> = [Synthesis::Paper, Synthesis::Gated]
         .into_iter()
         .filter(|&mode| model.pgmm.supports(mode))
         .map(|mode| evaluate_mode(model, mode, test, &training, &curve))
         .collect();
-    rows.push(nearest_row(model, &training, test, &curve));
+    rows.push(nearest_row(model, &poses, &training, test, &curve));
     rows
 }
 
-fn nearest_row(model: &StyleModel, training: &[Joints], test: &TestSet, curve: &[f64]) -> Row {
+/// Scores the nearest-training-frame baseline (`poses` are the training poses `training`
+/// indexes) on a test set.
+pub(crate) fn nearest_row(
+    model: &StyleModel,
+    poses: &[Joints],
+    training: &PoseTree,
+    test: &TestSet,
+    curve: &[f64],
+) -> Row {
     let s = model.style_dims();
     let scale = model
         .style_ranges()
@@ -372,7 +300,7 @@ fn nearest_row(model: &StyleModel, training: &[Joints], test: &TestSet, curve: &
     let mut method = NearestStyle {
         styles: &model.training_styles,
         scale,
-        poses: training,
+        poses,
     };
     Row {
         method: "nearest training frame".into(),
@@ -408,125 +336,5 @@ pub fn test_set(prep: &Prepared, model: &StyleModel, frames: &[usize]) -> TestSe
             .collect(),
         poses: canonical_frames(prep, frames),
         x,
-    }
-}
-
-/// Frames of the held-out split: every 4th one-second block (blocks 3, 7, 11, ...).
-pub fn holdout_split(frames: usize, fps: usize) -> (Vec<usize>, Vec<usize>) {
-    let fps = fps.max(1);
-    (0..frames).partition(|&n| (n / fps) % 4 != 3)
-}
-
-/// The holdout evaluation: on the training blocks, choose M, the covariance form and floor
-/// by block cross-validation (both fits), then score the chosen models and the reference
-/// (M = 1, full, smallest floor) on the held-out blocks, with the nearest-frame baseline.
-pub struct Holdout {
-    /// Per fit, the reference and the chosen model (once when they coincide), named like
-    /// `gated M=4 full floor 0.3`: `paper ...` for the conditional fit, `gated ...` for the
-    /// joint fit; the baseline last.
-    pub rows: Vec<Row>,
-    /// The selection table of the conditional fit (paper mode).
-    pub conditional: Selection,
-    /// The selection table of the joint fit (gated mode, the default).
-    pub joint: Selection,
-    /// Training and held-out frame counts.
-    pub split: (usize, usize),
-    /// PCA dimensions used.
-    pub dims: usize,
-}
-
-impl Holdout {
-    /// The row of a synthesis mode with `m` components of `form` fitted with `floor`.
-    pub fn row(&self, mode: Synthesis, m: usize, form: CovarianceForm, floor: f64) -> Option<&Row> {
-        let method = holdout_method(mode, m, form, floor);
-        self.rows.iter().find(|r| r.method == method)
-    }
-
-    /// The reference of a synthesis mode: one Gaussian with a full covariance and the
-    /// smallest floor (the paper's single linear Gaussian).
-    pub fn reference(&self, mode: Synthesis, options: &FitOptions) -> Option<&Row> {
-        let floor = options.floors.first().copied().unwrap_or(options.em.floor);
-        self.row(mode, 1, CovarianceForm::Full, floor)
-    }
-
-    /// The row of the model cross-validation chose for a synthesis mode.
-    pub fn chosen(&self, mode: Synthesis) -> Option<&Row> {
-        let best = match mode {
-            Synthesis::Paper => self.conditional.best(),
-            Synthesis::Gated => self.joint.best(),
-        };
-        self.row(mode, best.m, best.form, best.floor)
-    }
-}
-
-/// The name of a holdout row, e.g. `gated M=3 diagonal floor 0.03`.
-fn holdout_method(mode: Synthesis, m: usize, form: CovarianceForm, floor: f64) -> String {
-    format!("{} M={m} {} floor {floor}", mode_name(mode), form.name())
-}
-
-/// Runs the holdout evaluation on a prepared file; `progress` is called once per fit. With
-/// `every_candidate`, every row of the selection tables is also fitted on the training
-/// blocks and scored (to see what the choice gave up).
-pub fn holdout(
-    prep: &Prepared,
-    options: &FitOptions,
-    every_candidate: bool,
-    progress: &(dyn Fn(usize) + Sync),
-) -> Holdout {
-    let (train, test_frames) = holdout_split(prep.frames(), prep.motion.fps());
-    let training = canonical_frames(prep, &train);
-    let mut rows = Vec::new();
-    let mut baseline = None;
-    let mut selections = Vec::new();
-    let mut dims = 0;
-    for (kind, mode) in [
-        (FitKind::Conditional, Synthesis::Paper),
-        (FitKind::Joint, Synthesis::Gated),
-    ] {
-        let fitted = fit_frames(prep, &train, options, kind, progress);
-        let best = fitted.selection.best().clone();
-        dims = fitted.pca.dims();
-        let reference_floor = options.floors.first().copied().unwrap_or(options.em.floor);
-        let mut others: Vec<(usize, CovarianceForm, f64)> = if every_candidate {
-            fitted
-                .selection
-                .rows
-                .iter()
-                .map(|r| (r.m, r.form, r.floor))
-                .collect()
-        } else {
-            vec![(1, CovarianceForm::Full, reference_floor)]
-        };
-        others.retain(|&c| c != (best.m, best.form, best.floor));
-        let mut models: Vec<_> = others
-            .into_iter()
-            .map(|(m, form, floor)| {
-                let (pca, pgmm) = fit_candidate(prep, &train, options, kind, m, form, floor);
-                (pca, pgmm, floor)
-            })
-            .collect();
-        models.push((fitted.pca, fitted.pgmm, best.floor));
-        for (pca, pgmm, floor) in models {
-            let model = StyleModel::new(prep, &train, pca, pgmm, fitted.selection.rows.clone());
-            let test = test_set(prep, &model, &test_frames);
-            let curve = style_curve(&model.training_styles, model.style_dims(), CURVE_POINTS);
-            let mut row = evaluate_mode(&model, mode, &test, &training, &curve);
-            row.method = holdout_method(mode, model.pgmm.components.len(), model.pgmm.form, floor);
-            rows.push(row);
-            if baseline.is_none() {
-                baseline = Some(nearest_row(&model, &training, &test, &curve));
-            }
-        }
-        selections.push(fitted.selection);
-    }
-    rows.extend(baseline);
-    let joint = selections.pop().expect("two fits");
-    let conditional = selections.pop().expect("two fits");
-    Holdout {
-        rows,
-        conditional,
-        joint,
-        split: (train.len(), test_frames.len()),
-        dims,
     }
 }

@@ -4,7 +4,9 @@
 //! Offline stage: a BVH file ([`bvh`]) becomes poses ([`fk`]), feature rows ([`features`]:
 //! exponential maps, heading and horizontal position removed), PCA coordinates ([`pca`]) and
 //! style values ([`values`]); a parametric Gaussian mixture is fitted by EM, its number of
-//! components and covariance form chosen by block cross-validation ([`select`]).
+//! components and covariance form chosen by hv-block cross-validation ([`select`], each
+//! fold prepared once by [`folds`], nearest poses found in a [`vptree`]); [`holdout`]
+//! measures the choice on blocks it never saw.
 //! Synthesis maps a style value back to a pose, allocation-free, for 30 fps playback. A take of
 //! another performer with the same joint tree is played on the model's skeleton ([`retarget`]).
 
@@ -13,6 +15,8 @@ pub mod draw;
 pub mod eval;
 pub mod features;
 pub mod fk;
+pub mod folds;
+pub mod holdout;
 pub mod model;
 pub mod pca;
 pub mod pgmm;
@@ -21,3 +25,4 @@ pub mod retarget;
 pub mod select;
 pub mod source;
 pub mod values;
+pub mod vptree;

@@ -7,12 +7,13 @@ use std::path::Path;
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::bvh::{Joint, Motion, Skeleton};
-use super::eval::FoldPoses;
+use super::eval::canonical_frames;
 use super::features::{FeatureCodec, canonical_positions};
 use super::fk::{Figure, Pose};
+use super::folds;
 use super::pca::Pca;
 use super::pgmm::{self, Component, CovarianceForm, Data, EmOptions, FitKind, Pgmm, Synthesis};
-use super::select::{self, PoseCv, Selection, SelectionRow};
+use super::select::{self, PoseCv, Progress, Search, Selection, SelectionRow};
 use super::values::{BodyJoints, StyleKind, style_values};
 use crate::error::InputError;
 
@@ -103,6 +104,9 @@ pub struct FitOptions {
     pub kind: FitKind,
     /// EM settings.
     pub em: EmOptions,
+    /// Worker threads for the cross-validation fits; `None`: one per core. The model does
+    /// not depend on it.
+    pub threads: Option<usize>,
 }
 
 impl Default for FitOptions {
@@ -114,9 +118,23 @@ impl Default for FitOptions {
             floors: &FLOORS,
             kind: FitKind::Joint,
             em: EmOptions::default(),
+            threads: None,
         }
     }
 }
+
+impl FitOptions {
+    fn threads(&self) -> usize {
+        self.threads.unwrap_or_else(|| {
+            std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+        })
+    }
+}
+
+/// Most frames a fit uses: a longer take is fitted on every k-th frame, the smallest k that
+/// keeps it within this (k is [`Fitted::stride`]), so fitting time stays bounded. At 100-120
+/// fps neighbouring frames are nearly copies, so little is lost.
+pub const MAX_FIT_FRAMES: usize = 6000;
 
 /// Everything a fit of a subset of frames produces.
 pub struct Fitted {
@@ -126,6 +144,8 @@ pub struct Fitted {
     pub selection: Selection,
     /// The chosen candidate, fitted on all the frames.
     pub pgmm: Pgmm,
+    /// Every how many frames were used (1: all of them; see [`MAX_FIT_FRAMES`]).
+    pub stride: usize,
 }
 
 /// PCA coordinates of the given frames (`n x d`) and their style values (`n x s`).
@@ -145,74 +165,108 @@ pub fn training_matrices(
     (x, theta)
 }
 
-/// Fits PCA on `frames` of a prepared file, chooses M and the covariance form by block
-/// cross-validation over their one-second blocks ([`select`]), and fits the chosen
-/// candidate on all of them. `progress` is called once per fit.
+/// Why `frames` of a prepared take cannot teach a style model, if they cannot: the pose or
+/// a style value never changes (a fit would divide by its zero variance).
+fn unfittable(prep: &Prepared, frames: &[usize]) -> Option<String> {
+    let spread = |values: &dyn Fn(usize) -> f64| {
+        let n = frames.len().max(1) as f64;
+        let mean = frames.iter().map(|&i| values(i)).sum::<f64>() / n;
+        let var = frames
+            .iter()
+            .map(|&i| (values(i) - mean).powi(2))
+            .sum::<f64>()
+            / n;
+        (var, mean)
+    };
+    let still = |(var, mean): (f64, f64)| var <= 1e-12 * mean.powi(2).max(1.0);
+    let f = prep.codec.dims();
+    if (0..f).all(|k| still(spread(&|i| prep.features[i * f + k]))) {
+        return Some(format!(
+            "the pose is the same in all {} frames: there is no motion to learn from",
+            frames.len()
+        ));
+    }
+    let s = prep.kinds.len();
+    prep.kinds.iter().enumerate().find_map(|(k, kind)| {
+        let (var, mean) = spread(&|i| prep.styles[i * s + k]);
+        still((var, mean)).then(|| {
+            format!(
+                "style value `{}` is {mean:.4} in every frame: it cannot steer the pose",
+                kind.name()
+            )
+        })
+    })
+}
+
+/// Fits PCA on `frames` of a prepared file, chooses M and the covariance form by hv-block
+/// cross-validation over them ([`select`], each fold with its own PCA), and fits the chosen
+/// candidate on all of them. A take that cannot be fitted (too short for the folds, no
+/// motion, a style value that never changes) is an error saying why. Takes over
+/// [`MAX_FIT_FRAMES`] frames are subsampled.
 pub fn fit_frames(
     prep: &Prepared,
     frames: &[usize],
     options: &FitOptions,
     kind: FitKind,
-    progress: &(dyn Fn(usize) + Sync),
-) -> Fitted {
-    let pca = fit_pca(prep, frames, options);
-    let (x, theta) = training_matrices(prep, &pca, frames);
-    let data = Data {
-        x: &x,
-        theta: &theta,
-    };
-    let fps = prep.motion.fps();
-    let blocks: Vec<usize> = frames.iter().map(|&n| n / fps).collect();
+    progress: &dyn Progress,
+) -> Result<Fitted, String> {
+    let stride = frames.len().div_ceil(MAX_FIT_FRAMES).max(1);
+    let frames: Vec<usize> = frames.iter().copied().step_by(stride).collect();
+    let folds = select::hv_block_folds(&frames, prep.motion.fps())?;
+    if let Some(why) = unfittable(prep, &frames) {
+        return Err(why);
+    }
     let mode = match kind {
         FitKind::Conditional => Synthesis::Paper,
         FitKind::Joint => Synthesis::Gated,
     };
-    let poses = FoldPoses::new(prep, &pca, frames, mode);
+    let poses = canonical_frames(prep, &frames);
+    let (data, scorers) = folds::prepare(prep, &frames, &poses, &folds, options, mode);
+    let pca = fit_pca(prep, &frames, options);
+    let search = Search {
+        kind,
+        max_m: options.max_components,
+        forms: options.forms,
+        floors: options.floors,
+        em: options.em,
+        threads: options.threads(),
+    };
     let selection = select::cross_validate(
         &data,
-        &blocks,
-        kind,
-        options.max_components,
-        options.forms,
-        options.floors,
-        &options.em,
-        Some(&|pgmm: &Pgmm, train: &[usize], test: &[usize]| poses.score(pgmm, train, test)),
+        pca.dims(),
+        &search,
+        Some(&|f: usize, pgmm: &Pgmm| scorers[f].score(pgmm)),
         progress,
     );
     let best = selection.best();
-    let em = EmOptions {
-        form: best.form,
-        floor: best.floor,
-        ..options.em
-    };
-    let pgmm = pgmm::fit(&data, kind, best.m, &em);
-    progress(best.m);
-    Fitted {
+    progress.planned(1);
+    let pgmm = fit_on(
+        prep,
+        &frames,
+        &pca,
+        options,
+        kind,
+        (best.m, best.form, best.floor),
+    );
+    progress.finished();
+    Ok(Fitted {
         pca,
         selection,
         pgmm,
-    }
+        stride,
+    })
 }
 
-/// How many fits [`fit_frames`] runs (cross-validation fits plus the final one), for
-/// progress bars.
-pub fn fit_count(options: &FitOptions) -> usize {
-    options.forms.len() * options.floors.len().max(1) * options.max_components * select::FOLDS + 1
-}
-
-/// Fits one given candidate (M, form, floor) on `frames`, with the PCA `fit_frames` would use (for
-/// comparisons with the chosen model).
-pub fn fit_candidate(
+/// Fits one candidate (M, form, floor) on `frames` in the pose space of `pca`.
+pub fn fit_on(
     prep: &Prepared,
     frames: &[usize],
+    pca: &Pca,
     options: &FitOptions,
     kind: FitKind,
-    m: usize,
-    form: CovarianceForm,
-    floor: f64,
-) -> (Pca, Pgmm) {
-    let pca = fit_pca(prep, frames, options);
-    let (x, theta) = training_matrices(prep, &pca, frames);
+    (m, form, floor): (usize, CovarianceForm, f64),
+) -> Pgmm {
+    let (x, theta) = training_matrices(prep, pca, frames);
     let data = Data {
         x: &x,
         theta: &theta,
@@ -222,11 +276,11 @@ pub fn fit_candidate(
         floor,
         ..options.em
     };
-    let pgmm = pgmm::fit(&data, kind, m, &em);
-    (pca, pgmm)
+    pgmm::fit(&data, kind, m, &em)
 }
 
-fn fit_pca(prep: &Prepared, frames: &[usize], options: &FitOptions) -> Pca {
+/// The PCA of `frames` of a prepared file, with the dimensions `options` ask for.
+pub fn fit_pca(prep: &Prepared, frames: &[usize], options: &FitOptions) -> Pca {
     let dims = prep.codec.dims();
     let rows: Vec<f64> = frames
         .iter()
@@ -431,6 +485,9 @@ struct SelectionFile {
     /// Absent in files written before selection scored poses.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     poses: Option<PoseCvFile>,
+    /// Folds the row was scored on; absent (0) in files written before screening.
+    #[serde(default)]
+    folds: usize,
 }
 
 fn default_floor() -> f64 {
@@ -517,6 +574,7 @@ impl ModelFile {
                         plausibility: p.plausibility,
                         jump_ratio: p.jump_ratio,
                     }),
+                    folds: r.folds,
                 })
                 .collect(),
             training_styles: m.training_styles.clone(),
@@ -635,6 +693,7 @@ impl ModelFile {
                         plausibility: p.plausibility,
                         jump_ratio: p.jump_ratio,
                     }),
+                    folds: r.folds,
                 })
                 .collect(),
             training_styles: self.training_styles,

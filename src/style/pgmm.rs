@@ -482,6 +482,17 @@ struct Em<'a> {
     floor: DVector<f64>,
     theta_floor: f64,
     history: Vec<f64>,
+    /// `X^T` and `Omega^T`, so the M-step's products run as matrix multiplications.
+    xt: DMatrix<f64>,
+    omega_t: DMatrix<f64>,
+    /// Reused `n x (s+1)` buffer: `Omega` weighted by one component's responsibilities.
+    weighted: DMatrix<f64>,
+    /// Reused `d x n` buffer: the transpose of `scaled`.
+    scaled_t: DMatrix<f64>,
+    /// Reused `n x d` buffer: weighted or whitened residuals.
+    scaled: DMatrix<f64>,
+    /// Reused `n x M` buffer: log joint densities of the E-step.
+    log_r: DMatrix<f64>,
 }
 
 fn column_variances(m: &DMatrix<f64>) -> DVector<f64> {
@@ -544,6 +555,8 @@ impl<'a> Em<'a> {
         Em {
             data,
             kind,
+            xt: data.x.transpose(),
+            omega_t: omega.transpose(),
             omega,
             resp,
             components: Vec::with_capacity(m),
@@ -552,9 +565,15 @@ impl<'a> Em<'a> {
             floor: column_variances(data.x) * options.floor.max(1e-12),
             theta_floor: THETA_FLOOR * min_column_variance(data.theta),
             history: Vec::new(),
+            weighted: DMatrix::zeros(n, s + 1),
+            scaled: DMatrix::zeros(n, data.x.ncols()),
+            scaled_t: DMatrix::zeros(data.x.ncols(), n),
+            log_r: DMatrix::zeros(n, m),
         }
     }
 
+    /// Weights, linear maps and covariances from the responsibilities. Works in the
+    /// buffers of `self` (no `n x d` matrix is allocated per step).
     fn m_step(&mut self) {
         let n = self.data.x.nrows();
         let m = self.resp.ncols();
@@ -571,12 +590,12 @@ impl<'a> Em<'a> {
                 continue;
             }
             let nl = nl.max(1e-300);
-            let mut weighted = self.omega.clone();
-            for (mut row, &ri) in weighted.row_iter_mut().zip(r.iter()) {
-                row *= ri;
+            self.weighted.copy_from(&self.omega);
+            for mut c in self.weighted.column_iter_mut() {
+                c.component_mul_assign(&r);
             }
-            let a = self.data.x.tr_mul(&weighted);
-            let b = self.omega.tr_mul(&weighted);
+            let a = &self.xt * &self.weighted;
+            let b = &self.omega_t * &self.weighted;
             let z = match b.clone().cholesky() {
                 Some(ch) => ch.solve(&a.transpose()).transpose(),
                 // The SVD behind the pseudo-inverse never converges on non-finite input.
@@ -591,12 +610,19 @@ impl<'a> Em<'a> {
                     a * pinv
                 }
             };
-            let residual = self.data.x - &self.omega * z.transpose();
-            let mut scaled = residual.clone();
-            for (mut row, &ri) in scaled.row_iter_mut().zip(r.iter()) {
-                row *= ri.sqrt();
+            if first {
+                self.residuals.push(DMatrix::zeros(n, d));
             }
-            let scatter = scaled.tr_mul(&scaled);
+            let residual = &mut self.residuals[l];
+            residual.copy_from(self.data.x);
+            residual.gemm(-1.0, &self.omega, &z.transpose(), 1.0);
+            self.scaled.copy_from(residual);
+            let root = r.map(f64::sqrt);
+            for mut c in self.scaled.column_iter_mut() {
+                c.component_mul_assign(&root);
+            }
+            self.scaled.transpose_to(&mut self.scaled_t);
+            let scatter = &self.scaled_t * &self.scaled;
             let cov = match self.form {
                 CovarianceForm::Full => floor_covariance_per_dimension(scatter / nl, &self.floor),
                 CovarianceForm::Diagonal => DMatrix::from_diagonal(
@@ -610,13 +636,22 @@ impl<'a> Em<'a> {
             let (theta_mean, theta_cov) = if self.kind == FitKind::Joint {
                 let t = self.data.theta;
                 let mean = t.tr_mul(&r) / nl;
-                let mut centred = t.clone();
-                for (mut row, &ri) in centred.row_iter_mut().zip(r.iter()) {
-                    row -= mean.transpose();
-                    row *= ri.sqrt();
+                let s = t.ncols();
+                let mut c = DMatrix::zeros(s, s);
+                for (i, &ri) in r.iter().enumerate() {
+                    for a in 0..s {
+                        let da = t[(i, a)] - mean[a];
+                        for b in 0..=a {
+                            c[(a, b)] += ri * da * (t[(i, b)] - mean[b]);
+                        }
+                    }
                 }
-                let c = floor_covariance(centred.tr_mul(&centred) / nl, self.theta_floor);
-                (Some(mean), Some(c))
+                for a in 0..s {
+                    for b in 0..a {
+                        c[(b, a)] = c[(a, b)];
+                    }
+                }
+                (Some(mean), Some(floor_covariance(c / nl, self.theta_floor)))
             } else {
                 (None, None)
             };
@@ -629,10 +664,8 @@ impl<'a> Em<'a> {
             };
             if first {
                 self.components.push(component);
-                self.residuals.push(residual);
             } else {
                 self.components[l] = component;
-                self.residuals[l] = residual;
             }
         }
         if self.form == CovarianceForm::Tied {
@@ -647,39 +680,43 @@ impl<'a> Em<'a> {
     fn e_step(&mut self) -> f64 {
         let n = self.data.x.nrows();
         let m = self.components.len();
-        let mut log_r = DMatrix::zeros(n, m);
+        let s = self.data.theta.ncols();
         for l in 0..m {
             let c = &self.components[l];
             let g = Gaussian::new(c.cov.clone());
-            let white = &self.residuals[l] * g.whiten.transpose();
+            self.residuals[l].mul_to(&g.whiten.transpose(), &mut self.scaled);
             let base = c.alpha.max(1e-300).ln() + g.log_norm;
-            let theta_terms = match (&c.theta_mean, &c.theta_cov) {
-                (Some(mean), Some(cov)) => {
-                    let tg = Gaussian::new(cov.clone());
-                    let mut centred = self.data.theta.clone();
-                    for mut row in centred.row_iter_mut() {
-                        row -= mean.transpose();
+            let mut column = self.log_r.column_mut(l);
+            column.fill(base);
+            for w in self.scaled.column_iter() {
+                for (v, wi) in column.iter_mut().zip(w.iter()) {
+                    *v -= 0.5 * wi * wi;
+                }
+            }
+            if let (Some(mean), Some(cov)) = (&c.theta_mean, &c.theta_cov) {
+                let tg = Gaussian::new(cov.clone());
+                let t = self.data.theta;
+                for (i, v) in column.iter_mut().enumerate() {
+                    let mut quad = 0.0;
+                    for a in 0..s {
+                        let mut u = 0.0;
+                        for b in 0..=a {
+                            u += tg.whiten[(a, b)] * (t[(i, b)] - mean[b]);
+                        }
+                        quad += u * u;
                     }
-                    let w = centred * tg.whiten.transpose();
-                    Some((tg.log_norm, w))
+                    *v += tg.log_norm - 0.5 * quad;
                 }
-                _ => None,
-            };
-            for i in 0..n {
-                let mut v = base - 0.5 * white.row(i).norm_squared();
-                if let Some((norm, w)) = &theta_terms {
-                    v += norm - 0.5 * w.row(i).norm_squared();
-                }
-                log_r[(i, l)] = v;
             }
         }
         let mut total = 0.0;
-        let mut row = vec![0.0; m];
+        let mut row = [0.0; MAX_COMPONENTS];
+        let row = &mut row[..m];
         for i in 0..n {
             for (l, v) in row.iter_mut().enumerate() {
-                *v = log_r[(i, l)];
+                *v = self.log_r[(i, l)];
             }
-            let lse = log_sum_exp(&row);
+            let lse = log_sum_exp(row);
             total += lse;
             for (l, v) in row.iter().enumerate() {
                 self.resp[(i, l)] = (v - lse).exp();
@@ -712,17 +749,19 @@ fn initial_responsibilities(data: &Data, m: usize, seed: u64) -> DMatrix<f64> {
     let n = data.x.nrows();
     let joint = standardised_joint(data);
     let dims = joint.ncols();
+    // Row-major copy: distances below read whole rows.
+    let points: Vec<f64> = joint.transpose().as_slice().to_vec();
+    let point = |i: usize| &points[i * dims..(i + 1) * dims];
+    let distance =
+        |a: &[f64], b: &[f64]| -> f64 { a.iter().zip(b).map(|(p, q)| (p - q).powi(2)).sum() };
     let mut rng = StdRng::seed_from_u64(seed);
-    let mut centres: Vec<DVector<f64>> = Vec::with_capacity(m);
-    centres.push(joint.row(rng.random_range(0..n)).transpose());
+    let mut centres: Vec<f64> = Vec::with_capacity(m * dims);
+    centres.extend_from_slice(point(rng.random_range(0..n)));
     let mut nearest = vec![f64::INFINITY; n];
-    while centres.len() < m {
-        let last = centres
-            .last()
-            .cloned()
-            .unwrap_or_else(|| DVector::zeros(dims));
+    while centres.len() < m * dims {
+        let last = &centres[centres.len() - dims..];
         for (i, d) in nearest.iter_mut().enumerate() {
-            *d = d.min((joint.row(i).transpose() - &last).norm_squared());
+            *d = d.min(distance(point(i), last));
         }
         let total: f64 = nearest.iter().sum();
         let mut pick = rng.random::<f64>() * total;
@@ -734,28 +773,35 @@ fn initial_responsibilities(data: &Data, m: usize, seed: u64) -> DMatrix<f64> {
                 break;
             }
         }
-        centres.push(joint.row(chosen).transpose());
+        centres.extend_from_slice(point(chosen));
     }
     let mut assign = vec![0usize; n];
+    let mut sums = vec![0.0; m * dims];
+    let mut counts = vec![0usize; m];
     for _ in 0..5 {
         for (i, a) in assign.iter_mut().enumerate() {
-            let p = joint.row(i).transpose();
+            let p = point(i);
             *a = (0..m)
-                .min_by(|&a, &b| {
-                    (&p - &centres[a])
-                        .norm_squared()
-                        .total_cmp(&(&p - &centres[b]).norm_squared())
-                })
-                .unwrap_or(0);
+                .map(|l| (l, distance(p, &centres[l * dims..(l + 1) * dims])))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map_or(0, |(l, _)| l);
         }
-        for (l, c) in centres.iter_mut().enumerate() {
-            let members: Vec<usize> = (0..n).filter(|&i| assign[i] == l).collect();
-            if !members.is_empty() {
-                *c = members
-                    .iter()
-                    .map(|&i| joint.row(i).transpose())
-                    .sum::<DVector<f64>>()
-                    / members.len() as f64;
+        sums.fill(0.0);
+        counts.fill(0);
+        for (i, &a) in assign.iter().enumerate() {
+            counts[a] += 1;
+            for (s, v) in sums[a * dims..(a + 1) * dims].iter_mut().zip(point(i)) {
+                *s += v;
+            }
+        }
+        for l in 0..m {
+            if counts[l] > 0 {
+                for (c, s) in centres[l * dims..(l + 1) * dims]
+                    .iter_mut()
+                    .zip(&sums[l * dims..(l + 1) * dims])
+                {
+                    *c = s / counts[l] as f64;
+                }
             }
         }
     }
@@ -895,20 +941,37 @@ mod tests {
             x: &x,
             theta: &theta,
         };
-        // Independent samples: blocks of 50 stand in for seconds.
-        let blocks: Vec<usize> = (0..1500).map(|i| i / 50).collect();
+        // Independent samples: 50 a "second".
+        let frames: Vec<usize> = (0..1500).collect();
+        let folds = crate::style::select::hv_block_folds(&frames, 50).unwrap();
+        let rows = |m: &DMatrix<f64>, rows: &[usize]| {
+            DMatrix::from_fn(rows.len(), m.ncols(), |i, j| m[(rows[i], j)])
+        };
+        let fold_data: Vec<_> = folds
+            .iter()
+            .map(|f| crate::style::select::FoldData {
+                x: rows(&x, &f.train),
+                theta: rows(&theta, &f.train),
+                test_x: rows(&x, &f.test),
+                test_theta: rows(&theta, &f.test),
+            })
+            .collect();
         for kind in [FitKind::Conditional, FitKind::Joint] {
             let options = EmOptions::default();
-            let sel = crate::style::select::cross_validate(
-                &data,
-                &blocks,
+            let search = crate::style::select::Search {
                 kind,
-                5,
-                &[CovarianceForm::Full],
-                &[options.floor],
-                &options,
+                max_m: 5,
+                forms: &[CovarianceForm::Full],
+                floors: &[options.floor],
+                em: options,
+                threads: 2,
+            };
+            let sel = crate::style::select::cross_validate(
+                &fold_data,
+                3,
+                &search,
                 None,
-                &|_| {},
+                &crate::style::select::Quiet,
             );
             let lls: Vec<f64> = sel.rows.iter().map(|r| r.heldout_log_likelihood).collect();
             assert_eq!(sel.best().m, 3, "{kind:?}: held-out {lls:?}");

@@ -1,37 +1,51 @@
-//! Model selection for the style mixture: the number of components M and the covariance form
-//! by block cross-validated held-out likelihood.
+//! Model selection for the style mixture: the number of components M, the covariance form and
+//! floor, by hv-block cross-validated held-out likelihood and pose scores.
 //!
 //! Motion capture at 100-120 fps is strongly autocorrelated: neighbouring frames are nearly
-//! copies, so BIC's sample count overstates the evidence and picks the largest M tried, and a
-//! random frame split leaks each test frame's neighbours into training. Here the frames are
-//! cut into one-second blocks, the blocks dealt round-robin into [`FOLDS`] folds, and every
-//! candidate (M, form) is fitted on all folds but one and scored by the mean
-//! `log P(x | theta)` of the frames of the fold left out.
+//! copies, so BIC's sample count overstates the evidence and picks the largest M tried, and
+//! any split that trains on a test frame's neighbours leaks it. Here the frames are cut into
+//! [`FOLDS`] contiguous test blocks (hv-block cross-validation, Racine 2000); each fold trains
+//! on the frames at least [`GAP_SECONDS`] away from its test block, and its PCA is fitted on
+//! those training frames alone (see [`super::model`]), so nothing of a test block reaches its
+//! fold's model.
 //!
 //! Candidates are (covariance form, covariance floor, M): the floor (a lower bound on each
 //! component's variance per pose dimension, relative to the data's) keeps a component from
 //! shrinking onto a few nearly identical frames, which the held-out frames then find
-//! extremely unlikely.
+//! extremely unlikely. Every candidate is first screened on one fold (the one with the most
+//! training frames); the reference and the [`SCREEN_KEEP`] best by the rule below then run
+//! on the other folds, and only those can be chosen. The table keeps the screened-out rows
+//! with their one-fold figures.
 //!
-//! Likelihood alone picks the broadest model: on both shared takes it prefers one Gaussian,
-//! whose synthesised poses are the average of everything the performer did at a style value
-//! and so far from any pose anyone performed. When a [`PoseScorer`] is given, every fold's
-//! model also synthesises the poses of its held-out frames from their style values, and the
-//! most likely candidate wins among those whose poses are [`PLAUSIBILITY_GAIN`] nearer to
-//! performed ones than the reference's (M = 1 with a full covariance and the first floor,
-//! the paper's single Gaussian), with at most [`ERROR_TOLERANCE`] times its pose error, and
-//! smooth along a style curve on every fold (largest jump at most [`JUMP_LIMIT`] times the
-//! median). When none gains plausibility, the most likely of those accurate and smooth enough
-//! wins; without a scorer, or when none is that either, the most likely candidate.
-//! Everything is measured on the training blocks given; in: training matrices and each
-//! frame's block; out: the [`Selection`] table (what `style fit` prints).
+//! Likelihood alone picks the broadest model, one Gaussian, whose synthesised poses average
+//! everything the performer did at a style value. When a [`PoseScorer`] is given, every
+//! fold's model also synthesises the poses of its held-out frames from their style values,
+//! and the most likely candidate wins among those whose poses are [`PLAUSIBILITY_GAIN`]
+//! nearer to performed ones than the reference's (M = 1 with a full covariance and the first
+//! floor, the paper's single Gaussian), with at most [`ERROR_TOLERANCE`] times its pose
+//! error, and smooth along a style curve on every fold (largest jump at most [`JUMP_LIMIT`]
+//! times the median). When none gains plausibility, the most likely of those accurate and
+//! smooth enough wins; without a scorer, or when none is that either, the most likely.
+//!
+//! Fits run on worker threads; their results are combined in (candidate, fold) order,
+//! whatever order the threads finish in, so the same input gives the same table and model
+//! bit for bit with any number of threads.
 
 use nalgebra::DMatrix;
 
 use super::pgmm::{self, CovarianceForm, Data, EmOptions, FitKind, Pgmm};
 
-/// Folds of the block cross-validation.
+/// Folds of the cross-validation (contiguous test blocks).
 pub const FOLDS: usize = 4;
+
+/// Least time between any training frame of a fold and its test block.
+pub const GAP_SECONDS: f64 = 1.0;
+
+/// Fewest training frames a fold needs to take part (a fold with fewer is left out).
+pub const MIN_TRAINING_FRAMES: usize = 40;
+
+/// Candidates besides the reference that go on from screening to the other folds.
+pub const SCREEN_KEEP: usize = 4;
 
 /// Largest cross-validated pose error a candidate may have, as a multiple of the reference's.
 pub const ERROR_TOLERANCE: f64 = 1.05;
@@ -44,6 +58,73 @@ pub const PLAUSIBILITY_GAIN: f64 = 0.15;
 /// show on any fold.
 pub const JUMP_LIMIT: f64 = 3.0;
 
+/// One fold of the hv-block cross-validation: positions into the list of frames it was made
+/// from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Fold {
+    /// Frames at least [`GAP_SECONDS`] from the test block.
+    pub train: Vec<usize>,
+    /// One contiguous block of the frames.
+    pub test: Vec<usize>,
+}
+
+/// The hv-block folds of `frames` (frame numbers, ascending) of a take at `fps`: the list cut
+/// into [`FOLDS`] contiguous test blocks, each fold training on the frames at least
+/// [`GAP_SECONDS`] before or after its block. Folds with fewer than [`MIN_TRAINING_FRAMES`]
+/// training frames are left out; fewer than two usable folds is an error saying why.
+pub fn hv_block_folds(frames: &[usize], fps: usize) -> Result<Vec<Fold>, String> {
+    let n = frames.len();
+    let gap = (GAP_SECONDS * fps.max(1) as f64).ceil() as usize;
+    let mut folds = Vec::with_capacity(FOLDS);
+    for f in 0..FOLDS {
+        let (lo, hi) = (f * n / FOLDS, (f + 1) * n / FOLDS);
+        if lo >= hi {
+            continue;
+        }
+        let (first, last) = (frames[lo], frames[hi - 1]);
+        let train: Vec<usize> = (0..n)
+            .filter(|&i| frames[i] + gap <= first || frames[i] >= last + gap)
+            .collect();
+        if train.len() >= MIN_TRAINING_FRAMES {
+            folds.push(Fold {
+                train,
+                test: (lo..hi).collect(),
+            });
+        }
+    }
+    if folds.len() < 2 {
+        let seconds = (frames.last().copied().unwrap_or(0) + 1) as f64 / fps.max(1) as f64;
+        return Err(format!(
+            "too short to choose a model: {n} frames ({seconds:.2} s); hv-block \
+             cross-validation ({FOLDS} test blocks, {GAP_SECONDS} s left out on each side) needs \
+             at least 2 blocks with {MIN_TRAINING_FRAMES} training frames, about {:.1} s of \
+             motion at {fps} fps",
+            needed_seconds(fps)
+        ));
+    }
+    Ok(folds)
+}
+
+/// About the shortest take [`hv_block_folds`] accepts at `fps`: the outer blocks then train
+/// on three quarters of the take less one gap.
+fn needed_seconds(fps: usize) -> f64 {
+    let fps = fps.max(1) as f64;
+    (GAP_SECONDS + MIN_TRAINING_FRAMES as f64 / fps) * FOLDS as f64 / (FOLDS - 1) as f64
+}
+
+/// One fold's matrices: its training rows (pose coordinates in the fold's own PCA, style
+/// values) and its held-out rows in the same coordinates.
+pub struct FoldData {
+    /// Training pose coordinates, `n x d`.
+    pub x: DMatrix<f64>,
+    /// Training style values, `n x s`.
+    pub theta: DMatrix<f64>,
+    /// Held-out pose coordinates.
+    pub test_x: DMatrix<f64>,
+    /// Held-out style values.
+    pub test_theta: DMatrix<f64>,
+}
+
 /// How the synthesised poses of one fold's model score (see [`PoseScorer`]).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PoseScores {
@@ -55,9 +136,41 @@ pub struct PoseScores {
     pub jump_ratio: f64,
 }
 
-/// Scores a fold's model on poses: called with the model, the training rows and the
-/// held-out rows (indices into the fitted data's rows).
-pub type PoseScorer<'a> = dyn Fn(&Pgmm, &[usize], &[usize]) -> PoseScores + Sync + 'a;
+/// Scores a fold's model on poses: called with the fold's index and the model fitted on it.
+pub type PoseScorer<'a> = dyn Fn(usize, &Pgmm) -> PoseScores + Sync + 'a;
+
+/// Told how many fits are planned and when each finishes (a progress bar).
+pub trait Progress: Sync {
+    /// `fits` more fits are planned.
+    fn planned(&self, fits: usize);
+    /// One fit finished.
+    fn finished(&self);
+}
+
+/// A [`Progress`] that shows nothing.
+pub struct Quiet;
+
+impl Progress for Quiet {
+    fn planned(&self, _: usize) {}
+    fn finished(&self) {}
+}
+
+/// What [`cross_validate`] searches over and how.
+#[derive(Clone, Copy, Debug)]
+pub struct Search<'a> {
+    /// What EM maximises.
+    pub kind: FitKind,
+    /// Largest M tried (from 1).
+    pub max_m: usize,
+    /// Covariance forms tried.
+    pub forms: &'a [CovarianceForm],
+    /// Covariance floors tried within a form; empty: the EM options' own.
+    pub floors: &'a [f64],
+    /// EM settings (form and floor are set per candidate).
+    pub em: EmOptions,
+    /// Worker threads; the result does not depend on it.
+    pub threads: usize,
+}
 
 /// Cross-validated pose scores of a candidate.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,10 +194,12 @@ pub struct SelectionRow {
     pub floor: f64,
     /// Free parameters.
     pub parameters: usize,
-    /// Mean held-out `log P(x | theta)` per frame over the folds.
+    /// Mean held-out `log P(x | theta)` per frame over the folds it was scored on.
     pub heldout_log_likelihood: f64,
     /// Cross-validated pose scores, when selection scored poses.
     pub poses: Option<PoseCv>,
+    /// Folds it was scored on: all of them, or 1 when screening left it out.
+    pub folds: usize,
 }
 
 /// The table the model was chosen from.
@@ -95,7 +210,7 @@ pub struct Selection {
     pub rows: Vec<SelectionRow>,
     /// Index of the chosen row.
     pub chosen: usize,
-    /// Folds actually used (fewer than [`FOLDS`] for a take of few seconds).
+    /// Folds used.
     pub folds: usize,
 }
 
@@ -104,30 +219,6 @@ impl Selection {
     pub fn best(&self) -> &SelectionRow {
         &self.rows[self.chosen]
     }
-}
-
-/// The fold of each sample: blocks (in order of first appearance) dealt round-robin. A take
-/// shorter than two blocks is cut into quarters instead.
-fn folds_of(blocks: &[usize]) -> (Vec<usize>, usize) {
-    let mut distinct: Vec<usize> = blocks.to_vec();
-    distinct.sort_unstable();
-    distinct.dedup();
-    if distinct.len() >= 2 {
-        let folds = FOLDS.min(distinct.len());
-        let fold = blocks
-            .iter()
-            .map(|b| distinct.binary_search(b).unwrap_or(0) % folds)
-            .collect();
-        return (fold, folds);
-    }
-    let n = blocks.len();
-    let quarter = n.div_ceil(FOLDS).max(1);
-    let folds = n.div_ceil(quarter).max(1);
-    ((0..n).map(|i| i / quarter).collect(), folds)
-}
-
-fn rows_of(m: &DMatrix<f64>, rows: &[usize]) -> DMatrix<f64> {
-    DMatrix::from_fn(rows.len(), m.ncols(), |i, j| m[(rows[i], j)])
 }
 
 /// Mean `log P(x | theta)` of the given rows under a fitted model.
@@ -147,168 +238,267 @@ pub fn mean_log_conditional(model: &Pgmm, x: &DMatrix<f64>, theta: &DMatrix<f64>
     total / x.nrows().max(1) as f64
 }
 
-/// Scores every (form, floor, M = 1..=`max_m`) by block cross-validation, in parallel over the
-/// machine's cores, and chooses one (see the module documentation; `poses` scores the
-/// folds' synthesised poses); `progress` is called once per finished fit.
-#[allow(clippy::too_many_arguments)]
-pub fn cross_validate(
-    data: &Data,
-    blocks: &[usize],
-    kind: FitKind,
-    max_m: usize,
-    forms: &[CovarianceForm],
-    floors: &[f64],
-    options: &EmOptions,
-    poses: Option<&PoseScorer>,
-    progress: &(dyn Fn(usize) + Sync),
-) -> Selection {
-    let (fold, folds) = folds_of(blocks);
-    let floors = if floors.is_empty() {
-        &[options.floor][..]
-    } else {
-        floors
-    };
-    let candidates: Vec<(CovarianceForm, f64, usize)> = forms
-        .iter()
-        .flat_map(|&f| {
-            floors
-                .iter()
-                .flat_map(move |&floor| (1..=max_m.max(1)).map(move |m| (f, floor, m)))
-        })
-        .collect();
-    // Jobs: (candidate, fold), largest M first so the slowest start early.
-    let mut jobs: Vec<(usize, usize)> = (0..candidates.len())
-        .flat_map(|c| (0..folds).map(move |f| (c, f)))
-        .collect();
-    jobs.sort_by_key(|&(c, _)| std::cmp::Reverse(candidates[c].2));
-    let split: Vec<(Vec<usize>, Vec<usize>)> = (0..folds)
-        .map(|f| (0..fold.len()).partition(|&i| fold[i] != f))
-        .collect();
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(jobs.len().max(1));
+/// Runs `job` on every item on up to `threads` threads, taking items in `dispatch` order,
+/// and returns the results in item order (so reductions over them do not depend on which
+/// thread finished first). A panic in a job is raised again here.
+pub fn map_in_order<T: Send>(
+    items: usize,
+    dispatch: &[usize],
+    threads: usize,
+    job: &(dyn Fn(usize) -> T + Sync),
+) -> Vec<T> {
     let next = std::sync::atomic::AtomicUsize::new(0);
-    // Per finished job: candidate, sum of held-out log-likelihoods, held-out frames and the
-    // pose scores.
-    let results: Vec<(usize, f64, usize, Option<PoseScores>)> = std::thread::scope(|scope| {
+    let threads = threads.clamp(1, items.max(1));
+    let done: Vec<Vec<(usize, T)>> = std::thread::scope(|scope| {
         let workers: Vec<_> = (0..threads)
             .map(|_| {
                 scope.spawn(|| {
                     let mut done = Vec::new();
                     loop {
                         let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                        let Some(&(c, f)) = jobs.get(k) else {
+                        let Some(&item) = dispatch.get(k) else {
                             break done;
                         };
-                        let (train, test) = &split[f];
-                        let (form, floor, m) = candidates[c];
-                        let (x, theta) = (rows_of(data.x, train), rows_of(data.theta, train));
-                        let fold_data = Data {
-                            x: &x,
-                            theta: &theta,
-                        };
-                        let em = EmOptions {
-                            form,
-                            floor,
-                            ..*options
-                        };
-                        let model = pgmm::fit(&fold_data, kind, m, &em);
-                        let (tx, tt) = (rows_of(data.x, test), rows_of(data.theta, test));
-                        let ll = mean_log_conditional(&model, &tx, &tt);
-                        let scores = poses.map(|score| score(&model, train, test));
-                        progress(m);
-                        done.push((c, ll * test.len() as f64, test.len(), scores));
+                        done.push((item, job(item)));
                     }
                 })
             })
             .collect();
         workers
             .into_iter()
-            .flat_map(|w| w.join().unwrap_or_default())
+            .map(|w| w.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
             .collect()
     });
-    let mut sums = vec![(0.0, 0usize); candidates.len()];
-    // Error sum, plausibility sum, largest jump ratio.
-    let mut pose_sums = vec![(0.0, 0.0, 0.0f64); candidates.len()];
-    for (c, ll, n, scores) in results {
-        sums[c].0 += ll;
-        sums[c].1 += n;
-        if let Some(p) = scores {
-            pose_sums[c].0 += p.error_sum;
-            pose_sums[c].1 += p.plausibility_sum;
-            pose_sums[c].2 = pose_sums[c].2.max(p.jump_ratio);
+    let mut slots: Vec<Option<T>> = (0..items).map(|_| None).collect();
+    for (item, result) in done.into_iter().flatten() {
+        slots[item] = Some(result);
+    }
+    slots.into_iter().flatten().collect()
+}
+
+/// One fit's held-out figures: log-likelihood sum, frames, pose scores.
+type FoldResult = (f64, usize, Option<PoseScores>);
+
+/// Fits candidate `(form, floor, m)` on fold `f` and scores it on the fold's held-out rows.
+fn fit_and_score(
+    folds: &[FoldData],
+    f: usize,
+    (form, floor, m): (CovarianceForm, f64, usize),
+    search: &Search,
+    poses: Option<&PoseScorer>,
+) -> FoldResult {
+    let fold = &folds[f];
+    let data = Data {
+        x: &fold.x,
+        theta: &fold.theta,
+    };
+    let em = EmOptions {
+        form,
+        floor,
+        ..search.em
+    };
+    let model = pgmm::fit(&data, search.kind, m, &em);
+    let n = fold.test_x.nrows();
+    let ll = mean_log_conditional(&model, &fold.test_x, &fold.test_theta) * n as f64;
+    (ll, n, poses.map(|score| score(f, &model)))
+}
+
+/// Combines fold results (in the order given) into a row's figures.
+fn row_of(
+    (form, floor, m): (CovarianceForm, f64, usize),
+    results: &[&FoldResult],
+    parameters: usize,
+    scored: bool,
+) -> SelectionRow {
+    let (mut ll, mut n) = (0.0, 0usize);
+    let (mut error, mut plausibility, mut jump) = (0.0, 0.0, 0.0f64);
+    for (l, k, p) in results {
+        ll += l;
+        n += k;
+        if let Some(p) = p {
+            error += p.error_sum;
+            plausibility += p.plausibility_sum;
+            jump = jump.max(p.jump_ratio);
         }
     }
-    let (d, s) = (data.x.ncols(), data.theta.ncols());
-    let rows: Vec<SelectionRow> = candidates
-        .iter()
-        .zip(sums.iter().zip(&pose_sums))
-        .map(
-            |(&(form, floor, m), (&(ll, n), &(error, plausibility, jump)))| {
-                let per_frame = |v: f64| if n > 0 { v / n as f64 } else { f64::INFINITY };
-                SelectionRow {
-                    m,
-                    form,
-                    floor,
-                    parameters: Pgmm::free_parameters(kind, form, m, d, s),
-                    heldout_log_likelihood: -per_frame(-ll),
-                    poses: poses.map(|_| PoseCv {
-                        error: per_frame(error),
-                        plausibility: per_frame(plausibility),
-                        jump_ratio: jump,
-                    }),
-                }
-            },
-        )
-        .collect();
-    let chosen = choose(&rows);
-    Selection {
-        rows,
-        chosen,
-        folds,
+    let per_frame = |v: f64| if n > 0 { v / n as f64 } else { f64::INFINITY };
+    SelectionRow {
+        m,
+        form,
+        floor,
+        parameters,
+        heldout_log_likelihood: -per_frame(-ll),
+        poses: scored.then(|| PoseCv {
+            error: per_frame(error),
+            plausibility: per_frame(plausibility),
+            jump_ratio: jump,
+        }),
+        folds: results.len(),
     }
 }
 
-/// The index of the chosen row: with pose scores, the most likely candidate among those
-/// that are at least [`PLAUSIBILITY_GAIN`] more plausible than the reference, at most
-/// [`ERROR_TOLERANCE`] times its pose error and smooth on every fold (see the module
+/// Scores every (form, floor, M = 1..=`max_m`): all on a screening fold, then the reference
+/// and the [`SCREEN_KEEP`] best on every fold, and chooses one (see the module
+/// documentation). `d` is the pose dimension the table's parameter counts use.
+pub fn cross_validate(
+    folds: &[FoldData],
+    d: usize,
+    search: &Search,
+    poses: Option<&PoseScorer>,
+    progress: &dyn Progress,
+) -> Selection {
+    let floors = if search.floors.is_empty() {
+        &[search.em.floor][..]
+    } else {
+        search.floors
+    };
+    let candidates: Vec<(CovarianceForm, f64, usize)> = search
+        .forms
+        .iter()
+        .flat_map(|&f| {
+            floors
+                .iter()
+                .flat_map(move |&floor| (1..=search.max_m.max(1)).map(move |m| (f, floor, m)))
+        })
+        .collect();
+    let s = folds.first().map_or(0, |f| f.theta.ncols());
+    let parameters = |&(form, _, m): &(CovarianceForm, f64, usize)| {
+        Pgmm::free_parameters(search.kind, form, m, d, s)
+    };
+    // Largest M first, so the slowest fits start early.
+    let by_size = |items: &[(usize, usize)]| {
+        let mut order: Vec<usize> = (0..items.len()).collect();
+        order.sort_by_key(|&k| std::cmp::Reverse(candidates[items[k].0].2));
+        order
+    };
+    let run = |jobs: &[(usize, usize)]| {
+        progress.planned(jobs.len());
+        map_in_order(jobs.len(), &by_size(jobs), search.threads, &|k| {
+            let (c, f) = jobs[k];
+            let result = fit_and_score(folds, f, candidates[c], search, poses);
+            progress.finished();
+            result
+        })
+    };
+    let screen = (0..folds.len())
+        .max_by_key(|&f| (folds[f].x.nrows(), std::cmp::Reverse(f)))
+        .unwrap_or(0);
+    let screening_jobs: Vec<(usize, usize)> = (0..candidates.len()).map(|c| (c, screen)).collect();
+    let screened = run(&screening_jobs);
+    let mut rows: Vec<SelectionRow> = candidates
+        .iter()
+        .zip(&screened)
+        .map(|(c, r)| row_of(*c, &[r], parameters(c), poses.is_some()))
+        .collect();
+    let kept = if folds.len() > 1 {
+        keep_after_screening(&rows)
+    } else {
+        Vec::new()
+    };
+    let others: Vec<usize> = (0..folds.len()).filter(|&f| f != screen).collect();
+    let full_jobs: Vec<(usize, usize)> = kept
+        .iter()
+        .flat_map(|&c| others.iter().map(move |&f| (c, f)))
+        .collect();
+    let full = run(&full_jobs);
+    for (i, &c) in kept.iter().enumerate() {
+        // Fold order: the screening fold's result in its place among the others.
+        let mut results: Vec<(usize, &FoldResult)> = others
+            .iter()
+            .enumerate()
+            .map(|(j, &f)| (f, &full[i * others.len() + j]))
+            .collect();
+        results.push((screen, &screened[c]));
+        results.sort_by_key(|&(f, _)| f);
+        let results: Vec<&FoldResult> = results.into_iter().map(|(_, r)| r).collect();
+        rows[c] = row_of(
+            candidates[c],
+            &results,
+            parameters(&candidates[c]),
+            poses.is_some(),
+        );
+    }
+    let complete: Vec<usize> = if folds.len() > 1 {
+        kept
+    } else {
+        (0..rows.len()).collect()
+    };
+    let chosen = choose(&rows, &complete);
+    Selection {
+        rows,
+        chosen,
+        folds: folds.len(),
+    }
+}
+
+/// How a row ranks against the reference: 0 accurate, smooth and more plausible; 1 accurate
+/// and smooth; 2 neither (every row, without pose scores).
+fn tier(row: &SelectionRow, reference: Option<&PoseCv>) -> u8 {
+    let (Some(p), Some(r)) = (row.poses.as_ref(), reference) else {
+        return 2;
+    };
+    let accurate_and_smooth = p.error <= ERROR_TOLERANCE * r.error && p.jump_ratio <= JUMP_LIMIT;
+    let plausible = p.plausibility <= (1.0 - PLAUSIBILITY_GAIN) * r.plausibility;
+    match (accurate_and_smooth, plausible) {
+        (true, true) => 0,
+        (true, false) => 1,
+        _ => 2,
+    }
+}
+
+/// The reference row's pose scores: M = 1 with a full covariance (else any M = 1), the first
+/// such; none when any row lacks pose scores.
+fn reference_poses(rows: &[SelectionRow]) -> Option<&PoseCv> {
+    if rows.iter().any(|r| r.poses.is_none()) {
+        return None;
+    }
+    reference_row(rows).and_then(|i| rows[i].poses.as_ref())
+}
+
+fn reference_row(rows: &[SelectionRow]) -> Option<usize> {
+    rows.iter()
+        .position(|r| (r.m, r.form) == (1, CovarianceForm::Full))
+        .or_else(|| rows.iter().position(|r| r.m == 1))
+}
+
+/// `among` ordered best first: by tier, then held-out likelihood, then table order.
+fn ranked(rows: &[SelectionRow], among: &[usize]) -> Vec<usize> {
+    let reference = reference_poses(rows);
+    let mut order = among.to_vec();
+    order.sort_by(|&a, &b| {
+        tier(&rows[a], reference)
+            .cmp(&tier(&rows[b], reference))
+            .then(
+                rows[b]
+                    .heldout_log_likelihood
+                    .total_cmp(&rows[a].heldout_log_likelihood),
+            )
+            .then(a.cmp(&b))
+    });
+    order
+}
+
+/// The candidates that go on from screening: the reference and the [`SCREEN_KEEP`] best of
+/// the others, in table order.
+fn keep_after_screening(rows: &[SelectionRow]) -> Vec<usize> {
+    let reference = reference_row(rows);
+    let others: Vec<usize> = (0..rows.len()).filter(|&i| Some(i) != reference).collect();
+    let mut kept: Vec<usize> = ranked(rows, &others)
+        .into_iter()
+        .take(SCREEN_KEEP)
+        .chain(reference)
+        .collect();
+    kept.sort_unstable();
+    kept
+}
+
+/// The index of the chosen row among `among`: with pose scores, the most likely candidate
+/// among those that are at least [`PLAUSIBILITY_GAIN`] more plausible than the reference, at
+/// most [`ERROR_TOLERANCE`] times its pose error and smooth on every fold (see the module
 /// documentation); when none gains plausibility, the most likely of those accurate and
 /// smooth enough; without pose scores, or when none is that either, the most likely.
-fn choose(rows: &[SelectionRow]) -> usize {
-    let most_likely = |rows: &mut dyn Iterator<Item = (usize, &SelectionRow)>| {
-        rows.max_by(|a, b| {
-            a.1.heldout_log_likelihood
-                .total_cmp(&b.1.heldout_log_likelihood)
-        })
-        .map(|(i, _)| i)
-    };
-    let by_likelihood = most_likely(&mut rows.iter().enumerate()).unwrap_or(0);
-    if rows.iter().any(|r| r.poses.is_none()) {
-        return by_likelihood;
-    }
-    let Some(reference) = rows
-        .iter()
-        .find(|r| (r.m, r.form) == (1, CovarianceForm::Full))
-        .or_else(|| rows.iter().find(|r| r.m == 1))
-        .and_then(|r| r.poses)
-    else {
-        return by_likelihood;
-    };
-    let accurate_and_smooth =
-        |p: &PoseCv| p.error <= ERROR_TOLERANCE * reference.error && p.jump_ratio <= JUMP_LIMIT;
-    let plausible =
-        |p: &PoseCv| p.plausibility <= (1.0 - PLAUSIBILITY_GAIN) * reference.plausibility;
-    let best_where = |keep: &dyn Fn(&PoseCv) -> bool| {
-        most_likely(
-            &mut rows
-                .iter()
-                .enumerate()
-                .filter(|(_, r)| r.poses.as_ref().is_some_and(keep)),
-        )
-    };
-    best_where(&|p| accurate_and_smooth(p) && plausible(p))
-        .or_else(|| best_where(&accurate_and_smooth))
-        .unwrap_or(by_likelihood)
+fn choose(rows: &[SelectionRow], among: &[usize]) -> usize {
+    ranked(rows, among).first().copied().unwrap_or(0)
 }
 
 #[cfg(test)]
@@ -316,14 +506,50 @@ mod tests {
     use super::*;
 
     #[test]
-    fn blocks_are_dealt_round_robin_into_folds() {
-        let blocks = [0, 0, 1, 1, 2, 4, 4, 5, 6];
-        let (fold, folds) = folds_of(&blocks);
-        assert_eq!(folds, 4);
-        assert_eq!(fold, vec![0, 0, 1, 1, 2, 3, 3, 0, 1]);
-        let (fold, folds) = folds_of(&[7; 8]);
-        assert_eq!(folds, 4);
-        assert_eq!(fold, vec![0, 0, 1, 1, 2, 2, 3, 3]);
+    fn folds_are_contiguous_blocks_a_second_away_from_their_training_frames() {
+        // 10 s at 10 fps, frames 30..39 missing.
+        let frames: Vec<usize> = (0..100).filter(|n| !(30..40).contains(n)).collect();
+        let folds = hv_block_folds(&frames, 10).unwrap();
+        assert_eq!(folds.len(), FOLDS);
+        let mut tested: Vec<usize> = folds.iter().flat_map(|f| f.test.clone()).collect();
+        tested.sort_unstable();
+        assert_eq!(
+            tested,
+            (0..frames.len()).collect::<Vec<_>>(),
+            "each frame tested once"
+        );
+        for fold in &folds {
+            assert!(fold.test.windows(2).all(|w| w[1] == w[0] + 1), "contiguous");
+            for &i in &fold.train {
+                for &j in &fold.test {
+                    assert!(frames[i].abs_diff(frames[j]) >= 10, "gap of 1 s");
+                }
+            }
+            // Everything a second or more away trains.
+            let far = (0..frames.len())
+                .filter(|&i| {
+                    fold.test
+                        .iter()
+                        .all(|&j| frames[i].abs_diff(frames[j]) >= 10)
+                })
+                .count();
+            assert_eq!(fold.train.len(), far);
+        }
+        // Too short: a 2 s take at 30 fps leaves no block 40 training frames.
+        let err = hv_block_folds(&(0..60).collect::<Vec<_>>(), 30).unwrap_err();
+        assert!(
+            err.contains("too short") && err.contains("60 frames"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn results_come_back_in_item_order_whatever_the_threads() {
+        let dispatch: Vec<usize> = (0..50).rev().collect();
+        for threads in [1, 2, 7] {
+            let out = map_in_order(50, &dispatch, threads, &|i| i * i);
+            assert_eq!(out, (0..50).map(|i| i * i).collect::<Vec<_>>());
+        }
     }
 
     fn row(
@@ -345,6 +571,7 @@ mod tests {
                 plausibility,
                 jump_ratio: jump,
             }),
+            folds: FOLDS,
         }
     }
 
@@ -361,7 +588,12 @@ mod tests {
             row(5, 0.1, -13.0, 2.0, 0.9, 2.0),
             row(6, 0.1, -14.0, 2.0, 0.7, 3.5),
         ];
-        assert_eq!(choose(&rows), 2);
+        let all = |rows: &[SelectionRow]| (0..rows.len()).collect::<Vec<_>>();
+        assert_eq!(choose(&rows, &all(&rows)), 2);
+        // Only rows that ran on every fold can win.
+        assert_eq!(choose(&rows, &[0, 1, 3]), 1);
+        // Screening keeps the reference and the best four of the others.
+        assert_eq!(keep_after_screening(&rows), vec![0, 1, 2, 3, 4]);
         // Without a plausibility gain the most likely accurate and smooth candidate wins.
         let mut no_gain = rows.clone();
         no_gain.retain(|r| !matches!(r.m, 2 | 3));
@@ -369,11 +601,15 @@ mod tests {
             jump_ratio: 3.2,
             ..no_gain[0].poses.unwrap()
         });
-        assert_eq!(choose(&no_gain), 2, "M = 5 is accurate and smooth");
+        assert_eq!(
+            choose(&no_gain, &all(&no_gain)),
+            2,
+            "M = 5 is accurate and smooth"
+        );
         // Without any such candidate the most likely wins.
-        assert_eq!(choose(&no_gain[..1]), 0);
+        assert_eq!(choose(&no_gain[..1], &[0]), 0);
         let mut without_poses = rows.clone();
         without_poses[2].poses = None;
-        assert_eq!(choose(&without_poses), 0);
+        assert_eq!(choose(&without_poses, &all(&without_poses)), 0);
     }
 }
