@@ -329,7 +329,7 @@ fn fit(a: FitArgs) -> anyhow::Result<()> {
     let model = StyleModel::from_fit(&prep, &frames, fitted);
     let used = if stride > 1 {
         format!(
-            " (every {stride}th frame used: at most {} are)",
+            " (fitted on every k-th frame, k = {stride}: at most {} frames are used)",
             inbetween::style::model::MAX_FIT_FRAMES
         )
     } else {
@@ -338,7 +338,7 @@ fn fit(a: FitArgs) -> anyhow::Result<()> {
     println!(
         "{}: {} frames{used}, {} features -> PCA {} dims ({:.1}% variance); M = 1..{} x {} covariance forms \
          x {} floors, hv-block cross-validation: {folds} contiguous test blocks, {} s left out on each side, \
-         PCA per fold, screened on 1 fold then the best {} and M = 1 on all, in {:.2} s",
+         PCA per fold, screened on 1 fold then every M = 1 and the best {} mixtures on all, in {:.2} s",
         a.bvh.display(),
         prep.frames(),
         prep.codec.dims(),
@@ -455,6 +455,13 @@ fn print_holdout(bvh: &Path, kinds: &[StyleKind], h: &Holdout) {
             c.plausibility,
             one.plausibility
         );
+    }
+    for b in &h.blocks {
+        println!(
+            "test block {}-{}: chosen from (mean held-out log P(x | style) per frame on its own folds):",
+            b.test.0, b.test.1
+        );
+        print_selection(&b.table, &b.chosen);
     }
     println!("pooled over the blocks:");
     print_rows(&h.rows);

@@ -28,6 +28,8 @@ pub struct BlockFigures {
     pub train: usize,
     /// The candidate selection chose on the training frames.
     pub chosen: SelectionRow,
+    /// The rows it chose among (those scored on every fold of its cross-validation).
+    pub table: Vec<SelectionRow>,
     /// The chosen model, the reference, every other candidate when asked, and the
     /// nearest-training-frame baseline last.
     pub rows: Vec<Row>,
@@ -132,6 +134,13 @@ pub fn holdout(
         blocks.push(BlockFigures {
             test: (test[0], test[test.len() - 1]),
             train: train.len(),
+            table: fitted
+                .selection
+                .rows
+                .iter()
+                .filter(|r| r.folds == fitted.selection.folds)
+                .cloned()
+                .collect(),
             chosen,
             rows,
         });

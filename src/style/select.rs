@@ -13,8 +13,9 @@
 //! component's variance per pose dimension, relative to the data's) keeps a component from
 //! shrinking onto a few nearly identical frames, which the held-out frames then find
 //! extremely unlikely. Every candidate is first screened on one fold (the one with the most
-//! training frames); the reference and the [`SCREEN_KEEP`] best by the rule below then run
-//! on the other folds, and only those can be chosen. The table keeps the screened-out rows
+//! training frames); every single Gaussian (the reference among them) and the
+//! [`SCREEN_KEEP`] best mixtures by the rule below then run on the other folds, and only
+//! those can be chosen. The table keeps the screened-out rows
 //! with their one-fold figures.
 //!
 //! Likelihood alone picks the broadest model, one Gaussian, whose synthesised poses average
@@ -44,7 +45,7 @@ pub const GAP_SECONDS: f64 = 1.0;
 /// Fewest training frames a fold needs to take part (a fold with fewer is left out).
 pub const MIN_TRAINING_FRAMES: usize = 40;
 
-/// Candidates besides the reference that go on from screening to the other folds.
+/// Mixtures (M > 1) that go on from screening to the other folds.
 pub const SCREEN_KEEP: usize = 4;
 
 /// Largest cross-validated pose error a candidate may have, as a multiple of the reference's.
@@ -337,8 +338,8 @@ fn row_of(
     }
 }
 
-/// Scores every (form, floor, M = 1..=`max_m`): all on a screening fold, then the reference
-/// and the [`SCREEN_KEEP`] best on every fold, and chooses one (see the module
+/// Scores every (form, floor, M = 1..=`max_m`): all on a screening fold, then every M = 1
+/// and the [`SCREEN_KEEP`] best mixtures on every fold, and chooses one (see the module
 /// documentation). `d` is the pose dimension the table's parameter counts use.
 pub fn cross_validate(
     folds: &[FoldData],
@@ -478,15 +479,15 @@ fn ranked(rows: &[SelectionRow], among: &[usize]) -> Vec<usize> {
     order
 }
 
-/// The candidates that go on from screening: the reference and the [`SCREEN_KEEP`] best of
-/// the others, in table order.
+/// The candidates that go on from screening: every single Gaussian (one per form and floor:
+/// one EM run each, cheap, the reference among them) and the [`SCREEN_KEEP`] best mixtures,
+/// in table order.
 fn keep_after_screening(rows: &[SelectionRow]) -> Vec<usize> {
-    let reference = reference_row(rows);
-    let others: Vec<usize> = (0..rows.len()).filter(|&i| Some(i) != reference).collect();
-    let mut kept: Vec<usize> = ranked(rows, &others)
+    let mixtures: Vec<usize> = (0..rows.len()).filter(|&i| rows[i].m > 1).collect();
+    let mut kept: Vec<usize> = ranked(rows, &mixtures)
         .into_iter()
         .take(SCREEN_KEEP)
-        .chain(reference)
+        .chain((0..rows.len()).filter(|&i| rows[i].m == 1))
         .collect();
     kept.sort_unstable();
     kept
@@ -592,8 +593,11 @@ mod tests {
         assert_eq!(choose(&rows, &all(&rows)), 2);
         // Only rows that ran on every fold can win.
         assert_eq!(choose(&rows, &[0, 1, 3]), 1);
-        // Screening keeps the reference and the best four of the others.
+        // Screening keeps every single Gaussian and the best four mixtures.
         assert_eq!(keep_after_screening(&rows), vec![0, 1, 2, 3, 4]);
+        let mut floors = rows.clone();
+        floors[5].m = 1;
+        assert_eq!(keep_after_screening(&floors), vec![0, 1, 2, 3, 4, 5]);
         // Without a plausibility gain the most likely accurate and smooth candidate wins.
         let mut no_gain = rows.clone();
         no_gain.retain(|r| !matches!(r.m, 2 | 3));
