@@ -446,6 +446,7 @@ impl SceneDocument {
 
     fn save(&self, text: &str) -> Result<(), InputError> {
         write_atomically(&self.path, text.as_bytes())
+            .map(drop)
             .map_err(|e| InputError::file(&self.path, format!("cannot save: {e}")))
     }
 }
@@ -631,5 +632,30 @@ mod tests {
         assert!(doc.redo().unwrap().is_err());
         assert_eq!(std::fs::read_to_string(&file).unwrap(), broken);
         assert_ne!(original, broken);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_scene_file_that_is_a_symlink_is_saved_through_it_and_stays_a_link() {
+        let dir = demo_copy();
+        let kept = dir.path().join("kept.toml");
+        let file = dir.path().join("scene.toml");
+        std::fs::rename(&file, &kept).unwrap();
+        std::os::unix::fs::symlink("kept.toml", &file).unwrap();
+        let mut doc = SceneDocument::open(&file).unwrap();
+        doc.apply(Edit::At(2, Vec2::new(236.0, 96.0)), |_| Ok(()))
+            .unwrap();
+        let meta = std::fs::symlink_metadata(&file).unwrap();
+        assert!(meta.file_type().is_symlink(), "the link is kept");
+        let text = std::fs::read_to_string(&kept).unwrap();
+        assert!(text.contains("at = [236, 96]"), "{text}");
+        // A link that points nowhere is refused, naming the reason; nothing is written.
+        std::fs::remove_file(&kept).unwrap();
+        std::fs::write(&kept, &text).unwrap();
+        let mut doc = SceneDocument::open(&file).unwrap();
+        std::fs::remove_file(&kept).unwrap();
+        let err = doc.save(&text).unwrap_err().to_string();
+        assert!(err.contains("refusing to write through it"), "{err}");
+        assert!(!kept.exists());
     }
 }

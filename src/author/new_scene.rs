@@ -14,7 +14,8 @@ use std::path::{Path, PathBuf};
 use crate::error::InputError;
 use crate::raster::{Pixmap, load_picture};
 
-use super::atomic::write_atomically;
+use super::atomic::write_new;
+use super::staged_folder::StagedFolder;
 
 /// The scene file `new` writes in the folder.
 pub const SCENE_FILE: &str = "scene.toml";
@@ -241,19 +242,36 @@ fn quoted(text: &str) -> String {
 }
 
 /// Makes the scene folder `dir` (refused when it exists, unless `force`): reads and checks
-/// every picture, copies them in, writes a commented `scene.toml` (atomically) and returns
-/// its path. Nothing is written when a picture is refused.
-pub fn create(dir: &Path, request: &NewScene, force: bool) -> Result<PathBuf, InputError> {
+/// every picture, then builds the whole folder in a hidden sibling ([`StagedFolder`]): the
+/// pictures copied in, a commented `scene.toml`, and with `force` the folder's other files.
+/// `validate` checks the staged scene file; only when it passes does the folder move into
+/// place (with `force`, replacing the old one in one step). A refused picture, a scene
+/// that does not validate or an I/O error midway leave `dir` exactly as it was. Returns
+/// the scene file's path and what `validate` returned.
+pub fn create<T, E: From<InputError>>(
+    dir: &Path,
+    request: &NewScene,
+    force: bool,
+    validate: impl FnOnce(&Path) -> Result<T, E>,
+) -> Result<(PathBuf, T), E> {
     if let Ok(meta) = std::fs::symlink_metadata(dir) {
+        if meta.file_type().is_symlink() {
+            return Err(InputError::file(
+                dir,
+                "is a symlink; refusing to replace what it points to: name the folder itself",
+            )
+            .into());
+        }
         if !meta.is_dir() {
-            return Err(InputError::file(dir, "exists and is not a folder"));
+            return Err(InputError::file(dir, "exists and is not a folder").into());
         }
         if !force {
             return Err(InputError::file(
                 dir,
-                "already exists; name a new folder, or pass --force to write the scene into \
-                 this one (files of the same names are replaced)",
-            ));
+                "already exists; name a new folder, or pass --force to replace the scene in \
+                 this one (files of the same names are replaced, the others kept)",
+            )
+            .into());
         }
     }
     let mut files = Vec::new();
@@ -272,21 +290,47 @@ pub fn create(dir: &Path, request: &NewScene, force: bool) -> Result<PathBuf, In
         .map(|p| Picture::read(p, &mut files))
         .transpose()?;
     let text = scene_text(&poses, &props, background.as_ref());
-    std::fs::create_dir_all(dir)
-        .map_err(|e| InputError::file(dir, format!("cannot make the folder: {e}")))?;
+    if let Some(parent) = dir.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .map_err(|e| InputError::file(parent, format!("cannot make the folder: {e}")))?;
+    }
+    let staged = StagedFolder::create(dir).map_err(|e| {
+        InputError::file(
+            dir,
+            format!("cannot make a folder beside it to build in: {e}"),
+        )
+    })?;
     for picture in poses.iter().chain(&props).chain(&background) {
-        let to = dir.join(&picture.name);
-        std::fs::copy(&picture.source, &to).map_err(|e| {
+        let to = staged.path().join(&picture.name);
+        copy_new(&picture.source, &to).map_err(|e| {
             InputError::file(
-                &to,
-                format!("cannot copy {}: {e}", picture.source.display()),
+                &picture.source,
+                format!("cannot copy it into the new scene: {e}"),
             )
         })?;
     }
-    let scene = dir.join(SCENE_FILE);
-    write_atomically(&scene, text.as_bytes())
-        .map_err(|e| InputError::file(&scene, format!("cannot write: {e}")))?;
-    Ok(scene)
+    let staged_scene = staged.path().join(SCENE_FILE);
+    write_new(&staged_scene, text.as_bytes())
+        .map_err(|e| InputError::file(dir.join(SCENE_FILE), format!("cannot write: {e}")))?;
+    staged
+        .carry_over_the_rest()
+        .map_err(|e| InputError::file(dir, format!("cannot carry its other files over: {e}")))?;
+    let checked = validate(&staged_scene)?;
+    staged
+        .commit()
+        .map_err(|e| InputError::file(dir, format!("cannot move the new scene into place: {e}")))?;
+    Ok((dir.join(SCENE_FILE), checked))
+}
+
+/// Copies `from` into the new file `to` (create-new: never over anything), flushed.
+fn copy_new(from: &Path, to: &Path) -> std::io::Result<()> {
+    let mut source = crate::input_file::open_regular(from).map_err(std::io::Error::other)?;
+    let mut dest = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(to)?;
+    std::io::copy(&mut source, &mut dest)?;
+    dest.sync_all()
 }
 
 /// The commented scene file for the pictures.

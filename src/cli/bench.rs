@@ -320,7 +320,10 @@ fn print_table(r: &Report) {
 }
 
 fn write_json(r: &Report, path: &Path) -> anyhow::Result<()> {
-    std::fs::write(path, serde_json::to_string_pretty(r)? + "\n")
-        .map_err(|e| InputError::file(path, format!("cannot write: {e}")))?;
+    inbetween::author::atomic::write_atomically(
+        path,
+        (serde_json::to_string_pretty(r)? + "\n").as_bytes(),
+    )
+    .map_err(|e| InputError::file(path, format!("cannot write: {e}")))?;
     Ok(())
 }

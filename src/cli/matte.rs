@@ -140,7 +140,7 @@ pub fn run(args: MatteArgs) -> anyhow::Result<()> {
             seconds: t.elapsed().as_secs_f64(),
             note: format!("{} joints ({})", s.joints.len(), template.name()),
         });
-        std::fs::write(path, s.to_toml())
+        inbetween::author::atomic::write_atomically(path, s.to_toml().as_bytes())
             .map_err(|e| InputError::file(path, format!("cannot write: {e}")))?;
         fitted = Some(s);
     }

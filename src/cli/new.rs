@@ -20,23 +20,29 @@ pub struct Args {
     /// A picture scaled to fill the canvas behind everything.
     #[arg(long, value_name = "PICTURE")]
     pub background: Option<PathBuf>,
-    /// Write into DIR even though it exists (files of the same names are replaced).
+    /// Replace the scene in DIR even though it exists (files of the same names are replaced,
+    /// the others kept; nothing changes unless the new scene validates).
     #[arg(long)]
     pub force: bool,
     #[command(flatten)]
     pub memory: super::MemoryArgs,
 }
 
-/// Makes the folder, then validates the scene exactly as `check` does, so what `new`
-/// leaves is a scene `play` accepts.
+/// Builds the folder beside its place and validates the scene there exactly as `check`
+/// does; only a scene `play` accepts is moved into place.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let request = NewScene {
         poses: [args.poses[0].clone(), args.poses[1].clone()],
         props: args.props,
         background: args.background,
     };
-    let scene_file = new_scene::create(&args.dir, &request, args.force)?;
-    let (scene, _) = super::check::validate(&scene_file, args.memory.max_memory)?;
+    let max_memory = args.memory.max_memory;
+    let (scene_file, (scene, _)) = new_scene::create(
+        &args.dir,
+        &request,
+        args.force,
+        |staged: &std::path::Path| super::check::validate(staged, max_memory),
+    )?;
     println!(
         "{}: canvas {} x {}, {} actor(s)\n  play it:    inbetween play {0}\n  arrange it: inbetween edit {0}",
         scene_file.display(),

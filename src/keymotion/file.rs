@@ -21,7 +21,6 @@
 //! section. The version changes only when an existing field changes meaning.
 
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::Path;
 
 use super::KeyMotions;
@@ -178,28 +177,15 @@ impl KeyMotionModel {
         serde_json::from_slice(body).map_err(|e| bad(format!("corrupt body: {e}")))
     }
 
-    /// Write to `path` atomically: a temporary file in the same folder, then a rename.
+    /// Write to `path` atomically, through the one safe path for replacing a user's file
+    /// ([`crate::author::atomic::write_atomically`]).
     pub fn save(&self, path: &Path) -> Result<(), InputError> {
         let bytes = self
             .to_bytes()
             .map_err(|e| InputError::file(path, format!("cannot encode the model: {e}")))?;
-        let name = path
-            .file_name()
-            .ok_or_else(|| InputError::file(path, "not a file name"))?;
-        // Unique per process and per call, so threads saving the same model never share it.
-        static SAVES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-        let call = SAVES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let mut temp_name = std::ffi::OsString::from(".");
-        temp_name.push(name);
-        temp_name.push(format!(".tmp{}-{call}", std::process::id()));
-        let temp = path.with_file_name(temp_name);
-        let written = std::fs::File::create(&temp)
-            .and_then(|mut f| f.write_all(&bytes).and_then(|_| f.sync_all()))
-            .and_then(|_| std::fs::rename(&temp, path));
-        written.map_err(|e| {
-            let _ = std::fs::remove_file(&temp);
-            InputError::file(path, format!("cannot write the model file: {e}"))
-        })
+        crate::author::atomic::write_atomically(path, &bytes)
+            .map(drop)
+            .map_err(|e| InputError::file(path, format!("cannot write the model file: {e}")))
     }
 
     /// Read and check the file at `path`.

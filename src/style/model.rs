@@ -338,17 +338,14 @@ impl StyleModel {
             .collect()
     }
 
-    /// Writes the model as JSON to a temporary name beside `path`, then renames it, so a
-    /// reader never sees half a file.
+    /// Writes the model as JSON over `path` atomically, through the one safe path for
+    /// replacing a user's file ([`crate::author::atomic::write_atomically`]), so a reader
+    /// never sees half a file.
     pub fn save(&self, path: &Path) -> anyhow::Result<()> {
         let file = ModelFile::from_model(self);
         let text = serde_json::to_string(&file)?;
-        let tmp = path.with_extension("json.tmp");
-        std::fs::write(&tmp, text)
-            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", tmp.display()))?;
-        std::fs::rename(&tmp, path).map_err(|e| {
-            anyhow::anyhow!("cannot rename {} to {}: {e}", tmp.display(), path.display())
-        })?;
+        crate::author::atomic::write_atomically(path, text.as_bytes())
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         Ok(())
     }
 
