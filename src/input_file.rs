@@ -18,15 +18,20 @@ use crate::error::InputError;
 /// above any real one (the shared BVH files are a few MB), far below what would hurt.
 pub const MAX_TEXT_BYTES: u64 = 256 * 1024 * 1024;
 
-fn not_regular(path: &Path, meta: &std::fs::Metadata) -> InputError {
+/// What a non-regular file is, for messages.
+fn what_it_is(meta: &std::fs::Metadata) -> &'static str {
     let kind = meta.file_type();
-    let what = if kind.is_dir() {
+    if kind.is_dir() {
         "a folder"
     } else if is_fifo(&kind) {
         "a named pipe (FIFO)"
     } else {
         "not a regular file (a device or a socket?)"
-    };
+    }
+}
+
+fn not_regular(path: &Path, meta: &std::fs::Metadata) -> InputError {
+    let what = what_it_is(meta);
     InputError::file(path, format!("is {what}; only regular files are read"))
 }
 
@@ -75,6 +80,59 @@ fn open_nonblocking(path: &Path) -> std::io::Result<File> {
         options.custom_flags(libc::O_NONBLOCK);
     }
     options.open(path)
+}
+
+/// Creates (or truncates) `path` for a stream of output (a GIF, a y4m stream) without ever
+/// blocking in `open`: a plain open of a FIFO waits for a reader, and a process waiting there
+/// cannot act on SIGTERM. A FIFO with a reader (`y4m:` piped into ffmpeg through `mkfifo`)
+/// is streamed to as usual; one nobody reads is refused at once, saying so.
+pub fn create_output(path: &Path) -> Result<File, InputError> {
+    let mut options = std::fs::OpenOptions::new();
+    options.write(true).create(true).truncate(true);
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NONBLOCK);
+    }
+    let file = options.open(path).map_err(|e| {
+        #[cfg(target_os = "linux")]
+        if e.raw_os_error() == Some(libc::ENXIO) {
+            return InputError::file(
+                path,
+                "is a named pipe (FIFO) that nobody reads; start its reader first, or name a \
+                 regular file",
+            );
+        }
+        InputError::file(path, format!("cannot create: {e}"))
+    })?;
+    // Writes block as usual once a reader is there (a full pipe waits for it to read).
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::fd::AsRawFd;
+        let fd = file.as_raw_fd();
+        // SAFETY: fcntl on a descriptor this function owns, with flag arguments only.
+        unsafe {
+            let flags = libc::fcntl(fd, libc::F_GETFL);
+            if flags >= 0 {
+                libc::fcntl(fd, libc::F_SETFL, flags & !libc::O_NONBLOCK);
+            }
+        }
+    }
+    Ok(file)
+}
+
+/// Refuses an output file (written whole at the end: stats, reports) that exists and is
+/// not a regular file after following links: a FIFO would block the write, a device
+/// would be written over. What is written goes through
+/// [`crate::author::atomic::write_atomically`].
+pub fn check_output_file(path: &Path) -> Result<(), InputError> {
+    match std::fs::metadata(path) {
+        Ok(meta) if !meta.is_file() => Err(InputError::file(
+            path,
+            format!("is {}; refusing to write over it", what_it_is(&meta)),
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// Reads a regular file whole, refusing one larger than `max_bytes`.

@@ -149,6 +149,16 @@ impl Replacement {
     }
 }
 
+impl Write for Replacement {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.file().write(buf)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.file().flush()
+    }
+}
+
 impl Drop for Replacement {
     fn drop(&mut self) {
         if !self.tmp.as_os_str().is_empty() {

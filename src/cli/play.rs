@@ -162,7 +162,7 @@ pub fn check_writable_file(flag: &str, path: &Path) -> Result<(), InputError> {
             ),
         ));
     }
-    Ok(())
+    inbetween::input_file::check_output_file(path)
 }
 
 /// The clock of content that does not name one (a show, a test pattern).

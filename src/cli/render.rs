@@ -106,9 +106,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.model.as_deref(),
         args.memory.max_memory,
     )?;
-    let phases: Vec<f64> = match args.frames {
-        Some(n) => (0..n).map(|i| i as f64 / (n - 1) as f64).collect(),
-        None => vec![args.phase],
+    let count = args.frames.map_or(1, |n| n as usize);
+    let phase = |i: usize| match args.frames {
+        Some(n) => i as f64 / (n - 1) as f64,
+        None => args.phase,
+    };
+    // A -> B -> A for the GIF, so the loop has no jump: the frames forward, then back
+    // without the two ends.
+    let order: Vec<usize> = match &args.gif {
+        Some(_) => (0..count)
+            .chain((1..count.saturating_sub(1)).rev())
+            .collect(),
+        None => (0..count).collect(),
     };
     let view = View::identity(prepared.size);
     let mut renderer = Renderer::new();
@@ -116,56 +125,61 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         grid: args.debug,
         contours: args.debug,
     };
-    let frames: Vec<Pixmap> = phases
-        .iter()
-        .map(|&s| {
-            let poses: Vec<f64> = prepared
-                .actors
-                .iter()
-                .map(|a| match a {
-                    PreparedActor::Character(_) => s,
-                    PreparedActor::Prop(_) => 0.0,
-                })
-                .collect();
-            let mut out = Pixmap::new(prepared.size.0, prepared.size.1);
-            renderer.render(&prepared, &poses, &view, [0; 4], &mut out);
-            renderer.draw_overlay(
-                &prepared,
-                &poses,
-                LayerPoses::default(),
-                &view,
-                overlay,
-                &mut out,
-            );
-            out
-        })
-        .collect();
-    if let Some(out) = &args.output {
-        if args.frames.is_some() {
-            std::fs::create_dir_all(out)
-                .map_err(|e| InputError::file(out, format!("cannot create folder: {e}")))?;
-            for (i, f) in frames.iter().enumerate() {
-                f.save_png(&PngDirSink::frame_path(out, i as u64))?;
+    if let (Some(out), Some(_)) = (&args.output, args.frames) {
+        std::fs::create_dir_all(out)
+            .map_err(|e| InputError::file(out, format!("cannot create folder: {e}")))?;
+    }
+    let mut gif = args
+        .gif
+        .as_deref()
+        .map(|g| inbetween::raster::GifWriter::create(g, prepared.size.0, prepared.size.1, GIF_FPS))
+        .transpose()?;
+    // One frame at a time, written as soon as it is drawn: memory stays one frame (and
+    // one GIF frame being encoded) whatever --frames asks for.
+    let mut frame = Pixmap::new(prepared.size.0, prepared.size.1);
+    let mut poses = vec![0.0; prepared.actors.len()];
+    for (k, &i) in order.iter().enumerate() {
+        let s = phase(i);
+        for (pose, actor) in poses.iter_mut().zip(&prepared.actors) {
+            *pose = match actor {
+                PreparedActor::Character(_) => s,
+                PreparedActor::Prop(_) => 0.0,
+            };
+        }
+        renderer.render(&prepared, &poses, &view, [0; 4], &mut frame);
+        renderer.draw_overlay(
+            &prepared,
+            &poses,
+            LayerPoses::default(),
+            &view,
+            overlay,
+            &mut frame,
+        );
+        if let Some(out) = args.output.as_deref().filter(|_| k < count) {
+            match args.frames {
+                Some(_) => frame.save_png(&PngDirSink::frame_path(out, i as u64))?,
+                None => {
+                    let png = frame.encode_png(out)?;
+                    inbetween::author::atomic::write_atomically(out, &png)
+                        .map_err(|e| InputError::file(out, format!("cannot write: {e}")))?;
+                }
             }
-            eprintln!("wrote {} frames to {}", frames.len(), out.display());
-        } else {
-            frames[0].save_png(out)?;
-            eprintln!("wrote {}", out.display());
+        }
+        if let (Some(gif), Some(path)) = (&mut gif, &args.gif) {
+            gif.add(&frame)
+                .with_context(|| format!("writing {}", path.display()))?;
         }
     }
-    if let Some(gif) = &args.gif {
-        // A -> B -> A so the loop has no jump.
-        let mut order: Vec<&Pixmap> = frames.iter().collect();
-        order.extend(
-            frames
-                .iter()
-                .rev()
-                .skip(1)
-                .take(frames.len().saturating_sub(2)),
-        );
-        inbetween::raster::write_gif(gif, &order, GIF_FPS)
-            .with_context(|| format!("writing {}", gif.display()))?;
-        eprintln!("wrote {}", gif.display());
+    if let Some(out) = &args.output {
+        match args.frames {
+            Some(_) => eprintln!("wrote {count} frames to {}", out.display()),
+            None => eprintln!("wrote {}", out.display()),
+        }
+    }
+    if let (Some(gif), Some(path)) = (gif, &args.gif) {
+        gif.finish()
+            .with_context(|| format!("writing {}", path.display()))?;
+        eprintln!("wrote {}", path.display());
     }
     Ok(())
 }

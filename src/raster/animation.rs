@@ -13,21 +13,40 @@ use super::Pixmap;
 /// colours of a cartoon frame (a few hundred) within a step of their own.
 const NEUQUANT_SPEED: i32 = 10;
 
-/// Writes `frames` (all one size) as a looping GIF at `fps` frames per second (each
-/// frame's delay in whole hundredths as [`delay_cs`] rounds them). Colours are quantised per
-/// frame ([`quantised_frame`]); pixels below half alpha become transparent, the rest opaque
-/// (GIF has one bit of alpha).
-pub fn write_gif(path: &Path, frames: &[&Pixmap], fps: u32) -> anyhow::Result<()> {
-    let Some(first) = frames.first() else {
-        anyhow::bail!("no frames to write");
-    };
-    let (w, h) = (first.width(), first.height());
-    let (w16, h16) = gif_size(path, w, h)?;
-    let file = std::fs::File::create(path)
-        .map_err(|e| InputError::file(path, format!("cannot create: {e}")))?;
-    let mut enc = gif::Encoder::new(BufWriter::new(file), w16, h16, &[])?;
-    enc.set_repeat(gif::Repeat::Infinite)?;
-    for (i, f) in frames.iter().enumerate() {
+/// A looping GIF being written frame by frame, so a long animation costs one frame of
+/// memory however many it has. It replaces the file atomically
+/// ([`crate::author::atomic::Replacement`]): until [`GifWriter::finish`] the old file
+/// stays, and a failure leaves it.
+pub struct GifWriter {
+    encoder: gif::Encoder<BufWriter<crate::author::atomic::Replacement>>,
+    size: (u32, u32),
+    fps: u32,
+    written: u64,
+    path: std::path::PathBuf,
+}
+
+impl GifWriter {
+    /// Starts a GIF of `width` x `height` frames at `fps` frames per second at `path`.
+    pub fn create(path: &Path, width: u32, height: u32, fps: u32) -> anyhow::Result<GifWriter> {
+        let (w16, h16) = gif_size(path, width, height)?;
+        let file = crate::author::atomic::Replacement::create(path)
+            .map_err(|e| InputError::file(path, format!("cannot create: {e}")))?;
+        let mut encoder = gif::Encoder::new(BufWriter::new(file), w16, h16, &[])?;
+        encoder.set_repeat(gif::Repeat::Infinite)?;
+        Ok(GifWriter {
+            encoder,
+            size: (width, height),
+            fps,
+            written: 0,
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// Adds the next frame (each shown for one frame time as [`delay_cs`] rounds it).
+    /// Colours are quantised per frame ([`quantised_frame`]); pixels below half alpha
+    /// become transparent, the rest opaque (GIF has one bit of alpha).
+    pub fn add(&mut self, f: &Pixmap) -> anyhow::Result<()> {
+        let (w, h) = self.size;
         anyhow::ensure!(
             (f.width(), f.height()) == (w, h),
             "GIF frames must all be {w} x {h}"
@@ -36,12 +55,36 @@ pub fn write_gif(path: &Path, frames: &[&Pixmap], fps: u32) -> anyhow::Result<()
         for px in rgba.chunks_exact_mut(4) {
             px[3] = if px[3] >= 128 { 255 } else { 0 };
         }
-        let mut frame = quantised_frame(w16, h16, &mut rgba);
-        frame.delay = delay_cs(i as u64, i as u64 + 1, fps);
+        let mut frame = quantised_frame(w as u16, h as u16, &mut rgba);
+        frame.delay = delay_cs(self.written, self.written + 1, self.fps);
         frame.dispose = gif::DisposalMethod::Background;
-        enc.write_frame(&frame)?;
+        self.encoder.write_frame(&frame)?;
+        self.written += 1;
+        Ok(())
     }
-    Ok(())
+
+    /// Ends the GIF and puts it in place of the old file.
+    pub fn finish(self) -> anyhow::Result<()> {
+        let path = self.path;
+        let cannot = |e: std::io::Error| InputError::file(&path, format!("cannot write: {e}"));
+        let buffered = self.encoder.into_inner().map_err(cannot)?;
+        let file = buffered.into_inner().map_err(|e| cannot(e.into_error()))?;
+        file.commit().map_err(cannot)?;
+        Ok(())
+    }
+}
+
+/// Writes `frames` (all one size) as a looping GIF at `fps` frames per second, as
+/// [`GifWriter`] does.
+pub fn write_gif(path: &Path, frames: &[&Pixmap], fps: u32) -> anyhow::Result<()> {
+    let Some(first) = frames.first() else {
+        anyhow::bail!("no frames to write");
+    };
+    let mut gif = GifWriter::create(path, first.width(), first.height(), fps)?;
+    for f in frames {
+        gif.add(f)?;
+    }
+    gif.finish()
 }
 
 /// The size as GIF fields, or an error naming `path` when a side exceeds 65535.

@@ -14,7 +14,7 @@ mod png_chunks;
 mod rows;
 pub mod text;
 
-pub use animation::{delay_cs, gif_size, quantised_frame, write_gif};
+pub use animation::{GifWriter, delay_cs, gif_size, quantised_frame, write_gif};
 pub use draw::{draw_closed_polyline, draw_dot, draw_line};
 pub use load::{
     MAX_PICTURE_FILE_BYTES, MAX_PICTURE_PIXELS, MAX_PICTURE_SIDE, decode_straight_rgba,

@@ -157,6 +157,22 @@ impl Pixmap {
         out
     }
 
+    /// The picture as the bytes of an RGBA PNG (straight alpha), for a writer that puts
+    /// them in place itself (atomically); `path` names the file in an error.
+    pub fn encode_png(&self, path: &Path) -> anyhow::Result<Vec<u8>> {
+        let straight = self.to_straight();
+        let mut bytes = Vec::new();
+        image::ImageEncoder::write_image(
+            image::codecs::png::PngEncoder::new(&mut bytes),
+            &straight,
+            self.width,
+            self.height,
+            image::ExtendedColorType::Rgba8,
+        )
+        .map_err(|e| InputError::file(path, format!("cannot encode PNG: {e}")))?;
+        Ok(bytes)
+    }
+
     /// Writes the picture as an RGBA PNG (straight alpha).
     pub fn save_png(&self, path: &Path) -> anyhow::Result<()> {
         let straight = self.to_straight();

@@ -1,9 +1,11 @@
 //! A tiny monitoring endpoint on std::net: `GET /metrics` (Prometheus text format) and
 //! `GET /health` (JSON: fresh frames in the last second, last reload outcome).
 //!
-//! Each connection gets its own small thread with a deadline for the whole request, so an
-//! idle client or one sending a byte a second delays nobody else; at most
-//! [`MAX_CONNECTIONS`] are served at once (more are closed at once). It only reads
+//! Each connection gets its own small thread with a deadline for the whole request (a read
+//! timeout), so an idle client or one sending a byte a second delays nobody else. At most
+//! [`MAX_CONNECTIONS`] are open at once; when a new one arrives at the limit, the
+//! connection that has waited longest for its request is closed to make room, so a client
+//! holding every slot with idle connections cannot take `/health` away from the monitor. It only reads
 //! [`Metrics`]: `/health` reads counters, `/metrics` a snapshot taken at most every
 //! [`SNAPSHOT_EVERY`], so scrapers cannot keep the display loop waiting on its metrics
 //! lock, and nothing here ever reaches the producer. Loopback only unless the caller
@@ -57,11 +59,40 @@ pub const SNAPSHOT_EVERY: Duration = Duration::from_millis(100);
 /// The longest request head read (request line and headers).
 const MAX_REQUEST_BYTES: usize = 8192;
 
-/// What every connection thread shares: the metrics and the cached `/metrics` page.
+/// What every connection thread shares: the metrics, the cached `/metrics` page and the
+/// connections still waiting for their request, oldest first.
 struct Server {
     metrics: Arc<Metrics>,
     page: Mutex<Option<(Instant, Arc<String>)>>,
     open: AtomicUsize,
+    waiting: Mutex<std::collections::VecDeque<(u64, TcpStream)>>,
+}
+
+impl Server {
+    /// Closes the connection that has waited longest for its request (its thread's read
+    /// ends at once); false when none is waiting.
+    fn evict_oldest(&self) -> bool {
+        let oldest = self
+            .waiting
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .pop_front();
+        oldest.is_some_and(|(_, stream)| stream.shutdown(std::net::Shutdown::Both).is_ok())
+    }
+
+    /// Notes connection `id` as waiting for its request.
+    fn wait_for(&self, id: u64, stream: &TcpStream) {
+        if let Ok(clone) = stream.try_clone() {
+            let mut waiting = self.waiting.lock().unwrap_or_else(|e| e.into_inner());
+            waiting.push_back((id, clone));
+        }
+    }
+
+    /// Connection `id` has its request (or gave up): no longer a candidate to close.
+    fn done_waiting(&self, id: u64) {
+        let mut waiting = self.waiting.lock().unwrap_or_else(|e| e.into_inner());
+        waiting.retain(|(k, _)| *k != id);
+    }
 }
 
 impl Server {
@@ -84,10 +115,12 @@ pub fn serve(listener: TcpListener, metrics: Arc<Metrics>) -> std::io::Result<()
         metrics,
         page: Mutex::new(None),
         open: AtomicUsize::new(0),
+        waiting: Mutex::new(std::collections::VecDeque::new()),
     });
     std::thread::Builder::new()
         .name("metrics-http".into())
         .spawn(move || {
+            let mut id = 0u64;
             for stream in listener.incoming() {
                 let stream = match stream {
                     Ok(s) => s,
@@ -98,16 +131,25 @@ pub fn serve(listener: TcpListener, metrics: Arc<Metrics>) -> std::io::Result<()
                         continue;
                     }
                 };
-                if server.open.fetch_add(1, Ordering::AcqRel) >= MAX_CONNECTIONS {
+                // At the limit, the longest-waiting connection makes room (its thread
+                // ends and gives its slot back); with none waiting, the new one is closed.
+                // Threads of evicted connections still ending may briefly exceed the
+                // limit, never twice over.
+                let open = server.open.fetch_add(1, Ordering::AcqRel);
+                if open >= 2 * MAX_CONNECTIONS
+                    || (open >= MAX_CONNECTIONS && !server.evict_oldest())
+                {
                     server.open.fetch_sub(1, Ordering::AcqRel);
                     continue;
                 }
+                id += 1;
+                let id = id;
                 let for_thread = server.clone();
                 let spawned = std::thread::Builder::new()
                     .name("metrics-conn".into())
                     .stack_size(64 * 1024)
                     .spawn(move || {
-                        if let Err(e) = answer(stream, &for_thread) {
+                        if let Err(e) = answer(id, stream, &for_thread) {
                             tracing::debug!("metrics request failed: {e}");
                         }
                         for_thread.open.fetch_sub(1, Ordering::AcqRel);
@@ -142,10 +184,13 @@ fn read_request_line(stream: &mut TcpStream, deadline: Instant) -> std::io::Resu
         .to_string())
 }
 
-fn answer(mut stream: TcpStream, server: &Server) -> std::io::Result<()> {
+fn answer(id: u64, mut stream: TcpStream, server: &Server) -> std::io::Result<()> {
     let deadline = Instant::now() + REQUEST_DEADLINE;
     stream.set_write_timeout(Some(REQUEST_DEADLINE))?;
-    let request_line = read_request_line(&mut stream, deadline)?;
+    server.wait_for(id, &stream);
+    let request_line = read_request_line(&mut stream, deadline);
+    server.done_waiting(id);
+    let request_line = request_line?;
     let mut parts = request_line.split_whitespace();
     let (method, target) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""));
     let path = target.split('?').next().unwrap_or("");
@@ -224,6 +269,33 @@ mod tests {
         }
         let took = started.elapsed();
         assert!(took < Duration::from_secs(1), "five answers took {took:?}");
+        drop(idle);
+    }
+
+    #[test]
+    fn health_answers_with_every_slot_held_by_idle_connections() {
+        let listener = bind("127.0.0.1:0", false).unwrap();
+        let addr = listener.local_addr().unwrap();
+        serve(listener, Arc::new(Metrics::new(30))).unwrap();
+        let idle: Vec<TcpStream> = (0..MAX_CONNECTIONS)
+            .map(|_| TcpStream::connect(addr).unwrap())
+            .collect();
+        // Let the server take all of them in before the probes.
+        std::thread::sleep(Duration::from_millis(200));
+        let answered = (0..30)
+            .filter(|_| {
+                let mut s = TcpStream::connect(addr).unwrap();
+                s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+                let mut out = String::new();
+                write!(s, "GET /health HTTP/1.1\r\nHost: x\r\n\r\n").is_ok()
+                    && s.read_to_string(&mut out).is_ok()
+                    && out.contains("\"status\":\"ok\"")
+            })
+            .count();
+        assert_eq!(
+            answered, 30,
+            "probes answered with {MAX_CONNECTIONS} idle held"
+        );
         drop(idle);
     }
 

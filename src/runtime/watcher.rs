@@ -286,6 +286,7 @@ pub fn spawn<L: Loader>(
     let thread = std::thread::Builder::new()
         .name("watcher".into())
         .spawn(move || {
+            lower_priority();
             // The watcher outlives its own bugs: a panic outside a reload (those are
             // contained one by one) is logged, counted, and the loop starts again.
             loop {
@@ -323,6 +324,26 @@ const FOLDER_CHECK: Duration = Duration::from_secs(1);
 
 /// A folder's identity (device and inode), so a folder deleted and made again under the
 /// same name is told from the one being watched.
+/// The nice value of the watcher's thread: a reload's preparation (and the threads it
+/// starts, which inherit it) yields the cores to the producer and the display loop, so a
+/// reload never costs a frame; it only takes longer on a busy host.
+pub const PREPARATION_NICE: i32 = 10;
+
+/// Lowers the calling thread (on Linux nice values are per thread) to
+/// [`PREPARATION_NICE`] under the batch policy (the scheduler never lets it preempt a
+/// normal thread for latency). Best effort: a refusal leaves it as it was.
+fn lower_priority() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: gettid has no preconditions; setpriority and sched_setscheduler act on this
+    // thread with a valid, initialised parameter block.
+    unsafe {
+        let tid = libc::gettid();
+        let param = libc::sched_param { sched_priority: 0 };
+        libc::sched_setscheduler(tid, libc::SCHED_BATCH, &param);
+        libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, PREPARATION_NICE);
+    }
+}
+
 fn folder_id(dir: &Path) -> Option<(u64, u64)> {
     let meta = std::fs::metadata(dir).ok().filter(|m| m.is_dir())?;
     #[cfg(unix)]

@@ -49,8 +49,7 @@ impl GifSink {
                 format!("{width}x{height} is too large for a GIF (65535 pixels a side at most)"),
             )
         })?;
-        let file = File::create(path)
-            .map_err(|e| InputError::file(path, format!("cannot create: {e}")))?;
+        let file = crate::input_file::create_output(path)?;
         let mut encoder = gif::Encoder::new(BufWriter::new(file), w, h, &[])
             .map_err(|e| InputError::file(path, format!("cannot start the GIF: {e}")))?;
         encoder

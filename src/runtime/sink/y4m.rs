@@ -35,10 +35,7 @@ impl Y4mSink {
         fps: u32,
     ) -> Result<Self, InputError> {
         let out: Box<dyn Write + Send> = match path {
-            Some(p) => Box::new(
-                std::fs::File::create(p)
-                    .map_err(|e| InputError::file(p, format!("cannot create: {e}")))?,
-            ),
+            Some(p) => Box::new(crate::input_file::create_output(p)?),
             None => Box::new(std::io::stdout()),
         };
         let (cw, ch) = (width.div_ceil(2) as usize, height.div_ceil(2) as usize);
