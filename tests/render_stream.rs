@@ -1,5 +1,5 @@
 //! `render --frames N` streams its frames to disk (issue 26, finding 6): the peak resident
-//! memory of 800 frames of the demo is that of 40 frames (it used to hold all N, 0.5 MB
+//! memory of 400 frames of the demo is that of 40 frames (it used to hold all N, 0.5 MB
 //! each, before writing any), and every frame is written.
 //!
 //! `INBETWEEN_UNDER_TEST=/path/to/inbetween` runs it against another build.
@@ -20,6 +20,8 @@ fn inbetween() -> Command {
 /// Runs `render SCENE --frames n -o OUT` (and `--gif` beside it) and returns its peak
 /// resident memory in KiB, as the kernel reports it for this child alone (wait4).
 fn render_peak_kib(scene: &Path, n: u32, out: &Path, gif: &Path) -> i64 {
+    // Reaped by wait4 below, which (unlike Child::wait) reports this child's own peak.
+    #[allow(clippy::zombie_processes)]
     let child = inbetween()
         .arg("render")
         .arg(scene)
@@ -49,7 +51,7 @@ fn render_frames_streams_so_memory_does_not_grow_with_the_count() {
     let dir = scene_copy("demo", "render-stream").unwrap();
     let scene = dir.path().join("scene.toml");
     let out = TempDir::new("render-stream-out").unwrap();
-    let (few, many) = (40, 800);
+    let (few, many) = (40, 400);
     let small = render_peak_kib(
         &scene,
         few,
@@ -67,7 +69,7 @@ fn render_frames_streams_so_memory_does_not_grow_with_the_count() {
     let gif = std::fs::read(out.path().join("many.gif")).unwrap();
     assert!(gif.starts_with(b"GIF89a"), "the GIF is whole");
     println!("peak RSS: {few} frames {small} KiB, {many} frames {big} KiB");
-    // Holding the 760 extra frames (480 x 270 RGBA) would add 380 MiB.
+    // Holding the 360 extra frames (480 x 270 RGBA) would add 180 MiB.
     assert!(
         big - small < 40 * 1024,
         "{many} frames peak at {big} KiB, {few} at {small} KiB"

@@ -652,7 +652,7 @@ mod tests {
         // A link that points nowhere is refused, naming the reason; nothing is written.
         std::fs::remove_file(&kept).unwrap();
         std::fs::write(&kept, &text).unwrap();
-        let mut doc = SceneDocument::open(&file).unwrap();
+        let doc = SceneDocument::open(&file).unwrap();
         std::fs::remove_file(&kept).unwrap();
         let err = doc.save(&text).unwrap_err().to_string();
         assert!(err.contains("refusing to write through it"), "{err}");

@@ -162,10 +162,8 @@ fn carry(from: &Path, to: &Path) -> io::Result<()> {
         } else if kind.is_dir() {
             std::fs::create_dir(&dest)?;
             carry(&src, &dest)?;
-        } else if kind.is_file() {
-            if std::fs::hard_link(&src, &dest).is_err() {
-                std::fs::copy(&src, &dest)?;
-            }
+        } else if kind.is_file() && std::fs::hard_link(&src, &dest).is_err() {
+            std::fs::copy(&src, &dest)?;
         }
         // FIFOs, sockets and devices are not carried: a scene folder has no use for them.
     }

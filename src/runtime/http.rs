@@ -143,7 +143,6 @@ pub fn serve(listener: TcpListener, metrics: Arc<Metrics>) -> std::io::Result<()
                     continue;
                 }
                 id += 1;
-                let id = id;
                 let for_thread = server.clone();
                 let spawned = std::thread::Builder::new()
                     .name("metrics-conn".into())
