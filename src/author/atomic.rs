@@ -7,8 +7,9 @@
 //! over the target, and the folder is flushed so the rename itself survives a power cut.
 //! A target that is a symlink is written through: the file it points to (at the end of the
 //! chain) is the one replaced, atomically, and the link stays a link. A link that points
-//! nowhere, and a target that is not a regular file (a folder, a FIFO, a device), are
-//! refused with a message saying so; nothing is written.
+//! nowhere, and a target that is not a regular file (a folder, a FIFO, a block device), are
+//! refused with a message saying so; nothing is written. A character device (`/dev/null`)
+//! is written to directly: there is no file to replace.
 
 use std::fs::{File, OpenOptions};
 use std::io::{self, Write};
@@ -56,7 +57,7 @@ fn target_of(path: &Path) -> io::Result<(PathBuf, Option<std::fs::Metadata>)> {
     } else {
         (path.to_path_buf(), meta)
     };
-    if !meta.is_file() {
+    if !meta.is_file() && !is_char_device(&meta) {
         return Err(io::Error::new(
             io::ErrorKind::InvalidInput,
             format!(
@@ -66,6 +67,21 @@ fn target_of(path: &Path) -> io::Result<(PathBuf, Option<std::fs::Metadata>)> {
         ));
     }
     Ok((target, Some(meta)))
+}
+
+/// A character device (`/dev/null`, a terminal): written to directly, since nothing on
+/// disk is replaced and a rename over it would replace the device itself.
+fn is_char_device(meta: &std::fs::Metadata) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        meta.file_type().is_char_device()
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = meta;
+        false
+    }
 }
 
 /// Creates a new file in `folder` under a fresh hidden name derived from `name`, with
@@ -113,6 +129,15 @@ impl Replacement {
     /// dangling link and anything that is not a regular file.
     pub fn create(path: &Path) -> io::Result<Replacement> {
         let (target, meta) = target_of(path)?;
+        if meta.as_ref().is_some_and(is_char_device) {
+            let file = OpenOptions::new().write(true).open(&target)?;
+            return Ok(Replacement {
+                file: Some(file),
+                tmp: PathBuf::new(),
+                target,
+                permissions: None,
+            });
+        }
         let name = target
             .file_name()
             .map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
@@ -136,6 +161,10 @@ impl Replacement {
     /// file's permissions) and flushes the folder; returns the file replaced.
     pub fn commit(mut self) -> io::Result<PathBuf> {
         let file = self.file.take().expect("committed once");
+        if self.tmp.as_os_str().is_empty() {
+            // A device, written directly: nothing to rename.
+            return Ok(std::mem::take(&mut self.target));
+        }
         if let Some(permissions) = self.permissions.take() {
             file.set_permissions(permissions)?;
         }
@@ -210,6 +239,15 @@ mod tests {
         assert!(e.to_string().contains("not a regular file"), "{e}");
         assert!(target.join("inside").exists());
         assert_eq!(names(dir.path()), ["scene.toml"]);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn dev_null_is_written_to_directly() {
+        let null = Path::new("/dev/null");
+        assert_eq!(write_atomically(null, b"discarded").unwrap(), null);
+        let meta = std::fs::metadata(null).unwrap();
+        assert!(is_char_device(&meta), "/dev/null is still the device");
     }
 
     #[cfg(unix)]
