@@ -3,8 +3,8 @@
 //! A part moves between the poses roughly by the shift of its centroid. Where that shift
 //! predicts the part's pixels in the other pose, but another part's pixels are there
 //! instead, the other part covers it: a vote for "the other is in front". Votes from both
-//! directions (A predicted into B, B back into A) are summed, and parts are drawn back to
-//! front by their net votes (won minus lost), ties in match order.
+//! directions (A predicted into B, B back into A) are summed per pair, and the pairs'
+//! verdicts are sorted topologically ([`order_from_votes`]).
 
 use glam::Vec2;
 
@@ -71,12 +71,90 @@ pub fn painter_order(maps: [&RegionMap; 2], origin_b: Vec2, parts: &[PartMotion]
             }
         }
     }
-    let net = |k: usize| -> i64 {
-        (0..n)
-            .map(|o| votes[k * n + o] as i64 - votes[o * n + k] as i64)
-            .sum()
-    };
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by_key(|&k| (net(k), k));
+    order_from_votes(&votes, n)
+}
+
+/// Back-to-front order from pairwise votes (`votes[front * n + back]`): every pair becomes
+/// one edge, from the part that more often covers the other, weighted by the margin; the
+/// parts are then sorted topologically, each time taking (in match order) a part that no
+/// remaining part is behind. On a cycle, the weakest remaining edge is dropped and the sort
+/// goes on, so one strong piece of evidence is never outvoted by a sum of unrelated ones
+/// (net votes put a front arm behind the torso: T over K by 1,000 and F over T by 10 made
+/// T's net larger than F's).
+pub fn order_from_votes(votes: &[u64], n: usize) -> Vec<usize> {
+    // margin[k][o]: the margin by which o covers k (o is drawn after k), 0 for no edge.
+    let mut margin = vec![0u64; n * n];
+    for k in 0..n {
+        for o in 0..n {
+            let (front, back) = (votes[o * n + k], votes[k * n + o]);
+            if front > back {
+                margin[k * n + o] = front - back;
+            }
+        }
+    }
+    let mut placed = vec![false; n];
+    let mut order = Vec::with_capacity(n);
+    while order.len() < n {
+        // A part is ready when nothing unplaced must be drawn before it.
+        let ready =
+            (0..n).find(|&k| !placed[k] && (0..n).all(|o| placed[o] || margin[o * n + k] == 0));
+        match ready {
+            Some(k) => {
+                placed[k] = true;
+                order.push(k);
+            }
+            None => {
+                // A cycle among the unplaced parts: drop its weakest edge.
+                let weakest = (0..n * n)
+                    .filter(|&e| margin[e] > 0 && !placed[e / n] && !placed[e % n])
+                    .min_by_key(|&e| (margin[e], e))
+                    .expect("no ready part means an edge among the unplaced ones");
+                margin[weakest] = 0;
+            }
+        }
+    }
     order
+}
+
+#[cfg(test)]
+mod tests {
+    use super::order_from_votes;
+
+    /// Votes for `n` parts from (front, back, count) triples.
+    fn votes(n: usize, evidence: &[(usize, usize, u64)]) -> Vec<u64> {
+        let mut v = vec![0; n * n];
+        for &(front, back, count) in evidence {
+            v[front * n + back] += count;
+        }
+        v
+    }
+
+    #[test]
+    fn a_small_margin_still_puts_the_front_arm_before_the_torso() {
+        // K(0) = back arm, T(1) = torso, F(2) = front arm: T over K by 1,000, F over T by 10.
+        let order = order_from_votes(&votes(3, &[(1, 0, 1000), (2, 1, 10)]), 3);
+        assert_eq!(order, vec![0, 1, 2], "K, T, F back to front");
+    }
+
+    #[test]
+    fn opposing_votes_are_netted_per_pair() {
+        // 0 covers 1 300 times, 1 covers 0 100 times: 0 is in front.
+        let order = order_from_votes(&votes(2, &[(0, 1, 300), (1, 0, 100)]), 2);
+        assert_eq!(order, vec![1, 0]);
+    }
+
+    #[test]
+    fn a_cycle_is_broken_at_its_weakest_edge() {
+        // 1 over 0 by 50, 2 over 1 by 40, 0 over 2 by 5 (the weakest): 0, 1, 2.
+        let order = order_from_votes(&votes(3, &[(1, 0, 50), (2, 1, 40), (0, 2, 5)]), 3);
+        assert_eq!(order, vec![0, 1, 2]);
+        // The same cycle with its weakest edge elsewhere: 2 over 1 by 3 is dropped.
+        let order = order_from_votes(&votes(3, &[(1, 0, 50), (2, 1, 3), (0, 2, 60)]), 3);
+        assert_eq!(order, vec![2, 0, 1]);
+    }
+
+    #[test]
+    fn parts_without_evidence_keep_match_order() {
+        assert_eq!(order_from_votes(&votes(4, &[]), 4), vec![0, 1, 2, 3]);
+    }
 }
