@@ -15,6 +15,8 @@
 //! - [`shape`]: mattes, sub-pixel contours, anchor sampling, components.
 //! - [`parts`]: a character's moving parts found from its colours, matched between the two
 //!   poses and put in depth order (the labels a scene would otherwise give by hand).
+//! - [`rig`]: a character's rig read from its two drawings: joints and bones matched by
+//!   name (the near limb stays the near limb), pixels bound to bones, bones in depth order.
 //! - [`correspond`]: anchor correspondences between two poses (skeleton-driven or automatic).
 //! - [`regress`]: ERBF kernel regression by RJMCMC: the displacement field between two poses,
 //!   and the generic sampler BARMA reuses.
@@ -54,6 +56,7 @@ pub mod parts;
 pub mod raster;
 pub mod regress;
 pub mod render;
+pub mod rig;
 pub mod runtime;
 pub mod scene;
 pub mod shape;

@@ -22,7 +22,7 @@ use glam::Vec2;
 
 use crate::raster::Pixmap;
 
-pub use depth::{PartMotion, order_from_votes, painter_order};
+pub use depth::{PartMotion, painter_order};
 pub use matching::{MAX_COST, RegionFeatures, match_regions};
 pub use palette::Palette;
 pub use regions::{OUTSIDE, RegionMap};

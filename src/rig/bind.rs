@@ -1,0 +1,87 @@
+//! Pixels bound to bones, and which bone is drawn in front of which.
+//!
+//! Each bone is a capsule: its segment and a radius (the drawing's half-width along it).
+//! Where an outline is drawn over another bone's inside, that bone is behind: an ink pixel
+//! that lies on bone i's outline (at about its radius from its segment) and well inside
+//! bone j's capsule is a vote for "i in front of j". The votes of both poses decide the
+//! painter's order ([`crate::parts::order_from_votes`]). A pixel is then bound to the
+//! front-most bone whose capsule holds it (so one-colour limbs split along the occlusion
+//! line), or, inside none, to the bone whose capsule is nearest.
+
+use glam::Vec2;
+
+use crate::raster::Pixmap;
+
+use super::trace::segment_distance;
+
+/// One bone as the binding sees it in one pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Capsule {
+    /// Parent joint.
+    pub from: Vec2,
+    /// Child joint.
+    pub to: Vec2,
+    /// Half-width.
+    pub radius: f32,
+}
+
+/// Ink is darker than this (straight luminance, 0-255): an outline or an occlusion line.
+const INK_LUMA: f32 = 45.0;
+/// Distances from every pixel of `picture` to every capsule's segment:
+/// `out[bone * pixels + pixel]`.
+pub fn distances(picture: &Pixmap, capsules: &[Capsule]) -> Vec<f32> {
+    let w = picture.width() as usize;
+    let n = w * picture.height() as usize;
+    let mut out = vec![f32::INFINITY; capsules.len() * n];
+    for (b, c) in capsules.iter().enumerate() {
+        for (i, px) in picture.data().chunks_exact(4).enumerate() {
+            if px[3] >= 128 {
+                let p = Vec2::new((i % w) as f32, (i / w) as f32);
+                out[b * n + i] = segment_distance(p, c.from, c.to);
+            }
+        }
+    }
+    out
+}
+
+/// Whether a premultiplied pixel is ink: opaque and dark.
+pub fn is_ink(px: &[u8]) -> bool {
+    px[3] >= 128 && luma(px) < INK_LUMA
+}
+
+/// Straight luminance of a premultiplied pixel.
+fn luma(px: &[u8]) -> f32 {
+    let a = px[3] as f32 / 255.0;
+    (0.299 * px[0] as f32 + 0.587 * px[1] as f32 + 0.114 * px[2] as f32) / a.max(1e-3)
+}
+
+/// The bone of every opaque pixel (`usize::MAX` for transparent ones): the front-most
+/// bone (latest in `order`, back to front) whose capsule holds it, else the bone whose
+/// capsule surface is nearest.
+pub fn bind(picture: &Pixmap, capsules: &[Capsule], dist: &[f32], order: &[usize]) -> Vec<usize> {
+    let n = (picture.width() * picture.height()) as usize;
+    picture
+        .data()
+        .chunks_exact(4)
+        .enumerate()
+        .map(|(i, px)| {
+            if px[3] < 128 {
+                return usize::MAX;
+            }
+            let inside = order
+                .iter()
+                .rev()
+                .copied()
+                .find(|&b| dist[b * n + i] <= capsules[b].radius);
+            inside.unwrap_or_else(|| {
+                (0..capsules.len())
+                    .min_by(|&x, &y| {
+                        let dx = dist[x * n + i] - capsules[x].radius;
+                        let dy = dist[y * n + i] - capsules[y].radius;
+                        dx.total_cmp(&dy)
+                    })
+                    .unwrap_or(0)
+            })
+        })
+        .collect()
+}
