@@ -70,6 +70,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let settings = PrepareSettings {
         parts: args.parts.settings(),
+        rig: args.parts.rig(),
         ..PrepareSettings::default()
     };
     let inbetween = |a: &Pixmap, b: &Pixmap, motion: Motion| -> anyhow::Result<FloatFrame> {

@@ -81,6 +81,9 @@ pub enum PartsArg {
     /// Split it into the moving parts its colours show, matched between the poses and
     /// drawn back to front (label images, where a scene gives them, still win).
     Auto,
+    /// Cut it into the bones of the rig found in its two drawings (near and far limbs
+    /// matched by depth), each turning about its joint with `--motion rigid`.
+    Rig,
 }
 
 impl PartsArg {
@@ -89,7 +92,13 @@ impl PartsArg {
         match self {
             PartsArg::Whole => None,
             PartsArg::Auto => Some(inbetween::parts::PartSettings::default()),
+            PartsArg::Rig => None,
         }
+    }
+
+    /// Whether it asks for the found rig.
+    pub fn rig(self) -> bool {
+        self == PartsArg::Rig
     }
 }
 

@@ -93,6 +93,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         blend: args.blend,
         colour_tolerance: args.colour_tolerance,
         parts: args.parts.settings(),
+        rig: args.parts.rig(),
         ..PrepareSettings::default()
     };
     let options = FitOptions {

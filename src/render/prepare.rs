@@ -11,6 +11,7 @@ use crate::keymotion::{AttachedBone, SkeletonMotion};
 use crate::matte::MattedPictures;
 use crate::parts::{FoundParts, PartSettings, find_parts};
 use crate::raster::{Pixmap, load_picture, neighbours4};
+use crate::rig::{FoundRig, find_rig};
 use crate::scene::{ActorKind, Character, CorrespondenceMode, Scene, SkeletonSpec};
 use crate::shape::{self, AnchorSpacing, Component};
 use crate::trajectory::BEND_EXPONENT;
@@ -50,6 +51,10 @@ pub struct PrepareSettings {
     /// name scene components) into the moving parts [`crate::parts`] finds; `None` warps
     /// each such character as one piece.
     pub parts: Option<PartSettings>,
+    /// Cut characters without label images or a skeleton into the bones of the rig
+    /// [`crate::rig`] reads from their two drawings, each on its found bone (before
+    /// `parts`; a figure without a rig falls back with one log line).
+    pub rig: bool,
 }
 
 impl Default for PrepareSettings {
@@ -63,6 +68,7 @@ impl Default for PrepareSettings {
             blend: Blend::Morph,
             colour_tolerance: DEFAULT_COLOUR_TOLERANCE,
             parts: None,
+            rig: false,
         }
     }
 }
@@ -354,6 +360,15 @@ impl PosePair<'_> {
     /// fewer than two parts, or whose parts cannot be traced, falls back to the whole
     /// figure (with a log line), so automatic parts never make a character fail.
     fn prepare_with_parts(&self, settings: &PrepareSettings) -> Result<PreparedPair, InputError> {
+        if settings.rig && self.labels.is_none() && self.skeleton.is_none() {
+            match find_rig([&self.pictures[0], &self.pictures[1]], self.origin_b()) {
+                Ok(rig) => return self.prepare_with_rig(rig, settings),
+                Err(e) => tracing::info!(
+                    "{}: no rig found ({e}); not cut into bones",
+                    self.paths[0].display()
+                ),
+            }
+        }
         let found = match settings.parts {
             Some(parts) if self.labels.is_none() && self.skeleton.is_none() => find_parts(
                 [&self.pictures[0], &self.pictures[1]],
@@ -382,6 +397,40 @@ impl PosePair<'_> {
         with_parts.prepare(settings).or_else(|e| {
             tracing::warn!(
                 "{}: automatic parts failed ({e}); warping the figure as one piece",
+                self.paths[0].display()
+            );
+            self.prepare(settings)
+        })
+    }
+
+    /// [`PosePair::prepare`] on a found rig: one labelled part and layer per bone, each
+    /// hanging on its bone; falls back to the whole figure (with a log line) when the
+    /// parts cannot be traced.
+    fn prepare_with_rig(
+        &self,
+        rig: FoundRig,
+        settings: &PrepareSettings,
+    ) -> Result<PreparedPair, InputError> {
+        let components: Vec<(String, [u8; 3])> = rig
+            .bones
+            .iter()
+            .enumerate()
+            .map(|(k, name)| (name.clone(), FoundParts::label_colour(k)))
+            .collect();
+        let layers: Vec<Vec<usize>> = rig.order.iter().map(|&k| vec![k]).collect();
+        let with_rig = PosePair {
+            paths: self.paths,
+            pictures: self.pictures.clone(),
+            labels: Some((self.paths, rig.labels)),
+            components: &components,
+            layers: &layers,
+            skeleton: Some(&rig.skeleton),
+            mode: self.mode,
+            overlap: AUTO_PART_OVERLAP,
+        };
+        with_rig.prepare(settings).or_else(|e| {
+            tracing::warn!(
+                "{}: the rig's parts failed ({e}); warping the figure as one piece",
                 self.paths[0].display()
             );
             self.prepare(settings)

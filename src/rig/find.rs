@@ -15,7 +15,7 @@ use glam::Vec2;
 use super::trace::{Traced, arc_length, segment_distance};
 
 /// Feet are ends in this lowest fraction of the figure.
-const FOOT_ZONE: f32 = 0.3;
+const FOOT_ZONE: f32 = 0.45;
 /// A leg is at least this long (fraction of the figure's height).
 const MIN_LEG: f32 = 0.2;
 /// An arm is at least this long.
