@@ -148,3 +148,38 @@ fn the_render_command_splits_the_shared_walks_into_parts() {
     let mid = load_picture(&out).unwrap();
     assert_eq!((mid.width(), mid.height()), (96, 128));
 }
+
+/// Issue 26 finding 4: a picture of colour noise (thousands of one-pixel regions) took
+/// 20-130 s and 1.5 GB at 128 x 128 (256 x 256 aborted); regions are now capped per
+/// picture and the split is linear in pixels.
+#[test]
+fn colour_noise_renders_with_automatic_parts_in_bounded_time() {
+    let tmp = TempDir::new("auto-parts-noise").unwrap();
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let [a, b] = ["a.png", "b.png"].map(|name| {
+        let mut p = Pixmap::new(192, 192);
+        for px in p.data_mut().chunks_exact_mut(4) {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            let bits = (state >> 33).to_le_bytes();
+            px.copy_from_slice(&[bits[0], bits[1], bits[2], 255]);
+        }
+        let path = tmp.path().join(name);
+        p.save_png(&path).unwrap();
+        path
+    });
+    let out = tmp.path().join("mid.png");
+    let started = std::time::Instant::now();
+    let status = Command::new(env!("CARGO_BIN_EXE_inbetween"))
+        .args(["render", "--parts", "auto", "-o"])
+        .arg(&out)
+        .args([&a, &b])
+        .status()
+        .unwrap();
+    let took = started.elapsed();
+    assert!(status.success());
+    assert!(took.as_secs_f64() < 15.0, "took {took:?}");
+    let mid = load_picture(&out).unwrap();
+    assert!(mid.data().chunks_exact(4).any(|px| px[3] > 0));
+}

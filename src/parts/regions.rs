@@ -5,6 +5,10 @@
 //! minimum area (antialiased seams, highlights, a pupil) are not parts of their own: they
 //! join the neighbour they share the most border with, and so do the half-transparent
 //! fringe pixels of the outline, so every visible pixel ends in a part.
+//!
+//! Cost: linear in pixels. At most [`MAX_REGIONS`] regions survive per picture (the largest;
+//! a noisy or dithered picture has thousands of specks), so everything after the split
+//! (matching, depth order, one layer per part) has a fixed bound whatever the picture.
 
 use crate::raster::{Pixmap, neighbours4};
 
@@ -12,6 +16,11 @@ use super::palette::{Palette, opaque_colour};
 
 /// Label of a pixel outside the figure.
 pub const OUTSIDE: u32 = u32::MAX;
+
+/// The most regions a picture keeps: beyond it only the largest stay and the rest join
+/// their neighbours (a coarser split, never a refusal). Drawn characters have a few dozen
+/// regions of 20 px or more; matching and depth order cost the square of this.
+pub const MAX_REGIONS: usize = 64;
 
 /// One label per pixel: the region it belongs to, or [`OUTSIDE`].
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -128,23 +137,41 @@ impl RegionMap {
     }
 
     /// Merges regions under `min_area` pixels (all of them, when every region is that
-    /// small) and the fringe into their neighbours.
+    /// small) and the fringe into their neighbours; beyond [`MAX_REGIONS`], the smallest
+    /// of the rest too.
     fn absorb_small(&mut self, min_area: u32) {
         let areas = self.areas();
         let mut keep: Vec<bool> = areas.iter().map(|&a| a >= min_area).collect();
         if !keep.iter().any(|&k| k) {
             keep.fill(true);
         }
+        let mut kept: Vec<usize> = (0..keep.len()).filter(|&l| keep[l]).collect();
+        if kept.len() > MAX_REGIONS {
+            // Largest first, ties to the smaller label: the same picture keeps the same.
+            kept.select_nth_unstable_by_key(MAX_REGIONS, |&l| (std::cmp::Reverse(areas[l]), l));
+            for &l in &kept[MAX_REGIONS..] {
+                keep[l] = false;
+            }
+        }
         self.keep_only(&keep);
     }
 
     /// Pass after pass, every visible pixel without a label takes the label most of its 8
-    /// neighbours carry (ties to the smaller label), until none changes.
+    /// neighbours carry (ties to the smaller label), until none changes. Each pass looks
+    /// only at the pixels next to those the pass before labelled (no other pixel can have
+    /// gained a labelled neighbour), so the whole growth is linear in pixels.
     fn grow(&mut self) {
         let (w, h) = (self.width as usize, self.height as usize);
+        let unlabelled = |labels: &[u32], i: usize| self.figure[i] && labels[i] == OUTSIDE;
         let mut todo: Vec<usize> = (0..w * h)
-            .filter(|&i| self.figure[i] && self.labels[i] == OUTSIDE)
+            .filter(|&i| {
+                unlabelled(&self.labels, i)
+                    && neighbours8(i, w, h).any(|j| self.labels[j] != OUTSIDE)
+            })
             .collect();
+        // The pass that last queued each pixel, so a pixel is looked at once per pass.
+        let mut queued = vec![0u32; w * h];
+        let mut pass = 1u32;
         let mut votes: Vec<(u32, u32)> = Vec::with_capacity(8);
         let mut assigned = Vec::new();
         while !todo.is_empty() {
@@ -168,13 +195,19 @@ impl RegionMap {
                     assigned.push((i, l));
                 }
             }
-            if assigned.is_empty() {
-                break;
-            }
             for &(i, l) in &assigned {
                 self.labels[i] = l;
             }
-            todo.retain(|&i| self.labels[i] == OUTSIDE);
+            pass += 1;
+            todo.clear();
+            for &(i, _) in &assigned {
+                for j in neighbours8(i, w, h) {
+                    if queued[j] != pass && unlabelled(&self.labels, j) {
+                        queued[j] = pass;
+                        todo.push(j);
+                    }
+                }
+            }
         }
     }
 }
@@ -210,6 +243,35 @@ mod tests {
         let areas = map.areas();
         assert_eq!(areas[label(0, 0) as usize], 100);
         assert_eq!(areas[label(15, 5) as usize], 100);
+    }
+
+    #[test]
+    fn beyond_the_cap_only_the_largest_regions_stay_and_every_pixel_keeps_a_label() {
+        // 20 x 10 tiles of 6 x 6 in alternating colours (200 regions of 36 px), and one
+        // larger tile: the largest 64 survive, the rest join them.
+        let mut p = Pixmap::new(120, 60);
+        for ty in 0..10 {
+            for tx in 0..20 {
+                let colour = if (tx + ty) % 2 == 0 {
+                    [200, 0, 0, 255]
+                } else {
+                    [0, 0, 200, 255]
+                };
+                p.fill_rect([tx * 6, ty * 6, tx * 6 + 6, ty * 6 + 6], colour);
+            }
+        }
+        p.fill_rect([0, 0, 6, 12], [0, 200, 0, 255]);
+        let palette = Palette::fit(&[&p], 3).unwrap();
+        let map = RegionMap::split(&p, &palette, 20);
+        let areas = map.areas();
+        let used = areas.iter().filter(|&&a| a > 0).count();
+        assert_eq!(used, MAX_REGIONS, "{used} regions");
+        assert!(map.labels().iter().all(|&l| l != OUTSIDE));
+        assert_eq!(areas.iter().sum::<u32>(), 120 * 60);
+        assert!(
+            areas[map.labels()[0] as usize] >= 72,
+            "the largest tile stays"
+        );
     }
 
     #[test]
