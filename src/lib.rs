@@ -35,6 +35,7 @@
 //!   deadlines, sinks (window, PNG, GIF, y4m), hot reload, metrics. Generic over content.
 //! - [`error`]: the error kinds that map to the program's exit codes.
 //! - [`input_file`]: opening user files: regular files only, never blocking, size-capped.
+//! - [`input_range`]: the documented range of every number a user gives, checked in one place.
 //! - [`thread_cpu`]: thread CPU clocks, so frame times can be told from descheduling.
 //!
 //! Offline work (`inbetween fit`, `render`, `eval`) is plain function calls over these
@@ -47,6 +48,7 @@ pub mod correspond;
 pub mod error;
 pub mod eval;
 pub mod input_file;
+pub mod input_range;
 pub mod keymotion;
 pub mod matte;
 pub mod motion;

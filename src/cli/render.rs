@@ -24,7 +24,8 @@ pub struct Args {
     /// A scene file (.toml), or two pictures: pose A and pose B.
     #[arg(required = true, num_args = 1..=2, value_name = "SCENE | A.png B.png")]
     pub inputs: Vec<PathBuf>,
-    /// Phase of the in-between: 0 is pose A, 1 is pose B.
+    /// Phase of the in-between: 0 is pose A, 1 is pose B (-1 to 2: beyond either pose the
+    /// motion extrapolates, at most one pose-to-pose step).
     #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     pub phase: f64,
     /// Write N frames from pose A to pose B (phases 0, 1/(N-1), ..., 1) instead of one.
@@ -83,9 +84,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if !(0.0..=255.0).contains(&args.colour_tolerance) {
         return Err(InputError::value("--colour-tolerance", "must be between 0 and 255").into());
     }
-    if !args.phase.is_finite() {
-        return Err(InputError::value("--phase", "must be a number").into());
-    }
+    inbetween::input_range::PHASE
+        .check(args.phase)
+        .map_err(|what| InputError::value("--phase", what))?;
     if args.frames == Some(0) || args.frames == Some(1) {
         return Err(InputError::value("--frames", "needs at least 2 frames").into());
     }

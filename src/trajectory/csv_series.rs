@@ -1,11 +1,13 @@
 //! A series from one column of a CSV file: a header row naming the columns, then one row
 //! per frame. Kept small on purpose: plain comma-separated numbers, optional quotes around
-//! header names, `#` comment lines and blank lines skipped. Every problem names the file,
-//! and the line when there is one.
+//! header names, `#` comment lines and blank lines skipped. Every value is within
+//! [`VALUE`]'s range (the one check every CSV source, sway or path, gets). Every problem
+//! names the file, and the line when there is one.
 
 use std::path::Path;
 
 use crate::error::InputError;
+use crate::input_range::VALUE;
 
 /// The largest series accepted (a day at 30 fps): a CSV source is a loop, not a film.
 pub const MAX_ROWS: usize = 30 * 86_400;
@@ -67,6 +69,9 @@ pub fn parse_csv_column(path: &Path, text: &str, column: &str) -> Result<Vec<f64
                     format!("line {line}: `{cell}` in column `{column}` is not a number"),
                 )
             })?;
+        let value = VALUE.check(value).map_err(|what| {
+            InputError::file(path, format!("line {line}, column `{column}`: {what}"))
+        })?;
         if values.len() == MAX_ROWS {
             return Err(InputError::file(
                 path,
@@ -107,6 +112,11 @@ mod tests {
             ("a,b\n1,2\n3\n", "a", "line 3: 1 cells"),
             ("a,b\n1,x\n", "b", "line 2: `x` in column `b`"),
             ("a,b\n1,nan\n", "b", "not a number"),
+            (
+                "a,b\n1,2\n1,9e307\n",
+                "b",
+                "line 3, column `b`: `9e307` is outside -1000000..=1000000",
+            ),
             ("a,b\n", "a", "no rows"),
         ] {
             let err = parse_csv_column(path, text, column)

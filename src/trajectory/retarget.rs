@@ -44,6 +44,7 @@ use std::path::{Path, PathBuf};
 use glam::Vec2;
 
 use crate::error::InputError;
+use crate::input_range::VALUE;
 
 use super::sources::{BEND_EXPONENT, SwaySettings};
 
@@ -248,16 +249,17 @@ impl Table<'_> {
     }
 
     fn number(&self, k: &str, default: f64) -> Result<f64, InputError> {
-        match self.t.get(k) {
-            None => Ok(default),
-            Some(v) => as_number(v).ok_or_else(|| self.error(k, "must be a number")),
-        }
+        Ok(self.optional_number(k)?.unwrap_or(default))
     }
 
+    /// The number at `k`, if given, within the range every value has ([`VALUE`]).
     fn optional_number(&self, k: &str) -> Result<Option<f64>, InputError> {
         self.t
             .get(k)
-            .map(|v| as_number(v).ok_or_else(|| self.error(k, "must be a number")))
+            .map(|v| {
+                let n = as_number(v).ok_or_else(|| self.error(k, "must be a number"))?;
+                VALUE.check(n).map_err(|what| self.error(k, what))
+            })
             .transpose()
     }
 

@@ -58,6 +58,9 @@ impl SwayError {
     }
 }
 
+/// The highest frame rate a sway steps at (a display loop runs at most 240).
+const MAX_FPS: f64 = 1000.0;
+
 /// The largest sway amplitude accepted, in degrees (a sway, not a loop-the-loop).
 pub const MAX_SWAY_AMPLITUDE_DEG: f64 = 85.0;
 
@@ -120,7 +123,12 @@ impl SwaySettings {
             c > 0.0 && c < 100.0,
             "above 0 and below 100 per second",
         )?;
-        check("fps", self.fps, self.fps >= 1.0, "at least 1")
+        check(
+            "fps",
+            self.fps,
+            (1.0..=MAX_FPS).contains(&self.fps),
+            "1 to 1000 frames a second",
+        )
     }
 }
 
