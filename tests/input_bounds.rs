@@ -117,3 +117,70 @@ fn a_phase_past_its_range_is_refused_and_one_within_draws_the_figure() {
         assert!(shown > 500, "--phase {phase}: {shown} pixels drawn");
     }
 }
+
+/// `n` random straight strokes, one pixel wide and 8 to 40 long, on a transparent `side`
+/// square: line art whose outline is hundreds of separate pieces.
+fn strokes(path: &Path, side: u32, n: usize, mut state: u64) {
+    let mut next = move || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (state >> 33) as f32 / (1u64 << 31) as f32
+    };
+    let mut p = Pixmap::new(side, side);
+    for _ in 0..n {
+        let (x0, y0) = (next() * side as f32, next() * side as f32);
+        let angle = next() * std::f32::consts::PI;
+        let length = 8.0 + 32.0 * next();
+        for k in 0..length as u32 {
+            let (x, y) = (x0 + k as f32 * angle.cos(), y0 + k as f32 * angle.sin());
+            if x >= 0.0 && y >= 0.0 && x < side as f32 && y < side as f32 {
+                p.fill_rect(
+                    [x as u32, y as u32, x as u32 + 1, y as u32 + 1],
+                    [0, 0, 0, 255],
+                );
+            }
+        }
+    }
+    p.save_png(path).unwrap();
+}
+
+/// The anchor correspondences `check` reports for the scene's one character.
+fn correspondences(stdout: &str) -> usize {
+    let (before, _) = stdout
+        .split_once(" anchor correspondences")
+        .expect("check reports the correspondences");
+    before.rsplit(' ').next().unwrap().parse().unwrap()
+}
+
+/// Finding 5: 512 x 512 line art of 2,000 thin strokes took over a minute and 1.5 GB on
+/// main, every stroke a piece of contour anchored every 2 px; anchors per picture are now
+/// capped (coarser spacing beyond [`inbetween::shape::MAX_ANCHORS`]) and so are pieces.
+#[test]
+fn line_art_of_many_thin_strokes_checks_and_renders_within_its_anchor_budget() {
+    let dir = TempDir::new("input-bounds-lineart").unwrap();
+    strokes(&dir.path().join("a.png"), 512, 2000, 5);
+    strokes(&dir.path().join("b.png"), 512, 2000, 6);
+    std::fs::write(
+        dir.path().join("scene.toml"),
+        "[scene]\nsize = [512, 512]\n\n[[actor]]\nname = \"ink\"\nposes = [\"a.png\", \
+         \"b.png\"]\nat = [0, 0]\n",
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_inbetween"))
+        .current_dir(dir.path())
+        .args(["check", "scene.toml"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}");
+    let pairs = correspondences(&stdout);
+    let budget = inbetween::shape::MAX_ANCHORS;
+    // Each anchor pairs once, or a few times where B has outline A lacks.
+    assert!(pairs <= budget * 5 / 4, "{pairs} correspondences");
+    let (code, err, took) = inbetween(dir.path(), &["render", "scene.toml", "-o", "mid.png"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(took < Duration::from_secs(20), "took {took:?}");
+    let mid = load_picture(&dir.path().join("mid.png")).unwrap();
+    assert!(mid.data().chunks_exact(4).any(|px| px[3] > 0));
+}

@@ -400,6 +400,11 @@ impl PosePair<'_> {
                     .map_err(|e| e.into_input_error(self.paths[p], self.label_path(p)))
             })
             .try_map_all()?;
+        // Pose A's anchors stay within the per-picture budget (coarser beyond it).
+        let settings = &PrepareSettings {
+            anchor_spacing: shape::budget_spacing(&comps[0], settings.anchor_spacing),
+            ..*settings
+        };
         let skeleton = self.skeleton_motion(origin_b)?;
         // Per scene component: its contour pairs (points on A, points on B, picture coords).
         let n_comp = self.components.len().max(1);

@@ -8,6 +8,24 @@ use super::error::ShapeError;
 /// affine part of the regression alone has 6 unknowns) or be aligned reliably.
 pub const MIN_ANCHORS: usize = 8;
 
+/// The most anchors a picture gets (about: each piece rounds its share): the alignment,
+/// the regression and the grid weights cost grows with the count (the alignment with its
+/// square per piece). Outlines longer than this many spacings are sampled more coarsely
+/// ([`budget_spacing`]); the shared sprites and shipped scenes stay far below it.
+pub const MAX_ANCHORS: usize = 2048;
+
+/// The arc-length spacing in pixels for anchors on one picture's `components`: `spacing`
+/// where that gives at most [`MAX_ANCHORS`] over all their outlines, else the coarser
+/// spacing that gives [`MAX_ANCHORS`].
+pub fn budget_spacing(components: &[Component], spacing: f32) -> f32 {
+    let total: f32 = components
+        .iter()
+        .flat_map(|c| &c.contours)
+        .map(Contour::perimeter)
+        .sum();
+    spacing.max(total / MAX_ANCHORS as f32)
+}
+
 /// How densely anchors are sampled along a contour.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum AnchorSpacing {

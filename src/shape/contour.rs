@@ -12,6 +12,12 @@ pub const ISO_LEVEL: f32 = 127.5;
 /// anti-aliasing, dust in a scan) and are dropped.
 pub const MIN_PIECE_AREA: f32 = 6.0;
 
+/// The most pieces a picture's (or a component's) outline keeps, the largest: line art of
+/// thousands of separate strokes and dots would otherwise cost the piece pairing of the
+/// correspondence the square of their count. The pieces dropped still move with the warp
+/// grid (contours only place anchors, they are never drawn).
+pub const MAX_PIECES: usize = 256;
+
 /// A closed outline in picture coordinates (pixel (x, y) covers `[x, x+1) x [y, y+1)`, its
 /// centre is `(x + 0.5, y + 0.5)`; x right, y down).
 ///
@@ -176,7 +182,7 @@ pub fn outer_contours(picture: &Pixmap) -> Vec<Contour> {
 /// border of zeros around the picture so every outline closes. Crossing points are linearly
 /// interpolated along cell edges. Saddle cells join their two inside corners (8-connected
 /// inside, like [`super::Matte::regions`]). Holes (anticlockwise loops) and specks below
-/// [`MIN_PIECE_AREA`] are dropped; the rest come back largest first.
+/// [`MIN_PIECE_AREA`] are dropped; the rest come back largest first, at most [`MAX_PIECES`].
 pub(crate) fn trace_outer(
     width: u32,
     height: u32,
@@ -267,6 +273,7 @@ pub(crate) fn trace_outer(
         }
     }
     contours.sort_by(|a, b| b.area().total_cmp(&a.area()));
+    contours.truncate(MAX_PIECES);
     contours
 }
 

@@ -32,9 +32,12 @@ mod field;
 mod fill;
 mod matte;
 
-pub use anchor::{Anchor, AnchorSpacing, MIN_ANCHORS, component_anchors, sample_contour};
+pub use anchor::{
+    Anchor, AnchorSpacing, MAX_ANCHORS, MIN_ANCHORS, budget_spacing, component_anchors,
+    sample_contour,
+};
 pub use component::{Component, extract_components, label_colours};
-pub use contour::{ArcWalker, Contour, ISO_LEVEL, MIN_PIECE_AREA, outer_contours};
+pub use contour::{ArcWalker, Contour, ISO_LEVEL, MAX_PIECES, MIN_PIECE_AREA, outer_contours};
 pub use error::ShapeError;
 pub use field::{ShapeField, shape_field};
 pub use fill::fill_polygons;
