@@ -184,3 +184,22 @@ fn line_art_of_many_thin_strokes_checks_and_renders_within_its_anchor_budget() {
     let mid = load_picture(&dir.path().join("mid.png")).unwrap();
     assert!(mid.data().chunks_exact(4).any(|px| px[3] > 0));
 }
+
+/// Two pictures are held to `--max-memory` as a scene is (main rendered any pair
+/// unchecked): a 512 x 512 pair needs about 61 MiB, so 32M refuses it naming pose A.
+#[test]
+fn a_picture_pair_over_max_memory_is_refused_before_work_starts() {
+    let dir = TempDir::new("input-bounds-pair").unwrap();
+    strokes(&dir.path().join("a.png"), 512, 50, 1);
+    strokes(&dir.path().join("b.png"), 512, 50, 2);
+    let args = ["render", "a.png", "b.png", "-o", "mid.png", "--max-memory"];
+    let (code, err, _) = inbetween(dir.path(), &[&args[..], &["32M"]].concat());
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("a.png") && err.contains("--max-memory"),
+        "{err}"
+    );
+    assert!(!dir.path().join("mid.png").exists());
+    let (code, err, _) = inbetween(dir.path(), &[&args[..], &["128M"]].concat());
+    assert_eq!(code, 0, "{err}");
+}

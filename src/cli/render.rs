@@ -198,6 +198,7 @@ fn prepare(
             Ok(prepared)
         }
         [a, b] => {
+            scene::check_pair_memory(a, b, settings.parts.is_some(), max_memory)?;
             let pa = load_picture(a)?;
             let pb = load_picture(b)?;
             let mut prepared = PreparedScene::from_two_pictures((a, pa), (b, pb), settings)?;

@@ -25,7 +25,7 @@ use crate::raster::Pixmap;
 pub use depth::{PartMotion, painter_order};
 pub use matching::{MAX_COST, RegionFeatures, match_regions};
 pub use palette::Palette;
-pub use regions::{OUTSIDE, RegionMap};
+pub use regions::{MAX_REGIONS, OUTSIDE, RegionMap};
 
 /// Settings of the automatic split.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -2,45 +2,93 @@
 //! any picture is decoded, so a scene too big for the machine is refused at once with an
 //! error naming the limit, instead of growing for minutes until the kernel kills the player.
 //!
-//! The estimate is a sum of measured costs, rounded up (release build, `check` and `play`
-//! peak resident sizes on scenes of 1 to 50 characters, 40 to 1000 pixel pictures, canvases
-//! up to 4000 x 4000): a fixed base, a cost per layer (contour, anchors, a grid of at most 50 x 50 cells and
-//! its BLOESS weights), a cost per picture pixel (decoded, premultiplied, matte, layer
-//! copies), more for pictures matted automatically (GrabCut's models and graph), and a cost
-//! per canvas pixel (the frame pool, the retained base and the renderer's scratch).
+//! The estimate is a sum of measured costs, rounded up (release build, peak resident sizes
+//! of `play --sink null` on the shipped scenes and of `render` on pairs of sprites, line art
+//! and colour noise with and without `--parts auto`): a fixed base, a cost per layer
+//! (contour, anchors, a grid of at most 50 x 50 cells and its BLOESS weights), a cost per
+//! pixel of a character's or prop's picture (decoded, premultiplied, matte, shape field,
+//! layer copies), less for a background (decoded and drawn only), more for pictures matted
+//! automatically (GrabCut's models and graph) or split into parts automatically (a layer
+//! per part), and a cost per canvas pixel (the frame pool, the retained base and the
+//! renderer's scratch). Every per-picture stage has a bound of its own that keeps it
+//! within these costs: at most [`crate::shape::MAX_ANCHORS`] anchors and
+//! [`crate::shape::MAX_PIECES`] contour pieces per picture (contour points are at most two
+//! per pixel), at most [`crate::parts::MAX_REGIONS`] automatic parts.
+
+use std::path::Path;
 
 use super::{ActorKind, Scene};
 use crate::error::InputError;
 use crate::raster::picture_size;
 
 /// The default of `--max-memory`: 2 GiB, far above any scene made of the shared pictures
-/// (the garden needs about 90 MiB) and within what a kiosk computer has to spare.
+/// (the garden needs about 50 MiB) and within what a kiosk computer has to spare.
 pub const DEFAULT_MAX_MEMORY: u64 = 2 << 30;
 
-/// What every playing scene costs before its actors (threads, the binary, buffers).
-const BASE_BYTES: u64 = 32 << 20;
+/// What every run costs before its actors (threads, the binary, buffers).
+const BASE_BYTES: u64 = 8 << 20;
 /// Per layer of a character (or per prop): contours, anchors, grid and its weights.
-const LAYER_BYTES: u64 = 4 << 20;
-/// Per pixel of a picture with its own alpha.
-const PICTURE_PIXEL_BYTES: u64 = 32;
+const LAYER_BYTES: u64 = 512 << 10;
+/// Per pixel of a character's or prop's picture with its own alpha.
+const PICTURE_PIXEL_BYTES: u64 = 96;
+/// Per pixel of the background picture.
+const BACKGROUND_PIXEL_BYTES: u64 = 8;
 /// Per pixel of a picture matted automatically.
-const MATTED_PIXEL_BYTES: u64 = 256;
+const MATTED_PIXEL_BYTES: u64 = 160;
+/// Per pixel of a picture split into parts automatically (`--parts auto`), on top of its
+/// picture cost.
+const PARTS_PIXEL_BYTES: u64 = 200;
 /// Per pixel of the canvas.
-const CANVAS_PIXEL_BYTES: u64 = 24;
+const CANVAS_PIXEL_BYTES: u64 = 16;
+
+fn pixels(path: &Path) -> Result<u64, InputError> {
+    let (w, h) = picture_size(path)?;
+    Ok(w as u64 * h as u64)
+}
+
+/// The estimated bytes `render A B` needs for two pictures (one character of one layer,
+/// on a canvas the size of the larger), `parts` when they are split into parts
+/// automatically; reads the pictures' headers.
+pub fn estimate_pair(a: &Path, b: &Path, parts: bool) -> Result<u64, InputError> {
+    let (sa, sb) = (picture_size(a)?, picture_size(b)?);
+    let picture = sa.0 as u64 * sa.1 as u64 + sb.0 as u64 * sb.1 as u64;
+    let canvas = sa.0.max(sb.0) as u64 * sa.1.max(sb.1) as u64;
+    let per_pixel = PICTURE_PIXEL_BYTES + if parts { PARTS_PIXEL_BYTES } else { 0 };
+    Ok(BASE_BYTES + LAYER_BYTES + picture * per_pixel + canvas * CANVAS_PIXEL_BYTES)
+}
+
+/// Refuses a pair of pictures whose [`estimate_pair`] exceeds `max_memory` bytes, naming
+/// pose A's file; returns the estimate otherwise.
+pub fn check_pair_memory(
+    a: &Path,
+    b: &Path,
+    parts: bool,
+    max_memory: u64,
+) -> Result<u64, InputError> {
+    let need = estimate_pair(a, b, parts)?;
+    if need > max_memory {
+        return Err(InputError::file(
+            a,
+            format!(
+                "these two pictures need about {} MiB of memory, more than --max-memory \
+                 allows ({} MiB); raise --max-memory or use smaller pictures",
+                need.div_ceil(1 << 20),
+                max_memory >> 20
+            ),
+        ));
+    }
+    Ok(need)
+}
 
 /// The estimated bytes a scene needs to prepare and play at its canvas size; reads the
 /// header of every picture (not the pixels).
 pub fn estimate(scene: &Scene) -> Result<u64, InputError> {
-    let pixels = |path: &std::path::Path| -> Result<u64, InputError> {
-        let (w, h) = picture_size(path)?;
-        Ok(w as u64 * h as u64)
-    };
     let mut bytes = BASE_BYTES + scene.size[0] as u64 * scene.size[1] as u64 * CANVAS_PIXEL_BYTES;
     if let Some(bg) = &scene.background {
-        bytes += pixels(bg)? * PICTURE_PIXEL_BYTES;
+        bytes += pixels(bg)? * BACKGROUND_PIXEL_BYTES;
     }
     for actor in &scene.actors {
-        let (pictures, layers, matted): (Vec<&std::path::Path>, usize, bool) = match &actor.kind {
+        let (pictures, layers, matted): (Vec<&Path>, usize, bool) = match &actor.kind {
             ActorKind::Character(c) => (
                 c.poses
                     .iter()

@@ -31,7 +31,7 @@ use glam::Vec2;
 
 use crate::trajectory::PathSpec;
 
-pub use budget::{DEFAULT_MAX_MEMORY, check_memory, parse_memory_size};
+pub use budget::{DEFAULT_MAX_MEMORY, check_memory, check_pair_memory, parse_memory_size};
 pub use load::{DEFAULT_OVERSHOOT, MAX_ACTORS, MAX_COORDINATE, MAX_OVERSHOOT, load, parse};
 pub use placement::off_canvas_warnings;
 
