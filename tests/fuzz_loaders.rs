@@ -6,7 +6,11 @@
 //! stage after it. A case passes when the loader returns, `Ok` or an error, within 5 s; a
 //! panic or a slower case fails the target and proptest prints the minimal input.
 //!
-//! CI runs `FUZZ_CASES` cases per target (default 300, so 2,100 in all). A deeper run:
+//! Four more targets feed the stages behind those loaders hostile content: `new` on mutated
+//! pose pictures, `--parts auto` and line art on mutated pixels (colour noise, thin
+//! strokes), and a scene whose character's `path` reads a mutated CSV.
+//!
+//! CI runs `FUZZ_CASES` cases per target (default 300, so 3,600 in all over 12 fuzz runs). A deeper run:
 //! `FUZZ_CASES=10000 cargo test --release --test fuzz_loaders -- --nocapture`.
 
 use std::path::Path;
@@ -15,9 +19,11 @@ use std::time::{Duration, Instant};
 
 use glam::Vec2;
 use image::ImageEncoder as _;
+use inbetween::author::new_scene::{self, NewScene};
 use inbetween::keymotion::file::{FitSummary, FittedComponent, InputHasher, KeyMotionModel};
 use inbetween::keymotion::{ClosedSpline, Interpolation, KeyMotions};
-use inbetween::raster::decode_straight_rgba;
+use inbetween::parts::PartSettings;
+use inbetween::raster::{Pixmap, decode_straight_rgba};
 use inbetween::render::{PrepareSettings, PreparedScene};
 use inbetween::runtime::show::ShowLoader;
 use inbetween::runtime::test_pattern::TestPatternLoader;
@@ -492,6 +498,124 @@ fn fuzz_csv_files() {
         let _guard = lock.lock().unwrap();
         std::fs::write(&path, bytes).unwrap();
         let _ = read_csv_column(&path, "theta_deg");
+    });
+}
+
+/// Side of the pictures the pixel targets build from mutated bytes.
+const PIXELS_SIDE: u32 = 32;
+
+/// A picture from `bytes` taken as RGBA rows (cut or repeated to fill the square; empty
+/// input is transparent), premultiplied as the loader leaves it.
+fn picture_of(bytes: &[u8], rgba: bool) -> Pixmap {
+    let n = (PIXELS_SIDE * PIXELS_SIDE) as usize;
+    let mut p = Pixmap::new(PIXELS_SIDE, PIXELS_SIDE);
+    if bytes.is_empty() {
+        return p;
+    }
+    for (i, px) in p.data_mut().chunks_exact_mut(4).enumerate().take(n) {
+        let at = |k: usize| bytes[(i * 4 + k) % bytes.len()];
+        // Line art: every byte above the middle is an opaque black ink pixel.
+        let [r, g, b, a] = if rgba {
+            [at(0), at(1), at(2), at(3)]
+        } else {
+            [0, 0, 0, if at(0) > 127 { 255 } else { 0 }]
+        };
+        let pm = |c: u8| ((c as u32 * a as u32 + 127) / 255) as u8;
+        px.copy_from_slice(&[pm(r), pm(g), pm(b), a]);
+    }
+    p
+}
+
+/// The seed of the pixel targets: a red body and a blue arm (RGBA bytes).
+fn figure_bytes() -> Vec<u8> {
+    let mut p = Pixmap::new(PIXELS_SIDE, PIXELS_SIDE);
+    p.fill_rect([8, 4, 20, 28], [200, 40, 40, 255]);
+    p.fill_rect([20, 8, 24, 20], [40, 60, 210, 255]);
+    p.data().to_vec()
+}
+
+/// Prepares pose A (the seed figure) against `b`, with `settings`: never a panic.
+fn prepare_pair(b: Pixmap, settings: &PrepareSettings) {
+    let a = picture_of(&figure_bytes(), true);
+    let _ =
+        PreparedScene::from_two_pictures(("a.png".as_ref(), a), ("b.png".as_ref(), b), settings);
+}
+
+#[test]
+fn fuzz_automatic_parts() {
+    let settings = PrepareSettings {
+        parts: Some(PartSettings::default()),
+        ..PrepareSettings::default()
+    };
+    fuzz("parts auto", &figure_bytes(), |bytes| {
+        prepare_pair(picture_of(bytes, true), &settings);
+    });
+}
+
+#[test]
+fn fuzz_line_art() {
+    let seed: Vec<u8> = (0..PIXELS_SIDE * PIXELS_SIDE)
+        .map(|i| if i % 7 == 0 || i % 32 == 5 { 255 } else { 0 })
+        .collect();
+    fuzz("line art", &seed, |bytes| {
+        prepare_pair(picture_of(bytes, false), &PrepareSettings::default());
+    });
+}
+
+#[test]
+fn fuzz_new_scene_poses() {
+    let dir = TempDir::new("fuzz-new").unwrap();
+    let lock = std::sync::Mutex::new(());
+    let pose_a = dir.path().join("a.png");
+    picture_of(&figure_bytes(), true).save_png(&pose_a).unwrap();
+    let pose_b = dir.path().join("b.png");
+    picture_of(&figure_bytes(), true).save_png(&pose_b).unwrap();
+    let seed = NewScene {
+        poses: [pose_a.clone(), pose_b.clone()],
+        props: Vec::new(),
+        background: None,
+    };
+    new_scene::create(&dir.path().join("made"), &seed, true).expect("the seed makes a scene");
+    fuzz("new", &figure_bytes(), |bytes| {
+        let _guard = lock.lock().unwrap();
+        picture_of(bytes, true).save_png(&pose_b).unwrap();
+        let request = NewScene {
+            poses: [pose_a.clone(), pose_b.clone()],
+            props: Vec::new(),
+            background: None,
+        };
+        let _ = new_scene::create(&dir.path().join("made"), &request, true);
+    });
+}
+
+#[test]
+fn fuzz_path_csv_sources() {
+    let dir = TempDir::new("fuzz-path").unwrap();
+    for name in ["a.png", "b.png"] {
+        write_blob(&dir.path().join(name), 40, 40);
+    }
+    let scene = dir.path().join("scene.toml");
+    std::fs::write(
+        &scene,
+        "[scene]\nsize = [96, 64]\n\n[[actor]]\nname = \"blob\"\nposes = [\"a.png\", \"b.png\"]\n\
+         at = [10, 10]\npath = { to = [30, 0], source = \"walk.csv\", column = \"x\" }\n",
+    )
+    .unwrap();
+    let csv = dir.path().join("walk.csv");
+    std::fs::write(&csv, "t,x\n0,0\n1,2.5\n").unwrap();
+    let seed_scene = inbetween::scene::load(&scene).expect("the seed scene loads");
+    let prepared = PreparedScene::prepare(&seed_scene, &PrepareSettings::default()).unwrap();
+    assert!(scene_motion::scene_motions(&seed_scene, &prepared, &[]).is_ok());
+    let lock = std::sync::Mutex::new(());
+    fuzz("path csv", b"t,x\n0,0\n1,2.5\n2,-4\n3,1e3\n", |bytes| {
+        let _guard = lock.lock().unwrap();
+        std::fs::write(&csv, bytes).unwrap();
+        let Ok(scene) = inbetween::scene::load(&scene) else {
+            return;
+        };
+        if let Ok(prepared) = PreparedScene::prepare(&scene, &PrepareSettings::default()) {
+            let _ = scene_motion::scene_motions(&scene, &prepared, &[]);
+        }
     });
 }
 

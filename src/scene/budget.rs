@@ -22,7 +22,7 @@ use crate::error::InputError;
 use crate::raster::picture_size;
 
 /// The default of `--max-memory`: 2 GiB, far above any scene made of the shared pictures
-/// (the garden needs about 50 MiB) and within what a kiosk computer has to spare.
+/// (the garden needs about 40 MiB) and within what a kiosk computer has to spare.
 pub const DEFAULT_MAX_MEMORY: u64 = 2 << 30;
 
 /// What every run costs before its actors (threads, the binary, buffers).
