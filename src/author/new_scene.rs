@@ -524,7 +524,7 @@ mod tests {
 
     #[test]
     fn the_character_stands_in_the_middle_with_one_prop_beside_it() {
-        // The README's first scene: a 96 x 128 robot drawn over (10..86, 4..128) and the
+        // The README's first scene (docs/first-scene.md): a 96 x 128 robot drawn over (10..86, 4..128) and the
         // bush tile drawing its lower half.
         let character = boxed(10, 4, 86, 128);
         let tile = boxed(0, 64, 128, 128);

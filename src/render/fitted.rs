@@ -31,7 +31,7 @@ pub enum Motion {
     /// Straight lines between corresponding anchors (no regression, nothing to fit).
     Direct,
     /// The regression's key-motions, `u + s f(u)`. The default: it measures best against
-    /// real in-between frames (README, "Bayesian in-between contours").
+    /// real in-between frames (docs/regression.md).
     #[default]
     Linear,
     /// The regression's key-motions, per-bone (or global) rotation plus `s` times the
