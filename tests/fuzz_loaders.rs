@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 
 use glam::Vec2;
 use image::ImageEncoder as _;
-use inbetween::author::new_scene::{self, NewScene};
+use inbetween::author::new_scene::{self, CutOut, NewScene};
 use inbetween::keymotion::file::{FitSummary, FittedComponent, InputHasher, KeyMotionModel};
 use inbetween::keymotion::{ClosedSpline, Interpolation, KeyMotions};
 use inbetween::parts::PartSettings;
@@ -562,6 +562,11 @@ fn fuzz_line_art() {
     });
 }
 
+/// `new` without the `check` step: the fuzzed pictures reach its own reading and copying.
+fn no_validation(_: &std::path::Path) -> Result<(), inbetween::error::InputError> {
+    Ok(())
+}
+
 #[test]
 fn fuzz_new_scene_poses() {
     let dir = TempDir::new("fuzz-new").unwrap();
@@ -574,8 +579,10 @@ fn fuzz_new_scene_poses() {
         poses: [pose_a.clone(), pose_b.clone()],
         props: Vec::new(),
         background: None,
+        matte: CutOut::Refuse,
     };
-    new_scene::create(&dir.path().join("made"), &seed, true).expect("the seed makes a scene");
+    new_scene::create(&dir.path().join("made"), &seed, true, no_validation)
+        .expect("the seed makes a scene");
     fuzz("new", &figure_bytes(), |bytes| {
         let _guard = lock.lock().unwrap();
         picture_of(bytes, true).save_png(&pose_b).unwrap();
@@ -583,8 +590,9 @@ fn fuzz_new_scene_poses() {
             poses: [pose_a.clone(), pose_b.clone()],
             props: Vec::new(),
             background: None,
+            matte: CutOut::Refuse,
         };
-        let _ = new_scene::create(&dir.path().join("made"), &request, true);
+        let _ = new_scene::create(&dir.path().join("made"), &request, true, no_validation);
     });
 }
 

@@ -92,11 +92,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         )
         .into());
     }
-    if args.fps == 0 || args.fps > 240 {
-        return Err(
-            InputError::value("--fps", format!("{} is out of range 1..=240", args.fps)).into(),
-        );
-    }
+    super::content_file::check_fps(Some(args.fps))?;
     if let Some(json) = &args.json {
         check_writable_file("--json", json)?;
     }

@@ -19,12 +19,10 @@ use crossbeam_channel::{Receiver, Sender, bounded};
 use inbetween::error::InputError;
 use inbetween::raster::Pixmap;
 use inbetween::runtime::pool::Frame;
-use inbetween::runtime::scene_content::SceneLoader;
-use inbetween::runtime::show::{ShowLoader, is_show_file};
 use inbetween::runtime::sink::{GifSink, PngDirSink, Y4mSink};
-use inbetween::runtime::test_pattern::{TestPatternLoader, is_test_pattern_file};
 use inbetween::runtime::{Content, Loader, Rotation, Sink, View};
 
+use super::content_file::{DEFAULT_FPS, WithLoader, check_fps, with_loader};
 use super::play::parse_size;
 
 /// Arguments of `inbetween export`.
@@ -135,12 +133,7 @@ struct Settings {
 
 impl Settings {
     fn from_args(a: &Args, fps_hint: Option<u32>) -> Result<Self, InputError> {
-        if let Some(fps) = a.fps.filter(|&f| f == 0 || f > 240) {
-            return Err(InputError::value(
-                "--fps",
-                format!("{fps} is out of range 1..=240"),
-            ));
-        }
+        check_fps(a.fps)?;
         let fps = a.fps.or(fps_hint).unwrap_or(DEFAULT_FPS);
         if !(a.seconds.is_finite() && a.seconds > 0.0) {
             return Err(InputError::value(
@@ -178,9 +171,6 @@ impl Settings {
         })
     }
 }
-
-/// The clock of content that does not name one (a show, a test pattern).
-const DEFAULT_FPS: u32 = 30;
 
 /// Refuses an output that would overwrite something without `--force`, a missing folder,
 /// and a video format without ffmpeg, before any work is done.
@@ -243,22 +233,15 @@ fn ffmpeg_on_path() -> bool {
 pub fn run(args: Args) -> anyhow::Result<()> {
     // Cheap checks first: a bad flag is reported before a scene takes seconds to prepare.
     Settings::from_args(&args, None)?;
-    let memory = args.memory.max_memory;
-    match &args.file {
-        Some(file) if is_test_pattern_file(file) => export_file(TestPatternLoader, file, &args),
-        Some(file) if is_show_file(file) => export_file(
-            ShowLoader::new(
-                SceneLoader::with_max_memory(memory),
-                args.fps.unwrap_or(DEFAULT_FPS),
-            ),
-            file,
-            &args,
-        ),
-        Some(file) => export_file(SceneLoader::with_max_memory(memory), file, &args),
-        None => {
-            let demo = super::demo::extract()?;
-            export_file(SceneLoader::with_max_memory(memory), demo.scene(), &args)
-        }
+    let fps = args.fps.unwrap_or(DEFAULT_FPS);
+    with_loader(args.file.as_deref(), args.memory.max_memory, fps, &args)
+}
+
+impl WithLoader for &Args {
+    type Output = ();
+
+    fn with<L: Loader>(self, loader: L, file: &Path, _: Option<PathBuf>) -> anyhow::Result<()> {
+        export_file(loader, file, self)
     }
 }
 

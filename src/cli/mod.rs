@@ -2,6 +2,7 @@
 
 mod bench;
 mod check;
+mod content_file;
 mod demo;
 mod edit;
 mod eval;

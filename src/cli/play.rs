@@ -8,14 +8,13 @@ use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 use anyhow::Context as _;
 use clap::Args;
 
+use super::content_file::{DEFAULT_FPS, WithLoader, check_fps, with_loader};
+
 use inbetween::error::InputError;
-use inbetween::runtime::scene_content::{SceneLoader, retarget_beside};
-use inbetween::runtime::show::{ShowLoader, is_show_file};
 use inbetween::runtime::sink::{
     DISPLAY_LOST_HOOK, GifSink, PngDirSink, WindowOptions, WindowSink, Y4mSink,
     default_window_size, screen_size,
 };
-use inbetween::runtime::test_pattern::{TestPatternLoader, is_test_pattern_file};
 use inbetween::runtime::{
     Content, Loader, Metrics, NullSink, Options, Rotation, Runtime, SinkSpec, Stats, http, watcher,
 };
@@ -168,9 +167,6 @@ pub fn check_writable_file(flag: &str, path: &Path) -> Result<(), InputError> {
     inbetween::input_file::check_output_file(path)
 }
 
-/// The clock of content that does not name one (a show, a test pattern).
-const DEFAULT_FPS: u32 = 30;
-
 /// How long playback lasts, from `--seconds` or `--frames`.
 #[derive(Clone, Copy)]
 enum Length {
@@ -201,12 +197,7 @@ struct Settings {
 
 impl Settings {
     fn from_args(a: &PlayArgs) -> Result<Self, InputError> {
-        if let Some(fps) = a.fps.filter(|&f| f == 0 || f > 240) {
-            return Err(InputError::value(
-                "--fps",
-                format!("{fps} is out of range 1..=240"),
-            ));
-        }
+        check_fps(a.fps)?;
         let length = match (a.seconds, a.frames) {
             (Some(s), _) if !(s.is_finite() && s > 0.0) => {
                 return Err(InputError::value(
@@ -276,47 +267,40 @@ pub fn run(args: PlayArgs) -> anyhow::Result<()> {
     // Signals are caught from now on: one during preparation (which can take minutes when
     // a model is fitted) still writes the stats and exits 0.
     let early = EarlyStop::install(&args)?;
-    match &args.file {
-        Some(file) if is_test_pattern_file(file) => {
-            play_file(TestPatternLoader, file, None, &args, settings, early)
-        }
-        Some(file) if is_show_file(file) => play_file(
-            ShowLoader::new(
-                SceneLoader::with_max_memory(args.memory.max_memory),
-                args.fps.unwrap_or(DEFAULT_FPS),
-            ),
+    let fps = args.fps.unwrap_or(DEFAULT_FPS);
+    let max_memory = args.memory.max_memory;
+    let work = PlayWork {
+        args: &args,
+        settings,
+        early,
+    };
+    with_loader(args.file.as_deref(), max_memory, fps, work)
+}
+
+/// `play`'s work on a file of any kind.
+struct PlayWork<'a> {
+    args: &'a PlayArgs,
+    settings: Settings,
+    early: EarlyStop,
+}
+
+impl WithLoader for PlayWork<'_> {
+    type Output = ();
+
+    fn with<L: Loader>(
+        self,
+        loader: L,
+        file: &Path,
+        default_side: Option<PathBuf>,
+    ) -> anyhow::Result<()> {
+        play_file(
+            loader,
             file,
-            None,
-            &args,
-            settings,
-            early,
-        ),
-        // A scene hot-reloads the retarget file beside it unless --retarget names another.
-        Some(file) => play_file(
-            SceneLoader::with_max_memory(args.memory.max_memory),
-            file,
-            Some(retarget_beside(file)),
-            &args,
-            settings,
-            early,
-        ),
-        None => {
-            // Removed when this returns (or by the exit paths that skip destructors).
-            let demo = super::demo::extract()?;
-            tracing::info!(
-                "no scene given: playing the embedded demo ({})",
-                demo.scene().display()
-            );
-            let side = retarget_beside(demo.scene());
-            play_file(
-                SceneLoader::with_max_memory(args.memory.max_memory),
-                demo.scene(),
-                Some(side),
-                &args,
-                settings,
-                early,
-            )
-        }
+            default_side,
+            self.args,
+            self.settings,
+            self.early,
+        )
     }
 }
 
