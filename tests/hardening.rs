@@ -526,15 +526,19 @@ fn item_13_a_csv_link_out_of_the_folder_is_refused_without_a_directory_part() {
     }
 }
 
-/// Item 14: An opaque single-pixel pose is refused for being a speck, not as transparent.
+/// Item 14: A pose drawing a single opaque pixel is refused for being a speck, not as
+/// transparent. (A picture with no transparent pixel at all is refused before that, as one
+/// that needs a matte: `tests/import_checks.rs`.)
 #[test]
 fn item_14_a_single_opaque_pixel_is_a_speck() {
     let d = scene_dir(SCENE);
+    let mut pixels = [0u8; 3 * 3 * 4];
+    pixels[4 * 4..4 * 4 + 4].copy_from_slice(&[9, 9, 9, 255]);
     image::save_buffer(
         d.path().join("a.png"),
-        &[9, 9, 9, 255],
-        1,
-        1,
+        &pixels,
+        3,
+        3,
         image::ColorType::Rgba8,
     )
     .unwrap();
