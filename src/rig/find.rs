@@ -165,8 +165,17 @@ pub fn find_pose(t: &Traced) -> Result<PoseRig, String> {
         .max()
         .unwrap_or(spine.len() / 2)
         .min(head_index);
-    let neck_index = (low..=head_index)
-        .min_by(|&x, &y| depth_at(spine[x]).total_cmp(&depth_at(spine[y])))
+    // Where the head is cut from the trunk along an outline, the narrowest place is a
+    // run of equal depths: its middle.
+    let narrowest = (low..=head_index)
+        .map(|k| depth_at(spine[k]))
+        .fold(f32::INFINITY, f32::min);
+    let at_narrowest: Vec<usize> = (low..=head_index)
+        .filter(|&k| depth_at(spine[k]) == narrowest)
+        .collect();
+    let neck_index = at_narrowest
+        .get(at_narrowest.len() / 2)
+        .copied()
         .unwrap_or(low);
     let (neck, head, head_radius) = (
         spine[neck_index],

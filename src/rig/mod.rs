@@ -16,6 +16,7 @@
 
 pub mod bind;
 pub mod find;
+pub mod join;
 pub mod trace;
 
 use glam::Vec2;
@@ -48,17 +49,10 @@ type Pairing = Vec<[usize; 2]>;
 /// Reads the rig of both pictures; `origin_b` is where pose B sits on pose A. The error
 /// says why no rig was found (the caller falls back to the whole figure).
 pub fn find_rig(pictures: [&Pixmap; 2], origin_b: Vec2) -> Result<FoundRig, String> {
-    let traced = pictures
-        .map(|p| {
-            let mask = p.data().chunks_exact(4).map(|px| px[3] >= 128).collect();
-            Traced::new(mask, p.width() as usize, p.height() as usize)
-        })
-        .map(|t| t.ok_or_else(|| "a pose is empty".to_string()));
-    let [ta, tb] = traced;
-    let (ta, tb) = (ta?, tb?);
+    let [pa, pb] = pictures.map(pose_of);
     let poses = [
-        find_pose(&ta).map_err(|e| format!("pose A: {e}"))?,
-        find_pose(&tb).map_err(|e| format!("pose B: {e}"))?,
+        pa.map_err(|e| format!("pose A: {e}"))?,
+        pb.map_err(|e| format!("pose B: {e}"))?,
     ];
     let offsets = [Vec2::ZERO, origin_b];
     let legs = pair_limbs(pictures, &poses, offsets, |p| p.legs.to_vec());
@@ -89,6 +83,20 @@ pub fn find_rig(pictures: [&Pixmap; 2], origin_b: Vec2) -> Result<FoundRig, Stri
         bones: rig.bones.iter().map(|b| b.name.clone()).collect(),
         order,
         skeleton: rig.skeleton(&poses),
+    })
+}
+
+/// The biped in one drawing: read from the skeleton of its opaque mask, or where that
+/// shows none (limbs that overlap into one blob on a small figure), from its parts cut
+/// along the ink ([`Traced::of_picture`]). The error is the whole mask's.
+fn pose_of(picture: &Pixmap) -> Result<PoseRig, String> {
+    let mask = join::opaque(picture);
+    let whole = Traced::new(mask, picture.width() as usize, picture.height() as usize)
+        .ok_or("the pose is empty")?;
+    find_pose(&whole).or_else(|e| {
+        Traced::of_picture(picture)
+            .and_then(|parts| find_pose(&parts).ok())
+            .ok_or(e)
     })
 }
 

@@ -223,3 +223,42 @@ fn figures_without_two_legs_have_no_rig() {
     let t = traced(&draw(&walker(true)));
     assert!(find::find_pose(&t).is_ok());
 }
+
+/// A figure standing with its legs side by side: they overlap into one blob down to the
+/// ankles, and the arms hang inside the trunk's outline.
+fn standing() -> Figure {
+    Figure {
+        pelvis: v(64.0, 92.0),
+        neck: v(64.0, 48.0),
+        head: v(64.0, 36.0),
+        legs: [
+            [v(69.0, 122.0), v(68.0, 155.0)],
+            [v(57.0, 122.0), v(58.0, 155.0)],
+        ],
+        arms: [
+            [v(66.0, 66.0), v(68.0, 86.0)],
+            [v(62.0, 66.0), v(60.0, 86.0)],
+        ],
+    }
+}
+
+#[test]
+fn legs_that_overlap_into_one_blob_are_told_apart_by_their_outlines() {
+    let figure = standing();
+    let picture = draw(&figure);
+    // The opaque mask's skeleton has no two legs: the blob parts only at the ankles.
+    let whole = find::find_pose(&traced(&picture));
+    assert!(whole.is_err(), "{whole:?}");
+    // Cut along the ink, its parts' bones end in the two feet and the head. (Where the
+    // thighs hide each other the fork of the joined bones, and so the pelvis and the
+    // legs' depth order, is not yet where it is drawn: not asserted.)
+    let rig = find_rig([&picture, &picture], Vec2::ZERO).expect("a rig");
+    let head = joint(&rig, "head", 0);
+    assert!(head.distance(figure.head) <= 3.0, "head {head}");
+    let feet = [joint(&rig, "near_foot", 0), joint(&rig, "far_foot", 0)];
+    let truth = [figure.legs[0][1], figure.legs[1][1]];
+    let error = |a: Vec2, b: Vec2, c: Vec2, d: Vec2| a.distance(c).max(b.distance(d));
+    let e = error(feet[0], feet[1], truth[0], truth[1])
+        .min(error(feet[0], feet[1], truth[1], truth[0]));
+    assert!(e <= 3.0, "feet {feet:?}, true {truth:?}");
+}

@@ -4,6 +4,9 @@
 use glam::Vec2;
 
 use crate::matte::thinning::{endpoints, thin};
+use crate::raster::Pixmap;
+
+use super::join::{join, opaque, parts_mask};
 
 /// A figure's opaque mask, its thinned skeleton and each pixel's distance to the outside.
 pub struct Traced {
@@ -25,27 +28,44 @@ pub struct Traced {
 }
 
 impl Traced {
-    /// Traces `mask` (`width x height`); `None` when it is empty.
+    /// Traces `mask` (`width x height`): its skeleton and depth; `None` when it is empty.
     pub fn new(mask: Vec<bool>, width: usize, height: usize) -> Option<Self> {
-        let mut bounds = [usize::MAX, usize::MAX, 0, 0];
-        for (i, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
-            let (x, y) = (i % width, i / width);
-            bounds = [
-                bounds[0].min(x),
-                bounds[1].min(y),
-                bounds[2].max(x),
-                bounds[3].max(y),
-            ];
-        }
-        if bounds[0] == usize::MAX {
-            return None;
-        }
         let skeleton = thin(&mask, width, height);
+        let depth = chamfer_depth(&mask, width, height);
+        Self::assemble(mask, skeleton, depth, width, height)
+    }
+
+    /// Traces an outlined drawing: its opaque mask cut along the ink into parts, each
+    /// part thinned to its bone and the bones joined into one tree ([`super::join`]); the
+    /// depth is to the nearest outside or ink, so the narrowest place between two parts
+    /// is where they meet. A drawing without fill inside its ink is traced whole.
+    pub fn of_picture(picture: &Pixmap) -> Option<Self> {
+        let (width, height) = (picture.width() as usize, picture.height() as usize);
+        let mask = opaque(picture);
+        let bounds = bounds(&mask, width)?;
+        let parts = parts_mask(picture, (bounds[3] - bounds[1] + 1) as f32);
+        if !parts.iter().any(|&p| p) {
+            return Self::new(mask, width, height);
+        }
+        let mut skeleton = thin(&parts, width, height);
+        join(&mut skeleton, &mask, width, height);
+        let depth = chamfer_depth(&parts, width, height);
+        Self::assemble(mask, skeleton, depth, width, height)
+    }
+
+    /// The traced figure from its mask, skeleton and depth; `None` when the mask is empty.
+    fn assemble(
+        mask: Vec<bool>,
+        skeleton: Vec<bool>,
+        depth: Vec<f32>,
+        width: usize,
+        height: usize,
+    ) -> Option<Self> {
+        let bounds = bounds(&mask, width)?;
         let ends = endpoints(&skeleton, width, height)
             .into_iter()
             .map(|(x, y)| y * width + x)
             .collect();
-        let depth = chamfer_depth(&mask, width, height);
         Some(Traced {
             width,
             height,
@@ -105,6 +125,17 @@ impl Traced {
         }
         parent
     }
+}
+
+/// Bounding box (x0, y0, x1, y1, inclusive) of the set pixels of `mask`; `None` when
+/// there are none.
+fn bounds(mask: &[bool], width: usize) -> Option<[usize; 4]> {
+    let mut b = [usize::MAX, usize::MAX, 0, 0];
+    for (i, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
+        let (x, y) = (i % width, i / width);
+        b = [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)];
+    }
+    (b[0] != usize::MAX).then_some(b)
 }
 
 const NEIGHBOURS8: [(isize, isize); 8] = [
