@@ -19,11 +19,9 @@ use serde::Serialize;
 
 use inbetween::error::InputError;
 use inbetween::runtime::metrics::Summary;
-use inbetween::runtime::scene_content::SceneLoader;
-use inbetween::runtime::show::{ShowLoader, is_show_file};
-use inbetween::runtime::test_pattern::{TestPatternLoader, is_test_pattern_file};
 use inbetween::runtime::{Content, Loader, NullSink, Options, Playback, Rotation, Runtime, Swap};
 
+use super::content_file::{WithLoader, with_loader};
 use super::host_noise::{self, CpuTimes, HostNoise};
 use super::play::{check_writable_file, parse_size};
 
@@ -101,33 +99,33 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         .as_deref()
         .map(|s| parse_size("--size", s))
         .transpose()?;
-    match &args.file {
-        Some(f) if !f.is_file() => Err(InputError::file(f, "file not found").into()),
-        Some(f) if is_test_pattern_file(f) => bench(
-            TestPatternLoader.load(f)?,
-            &f.display().to_string(),
-            size,
-            &args,
-        ),
-        Some(f) if is_show_file(f) => {
-            let mut loader = ShowLoader::new(SceneLoader::default(), args.fps);
-            bench(loader.load(f)?, &f.display().to_string(), size, &args)
-        }
-        Some(f) => bench(
-            SceneLoader::default().load(f)?,
-            &f.display().to_string(),
-            size,
-            &args,
-        ),
-        None => {
-            let demo = super::demo::extract()?;
-            bench(
-                SceneLoader::default().load(demo.scene())?,
-                "embedded demo",
-                size,
-                &args,
-            )
-        }
+    if let Some(f) = args.file.as_ref().filter(|f| !f.is_file()) {
+        return Err(InputError::file(f, "file not found").into());
+    }
+    let work = BenchWork { size, args: &args };
+    with_loader(
+        args.file.as_deref(),
+        inbetween::scene::DEFAULT_MAX_MEMORY,
+        args.fps,
+        work,
+    )
+}
+
+/// `bench`'s work on a file of any kind.
+struct BenchWork<'a> {
+    size: Option<(u32, u32)>,
+    args: &'a BenchArgs,
+}
+
+impl WithLoader for BenchWork<'_> {
+    type Output = ();
+
+    fn with<L: Loader>(self, mut loader: L, file: &Path, _: Option<PathBuf>) -> anyhow::Result<()> {
+        let name = match &self.args.file {
+            Some(f) => f.display().to_string(),
+            None => "embedded demo".to_string(),
+        };
+        bench(loader.load(file)?, &name, self.size, self.args)
     }
 }
 

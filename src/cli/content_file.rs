@@ -4,11 +4,45 @@
 
 use std::path::{Path, PathBuf};
 
+use clap::Args;
+
 use inbetween::error::InputError;
 use inbetween::runtime::Loader;
 use inbetween::runtime::scene_content::{SceneLoader, retarget_beside};
 use inbetween::runtime::show::{ShowLoader, is_show_file};
 use inbetween::runtime::test_pattern::{TestPatternLoader, is_test_pattern_file};
+
+/// The flags that say what is played or exported and how it is drawn: the same in `play`
+/// and `export`, so that frame `n` of one is frame `n` of the other.
+#[derive(Args, Debug)]
+pub struct ContentArgs {
+    /// The scene or show file (a `[test_pattern]` file works too); without one, the
+    /// embedded demo scene.
+    pub file: Option<PathBuf>,
+    /// Output size WxH: the content is rendered at this size, scaled to fit and letterboxed.
+    /// Default: the canvas size (in `play`'s window, the canvas at the largest whole zoom
+    /// that fits the screen).
+    #[arg(long)]
+    pub size: Option<String>,
+    /// Rotate the content clockwise by 0, 90, 180 or 270 degrees (portrait screens).
+    #[arg(long, default_value = "0")]
+    pub rotate: String,
+    /// Frames drawn per second; default: the scene's own `[scene] fps` (30 for a show or a
+    /// scene without one). Motion keeps wall time at any rate: the scene's recorded and
+    /// fitted series are resampled to this clock.
+    #[arg(long)]
+    pub fps: Option<u32>,
+    /// Seed of every random motion (wind gusts, innovations); default: the scene's
+    /// `[scene] seed`.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// A retarget file applied on top of the content (a scene otherwise applies the
+    /// `retarget.toml` beside it; `play` hot-reloads whichever it uses).
+    #[arg(long)]
+    pub retarget: Option<PathBuf>,
+    #[command(flatten)]
+    pub memory: super::MemoryArgs,
+}
 
 /// The clock of content that does not name one (a show, a test pattern).
 pub const DEFAULT_FPS: u32 = 30;

@@ -22,7 +22,7 @@ use inbetween::runtime::pool::Frame;
 use inbetween::runtime::sink::{GifSink, PngDirSink, Y4mSink};
 use inbetween::runtime::{Content, Loader, Rotation, Sink, View};
 
-use super::content_file::{DEFAULT_FPS, WithLoader, check_fps, with_loader};
+use super::content_file::{ContentArgs, DEFAULT_FPS, WithLoader, check_fps, with_loader};
 use super::play::parse_size;
 
 /// Arguments of `inbetween export`.
@@ -35,32 +35,13 @@ use super::play::parse_size;
     inbetween export scenes/demo/scene.toml --seconds 2 --size 640x640 --transparent -o demo.webm"
 )]
 pub struct Args {
-    /// The scene or show file (a `[test_pattern]` file works too); without one, the
-    /// embedded demo scene.
-    pub file: Option<PathBuf>,
     /// How long the exported clip lasts; frames = round(seconds x fps).
     #[arg(long)]
     pub seconds: f64,
-    /// Frames per second; default: the scene's own `[scene] fps` (30 for a show).
-    #[arg(long)]
-    pub fps: Option<u32>,
-    /// Output size WxH (the content scaled to fit, letterboxed); default: the canvas size.
-    #[arg(long)]
-    pub size: Option<String>,
-    /// Seed of every random motion; default: the scene's `[scene] seed`.
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Rotate the content clockwise by 0, 90, 180 or 270 degrees.
-    #[arg(long, default_value = "0")]
-    pub rotate: String,
     /// Leave what nothing covers transparent (letterbox bars, a scene without a background
     /// picture) instead of black: kept by PNG folders and by `.webm` (VP9 with alpha).
     #[arg(long)]
     pub transparent: bool,
-    /// A retarget file applied on top of the content (a scene otherwise applies the
-    /// `retarget.toml` beside it, as `play` does).
-    #[arg(long)]
-    pub retarget: Option<PathBuf>,
     /// Where the frames go, by its name: `DIR` (a new or empty folder of
     /// frame-NNNNNNNN.png), `FILE.gif`, `FILE.y4m`, or `FILE.mp4` / `FILE.webm` (ffmpeg must
     /// be on PATH). A file is written under a temporary name and renamed when complete.
@@ -71,7 +52,7 @@ pub struct Args {
     #[arg(long)]
     pub force: bool,
     #[command(flatten)]
-    pub memory: super::MemoryArgs,
+    pub content: ContentArgs,
 }
 
 /// The longest export: an hour at 240 fps, or 24 hours at 10 fps (a frame count, so that a
@@ -133,8 +114,8 @@ struct Settings {
 
 impl Settings {
     fn from_args(a: &Args, fps_hint: Option<u32>) -> Result<Self, InputError> {
-        check_fps(a.fps)?;
-        let fps = a.fps.or(fps_hint).unwrap_or(DEFAULT_FPS);
+        check_fps(a.content.fps)?;
+        let fps = a.content.fps.or(fps_hint).unwrap_or(DEFAULT_FPS);
         if !(a.seconds.is_finite() && a.seconds > 0.0) {
             return Err(InputError::value(
                 "--seconds",
@@ -162,11 +143,12 @@ impl Settings {
         Ok(Settings {
             frames: frames as u64,
             size: a
+                .content
                 .size
                 .as_deref()
                 .map(|s| parse_size("--size", s))
                 .transpose()?,
-            rotation: Rotation::from_degrees(&a.rotate)?,
+            rotation: Rotation::from_degrees(&a.content.rotate)?,
             target,
         })
     }
@@ -233,8 +215,13 @@ fn ffmpeg_on_path() -> bool {
 pub fn run(args: Args) -> anyhow::Result<()> {
     // Cheap checks first: a bad flag is reported before a scene takes seconds to prepare.
     Settings::from_args(&args, None)?;
-    let fps = args.fps.unwrap_or(DEFAULT_FPS);
-    with_loader(args.file.as_deref(), args.memory.max_memory, fps, &args)
+    let fps = args.content.fps.unwrap_or(DEFAULT_FPS);
+    with_loader(
+        args.content.file.as_deref(),
+        args.content.memory.max_memory,
+        fps,
+        &args,
+    )
 }
 
 impl WithLoader for &Args {
@@ -247,11 +234,15 @@ impl WithLoader for &Args {
 
 fn export_file<L: Loader>(mut loader: L, file: &Path, args: &Args) -> anyhow::Result<()> {
     let mut content = loader.load(file)?;
-    if let Some(side) = &args.retarget {
+    if let Some(side) = &args.content.retarget {
         content = loader.apply_side_file(&content, side)?;
     }
     let settings = Settings::from_args(args, content.frame_rate())?;
-    let fps = args.fps.or(content.frame_rate()).unwrap_or(DEFAULT_FPS);
+    let fps = args
+        .content
+        .fps
+        .or(content.frame_rate())
+        .unwrap_or(DEFAULT_FPS);
     let out_size = settings.size.unwrap_or_else(|| content.canvas_size());
     let backdrop = if args.transparent {
         [0; 4]
@@ -262,7 +253,7 @@ fn export_file<L: Loader>(mut loader: L, file: &Path, args: &Args) -> anyhow::Re
         View::fit(content.canvas_size(), out_size, settings.rotation).with_backdrop(backdrop);
     let job = Job {
         content,
-        seed: args.seed,
+        seed: args.content.seed,
         fps,
         view,
         frames: settings.frames,

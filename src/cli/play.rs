@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 use anyhow::Context as _;
 use clap::Args;
 
-use super::content_file::{DEFAULT_FPS, WithLoader, check_fps, with_loader};
+use super::content_file::{ContentArgs, DEFAULT_FPS, WithLoader, check_fps, with_loader};
 
 use inbetween::error::InputError;
 use inbetween::runtime::sink::{
@@ -22,21 +22,10 @@ use inbetween::runtime::{
 /// Arguments of `inbetween play`.
 #[derive(Args, Debug)]
 pub struct PlayArgs {
-    /// The scene or show file to play (a `[test_pattern]` file works too); without one, the
-    /// embedded demo scene.
-    pub file: Option<PathBuf>,
     /// Where frames go: window, null, png:DIR, gif:FILE, y4m:- (stdout) or y4m:FILE.
     /// Default: a window, or null (with a notice) when there is no display.
     #[arg(long)]
     pub sink: Option<String>,
-    /// Output size WxH: the content is rendered at this size, scaled to fit and letterboxed.
-    /// Default: in a window, the canvas at the largest whole zoom that fits the screen;
-    /// headless, the canvas size.
-    #[arg(long)]
-    pub size: Option<String>,
-    /// Rotate the content clockwise by 0, 90, 180 or 270 degrees (portrait screens).
-    #[arg(long, default_value = "0")]
-    pub rotate: String,
     /// A borderless window the size of the screen with the cursor hidden.
     #[arg(long)]
     pub kiosk: bool,
@@ -46,15 +35,6 @@ pub struct PlayArgs {
     /// Stop after this many deadlines.
     #[arg(long)]
     pub frames: Option<u64>,
-    /// Frames drawn per second; default: the scene's own `[scene] fps` (30 for a show or a
-    /// scene without one). Motion keeps wall time at any rate: the scene's recorded and
-    /// fitted series are resampled to this clock.
-    #[arg(long)]
-    pub fps: Option<u32>,
-    /// Seed of every random motion (wind gusts, innovations); default: the scene's
-    /// `[scene] seed`.
-    #[arg(long)]
-    pub seed: Option<u64>,
     /// Cross-fade over this many frames when a reload swaps content in (0: cut).
     #[arg(long, default_value_t = 0)]
     pub crossfade_frames: u64,
@@ -71,10 +51,6 @@ pub struct PlayArgs {
     /// Allow --metrics on a non-loopback address (the endpoint has no authentication).
     #[arg(long)]
     pub metrics_allow_remote: bool,
-    /// A retarget file applied on top of the content and hot-reloaded on its own (a scene
-    /// otherwise watches the `retarget.toml` beside it).
-    #[arg(long)]
-    pub retarget: Option<PathBuf>,
     /// Do not watch the file for changes.
     #[arg(long)]
     pub no_watch: bool,
@@ -82,7 +58,7 @@ pub struct PlayArgs {
     #[arg(long, default_value = ".")]
     pub screenshot_dir: PathBuf,
     #[command(flatten)]
-    pub memory: super::MemoryArgs,
+    pub content: ContentArgs,
 }
 
 impl PlayArgs {
@@ -197,7 +173,7 @@ struct Settings {
 
 impl Settings {
     fn from_args(a: &PlayArgs) -> Result<Self, InputError> {
-        check_fps(a.fps)?;
+        check_fps(a.content.fps)?;
         let length = match (a.seconds, a.frames) {
             (Some(s), _) if !(s.is_finite() && s > 0.0) => {
                 return Err(InputError::value(
@@ -224,7 +200,7 @@ impl Settings {
         if let Some(epoch) = a.epoch {
             check_epoch(epoch)?;
         }
-        for f in a.file.iter().chain(&a.retarget) {
+        for f in a.content.file.iter().chain(&a.content.retarget) {
             inbetween::input_file::open_regular(f)?;
         }
         if !a.screenshot_dir.is_dir() {
@@ -246,11 +222,12 @@ impl Settings {
         Ok(Settings {
             sink,
             size: a
+                .content
                 .size
                 .as_deref()
                 .map(|s| parse_size("--size", s))
                 .transpose()?,
-            rotation: Rotation::from_degrees(&a.rotate)?,
+            rotation: Rotation::from_degrees(&a.content.rotate)?,
             length,
             metrics: a
                 .metrics
@@ -267,14 +244,14 @@ pub fn run(args: PlayArgs) -> anyhow::Result<()> {
     // Signals are caught from now on: one during preparation (which can take minutes when
     // a model is fitted) still writes the stats and exits 0.
     let early = EarlyStop::install(&args)?;
-    let fps = args.fps.unwrap_or(DEFAULT_FPS);
-    let max_memory = args.memory.max_memory;
+    let fps = args.content.fps.unwrap_or(DEFAULT_FPS);
+    let max_memory = args.content.memory.max_memory;
     let work = PlayWork {
         args: &args,
         settings,
         early,
     };
-    with_loader(args.file.as_deref(), max_memory, fps, work)
+    with_loader(args.content.file.as_deref(), max_memory, fps, work)
 }
 
 /// `play`'s work on a file of any kind.
@@ -314,10 +291,10 @@ fn play_file<L: Loader>(
     early: EarlyStop,
 ) -> anyhow::Result<()> {
     let mut content = loader.load(file)?;
-    if let Some(side) = &args.retarget {
+    if let Some(side) = &args.content.retarget {
         content = loader.apply_side_file(&content, side)?;
     }
-    let side = args.retarget.clone().or(default_side);
+    let side = args.content.retarget.clone().or(default_side);
     play(content, Some((loader, file, side)), args, settings, early)
 }
 
@@ -340,7 +317,7 @@ impl EarlyStop {
         let phase = Arc::new(AtomicU8::new(PREPARING));
         let (guard_flag, guard_phase) = (flag.clone(), phase.clone());
         let stats = args.stats.clone();
-        let fps = args.fps.unwrap_or(DEFAULT_FPS);
+        let fps = args.content.fps.unwrap_or(DEFAULT_FPS);
         std::thread::Builder::new()
             .name("early-stop".into())
             .spawn(move || {
@@ -414,10 +391,14 @@ fn play<C: Content, L: Loader<Content = C>>(
         _ => None,
     };
     // The flag wins, then the content's own clock (a scene's `fps`).
-    let fps = args.fps.or(content.frame_rate()).unwrap_or(DEFAULT_FPS);
+    let fps = args
+        .content
+        .fps
+        .or(content.frame_rate())
+        .unwrap_or(DEFAULT_FPS);
     let options = Options {
         fps,
-        seed: args.seed,
+        seed: args.content.seed,
         out_size,
         rotation: settings.rotation,
         crossfade_frames: args.crossfade_frames,
