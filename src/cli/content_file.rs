@@ -7,10 +7,10 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 
 use inbetween::error::InputError;
-use inbetween::runtime::Loader;
 use inbetween::runtime::scene_content::{SceneLoader, retarget_beside};
 use inbetween::runtime::show::{ShowLoader, is_show_file};
 use inbetween::runtime::test_pattern::{TestPatternLoader, is_test_pattern_file};
+use inbetween::runtime::{Loader, Rotation};
 
 /// The flags that say what is played or exported and how it is drawn: the same in `play`
 /// and `export`, so that frame `n` of one is frame `n` of the other.
@@ -42,6 +42,18 @@ pub struct ContentArgs {
     pub retarget: Option<PathBuf>,
     #[command(flatten)]
     pub memory: super::MemoryArgs,
+}
+
+impl ContentArgs {
+    /// `--size` and `--rotate`, checked: how the content is drawn on the output.
+    pub fn size_and_rotation(&self) -> Result<(Option<(u32, u32)>, Rotation), InputError> {
+        let size = self
+            .size
+            .as_deref()
+            .map(|s| super::play::parse_size("--size", s))
+            .transpose()?;
+        Ok((size, Rotation::from_degrees(&self.rotate)?))
+    }
 }
 
 /// The clock of content that does not name one (a show, a test pattern).

@@ -23,7 +23,6 @@ use inbetween::runtime::sink::{GifSink, PngDirSink, Y4mSink};
 use inbetween::runtime::{Content, Loader, Rotation, Sink, View};
 
 use super::content_file::{ContentArgs, DEFAULT_FPS, WithLoader, check_fps, with_loader};
-use super::play::parse_size;
 
 /// Arguments of `inbetween export`.
 #[derive(clap::Args, Debug)]
@@ -140,15 +139,11 @@ impl Settings {
                 a.output.display()
             );
         }
+        let (size, rotation) = a.content.size_and_rotation()?;
         Ok(Settings {
             frames: frames as u64,
-            size: a
-                .content
-                .size
-                .as_deref()
-                .map(|s| parse_size("--size", s))
-                .transpose()?,
-            rotation: Rotation::from_degrees(&a.content.rotate)?,
+            size,
+            rotation,
             target,
         })
     }

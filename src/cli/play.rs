@@ -219,15 +219,11 @@ impl Settings {
                 "window: no display (DISPLAY unset or the X server unreachable); use a headless sink such as null or png:DIR",
             ));
         }
+        let (size, rotation) = a.content.size_and_rotation()?;
         Ok(Settings {
             sink,
-            size: a
-                .content
-                .size
-                .as_deref()
-                .map(|s| parse_size("--size", s))
-                .transpose()?,
-            rotation: Rotation::from_degrees(&a.content.rotate)?,
+            size,
+            rotation,
             length,
             metrics: a
                 .metrics
