@@ -420,7 +420,6 @@ enum WriterKind {
     Ffmpeg {
         child: Child,
         stdin: Option<ChildStdin>,
-        straight: Vec<u8>,
         alpha: bool,
     },
 }
@@ -463,7 +462,6 @@ impl Writer {
                     kind: WriterKind::Ffmpeg {
                         stdin: None,
                         child,
-                        straight: Vec::with_capacity(w as usize * h as usize * 4),
                         alpha,
                     },
                     rename: Some((tmp, file.clone())),
@@ -483,19 +481,15 @@ impl Writer {
     fn write(&mut self, frame: &Frame) -> anyhow::Result<()> {
         match &mut self.kind {
             WriterKind::Sink(sink) => sink.present(frame, true),
-            WriterKind::Ffmpeg {
-                stdin,
-                straight,
-                alpha,
-                ..
-            } => {
+            WriterKind::Ffmpeg { stdin, alpha, .. } => {
                 let stdin = stdin.as_mut().context("ffmpeg's input is closed")?;
+                // Premultiplied colour is the frame over black: what an opaque video shows;
+                // a video with alpha takes straight colour.
+                let straight;
                 let data = if *alpha {
-                    straight.clear();
-                    straight.extend_from_slice(&frame.pixmap.to_straight());
+                    straight = frame.pixmap.to_straight();
                     straight.as_slice()
                 } else {
-                    // Premultiplied colour is the frame over black: what an opaque video shows.
                     frame.pixmap.data()
                 };
                 stdin

@@ -380,57 +380,67 @@ impl PosePair<'_> {
         let Some(found) = found else {
             return self.prepare(settings);
         };
-        let components: Vec<(String, [u8; 3])> = (0..found.count)
-            .map(|k| (FoundParts::name(k), FoundParts::label_colour(k)))
-            .collect();
-        let layers: Vec<Vec<usize>> = found.order.iter().map(|&k| vec![k]).collect();
-        let with_parts = PosePair {
-            paths: self.paths,
-            pictures: self.pictures.clone(),
-            labels: Some((self.paths, found.labels)),
-            components: &components,
-            layers: &layers,
-            skeleton: None,
-            mode: self.mode,
-            overlap: AUTO_PART_OVERLAP,
-        };
-        with_parts.prepare(settings).or_else(|e| {
-            tracing::warn!(
-                "{}: automatic parts failed ({e}); warping the figure as one piece",
-                self.paths[0].display()
-            );
-            self.prepare(settings)
-        })
+        let names: Vec<String> = (0..found.count).map(FoundParts::name).collect();
+        self.prepare_labelled(
+            &names,
+            found.labels,
+            &found.order,
+            None,
+            "automatic parts",
+            settings,
+        )
     }
 
     /// [`PosePair::prepare`] on a found rig: one labelled part and layer per bone, each
-    /// hanging on its bone; falls back to the whole figure (with a log line) when the
-    /// parts cannot be traced.
+    /// hanging on its bone.
     fn prepare_with_rig(
         &self,
         rig: FoundRig,
         settings: &PrepareSettings,
     ) -> Result<PreparedPair, InputError> {
-        let components: Vec<(String, [u8; 3])> = rig
-            .bones
+        self.prepare_labelled(
+            &rig.bones,
+            rig.labels,
+            &rig.order,
+            Some(&rig.skeleton),
+            "the rig's parts",
+            settings,
+        )
+    }
+
+    /// [`PosePair::prepare`] on parts found without user input (colour parts or a rig's
+    /// bones): part `k` named `names[k]` and painted in `labels` with
+    /// [`FoundParts::label_colour`], one layer per part in painter's `order`. Falls back to
+    /// the whole figure, with a log line naming `what` failed, when the parts cannot be
+    /// traced, so found parts never make a character fail.
+    fn prepare_labelled(
+        &self,
+        names: &[String],
+        labels: [Pixmap; 2],
+        order: &[usize],
+        skeleton: Option<&SkeletonSpec>,
+        what: &str,
+        settings: &PrepareSettings,
+    ) -> Result<PreparedPair, InputError> {
+        let components: Vec<(String, [u8; 3])> = names
             .iter()
             .enumerate()
             .map(|(k, name)| (name.clone(), FoundParts::label_colour(k)))
             .collect();
-        let layers: Vec<Vec<usize>> = rig.order.iter().map(|&k| vec![k]).collect();
-        let with_rig = PosePair {
+        let layers: Vec<Vec<usize>> = order.iter().map(|&k| vec![k]).collect();
+        let labelled = PosePair {
             paths: self.paths,
             pictures: self.pictures.clone(),
-            labels: Some((self.paths, rig.labels)),
+            labels: Some((self.paths, labels)),
             components: &components,
             layers: &layers,
-            skeleton: Some(&rig.skeleton),
+            skeleton,
             mode: self.mode,
             overlap: AUTO_PART_OVERLAP,
         };
-        with_rig.prepare(settings).or_else(|e| {
+        labelled.prepare(settings).or_else(|e| {
             tracing::warn!(
-                "{}: the rig's parts failed ({e}); warping the figure as one piece",
+                "{}: {what} failed ({e}); warping the figure as one piece",
                 self.paths[0].display()
             );
             self.prepare(settings)
