@@ -35,6 +35,7 @@
 //!   sway and character phase.
 //! - [`runtime`]: real-time playback: producer thread, frame pool, display loop on absolute
 //!   deadlines, sinks (window, PNG, GIF, y4m), hot reload, metrics. Generic over content.
+//! - [`reuse`]: prepared stages kept by content, so a reload re-does only what changed.
 //! - [`seeded_rng`]: the one named generator (ChaCha8) behind every seeded stream.
 //! - [`error`]: the error kinds that map to the program's exit codes.
 //! - [`input_file`]: opening user files: regular files only, never blocking, size-capped.
@@ -59,6 +60,7 @@ pub mod parts;
 pub mod raster;
 pub mod regress;
 pub mod render;
+pub mod reuse;
 pub mod rig;
 pub mod runtime;
 pub mod scene;

@@ -59,26 +59,43 @@ pub fn fit_components(
     threads: usize,
     on_done: &(dyn Fn(usize, &str) + Sync),
 ) -> Result<Vec<ComponentResult>, ComponentError> {
+    let all: Vec<usize> = (0..inputs.len()).collect();
+    fit_selected(inputs, &all, settings, mode, threads, on_done)
+}
+
+/// [`fit_components`] on the components `selected` (indices into `inputs`) only, each
+/// seeded by its index in `inputs`, so each result is the one the whole fit gives it (a
+/// reload refits only the components whose inputs changed). Results come back in
+/// `selected`'s order.
+pub fn fit_selected(
+    inputs: &[ComponentInput],
+    selected: &[usize],
+    settings: &FieldSettings,
+    mode: Interpolation,
+    threads: usize,
+    on_done: &(dyn Fn(usize, &str) + Sync),
+) -> Result<Vec<ComponentResult>, ComponentError> {
     let next = AtomicUsize::new(0);
     let finished = AtomicUsize::new(0);
     let slots: Mutex<Vec<Option<Result<ComponentResult, ComponentError>>>> =
-        Mutex::new(inputs.iter().map(|_| None).collect());
+        Mutex::new(selected.iter().map(|_| None).collect());
     let worker = || {
         loop {
-            let index = next.fetch_add(1, Ordering::Relaxed);
-            let Some(input) = inputs.get(index) else {
+            let slot = next.fetch_add(1, Ordering::Relaxed);
+            let Some((&index, input)) = selected.get(slot).and_then(|i| Some((i, inputs.get(*i)?)))
+            else {
                 break;
             };
             let result = fit_one(input, index, settings, mode);
             let done = finished.fetch_add(1, Ordering::Relaxed) + 1;
             on_done(done, &input.name);
             if let Ok(mut slots) = slots.lock() {
-                slots[index] = Some(result);
+                slots[slot] = Some(result);
             }
         }
     };
     std::thread::scope(|scope| {
-        for _ in 1..threads.clamp(1, inputs.len().max(1)) {
+        for _ in 1..threads.clamp(1, selected.len().max(1)) {
             scope.spawn(worker);
         }
         worker();
@@ -88,7 +105,7 @@ pub fn fit_components(
         .unwrap_or_else(|poisoned| poisoned.into_inner());
     slots
         .into_iter()
-        .zip(inputs)
+        .zip(selected.iter().map(|&i| &inputs[i]))
         .map(|(slot, input)| {
             slot.unwrap_or_else(|| {
                 Err(ComponentError {

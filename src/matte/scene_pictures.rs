@@ -16,6 +16,7 @@ use super::skeleton::{FittedSkeleton, align};
 use super::{ColorImage, Matte, MatteParams, Rect, extract_matte};
 use crate::error::InputError;
 use crate::raster::{Pixmap, load_picture};
+use crate::reuse::{Key, Reuse};
 use crate::scene::{ActorKind, MatteSpec, Scene, SkeletonSpec, SkeletonTemplate};
 
 /// Pixels the clean plate's hole grows beyond a cut-out's footprint, so the soft edge's
@@ -42,38 +43,39 @@ impl MattedPictures {
     /// painting). Fails with the scene file and key when a rectangle leaves the picture, a
     /// matte finds nothing, or a component number does not exist.
     pub fn build(scene: &Scene) -> Result<Self, InputError> {
+        MattedPictures::build_reusing(scene, &mut Reuse::off())
+    }
+
+    /// [`MattedPictures::build`], taking each actor's cut-outs from `reuse` when its
+    /// pictures' pixels and its `matte` table are those of an earlier preparation.
+    pub fn build_reusing(scene: &Scene, reuse: &mut Reuse) -> Result<Self, InputError> {
         let mut actors = Vec::with_capacity(scene.actors.len());
         for (i, actor) in scene.actors.iter().enumerate() {
             let key = format!("actor[{i}].matte");
             let matted = match &actor.kind {
                 ActorKind::Prop(p) => match &p.matte {
                     None => None,
-                    Some(spec) => Some(MattedActor {
-                        poses: vec![matte_picture(&p.picture, spec, &scene.path, &key)?.0],
-                        skeleton: None,
-                    }),
+                    Some(spec) => {
+                        let picture = load_picture(&p.picture)?;
+                        let stage = matte_key(&[&picture], spec);
+                        Some(reuse.get_or_try(stage, || {
+                            Ok::<_, InputError>(MattedActor {
+                                poses: vec![
+                                    matte_picture(&p.picture, picture, spec, &scene.path, &key)?.0,
+                                ],
+                                skeleton: None,
+                            })
+                        })?)
+                    }
                 },
                 ActorKind::Character(c) => match &c.matte {
                     None => None,
                     Some(spec) => {
-                        let (a, ma) = matte_picture(&c.poses[0], spec, &scene.path, &key)?;
-                        let (b, mb) = matte_picture(&c.poses[1], spec, &scene.path, &key)?;
-                        let skeleton = spec.skeleton.and_then(|t| {
-                            let s = aligned_skeleton(t, [&ma, &mb]);
-                            if s.is_none() {
-                                tracing::warn!(
-                                    "{}: key `{key}.skeleton`: the {} template did not fit both \
-                                     mattes (two joints met); correspondences are automatic",
-                                    scene.path.display(),
-                                    t.name()
-                                );
-                            }
-                            s
-                        });
-                        Some(MattedActor {
-                            poses: vec![a, b],
-                            skeleton,
-                        })
+                        let pictures = [load_picture(&c.poses[0])?, load_picture(&c.poses[1])?];
+                        let stage = matte_key(&[&pictures[0], &pictures[1]], spec);
+                        Some(reuse.get_or_try(stage, || {
+                            matte_character(scene, c, pictures, spec, &key)
+                        })?)
                     }
                 },
             };
@@ -96,6 +98,18 @@ impl MattedPictures {
     /// cut from the same file inpainted away, as the scene places them (the background
     /// fills the canvas; an actor sits at `at` with `scale`). Unchanged when none was.
     pub fn clean_plate(&self, scene: &Scene, path: &Path, picture: Pixmap) -> Pixmap {
+        self.clean_plate_reusing(scene, path, picture, &mut Reuse::off())
+    }
+
+    /// [`MattedPictures::clean_plate`], taken from `reuse` when the picture's pixels and the
+    /// hole the cut-outs leave in it are those of an earlier preparation.
+    pub fn clean_plate_reusing(
+        &self,
+        scene: &Scene,
+        path: &Path,
+        picture: Pixmap,
+        reuse: &mut Reuse,
+    ) -> Pixmap {
         let (w, h) = (picture.width() as usize, picture.height() as usize);
         let mut hole = vec![false; w * h];
         let mut any = false;
@@ -133,20 +147,67 @@ impl MattedPictures {
         if !any {
             return picture;
         }
-        let img = ColorImage::from_pixmap(&picture);
-        clean_plate(&img, &hole, PLATE_MARGIN, INPAINT_RADIUS).to_pixmap()
+        let mut key = Key::new("clean plate");
+        key.picture(&picture);
+        key.bytes(&hole.iter().map(|&h| h as u8).collect::<Vec<u8>>());
+        let plate: Result<Pixmap, std::convert::Infallible> = reuse.get_or_try(key, || {
+            let img = ColorImage::from_pixmap(&picture);
+            Ok(clean_plate(&img, &hole, PLATE_MARGIN, INPAINT_RADIUS).to_pixmap())
+        });
+        plate.unwrap_or_else(|never| match never {})
     }
 }
 
-/// Reads `path` and cuts its subject out by the automatic matte `spec` (its own alpha, if
-/// any, is ignored). Returns the cut-out and the matte; errors name `scene` and `key`.
+/// What a matte reads: the pictures' pixels and the scene's `matte` table (the matte's own
+/// parameters are the program's).
+fn matte_key(pictures: &[&Pixmap], spec: &MatteSpec) -> Key {
+    let mut key = Key::new("matte");
+    for picture in pictures {
+        key.picture(picture);
+    }
+    key.debug(spec);
+    key
+}
+
+/// Character `c`'s two poses (`pictures`, read from its pose files) cut out by `spec`, with
+/// the skeleton the spec asks for aligned to both mattes.
+fn matte_character(
+    scene: &Scene,
+    c: &crate::scene::Character,
+    [pa, pb]: [Pixmap; 2],
+    spec: &MatteSpec,
+    key: &str,
+) -> Result<MattedActor, InputError> {
+    let (a, ma) = matte_picture(&c.poses[0], pa, spec, &scene.path, key)?;
+    let (b, mb) = matte_picture(&c.poses[1], pb, spec, &scene.path, key)?;
+    let skeleton = spec.skeleton.and_then(|t| {
+        let s = aligned_skeleton(t, [&ma, &mb]);
+        if s.is_none() {
+            tracing::warn!(
+                "{}: key `{key}.skeleton`: the {} template did not fit both \
+                 mattes (two joints met); correspondences are automatic",
+                scene.path.display(),
+                t.name()
+            );
+        }
+        s
+    });
+    Ok(MattedActor {
+        poses: vec![a, b],
+        skeleton,
+    })
+}
+
+/// Cuts the subject of `picture` (read from `path`) out by the automatic matte `spec` (its
+/// own alpha, if any, is ignored). Returns the cut-out and the matte; errors name `scene`
+/// and `key`.
 fn matte_picture(
     path: &Path,
+    picture: Pixmap,
     spec: &MatteSpec,
     scene: &Path,
     key: &str,
 ) -> Result<(Pixmap, Matte), InputError> {
-    let picture = load_picture(path)?;
     let img = ColorImage::from_pixmap(&picture);
     let (w, h) = (img.width(), img.height());
     let rect = match spec.rect {

@@ -11,15 +11,17 @@
 
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
+use std::time::Duration;
 
 use glam::Vec2;
 use nalgebra::Point2;
 
 use crate::error::InputError;
-use crate::keymotion::file::{InputHasher, KeyMotionModel, VERSION};
-use crate::keymotion::fit::{ComponentInput, ComponentResult, fit_components};
+use crate::keymotion::file::{FittedComponent, InputHasher, KeyMotionModel, VERSION};
+use crate::keymotion::fit::{ComponentInput, ComponentResult, fit_components, fit_selected};
 use crate::keymotion::{ClosedSpline, Interpolation, KEY_MOTIONS, key_phase};
 use crate::regress::FieldSettings;
+use crate::reuse::{Key, Reuse};
 use crate::scene::{ActorKind, Scene};
 
 use super::paths::PointPaths;
@@ -337,6 +339,73 @@ pub fn fit_model(
     Ok((model, results))
 }
 
+/// What one component's fit reads: its index (which seeds its chain), its input, the
+/// regression's settings and the key-motion mode. One key per component of `prepared`.
+fn fit_keys<'a>(
+    prepared: &'a PreparedScene,
+    options: &'a FitOptions,
+) -> impl Iterator<Item = Key> + 'a {
+    let mode = options.motion.interpolation().unwrap_or_default();
+    prepared
+        .fit_inputs()
+        .into_iter()
+        .enumerate()
+        .map(move |(index, input)| {
+            let mut key = Key::new("component fit");
+            key.debug(&(index, &input, &options.field, mode));
+            key
+        })
+}
+
+/// [`fit_model`], taking each component whose fit inputs are unchanged from `reuse` and
+/// fitting the others; a reused component's result reports no time.
+fn fit_model_reusing(
+    prepared: &PreparedScene,
+    inputs_hash: String,
+    options: &FitOptions,
+    source: &Path,
+    on_done: &(dyn Fn(usize, &str) + Sync),
+    reuse: &mut Reuse,
+) -> Result<(KeyMotionModel, Vec<ComponentResult>), InputError> {
+    if !reuse.enabled() {
+        return fit_model(prepared, inputs_hash, options, source, on_done);
+    }
+    let keys: Vec<Key> = fit_keys(prepared, options).collect();
+    let mut results: Vec<Option<ComponentResult>> = Vec::with_capacity(keys.len());
+    for key in &keys {
+        let kept: Result<FittedComponent, ()> = reuse.get_or_try(key.clone(), || Err(()));
+        results.push(kept.ok().map(|fitted| ComponentResult {
+            fitted,
+            elapsed: Duration::ZERO,
+        }));
+    }
+    let missing: Vec<usize> = (0..keys.len()).filter(|&i| results[i].is_none()).collect();
+    if !missing.is_empty() {
+        let mode = options.motion.interpolation().unwrap_or_default();
+        let inputs = prepared.fit_inputs();
+        let fitted = fit_selected(
+            &inputs,
+            &missing,
+            &options.field,
+            mode,
+            options.threads,
+            on_done,
+        )
+        .map_err(|e| InputError::file(source, e.to_string()))?;
+        for (i, result) in missing.into_iter().zip(fitted) {
+            reuse.insert(keys[i].clone(), result.fitted.clone());
+            results[i] = Some(result);
+        }
+    }
+    let results: Vec<ComponentResult> = results.into_iter().flatten().collect();
+    let model = KeyMotionModel {
+        inputs_hash,
+        components: results.iter().map(|r| r.fitted.clone()).collect(),
+        series: Default::default(),
+    };
+    Ok((model, results))
+}
+
 /// Fits `prepared` now and attaches the result, with no model file (two pictures given
 /// without a scene, or an evaluation): the fit's results, empty for direct motion.
 pub fn fit_in_place(
@@ -365,7 +434,29 @@ pub fn prepare_fitted(
     model_path: &Path,
     on_done: &(dyn Fn(usize, &str) + Sync),
 ) -> Result<(PreparedScene, ModelOutcome), InputError> {
-    let mut prepared = PreparedScene::prepare(scene, settings)?;
+    prepare_fitted_reusing(
+        scene,
+        settings,
+        options,
+        model_path,
+        on_done,
+        &mut Reuse::off(),
+    )
+}
+
+/// [`prepare_fitted`], taking unchanged stages from `reuse`: the preparation's (see
+/// [`PreparedScene::prepare_reusing`]) and, when the model file does not record these
+/// inputs, each component's fit whose inputs (anchors, correspondences, pieces, bone,
+/// index and settings) are those of an earlier fit, so only changed components are fitted.
+pub fn prepare_fitted_reusing(
+    scene: &Scene,
+    settings: &PrepareSettings,
+    options: &FitOptions,
+    model_path: &Path,
+    on_done: &(dyn Fn(usize, &str) + Sync),
+    reuse: &mut Reuse,
+) -> Result<(PreparedScene, ModelOutcome), InputError> {
+    let mut prepared = PreparedScene::prepare_reusing(scene, settings, reuse)?;
     if options.motion == Motion::Direct || prepared.characters().next().is_none() {
         return Ok((prepared, ModelOutcome::NotNeeded));
     }
@@ -375,10 +466,17 @@ pub fn prepare_fitted(
         false => None,
     };
     if let Some(model) = previous.as_ref().filter(|m| m.inputs_hash == hash) {
+        // What the file records is what a fit of these inputs gives: keep it for the
+        // next reload, whose scene text (and so the file's hash) may differ.
+        let keys: Vec<Key> = fit_keys(&prepared, options).collect();
         prepared.attach_model(model, model_path)?;
+        for (key, fitted) in keys.into_iter().zip(&model.components) {
+            reuse.insert(key, fitted.clone());
+        }
         return Ok((prepared, ModelOutcome::Loaded(model_path.to_path_buf())));
     }
-    let (mut model, results) = fit_model(&prepared, hash, options, &scene.path, on_done)?;
+    let (mut model, results) =
+        fit_model_reusing(&prepared, hash, options, &scene.path, on_done, reuse)?;
     // Other stages' sections (the trajectory stage's named series) survive a refit.
     model.series = previous.map(|m| m.series).unwrap_or_default();
     prepared.attach_model(&model, model_path)?;

@@ -24,7 +24,7 @@ mod view;
 pub use character::{Blend, ComponentPairs, PreparedCharacter, PreparedLayer};
 pub use fitted::{
     FitOptions, ModelOutcome, Motion, default_model_path, fit_in_place, fit_model, hash_settings,
-    prepare_fitted, scene_inputs_hash,
+    prepare_fitted, prepare_fitted_reusing, scene_inputs_hash,
 };
 pub use paths::PointPaths;
 pub use prepare::{

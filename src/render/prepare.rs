@@ -11,6 +11,7 @@ use crate::keymotion::{AttachedBone, SkeletonMotion};
 use crate::matte::MattedPictures;
 use crate::parts::{FoundParts, PartSettings, find_parts};
 use crate::raster::{Pixmap, load_cut_out, load_picture, neighbours4};
+use crate::reuse::{Key, Reuse};
 use crate::rig::{FoundRig, find_rig};
 use crate::scene::{ActorKind, Character, CorrespondenceMode, Scene, SkeletonSpec};
 use crate::shape::{self, AnchorSpacing, Component};
@@ -127,11 +128,21 @@ pub struct PreparedSway {
 impl PreparedScene {
     /// Reads every picture of `scene` and prepares it for rendering.
     pub fn prepare(scene: &Scene, settings: &PrepareSettings) -> Result<Self, InputError> {
+        PreparedScene::prepare_reusing(scene, settings, &mut Reuse::off())
+    }
+
+    /// [`PreparedScene::prepare`], taking every matte, clean plate, pose pair and prop grid
+    /// whose inputs are unchanged from `reuse` (the same result, computed once).
+    pub fn prepare_reusing(
+        scene: &Scene,
+        settings: &PrepareSettings,
+        reuse: &mut Reuse,
+    ) -> Result<Self, InputError> {
         // Pictures without alpha: automatic mattes, and the clean plate behind them.
-        let matted = MattedPictures::build(scene)?;
+        let matted = MattedPictures::build_reusing(scene, reuse)?;
         let background = match scene.background.as_deref() {
             Some(path) => {
-                let plate = matted.clean_plate(scene, path, load_picture(path)?);
+                let plate = matted.clean_plate_reusing(scene, path, load_picture(path)?, reuse);
                 Some(WarpSource::whole(&plate, Edges::Extend))
             }
             None => None,
@@ -146,15 +157,21 @@ impl PreparedScene {
                     actor.at,
                     actor.scale,
                     settings,
+                    reuse,
                 )?),
                 ActorKind::Prop(p) => {
                     let picture = match matted.picture(i, 0) {
                         Some(cut) => cut.clone(),
                         None => load_cut_out(&p.picture)?,
                     };
-                    let grid = layer_grid(&picture, settings, &p.picture)?;
+                    let mut key = Key::new("prop");
+                    key.picture(&picture).debug(settings);
+                    let source = reuse.get_or_try(key, || {
+                        let grid = layer_grid(&picture, settings, &p.picture)?;
+                        Ok::<_, InputError>(WarpSource::new(&picture, grid, Edges::Transparent))
+                    })?;
                     let sway = p.sway.as_ref().map(|s| {
-                        let rest: Vec<Vec2> = grid.vertices().collect();
+                        let rest: Vec<Vec2> = source.grid().vertices().collect();
                         PreparedSway {
                             pivot: s.pivot,
                             reach: reach(&rest, s.pivot),
@@ -164,7 +181,7 @@ impl PreparedScene {
                     PreparedActor::Prop(PreparedProp {
                         at: actor.at,
                         scale: actor.scale,
-                        source: WarpSource::new(&picture, grid, Edges::Transparent),
+                        source,
                         sway,
                     })
                 }
@@ -269,6 +286,7 @@ fn prepare_character(
     at: Vec2,
     scale: f32,
     settings: &PrepareSettings,
+    reuse: &mut Reuse,
 ) -> Result<PreparedCharacter, InputError> {
     let labels = match &c.labels {
         Some([la, lb]) => Some((
@@ -292,7 +310,8 @@ fn prepare_character(
         mode: c.correspondence,
         overlap: 0,
     };
-    let (layers, components) = pair.prepare_with_parts(settings)?;
+    let (layers, components) =
+        reuse.get_or_try(pair.key(settings), || pair.prepare_with_parts(settings))?;
     Ok(PreparedCharacter {
         name: name.to_string(),
         at,
@@ -345,6 +364,30 @@ const AUTO_PART_OVERLAP: u32 = 2;
 type PreparedPair = (Vec<PreparedLayer>, Vec<ComponentPairs>);
 
 impl PosePair<'_> {
+    /// Everything [`PosePair::prepare_with_parts`] reads: both poses' and labels' pixels,
+    /// the components, layers, skeleton and correspondence mode, and the settings (the
+    /// file names only appear in errors and log lines).
+    fn key(&self, settings: &PrepareSettings) -> Key {
+        let mut key = Key::new("pose pair");
+        for picture in self
+            .pictures
+            .iter()
+            .chain(self.labels.iter().flat_map(|l| &l.1))
+        {
+            key.picture(picture);
+        }
+        key.debug(&(
+            self.labels.is_some(),
+            self.components,
+            self.layers,
+            self.skeleton,
+            self.mode,
+            self.overlap,
+            settings,
+        ));
+        key
+    }
+
     /// Where pose B's picture sits on pose A's: bottom centres aligned.
     fn origin_b(&self) -> Vec2 {
         let [pa, pb] = &self.pictures;

@@ -16,8 +16,9 @@ use crate::raster::Pixmap;
 use crate::render::PreparedActor;
 use crate::render::{
     FitOptions, ModelOutcome, PrepareSettings, PreparedScene, Renderer, default_model_path,
-    prepare_fitted,
+    prepare_fitted_reusing,
 };
+use crate::reuse::{Key, Reuse, ReuseCounts};
 use crate::scene::{self, ActorKind, Scene};
 use crate::trajectory::{
     PhaseSettings, StoredSeries, fit_phase, load_retargets, load_series, store_series,
@@ -58,13 +59,20 @@ impl Playable {
     /// cannot be written is a warning: the next load fits again), and sets up every
     /// actor's motion.
     pub fn prepare(scene: &Scene) -> Result<Playable, InputError> {
+        Playable::prepare_reusing(scene, &mut Reuse::off())
+    }
+
+    /// [`Playable::prepare`], taking every stage whose inputs are unchanged (mattes, pose
+    /// pairs, prop grids, component fits, the phase fit) from `reuse`.
+    pub fn prepare_reusing(scene: &Scene, reuse: &mut Reuse) -> Result<Playable, InputError> {
         let model = default_model_path(&scene.path);
-        let (prepared, outcome) = prepare_fitted(
+        let (prepared, outcome) = prepare_fitted_reusing(
             scene,
             &PrepareSettings::default(),
             &FitOptions::default(),
             &model,
             &|_, _| {},
+            reuse,
         )?;
         if let ModelOutcome::Fitted {
             saved: Some(Err(e)),
@@ -73,7 +81,7 @@ impl Playable {
         {
             tracing::warn!("fitted the scene's key-motions but could not save them: {e}");
         }
-        let phase_models = phase_models(scene, &prepared, &model, true);
+        let phase_models = phase_models_reusing(scene, &prepared, &model, true, reuse);
         let motions = scene_motions(scene, &prepared, &phase_models)?;
         Ok(Playable {
             prepared,
@@ -94,10 +102,16 @@ impl SceneContent {
     /// Prepares `scene` (reads and traces every picture, loads the fitted model beside it or
     /// fits and writes it) and sets up its actors' motion.
     pub fn new(scene: &Scene) -> Result<Self, InputError> {
+        SceneContent::new_reusing(scene, &mut Reuse::off())
+    }
+
+    /// [`SceneContent::new`], taking unchanged stages from `reuse` (see
+    /// [`Playable::prepare_reusing`]).
+    pub fn new_reusing(scene: &Scene, reuse: &mut Reuse) -> Result<Self, InputError> {
         let model = default_model_path(&scene.path);
         let Playable {
             prepared, motions, ..
-        } = Playable::prepare(scene)?;
+        } = Playable::prepare_reusing(scene, reuse)?;
         Ok(SceneContent {
             prepared: Arc::new(prepared),
             names: scene.actors.iter().map(|a| a.name.clone()).collect(),
@@ -199,6 +213,18 @@ pub fn phase_models(
     model_file: &Path,
     store: bool,
 ) -> Vec<Option<Vec<Arc<StoredSeries>>>> {
+    phase_models_reusing(scene, prepared, model_file, store, &mut Reuse::off())
+}
+
+/// [`phase_models`], taking the phase model from `reuse` when an earlier preparation read
+/// or fitted it for the same settings (it depends on nothing else).
+pub fn phase_models_reusing(
+    scene: &Scene,
+    prepared: &PreparedScene,
+    model_file: &Path,
+    store: bool,
+    reuse: &mut Reuse,
+) -> Vec<Option<Vec<Arc<StoredSeries>>>> {
     let layers: Vec<Option<usize>> = scene
         .actors
         .iter()
@@ -220,7 +246,13 @@ pub fn phase_models(
     if names.is_empty() {
         return vec![None; layers.len()];
     }
-    let model = stored_or_fitted(&PhaseSettings::default(), model_file, store, &names);
+    let settings = PhaseSettings::default();
+    let mut key = Key::new("phase fit");
+    key.bytes(settings.key().as_bytes());
+    let model: Result<_, std::convert::Infallible> = reuse.get_or_try(key, || {
+        Ok(stored_or_fitted(&settings, model_file, store, &names))
+    });
+    let model = model.unwrap_or_else(|never| match never {});
     layers
         .iter()
         .map(|l| l.map(|count| vec![model.clone(); count]))
@@ -260,10 +292,13 @@ pub fn retarget_beside(scene: &Path) -> PathBuf {
 
 /// Loads scene files for the runtime's watcher: parse, validate, check the memory
 /// estimate, prepare, and apply the scene folder's `retarget.toml` when there is one.
+/// Keeps what the current and previous scene prepared ([`Reuse`]): a reload re-does only
+/// the stages whose inputs changed.
 #[derive(Debug)]
 pub struct SceneLoader {
     pictures: Vec<PathBuf>,
     max_memory: u64,
+    reuse: Reuse,
 }
 
 impl Default for SceneLoader {
@@ -278,20 +313,34 @@ impl SceneLoader {
         SceneLoader {
             pictures: Vec::new(),
             max_memory,
+            reuse: Reuse::new(),
         }
     }
-}
 
-impl Loader for SceneLoader {
-    type Content = SceneContent;
+    /// The same loader preparing every scene from scratch (`false`), as each load did
+    /// before reuse: for measuring what reuse saves.
+    pub fn reusing(mut self, reuse: bool) -> Self {
+        self.reuse = if reuse { Reuse::new() } else { Reuse::off() };
+        self
+    }
 
-    fn parse(&mut self, path: &Path, bytes: &[u8]) -> Result<Arc<SceneContent>, InputError> {
+    /// How many stages the last load reused and computed.
+    pub fn reuse_counts(&self) -> ReuseCounts {
+        self.reuse.counts()
+    }
+
+    /// Parses and prepares with the stages kept from earlier loads.
+    fn parse_reusing(
+        &mut self,
+        path: &Path,
+        bytes: &[u8],
+    ) -> Result<Arc<SceneContent>, InputError> {
         let scene = scene::parse(path, utf8(path, bytes)?)?;
         scene::check_memory(&scene, self.max_memory)?;
         for warning in scene::off_canvas_warnings(&scene)? {
             tracing::warn!("{warning}");
         }
-        let mut content = SceneContent::new(&scene)?;
+        let mut content = SceneContent::new_reusing(&scene, &mut self.reuse)?;
         let retarget = retarget_beside(path);
         // A retarget that exists but is no regular file (a FIFO) is an error, not absent.
         if retarget.exists() {
@@ -299,6 +348,22 @@ impl Loader for SceneLoader {
         }
         self.pictures = scene_pictures(&scene);
         Ok(Arc::new(content))
+    }
+}
+
+impl Loader for SceneLoader {
+    type Content = SceneContent;
+
+    fn parse(&mut self, path: &Path, bytes: &[u8]) -> Result<Arc<SceneContent>, InputError> {
+        self.reuse.begin();
+        let content = self.parse_reusing(path, bytes);
+        self.reuse.finish(content.is_ok());
+        let ReuseCounts { hits, misses } = self.reuse.counts();
+        tracing::debug!(
+            "{}: {hits} prepared stage(s) reused, {misses} computed",
+            path.display()
+        );
+        content
     }
 
     fn dependencies(&self) -> Vec<PathBuf> {
