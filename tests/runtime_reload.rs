@@ -6,7 +6,7 @@
 //!   numbers out of range, a NaN, a `path` CSV with NaN), both by atomic rename and by one
 //!   in-place write. Playback must present a picture at every deadline and count exactly 10
 //!   applied and 10 rejected reloads; it must miss no deadline when the host is quiet (the
-//!   bench's host reference, measured before and after the storm, at p99 under 1.5 x its
+//!   bench's host reference, run before and after the storm, at p99 under 1.5 x its
 //!   undisturbed time), which is printed, with the reason, when it is not.
 //!   `STORM_REUSE=off` plays the storm with a loader that prepares every reload from
 //!   scratch, to see what reuse is worth.
@@ -23,12 +23,6 @@ use inbetween::raster::Pixmap;
 use inbetween::runtime::scene_content::{SceneContent, SceneLoader};
 use inbetween::runtime::{Content, Loader, NullSink, Options, Runtime, StopReason, View, watcher};
 use inbetween::testdata::{TempDir, scene_copy, write_whole};
-
-// The bench's host reference (what the machine does to a constant workload), measured here
-// the same way; the rest of that file serves the bench.
-#[allow(dead_code)]
-#[path = "../src/cli/host_noise.rs"]
-mod host_noise;
 
 /// The tests here measure timing: one at a time, so they do not disturb each other.
 static SERIAL: Mutex<()> = Mutex::new(());
@@ -120,13 +114,27 @@ fn broken(text: &str, dir: &Path, k: usize) -> String {
     }
 }
 
-/// The worst p99 slowdown of the host reference's two units (1.0: undisturbed).
-fn host_p99(core: Option<core_affinity::CoreId>) -> f64 {
-    let noise = host_noise::measure(core, 30, 90);
-    noise
-        .arithmetic
-        .p99_slowdown()
-        .max(noise.memory.p99_slowdown())
+/// The bench's host reference (what the machine does to a constant workload at the frame
+/// rhythm, 3 s on the producer's core): the worst p99 slowdown of its two units (1.0:
+/// undisturbed), from `inbetween bench --json`.
+fn host_p99() -> f64 {
+    let dir = TempDir::new("storm-host").unwrap();
+    let json = dir.path().join("bench.json");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_inbetween"))
+        .args(["bench", "--seconds", "3", "--json"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "bench: {out:?}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    ["arithmetic", "memory"]
+        .iter()
+        .map(|unit| {
+            let u = &report["host_reference"][unit];
+            u["time"]["p99_ms"].as_f64().unwrap() / u["unit_ms"].as_f64().unwrap()
+        })
+        .fold(0.0, f64::max)
 }
 
 /// What one storm measured.
@@ -164,8 +172,7 @@ fn storm(name: &str, reuse: bool) -> Storm {
     let initial = loader.load(&file).unwrap();
     let fps = 30;
     let cores = core_affinity::get_core_ids().filter(|c| c.len() >= 2);
-    let producer_core = cores.as_ref().map(|c| c[1]);
-    let host_before = host_p99(producer_core);
+    let host_before = host_p99();
     let runtime = Runtime::new(
         initial.clone(),
         Options {
@@ -198,7 +205,7 @@ fn storm(name: &str, reuse: bool) -> Storm {
     let (reason, stats) = runtime.run(&mut NullSink).unwrap();
     writer.join().unwrap();
     drop(w);
-    let host_after = host_p99(producer_core);
+    let host_after = host_p99();
     assert_eq!(reason, StopReason::Limit);
     assert_eq!(
         stats.frames_presented, 360,
