@@ -1,8 +1,8 @@
 //! Giving memory freed by a reload back to the system, so a month of hot reloads keeps the
 //! resident size flat.
 //!
-//! A reload decodes pictures and prepares a scene on the watcher thread, which later frees
-//! the scene it replaced (the producer only lets go of it). glibc's allocator keeps freed
+//! A reload decodes pictures and prepares a scene on the watcher thread, and the scene it
+//! replaces is freed on the producer thread a frame later. glibc's allocator keeps freed
 //! memory in the arena of the thread that allocated it and returns only the top of the
 //! main arena by itself, so each reload leaves a few megabytes resident that the next one
 //! may or may not reuse: the resident size wanders with the reload history although

@@ -133,11 +133,6 @@ fn modified_since(files: &[PathBuf], since: SystemTime) -> bool {
 struct State<L: Loader> {
     loader: L,
     current: Arc<L::Content>,
-    /// The content `current` replaced, held here until the reload has settled so that its
-    /// memory is freed on this thread, never on the producer: glibc frees into the arena
-    /// that allocated it (this thread's), whose lock a preparation at nice 10 may hold
-    /// while it is preempted, and a producer waiting for that lock misses its frame.
-    retired: Option<Arc<L::Content>>,
     main: PathBuf,
     side: Option<PathBuf>,
     deps: Vec<PathBuf>,
@@ -194,7 +189,7 @@ impl<L: Loader> State<L> {
     }
 
     fn apply(&mut self, content: Arc<L::Content>, what: String) {
-        self.retired = Some(std::mem::replace(&mut self.current, content.clone()));
+        self.current = content.clone();
         tracing::info!("reload: {what}");
         self.metrics.set_last_reload(what, false);
         let _ = self.swaps.send(Swap {
@@ -252,7 +247,6 @@ pub fn spawn<L: Loader>(
         last_side: side.as_deref().map(|s| fingerprint(&read_file(s), &[])),
         loader,
         current: initial,
-        retired: None,
         main,
         side,
         deps,
@@ -445,18 +439,16 @@ fn watch_loop<L: Loader, D>(
     D: notify_debouncer_full::FileIdCache + Send + 'static,
 {
     let folder_check = crossbeam_channel::tick(FOLDER_CHECK);
-    // A reload's replaced content is swapped out on the producer within a frame (or at the
-    // next whole second, on a clock with an epoch) and dropped there, still held here: the
-    // third folder check after the reload (at least two seconds later; the first may be one
-    // that queued while the reload ran) frees it on this thread and returns that memory
-    // (see `freed_memory`).
+    // A reload's replaced content is freed on the producer within a frame: the second
+    // folder check after the reload (at least a second later; the first may be one that
+    // queued while the reload ran) returns that memory (see `freed_memory`).
     let mut trim_in: u8 = 0;
     loop {
         let main = state.main.clone();
         select! {
             recv(events) -> batch => {
                 let Ok((paths, snapshot)) = batch else { return };
-                trim_in = 3;
+                trim_in = 2;
                 let touches = |p: &Path| paths.iter().any(|q| q == p);
                 let main_hit = touches(&state.main) || state.deps.iter().any(|d| touches(d));
                 let side_hit = state.side.as_deref().is_some_and(touches);
@@ -469,7 +461,7 @@ fn watch_loop<L: Loader, D>(
             }
             recv(requests) -> r => {
                 if r.is_ok() {
-                    trim_in = 3;
+                    trim_in = 2;
                     let snapshot = read_file(&state.main);
                     supervised(state, &main, |s| s.reload_main(snapshot, true));
                 }
@@ -478,7 +470,6 @@ fn watch_loop<L: Loader, D>(
                 if trim_in > 0 {
                     trim_in -= 1;
                     if trim_in == 0 {
-                        state.retired = None;
                         super::freed_memory::return_freed_memory();
                     }
                 }
