@@ -9,7 +9,9 @@
 //!   bench's host reference, run before and after the storm, at p99 under 1.5 x its
 //!   undisturbed time), which is printed, with the reason, when it is not.
 //!   `STORM_REUSE=off` plays the storm with a loader that prepares every reload from
-//!   scratch, to see what reuse is worth.
+//!   scratch, as every reload did before reuse: on a loaded host chelsea's reloads (each
+//!   a matte of the photo, 1.4 s at nice 10) then fall behind the rewrites and the test
+//!   fails on the counts (6 applied, 6 rejected by the end of play), where reuse keeps up.
 //! - Reuse: a reload that changes no picture reuses every prepared stage and draws the very
 //!   frames a fresh preparation draws; a reload after one changed pixel recomputes what
 //!   reads it and its frames change with it. Each reload's preparation time, fresh and
