@@ -61,7 +61,7 @@ fn settings(k_max: usize) -> FieldSettings {
 
 /// Robot walk frame 0 -> frame 2 anchor pairs, or `None` without the shared data.
 fn robot_pairs(n: usize) -> Option<AnchorPairs> {
-    let dir = inbetween::testdata::shared_data()?.join("registry/toon/robot");
+    let dir = testkit::shared_data()?.join("registry/toon/robot");
     let anchors_of = |name: &str| -> Vec<Point2<f64>> {
         let picture = load_picture(&dir.join(name)).expect("robot frame loads");
         let components = extract_components(&picture, None).expect("robot has a matte");

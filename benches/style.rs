@@ -12,7 +12,7 @@ use inbetween::style::select::Quiet;
 use inbetween::style::values::StyleKind;
 
 fn boxing() -> Option<Prepared> {
-    let dir = inbetween::testdata::shared_data()?;
+    let dir = testkit::shared_data()?;
     let motion = bvh::load(&dir.join("public/mocap/Boxing_Toes.bvh")).expect("shared BVH parses");
     Some(
         Prepared::new(motion, &[StyleKind::Height, StyleKind::Reach])

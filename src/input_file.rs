@@ -231,9 +231,9 @@ mod tests {
     #[cfg(target_os = "linux")]
     #[test]
     fn a_named_pipe_is_refused_without_blocking() {
-        let d = crate::testdata::TempDir::new("fifo").unwrap();
+        let d = testkit::TempDir::new("fifo").unwrap();
         let p = d.path().join("scene.toml");
-        crate::testdata::make_fifo(&p);
+        testkit::make_fifo(&p);
         let started = std::time::Instant::now();
         let e = read_text(&p).unwrap_err().to_string();
         assert!(e.contains("named pipe") && e.contains("scene.toml"), "{e}");
@@ -243,7 +243,7 @@ mod tests {
 
     #[test]
     fn folders_missing_files_and_oversized_files_are_named() {
-        let d = crate::testdata::TempDir::new("input-file").unwrap();
+        let d = testkit::TempDir::new("input-file").unwrap();
         let e = read_text(d.path()).unwrap_err().to_string();
         assert!(e.contains("a folder"), "{e}");
         let e = read_text(&d.path().join("nope")).unwrap_err().to_string();
@@ -260,7 +260,7 @@ mod tests {
     #[cfg(unix)]
     #[test]
     fn a_link_out_of_the_folder_is_refused_with_or_without_a_directory_part() {
-        let d = crate::testdata::TempDir::new("resolve-inside").unwrap();
+        let d = testkit::TempDir::new("resolve-inside").unwrap();
         let outside = d.path().join("outside.csv");
         std::fs::write(&outside, "a\n1\n").unwrap();
         let scene = d.path().join("scene");

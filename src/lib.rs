@@ -65,8 +65,6 @@ pub mod scene;
 pub mod seeded_rng;
 pub mod shape;
 pub mod style;
-#[doc(hidden)]
-pub mod testdata;
 pub mod thread_cpu;
 pub mod toml_error;
 pub mod trajectory;

@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::Vec2;
 use inbetween::author::editor::{Editor, Input, Keys};
-use inbetween::testdata::{TempDir, scene_copy};
+use testkit::{TempDir, scene_copy};
 
 struct Counting;
 

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use glam::Vec2;
 use inbetween::author::editor::{Editor, Input, Keys};
-use inbetween::testdata::{TempDir, scene_copy};
+use testkit::{TempDir, scene_copy};
 
 const OUT: (u32, u32) = (960, 540);
 

@@ -10,7 +10,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use inbetween::testdata::{TempDir, scene_copy, tools_or_skip};
+use testkit::{TempDir, scene_copy, tools_or_skip};
 
 fn demo_copy(tag: &str) -> TempDir {
     scene_copy("demo", tag).unwrap()

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use inbetween::scene::{self, ActorKind};
-use inbetween::testdata::{TempDir, run_ok, shared_data};
+use testkit::{TempDir, run_ok, shared_data};
 
 fn inbetween() -> Command {
     Command::new(env!("CARGO_BIN_EXE_inbetween"))

@@ -7,7 +7,7 @@ use std::process::Command;
 use inbetween::parts::PartSettings;
 use inbetween::raster::{Pixmap, load_picture};
 use inbetween::render::{PrepareSettings, PreparedActor, PreparedScene, Renderer, View};
-use inbetween::testdata::{TempDir, shared_data};
+use testkit::{TempDir, shared_data};
 
 fn auto() -> PrepareSettings {
     PrepareSettings {

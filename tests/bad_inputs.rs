@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use inbetween::testdata::{TempDir, crc32};
+use testkit::{TempDir, crc32};
 
 fn inbetween(args: &[&str]) -> (i32, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_inbetween"))

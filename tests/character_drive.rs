@@ -10,8 +10,8 @@ use inbetween::motion::MotionSource;
 use inbetween::runtime::scene_content::{RETARGET_FILE, SceneContent, SceneLoader};
 use inbetween::runtime::scene_motion::{MotionState, Rates};
 use inbetween::runtime::{Content, Loader};
-use inbetween::testdata::{TempDir, scene_copy};
 use inbetween::trajectory::{PendulumSway, SwaySettings};
+use testkit::{TempDir, scene_copy};
 
 /// The robot's index in the demo scene (after the bush and the flower).
 const ROBOT: usize = 2;
@@ -241,7 +241,7 @@ fn broken_character_retargets_name_the_file_and_the_key() {
 
 #[test]
 fn a_style_trajectory_drives_the_robot_layer() {
-    let Some(data) = inbetween::testdata::shared_data() else {
+    let Some(data) = testkit::shared_data() else {
         return;
     };
     let (dir, file) = demo_with("");

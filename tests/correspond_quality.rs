@@ -141,7 +141,7 @@ fn evaluate(frames: &[Pixmap], opts: &AlignOptions, outlines: bool) -> [(f64, f6
 
 #[test]
 fn midway_contours_beat_copy_and_dissolve_on_real_walk_cycles() {
-    let Some(data) = inbetween::testdata::shared_data() else {
+    let Some(data) = testkit::shared_data() else {
         return;
     };
     let opts = AlignOptions::default();

@@ -4,7 +4,7 @@
 
 use std::process::Command;
 
-use inbetween::testdata::{TempDir, WALK_SEQUENCES, eval_report, run_ok, shared_data};
+use testkit::{TempDir, WALK_SEQUENCES, eval_report, run_ok, shared_data};
 
 #[test]
 fn in_betweens_beat_the_baselines_on_real_walk_cycles() {

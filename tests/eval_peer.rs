@@ -6,7 +6,7 @@ use std::path::Path;
 use std::process::Command;
 
 use inbetween::raster::Pixmap;
-use inbetween::testdata::{TempDir, eval_report, run_ok, shared_data, tools_or_skip};
+use testkit::{TempDir, eval_report, run_ok, shared_data, tools_or_skip};
 
 #[test]
 fn the_ffmpeg_peer_is_scored_with_ghost_areas_on_a_real_walk_cycle() {

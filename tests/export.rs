@@ -8,7 +8,7 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-use inbetween::testdata::{TempDir, run_ok, scene_copy, tools_or_skip};
+use testkit::{TempDir, run_ok, scene_copy, tools_or_skip};
 
 fn inbetween() -> Command {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_inbetween"));

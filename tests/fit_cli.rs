@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use inbetween::testdata::TempDir;
+use testkit::TempDir;
 
 fn inbetween(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_inbetween"))

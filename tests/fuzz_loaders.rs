@@ -31,7 +31,7 @@ use inbetween::runtime::{Loader, scene_motion};
 use inbetween::style::bvh;
 use inbetween::style::model::Prepared;
 use inbetween::style::values::StyleKind;
-use inbetween::testdata::{TempDir, palette_png};
+use testkit::{TempDir, palette_png};
 use inbetween::trajectory::{
     ArmaModel, StoredSeries, load_series, parse_retargets, read_csv_column, store_series,
 };

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use inbetween::raster::{Pixmap, write_gif};
-use inbetween::testdata::TempDir;
+use testkit::TempDir;
 
 fn play(sink: &str) {
     let out = Command::new(env!("CARGO_BIN_EXE_inbetween"))

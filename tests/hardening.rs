@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use inbetween::runtime::scene_content::SceneLoader;
 use inbetween::runtime::{Loader, NullSink, Options, Runtime, watcher};
-use inbetween::testdata::{TempDir, make_fifo, palette_png, write_whole};
+use testkit::{TempDir, make_fifo, palette_png, write_whole};
 
 fn binary() -> PathBuf {
     std::env::var_os("HARDENING_BIN")

@@ -6,7 +6,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use inbetween::testdata::{TempDir, run_ok, shared_data};
+use testkit::{TempDir, run_ok, shared_data};
 
 fn inbetween() -> Command {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_inbetween"));

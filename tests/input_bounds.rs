@@ -13,7 +13,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use inbetween::raster::{Pixmap, load_picture};
-use inbetween::testdata::TempDir;
+use testkit::TempDir;
 
 /// Runs the binary; its exit code, stderr and how long it took. A panic fails the test.
 fn inbetween(cwd: &Path, args: &[&str]) -> (i32, String, Duration) {

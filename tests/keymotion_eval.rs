@@ -86,7 +86,7 @@ impl Score {
 #[test]
 #[ignore = "about 35 RJMCMC fits; run with --release -- --ignored --nocapture"]
 fn rigid_and_linear_key_motions_on_real_walks() {
-    let Some(data) = inbetween::testdata::shared_data() else {
+    let Some(data) = testkit::shared_data() else {
         return;
     };
     let mut sequences: Vec<(String, Vec<std::path::PathBuf>)> = Vec::new();

@@ -359,7 +359,7 @@ fn write_overlays(dir: &Path, cases: &[Case], ious: &[f64], names: &[String]) {
 
 #[test]
 fn matte_iou_leave_one_photo_out() {
-    let Some(data) = inbetween::testdata::shared_data() else {
+    let Some(data) = testkit::shared_data() else {
         return;
     };
     let cutouts = cutouts(&data);

@@ -13,7 +13,7 @@ use inbetween::matte::MattedPictures;
 use inbetween::raster::{Pixmap, load_picture};
 use inbetween::render::{PrepareSettings, PreparedScene, Renderer, View};
 use inbetween::scene;
-use inbetween::testdata::{TempDir, shared_data};
+use testkit::{TempDir, shared_data};
 
 /// The tree: the rectangle around it and the pivot at its trunk (picture pixels).
 const SCENE: &str = r#"

@@ -7,7 +7,7 @@ use std::process::Command;
 
 use inbetween::runtime::Loader as _;
 use inbetween::runtime::scene_content::SceneLoader;
-use inbetween::testdata::TempDir;
+use testkit::TempDir;
 
 /// The demo scene's files in `dir`, with `edit` applied to the scene text.
 fn demo_with(dir: &Path, edit: impl Fn(&str) -> String) -> PathBuf {

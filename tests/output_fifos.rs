@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use inbetween::testdata::{TempDir, make_fifo};
+use testkit::{TempDir, make_fifo};
 
 fn inbetween() -> Command {
     let bin = std::env::var_os("INBETWEEN_UNDER_TEST").map_or_else(

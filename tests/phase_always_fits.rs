@@ -11,9 +11,9 @@ use inbetween::render::PreparedScene;
 use inbetween::runtime::scene_content::{Playable, phase_models};
 use inbetween::runtime::scene_motion::{MotionState, Rates, scene_motions};
 use inbetween::scene::{self, ActorKind, Scene};
-use inbetween::testdata::{TempDir, shared_data};
 use inbetween::thread_cpu::thread_cpu_ns;
 use inbetween::trajectory::{LayerPhase, PHASE_CYCLE_FRAMES, PhasePlay, PhaseSettings, fit_phase};
+use testkit::{TempDir, shared_data};
 
 const POSES: [&str; 2] = ["maleAdventurer_walk0.png", "maleAdventurer_walk2.png"];
 

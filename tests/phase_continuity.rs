@@ -10,7 +10,7 @@ use std::path::Path;
 use inbetween::eval::load_sequence;
 use inbetween::raster::Pixmap;
 use inbetween::render::{FitOptions, PrepareSettings, PreparedScene, Renderer, View, fit_in_place};
-use inbetween::testdata::shared_data;
+use testkit::shared_data;
 
 /// A channel change above this is a visible jump.
 const JUMP_LEVEL: u8 = 32;

@@ -10,7 +10,7 @@
 use inbetween::runtime::Loader;
 use inbetween::runtime::scene_content::SceneLoader;
 use inbetween::runtime::scene_motion::{MotionState, Rates};
-use inbetween::testdata::scene_copy;
+use testkit::scene_copy;
 
 /// The motion values of `scene` (a shipped scene folder) at each of `frames`: poses, then
 /// layer phases.

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use inbetween::testdata::TempDir;
+use testkit::TempDir;
 
 /// The demo scene copied into `dir` with its `fps` line replaced.
 fn demo_at_fps(dir: &Path, fps: u32) -> PathBuf {

@@ -34,7 +34,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use inbetween::testdata::{TempDir, shared_data};
+use testkit::{TempDir, shared_data};
 
 /// How long a command that plays until stopped plays before the test sends SIGTERM.
 const PLAY_SECONDS: f64 = 4.0;

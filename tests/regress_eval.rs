@@ -8,7 +8,7 @@
 
 use std::process::Command;
 
-use inbetween::testdata::{TempDir, WALK_SEQUENCES, eval_report, run_ok, shared_data};
+use testkit::{TempDir, WALK_SEQUENCES, eval_report, run_ok, shared_data};
 
 #[test]
 fn regression_in_betweens_beat_direct_interpolation_on_psnr() {

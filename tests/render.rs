@@ -6,7 +6,7 @@ use std::process::Command;
 
 use inbetween::raster::{Pixmap, load_picture};
 use inbetween::render::{PrepareSettings, PreparedScene, Renderer, View};
-use inbetween::testdata::{TempDir, shared_data};
+use testkit::{TempDir, shared_data};
 
 fn run(args: &[&str]) {
     let out = Command::new(env!("CARGO_BIN_EXE_inbetween"))

@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use inbetween::testdata::{TempDir, scene_copy};
+use testkit::{TempDir, scene_copy};
 
 fn inbetween() -> Command {
     let bin = std::env::var_os("INBETWEEN_UNDER_TEST").map_or_else(

@@ -19,8 +19,8 @@ use inbetween::runtime::pool::Frame;
 use inbetween::runtime::scene_content::{RETARGET_FILE, SceneLoader};
 use inbetween::runtime::scene_motion::RETARGET_BLEND_SECONDS;
 use inbetween::runtime::{Loader, Options, Rotation, Runtime, Sink, StopReason, watcher};
-use inbetween::testdata::write_whole;
 use inbetween::trajectory::{PendulumSway, SwaySettings};
+use testkit::write_whole;
 
 /// Output size: the garden's canvas (so the read-back sees every pixel the warp moved).
 const OUT: (u32, u32) = (960, 540);

@@ -135,7 +135,7 @@ fn steady_state_playback_of_a_character_with_a_path_and_a_retarget_allocates_not
     // The garden's adventurer travels along a CSV path and a retarget drives her layer by a
     // pendulum (her layer's own forecast aside). At 30 fps: a pendulum keeps her layer
     // mid-way between the poses, so every frame is a full morph.
-    let dir = inbetween::testdata::scene_copy("garden", "alloc-path").unwrap();
+    let dir = testkit::scene_copy("garden", "alloc-path").unwrap();
     let scene = dir.path().join("scene.toml");
     let text = std::fs::read_to_string(&scene).unwrap().replacen(
         "overshoot = 0.05",
@@ -218,7 +218,7 @@ fn hundred_reloads_of_the_demo_leave_the_heap_where_the_first_left_it() {
             // The same scene each time (only a comment differs, so it is a new version),
             // written alternately by a rename over the file and in place.
             let text = format!("{demo}\n# reload {n}\n");
-            inbetween::testdata::write_whole(&file, text.as_bytes(), n % 2 == 0);
+            testkit::write_whole(&file, text.as_bytes(), n % 2 == 0);
             wait_applied(n);
             live_out
                 .lock()

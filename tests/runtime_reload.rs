@@ -11,7 +11,7 @@ use std::time::Duration;
 
 use inbetween::runtime::scene_content::SceneLoader;
 use inbetween::runtime::{Loader, NullSink, Options, Runtime, StopReason, watcher};
-use inbetween::testdata::write_whole;
+use testkit::write_whole;
 
 /// A fresh copy of `scenes/demo/` in `demo/` of a new temporary folder; returns its scene
 /// file.

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use inbetween::testdata::tools_or_skip;
+use testkit::tools_or_skip;
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("inbetween-{name}-{}", std::process::id()));

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
-use inbetween::testdata::{TempDir, run_ok, shared_data};
+use testkit::{TempDir, run_ok, shared_data};
 
 fn inbetween() -> Command {
     let bin = std::env::var_os("INBETWEEN_UNDER_TEST").map_or_else(
@@ -259,7 +259,7 @@ fn saver_child() {
 
 #[test]
 fn kill_9_during_an_editor_save_leaves_the_old_text_or_the_new_one() {
-    let dir = inbetween::testdata::scene_copy("demo", "safe-kill-edit").unwrap();
+    let dir = testkit::scene_copy("demo", "safe-kill-edit").unwrap();
     let file = dir.path().join("scene.toml");
     let original = std::fs::read_to_string(&file).unwrap();
     assert!(original.contains("at = [196, 96]"));

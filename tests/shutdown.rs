@@ -7,7 +7,7 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use inbetween::testdata::{TempDir, tools_or_skip};
+use testkit::{TempDir, tools_or_skip};
 
 fn inbetween() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_inbetween"));
@@ -118,7 +118,7 @@ fn a_reader_that_closes_the_pipe_early_ends_playback_with_exit_0() {
 
 #[test]
 fn ctrl_c_on_style_play_exits_0_with_the_stats() {
-    let Some(data) = inbetween::testdata::shared_data() else {
+    let Some(data) = testkit::shared_data() else {
         return;
     };
     let dir = TempDir::new("shutdown-style").unwrap();

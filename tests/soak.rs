@@ -20,7 +20,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use inbetween::testdata::{TempDir, palette_png, write_whole};
+use testkit::{TempDir, palette_png, write_whole};
 
 /// A copy of `scenes/garden` in a fresh folder.
 fn garden() -> TempDir {

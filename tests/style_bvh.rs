@@ -7,7 +7,7 @@ use inbetween::style::values::{BodyJoints, StyleKind, style_values};
 use proptest::prelude::*;
 
 fn mocap(name: &str) -> Option<bvh::Motion> {
-    let dir = inbetween::testdata::shared_data()?;
+    let dir = testkit::shared_data()?;
     Some(bvh::load(&dir.join("public/mocap").join(name)).expect("shared BVH parses"))
 }
 

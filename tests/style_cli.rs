@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use inbetween::testdata::run_ok;
+use testkit::run_ok;
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_inbetween"))
@@ -41,7 +41,7 @@ fn fit_boxer(dir: &Path, mocap: &Path) -> PathBuf {
 
 #[test]
 fn fit_eval_and_headless_play() {
-    let Some(data) = inbetween::testdata::shared_data() else {
+    let Some(data) = testkit::shared_data() else {
         return;
     };
     let mocap = data.join("public/mocap");
@@ -150,7 +150,7 @@ fn fit_eval_and_headless_play() {
 
 #[test]
 fn bad_style_names_and_paths_are_input_errors() {
-    let Some(data) = inbetween::testdata::shared_data() else {
+    let Some(data) = testkit::shared_data() else {
         return;
     };
     let bvh = data.join("public/mocap/131_01.bvh");
@@ -174,7 +174,7 @@ fn bad_style_names_and_paths_are_input_errors() {
 
 #[test]
 fn boxer_height_becomes_a_sway_angle_csv() {
-    let Some(data) = inbetween::testdata::shared_data() else {
+    let Some(data) = testkit::shared_data() else {
         return;
     };
     let dir = scratch("trajectory");
@@ -276,7 +276,7 @@ fn eval_error(model: &Path, bvh: &Path) -> f64 {
 
 #[test]
 fn a_taller_performer_plays_on_the_model_skeleton_and_a_renamed_joint_is_named() {
-    let Some(data) = inbetween::testdata::shared_data() else {
+    let Some(data) = testkit::shared_data() else {
         return;
     };
     let bvh = data.join("public/mocap/131_01.bvh");
@@ -335,7 +335,7 @@ fn take_with_frames(text: &str, frames: &[&str]) -> String {
 
 #[test]
 fn one_frame_two_frames_and_a_motionless_take_are_refused_naming_the_file() {
-    let Some(data) = inbetween::testdata::shared_data() else {
+    let Some(data) = testkit::shared_data() else {
         return;
     };
     let text = std::fs::read_to_string(data.join("public/mocap/Boxing_Toes.bvh")).unwrap();
@@ -375,7 +375,7 @@ fn one_frame_two_frames_and_a_motionless_take_are_refused_naming_the_file() {
 
 #[test]
 fn two_runs_and_one_or_two_threads_write_the_same_model_bytes() {
-    let Some(data) = inbetween::testdata::shared_data() else {
+    let Some(data) = testkit::shared_data() else {
         return;
     };
     let dir = scratch("deterministic");

@@ -15,7 +15,7 @@ use inbetween::style::select::{self, Quiet};
 use inbetween::style::values::StyleKind;
 
 fn check(file: &str, kinds: &[StyleKind]) {
-    let Some(data) = inbetween::testdata::shared_data() else {
+    let Some(data) = testkit::shared_data() else {
         return;
     };
     let motion = bvh::load(&data.join("public/mocap").join(file)).unwrap();

@@ -7,7 +7,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
-use inbetween::testdata::{TempDir, run_ok};
+use testkit::{TempDir, run_ok};
 
 /// CPU time of the waited-for children of this process so far.
 fn children_cpu() -> Duration {
@@ -53,7 +53,7 @@ fn long_take(text: &str, frames: usize) -> String {
 
 #[test]
 fn style_fits_take_seconds_of_cpu_and_grow_at_most_linearly() {
-    let Some(data) = inbetween::testdata::shared_data() else {
+    let Some(data) = testkit::shared_data() else {
         return;
     };
     let mocap = data.join("public/mocap");

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use inbetween::testdata::tools_or_skip;
+use testkit::tools_or_skip;
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("inbetween-style-{name}-{}", std::process::id()));
@@ -17,7 +17,7 @@ fn scratch(name: &str) -> PathBuf {
 
 /// Fits a small boxer model (M up to 3) for the window tests.
 fn model(dir: &Path) -> Option<PathBuf> {
-    let data = inbetween::testdata::shared_data()?;
+    let data = testkit::shared_data()?;
     let model = dir.join("boxer.json");
     let status = Command::new(env!("CARGO_BIN_EXE_inbetween"))
         .args(["style", "fit"])

@@ -2,7 +2,7 @@
 
 use std::process::Command;
 
-use inbetween::testdata::run_ok;
+use testkit::run_ok;
 
 fn inbetween() -> Command {
     Command::new(env!("CARGO_BIN_EXE_inbetween"))

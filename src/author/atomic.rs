@@ -220,7 +220,7 @@ mod tests {
 
     #[test]
     fn replaces_the_file_and_leaves_no_temporary_file() {
-        let dir = crate::testdata::TempDir::new("atomic").unwrap();
+        let dir = testkit::TempDir::new("atomic").unwrap();
         let file = dir.path().join("scene.toml");
         std::fs::write(&file, "old").unwrap();
         assert_eq!(write_atomically(&file, b"new text").unwrap(), file);
@@ -230,7 +230,7 @@ mod tests {
 
     #[test]
     fn a_failed_write_leaves_the_old_file() {
-        let dir = crate::testdata::TempDir::new("atomic-fail").unwrap();
+        let dir = testkit::TempDir::new("atomic-fail").unwrap();
         // The target is a folder: refused, and no temporary file is left.
         let target = dir.path().join("scene.toml");
         std::fs::create_dir(&target).unwrap();
@@ -253,7 +253,7 @@ mod tests {
     #[cfg(unix)]
     #[test]
     fn a_symlink_is_written_through_and_stays_a_link() {
-        let dir = crate::testdata::TempDir::new("atomic-link").unwrap();
+        let dir = testkit::TempDir::new("atomic-link").unwrap();
         let real = dir.path().join("real.toml");
         std::fs::write(&real, "old").unwrap();
         let link = dir.path().join("scene.toml");
@@ -273,7 +273,7 @@ mod tests {
     #[cfg(unix)]
     #[test]
     fn a_dangling_symlink_is_refused_and_a_planted_temporary_link_not_followed() {
-        let dir = crate::testdata::TempDir::new("atomic-dangling").unwrap();
+        let dir = testkit::TempDir::new("atomic-dangling").unwrap();
         let link = dir.path().join("scene.toml");
         std::os::unix::fs::symlink("nowhere.toml", &link).unwrap();
         let e = write_atomically(&link, b"new").unwrap_err();

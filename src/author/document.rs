@@ -456,8 +456,8 @@ mod tests {
     use super::*;
     use crate::scene::ActorKind;
 
-    fn demo_copy() -> crate::testdata::TempDir {
-        crate::testdata::scene_copy("demo", "document").unwrap()
+    fn demo_copy() -> testkit::TempDir {
+        testkit::scene_copy("demo", "document").unwrap()
     }
 
     #[test]

@@ -239,7 +239,7 @@ mod tests {
 
     #[test]
     fn a_new_folder_appears_whole_and_a_dropped_one_leaves_nothing() {
-        let root = crate::testdata::TempDir::new("staged").unwrap();
+        let root = testkit::TempDir::new("staged").unwrap();
         let dir = root.path().join("scene");
         let staged = StagedFolder::create(&dir).unwrap();
         std::fs::write(staged.path().join("a"), "1").unwrap();
@@ -260,7 +260,7 @@ mod tests {
     #[cfg(unix)]
     #[test]
     fn replacing_keeps_the_other_files_and_never_writes_through_a_link() {
-        let root = crate::testdata::TempDir::new("staged-replace").unwrap();
+        let root = testkit::TempDir::new("staged-replace").unwrap();
         let dir = root.path().join("scene");
         std::fs::create_dir(&dir).unwrap();
         std::fs::write(dir.join("scene.toml"), "old").unwrap();

@@ -142,13 +142,13 @@ mod tests {
 
     #[test]
     fn a_palette_png_with_a_ragged_palette_is_an_input_error_not_a_panic() {
-        let d = crate::testdata::TempDir::new("ragged-palette").unwrap();
+        let d = testkit::TempDir::new("ragged-palette").unwrap();
         let bad = d.path().join("pose.png");
-        std::fs::write(&bad, crate::testdata::palette_png(&[255, 0, 0, 7])).unwrap();
+        std::fs::write(&bad, testkit::palette_png(&[255, 0, 0, 7])).unwrap();
         let e = load_picture(&bad).unwrap_err().to_string();
         assert!(e.contains("pose.png") && e.contains("PLTE"), "{e}");
         let good = d.path().join("good.png");
-        std::fs::write(&good, crate::testdata::palette_png(&[255, 0, 0])).unwrap();
+        std::fs::write(&good, testkit::palette_png(&[255, 0, 0])).unwrap();
         let p = load_picture(&good).unwrap();
         assert_eq!(
             (p.width(), p.height(), p.pixel(1, 1)),

@@ -65,7 +65,7 @@ pub fn check(bytes: &[u8]) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testdata::palette_png;
+    use testkit::palette_png;
 
     #[test]
     fn a_palette_of_whole_triples_passes_and_a_ragged_one_is_named() {

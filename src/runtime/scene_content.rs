@@ -386,8 +386,8 @@ mod tests {
     }
 
     /// A copy of the demo scene in a fresh folder, with `retarget` beside it when given.
-    fn demo_copy(retarget: Option<&str>) -> crate::testdata::TempDir {
-        let dir = crate::testdata::TempDir::new("scene-retarget").unwrap();
+    fn demo_copy(retarget: Option<&str>) -> testkit::TempDir {
+        let dir = testkit::TempDir::new("scene-retarget").unwrap();
         let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/demo");
         for entry in std::fs::read_dir(src).unwrap() {
             let entry = entry.unwrap();

@@ -399,7 +399,7 @@ mod tests {
         };
         assert!(Show::new(vec![long(u64::MAX), long(1)], true).is_none());
         assert!(Show::new(vec![long(u64::MAX - 1), long(1)], true).is_some());
-        let dir = crate::testdata::TempDir::new("show-overflow").unwrap();
+        let dir = testkit::TempDir::new("show-overflow").unwrap();
         std::fs::write(dir.path().join("a.toml"), "[test_pattern]\n").unwrap();
         let show = dir.path().join("show.toml");
         let text = "[[show]]\nfile = \"a.toml\"\nseconds = 1e300\n\

@@ -495,7 +495,7 @@ mod tests {
     #[test]
     fn a_permission_change_changes_the_fingerprint_so_a_failed_load_is_retried() {
         use std::os::unix::fs::PermissionsExt;
-        let d = crate::testdata::TempDir::new("watch-chmod").unwrap();
+        let d = testkit::TempDir::new("watch-chmod").unwrap();
         let picture = d.path().join("a.png");
         std::fs::write(&picture, b"bytes").unwrap();
         let deps = vec![picture.clone()];

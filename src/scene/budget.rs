@@ -178,7 +178,7 @@ mod tests {
 
     #[test]
     fn the_estimate_grows_with_actors_and_canvas_and_is_enforced() {
-        let d = crate::testdata::TempDir::new("budget").unwrap();
+        let d = testkit::TempDir::new("budget").unwrap();
         image::save_buffer(
             d.path().join("a.png"),
             &[255u8; 4 * 100],

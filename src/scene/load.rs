@@ -583,8 +583,8 @@ fn parse_color(s: &str) -> Option<[u8; 4]> {
 mod tests {
     use super::*;
 
-    fn scene_dir() -> crate::testdata::TempDir {
-        crate::testdata::TempDir::new("scene").unwrap()
+    fn scene_dir() -> testkit::TempDir {
+        testkit::TempDir::new("scene").unwrap()
     }
 
     fn write_png(path: &Path) {

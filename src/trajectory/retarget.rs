@@ -508,7 +508,7 @@ fn pendulum_source(t: &Table) -> Result<RetargetSource, InputError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testdata::TempDir;
+    use testkit::TempDir;
 
     const GOOD: &str = r#"
 [flowers]

@@ -151,7 +151,7 @@ mod tests {
 
     #[test]
     fn a_series_survives_the_model_file_and_bad_ones_are_named() {
-        let dir = crate::testdata::TempDir::new("stored-series").unwrap();
+        let dir = testkit::TempDir::new("stored-series").unwrap();
         let path = dir.path().join("scene.model");
         let err = load_series(&path, "sway").unwrap_err().to_string();
         assert!(err.contains("no model file for barma:sway"), "{err}");

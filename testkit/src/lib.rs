@@ -1,16 +1,28 @@
-//! Where the shared test data lives, for tests and benches.
+//! Dev-only helpers for `inbetween`'s tests, benches and fuzz targets: where the shared test
+//! data lives, temporary folders, commands that must succeed, hand-built PNGs and FIFOs.
+//!
+//! A crate of its own (a dev-dependency) rather than a module of the library, so nothing here
+//! ships in the program, and rather than `tests/common/`, so the library's own unit tests and
+//! the benches share the one copy with the integration tests.
 //!
 //! Tests that read `../shared/data` call [`shared_data`]: on a user's fresh clone the folder
 //! is absent and the test skips with a printed reason; in CI (`CI=true`) the folder is always
 //! there, so its absence is a wrong path and a failure.
 
+#![warn(missing_docs)]
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// The `../shared/data` folder relative to the crate root, or `None` (after printing why)
+/// The root of the `inbetween` project, the folder this crate's folder sits in.
+fn project_root() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+}
+
+/// The `../shared/data` folder relative to the project root, or `None` (after printing why)
 /// when it is absent outside CI. Panics in CI when it is absent: a skip there hides a bug.
 pub fn shared_data() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+    let dir = project_root().join("../shared/data");
     if dir.is_dir() {
         return Some(dir);
     }
@@ -57,9 +69,7 @@ fn on_path(tool: &str) -> bool {
 /// `tag`), for tests that change a scene's files.
 pub fn scene_copy(name: &str, tag: &str) -> std::io::Result<TempDir> {
     let dir = TempDir::new(tag)?;
-    let src = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenes")
-        .join(name);
+    let src = project_root().join("scenes").join(name);
     for entry in std::fs::read_dir(src)? {
         let entry = entry?;
         std::fs::copy(entry.path(), dir.path().join(entry.file_name()))?;
@@ -67,34 +77,24 @@ pub fn scene_copy(name: &str, tag: &str) -> std::io::Result<TempDir> {
     Ok(dir)
 }
 
-/// A uniquely named temporary folder, removed with everything in it when dropped
-/// (std has none, and tests must not leave files behind or collide with each other).
+/// A uniquely named temporary folder, removed with everything in it when dropped (tests
+/// must not leave files behind or collide with each other). The `tempfile` crate's folder,
+/// named after the test that made it, so one left behind by a killed run says whose it is.
 #[derive(Debug)]
-pub struct TempDir(PathBuf);
+pub struct TempDir(tempfile::TempDir);
 
 impl TempDir {
-    /// Creates a fresh folder under the system's temporary directory.
+    /// Creates a fresh folder `inbetween-TAG-...` under the system's temporary directory.
     pub fn new(tag: &str) -> std::io::Result<Self> {
-        use std::sync::atomic::{AtomicU32, Ordering};
-        static COUNTER: AtomicU32 = AtomicU32::new(0);
-        let dir = std::env::temp_dir().join(format!(
-            "inbetween-{tag}-{}-{}",
-            std::process::id(),
-            COUNTER.fetch_add(1, Ordering::Relaxed)
-        ));
-        std::fs::create_dir_all(&dir)?;
-        Ok(TempDir(dir))
+        tempfile::Builder::new()
+            .prefix(&format!("inbetween-{tag}-"))
+            .tempdir()
+            .map(TempDir)
     }
 
     /// The folder's path.
-    pub fn path(&self) -> &std::path::Path {
-        &self.0
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
+    pub fn path(&self) -> &Path {
+        self.0.path()
     }
 }
 
