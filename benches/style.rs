@@ -6,8 +6,10 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use inbetween::style::bvh;
-use inbetween::style::model::{FitOptions, Prepared, StyleModel, Synthesiser, fit_frames};
+use inbetween::style::fit::{FitOptions, fit_frames};
+use inbetween::style::model::{StyleModel, Synthesiser};
 use inbetween::style::pgmm::{FitKind, Synthesis};
+use inbetween::style::prepared::Prepared;
 use inbetween::style::select::Quiet;
 use inbetween::style::values::StyleKind;
 

@@ -29,14 +29,14 @@ use inbetween::runtime::show::ShowLoader;
 use inbetween::runtime::test_pattern::TestPatternLoader;
 use inbetween::runtime::{Loader, scene_motion};
 use inbetween::style::bvh;
-use inbetween::style::model::Prepared;
+use inbetween::style::prepared::Prepared;
 use inbetween::style::values::StyleKind;
-use testkit::{TempDir, palette_png};
 use inbetween::trajectory::{
     ArmaModel, StoredSeries, load_series, parse_retargets, read_csv_column, store_series,
 };
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
+use testkit::{TempDir, palette_png};
 
 /// The longest a case may take.
 const CASE_LIMIT: Duration = Duration::from_secs(5);

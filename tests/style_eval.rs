@@ -8,9 +8,10 @@
 
 use inbetween::style::bvh;
 use inbetween::style::eval::Scores;
+use inbetween::style::fit::FitOptions;
 use inbetween::style::holdout::{self, CHOSEN};
-use inbetween::style::model::{FitOptions, Prepared};
 use inbetween::style::pgmm::FitKind;
+use inbetween::style::prepared::Prepared;
 use inbetween::style::select::{self, Quiet};
 use inbetween::style::values::StyleKind;
 

@@ -11,10 +11,12 @@ use inbetween::error::InputError;
 use inbetween::runtime::sink::{GifSink, PngDirSink, Y4mSink, screen_size};
 use inbetween::runtime::{NullSink, Options, Runtime, SinkSpec, Stats, StopReason};
 use inbetween::style::eval::{self, Row};
+use inbetween::style::fit::{FitOptions, fit_frames};
 use inbetween::style::holdout::{self, Holdout};
-use inbetween::style::model::{FitOptions, Prepared, StyleModel, fit_frames};
+use inbetween::style::model::StyleModel;
 use inbetween::style::pgmm::{CovarianceForm, FitKind, Synthesis};
 use inbetween::style::play::{StyleContent, StyleWindowSink, read_style_path};
+use inbetween::style::prepared::Prepared;
 use inbetween::style::select::{self, Progress, SelectionRow};
 use inbetween::style::values::StyleKind;
 use inbetween::style::{bvh, retarget};
@@ -330,7 +332,7 @@ fn fit(a: FitArgs) -> anyhow::Result<()> {
     let used = if stride > 1 {
         format!(
             " (fitted on every k-th frame, k = {stride}: at most {} frames are used)",
-            inbetween::style::model::MAX_FIT_FRAMES
+            inbetween::style::fit::MAX_FIT_FRAMES
         )
     } else {
         String::new()

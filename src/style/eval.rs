@@ -8,18 +8,11 @@ use nalgebra::{DMatrix, Vector3};
 use super::bvh::Skeleton;
 use super::features::{FeatureCodec, canonical_positions};
 use super::fk::{Figure, Pose};
-use super::model::{Prepared, StyleModel, training_matrices};
+use super::model::StyleModel;
 use super::pca::Pca;
 use super::pgmm::{CovarianceForm, Pgmm, Synthesis};
-use super::vptree::PoseTree;
-
-/// Canonical joint positions of one pose.
-pub type Joints = Vec<Vector3<f64>>;
-
-/// Mean distance between corresponding joints.
-pub fn pose_distance(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
-    a.iter().zip(b).map(|(p, q)| (p - q).norm()).sum::<f64>() / a.len().max(1) as f64
-}
+use super::prepared::{Prepared, canonical_frames, training_matrices};
+use super::vptree::{Joints, PoseTree, pose_distance};
 
 /// Scores of one synthesis method.
 #[derive(Clone, Debug)]
@@ -58,22 +51,6 @@ pub struct TestSet {
     pub poses: Vec<Joints>,
     /// PCA coordinates of the true poses (`n x d`).
     pub x: DMatrix<f64>,
-}
-
-/// Canonical poses of selected frames of a prepared file.
-pub fn canonical_frames(prep: &Prepared, frames: &[usize]) -> Vec<Joints> {
-    let sk = &prep.motion.skeleton;
-    let mut pose = Pose::rest(sk);
-    let mut figure = Figure::new(sk);
-    frames
-        .iter()
-        .map(|&n| {
-            pose.set_frame(sk, prep.motion.frame(n));
-            let mut out = vec![Vector3::zeros(); sk.joints.len()];
-            canonical_positions(sk, &pose, &mut figure, &mut out);
-            out
-        })
-        .collect()
 }
 
 /// A closed smooth curve through the training style values: an ellipse about their mean

@@ -4,12 +4,12 @@
 //! data (the held-out poses and style values, the training poses indexed in a
 //! [`PoseTree`], a style curve through the training styles).
 
-use super::eval::{CURVE_POINTS, Joints, Mixture, TestSet, score, style_curve};
-use super::model::{FitOptions, Prepared, fit_pca, training_matrices};
+use super::eval::{CURVE_POINTS, Mixture, TestSet, score, style_curve};
 use super::pca::Pca;
 use super::pgmm::{Pgmm, Synthesis};
+use super::prepared::{Prepared, fit_pca, training_matrices};
 use super::select::{Fold, FoldData, PoseScores};
-use super::vptree::PoseTree;
+use super::vptree::{Joints, PoseTree};
 
 /// The pose side of one fold: scores a model fitted on the fold by the poses it synthesises.
 pub struct FoldPoses<'a> {
@@ -54,13 +54,13 @@ pub fn styles_of(prep: &Prepared, frames: &[usize]) -> Vec<f64> {
 }
 
 /// The matrices and pose scorers of `folds` (positions into `frames`, whose canonical poses
-/// are `poses`), synthesising in `mode`.
+/// are `poses`), each fold with a PCA of `dims` dimensions, synthesising in `mode`.
 pub fn prepare<'a>(
     prep: &'a Prepared,
     frames: &[usize],
     poses: &[Joints],
     folds: &[Fold],
-    options: &FitOptions,
+    dims: Option<usize>,
     mode: Synthesis,
 ) -> (Vec<FoldData>, Vec<FoldPoses<'a>>) {
     let mut data = Vec::with_capacity(folds.len());
@@ -68,7 +68,7 @@ pub fn prepare<'a>(
     for fold in folds {
         let pick = |rows: &[usize]| rows.iter().map(|&i| frames[i]).collect::<Vec<_>>();
         let (train, test) = (pick(&fold.train), pick(&fold.test));
-        let pca = fit_pca(prep, &train, options);
+        let pca = fit_pca(prep, &train, dims);
         let (x, theta) = training_matrices(prep, &pca, &train);
         let (test_x, test_theta) = training_matrices(prep, &pca, &test);
         let s = prep.kinds.len();

@@ -8,12 +8,13 @@
 //! The figures are pooled over the blocks (frame-weighted; jumps: the largest).
 
 use super::eval::{
-    CURVE_POINTS, Row, Scores, canonical_frames, evaluate_mode, mode_name, nearest_row,
-    style_curve, test_set,
+    CURVE_POINTS, Row, Scores, evaluate_mode, mode_name, nearest_row, style_curve, test_set,
 };
+use super::fit::{FitOptions, fit_frames, fit_on};
 use super::folds::styles_of;
-use super::model::{FitOptions, Prepared, StyleModel, fit_frames, fit_on};
+use super::model::StyleModel;
 use super::pgmm::{CovarianceForm, FitKind, Synthesis};
+use super::prepared::{Prepared, canonical_frames};
 use super::select::{self, Progress, SelectionRow};
 use super::vptree::PoseTree;
 

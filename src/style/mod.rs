@@ -3,9 +3,10 @@
 //!
 //! Offline stage: a BVH file ([`bvh`]) becomes poses ([`fk`]), feature rows ([`features`]:
 //! exponential maps, heading and horizontal position removed), PCA coordinates ([`pca`]) and
-//! style values ([`values`]); a parametric Gaussian mixture is fitted by EM, its number of
-//! components and covariance form chosen by hv-block cross-validation ([`select`], each
-//! fold prepared once by [`folds`], nearest poses found in a [`vptree`]); [`holdout`]
+//! style values ([`values`]), together a [`prepared`] take; a parametric Gaussian mixture
+//! ([`pgmm`]) is fitted by EM ([`fit`]), its number of components and covariance form chosen
+//! by hv-block cross-validation ([`select`], each fold prepared once by [`folds`], nearest
+//! poses found in a [`vptree`]) and kept as a [`model`]; [`eval`] scores it and [`holdout`]
 //! measures the choice on blocks it never saw.
 //! Synthesis maps a style value back to a pose, allocation-free, for 30 fps playback. A take of
 //! another performer with the same joint tree is played on the model's skeleton ([`retarget`]).
@@ -14,6 +15,7 @@ pub mod bvh;
 pub mod draw;
 pub mod eval;
 pub mod features;
+pub mod fit;
 pub mod fk;
 pub mod folds;
 pub mod holdout;
@@ -21,6 +23,7 @@ pub mod model;
 pub mod pca;
 pub mod pgmm;
 pub mod play;
+pub mod prepared;
 pub mod retarget;
 pub mod select;
 pub mod source;

@@ -36,6 +36,11 @@ use nalgebra::DMatrix;
 
 use super::pgmm::{self, CovarianceForm, Data, EmOptions, FitKind, Pgmm};
 
+/// Covariance floors model selection tries, relative to each pose dimension's variance: from
+/// a negligible one (the plain maximum-likelihood fit, the reference's) to one that keeps
+/// every component at least 0.3 times as wide as the data in each direction.
+pub const FLOORS: [f64; 5] = [1e-3, 1e-2, 3e-2, 0.1, 0.3];
+
 /// Folds of the cross-validation (contiguous test blocks).
 pub const FOLDS: usize = 4;
 

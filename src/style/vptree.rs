@@ -10,7 +10,13 @@
 
 use nalgebra::Vector3;
 
-use super::eval::{Joints, pose_distance};
+/// Canonical joint positions of one pose.
+pub type Joints = Vec<Vector3<f64>>;
+
+/// Mean distance between corresponding joints.
+pub fn pose_distance(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
+    a.iter().zip(b).map(|(p, q)| (p - q).norm()).sum::<f64>() / a.len().max(1) as f64
+}
 
 /// The training poses of one fold, arranged for nearest-pose queries.
 pub struct PoseTree {
