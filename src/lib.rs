@@ -36,6 +36,7 @@
 //! - [`runtime`]: real-time playback: producer thread, frame pool, display loop on absolute
 //!   deadlines, sinks (window, PNG, GIF, y4m), hot reload, metrics. Generic over content.
 //! - [`seeded_rng`]: the one named generator (ChaCha8) behind every seeded stream.
+//! - [`csv_input`]: the one CSV dialect every CSV input is read in (the `csv` crate).
 //! - [`error`]: the error kinds that map to the program's exit codes.
 //! - [`input_file`]: opening user files: regular files only, never blocking, size-capped.
 //! - [`input_range`]: the documented range of every number a user gives, checked in one place.
@@ -48,6 +49,7 @@
 
 pub mod author;
 pub mod correspond;
+pub mod csv_input;
 pub mod error;
 pub mod eval;
 pub mod input_file;

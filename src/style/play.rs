@@ -13,6 +13,7 @@ use minifb::{Key, KeyRepeat, MouseButton, MouseMode, Window};
 use super::draw::{self, Camera, PadLayout};
 use super::model::{StyleModel, Synthesiser};
 use super::pgmm::Synthesis;
+use crate::csv_input::{csv_records, field, record_line};
 use crate::error::InputError;
 use crate::raster::Pixmap;
 use crate::runtime::pool::Frame;
@@ -169,24 +170,25 @@ impl Content for StyleContent {
     }
 }
 
-/// Reads a scripted style curve: one row per frame with `s` numbers separated by commas;
-/// a first line that is not numeric is a header and skipped.
+/// Reads a scripted style curve: one row per frame with `s` numbers separated by commas
+/// (read as every CSV input is, [`crate::csv_input`]); a first line that is not numeric is a
+/// header and skipped.
 pub fn read_style_path(path: &Path, s: usize) -> Result<Vec<f64>, InputError> {
     let text = crate::input_file::read_text(path)?;
     let mut values = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() {
-            continue;
-        }
-        let row: Result<Vec<f64>, _> = line.split(',').map(|v| v.trim().parse::<f64>()).collect();
+    for record in csv_records(&text, false).records() {
+        let record = record.map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
+        let line = record_line(&record);
+        let row: Result<Vec<f64>, _> = (0..record.len())
+            .map(|i| field(&record, i).parse::<f64>())
+            .collect();
         match row {
             Ok(row) if row.len() == s && row.iter().all(|v| v.is_finite()) => values.extend(row),
-            Err(_) if i == 0 => continue,
+            Err(_) if line == 1 => continue,
             _ => {
                 return Err(InputError::file(
                     path,
-                    format!("line {}: expected {s} numbers separated by commas", i + 1),
+                    format!("line {line}: expected {s} numbers separated by commas"),
                 ));
             }
         }

@@ -1,11 +1,13 @@
 //! A series from one column of a CSV file: a header row naming the columns, then one row
-//! per frame. Kept small on purpose: plain comma-separated numbers, optional quotes around
-//! header names, `#` comment lines and blank lines skipped. Every value is within
-//! [`VALUE`]'s range (the one check every CSV source, sway or path, gets). Every problem
-//! names the file, and the line when there is one.
+//! per frame. Read by the `csv` crate, so fields may be quoted (a header name holding a
+//! comma, a quoted number), lines may end in CRLF, and `#` comment lines and blank lines are
+//! skipped; spaces around a field are trimmed. Every value is within [`VALUE`]'s range (the
+//! one check every CSV source, sway or path, gets). Every problem names the file, and the
+//! line when there is one.
 
 use std::path::Path;
 
+use crate::csv_input::{csv_records, field, record_line};
 use crate::error::InputError;
 use crate::input_range::VALUE;
 
@@ -18,70 +20,58 @@ pub fn read_csv_column(path: &Path, column: &str) -> Result<Vec<f64>, InputError
     parse_csv_column(path, &text, column)
 }
 
-fn unquote(cell: &str) -> &str {
-    let c = cell.trim();
-    c.strip_prefix('"')
-        .and_then(|c| c.strip_suffix('"'))
-        .unwrap_or(c)
-}
-
 /// Parses `text` as [`read_csv_column`] does; `path` names the file in errors.
 pub fn parse_csv_column(path: &Path, text: &str, column: &str) -> Result<Vec<f64>, InputError> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let (_, header) = lines
-        .next()
-        .ok_or_else(|| InputError::file(path, "empty: needs a header row and rows of numbers"))?;
-    let names: Vec<&str> = header.split(',').map(unquote).collect();
-    let index = names.iter().position(|n| *n == column).ok_or_else(|| {
-        InputError::file(
-            path,
-            format!(
-                "no column `{column}` in the header (columns: {})",
-                names.join(", ")
-            ),
-        )
+    let bad = |what: String| InputError::file(path, what);
+    let mut reader = csv_records(text, true);
+    let header = reader
+        .headers()
+        .map_err(|e| bad(format!("cannot read the header row: {e}")))?;
+    let names: Vec<String> = (0..header.len())
+        .map(|i| field(header, i).to_owned())
+        .collect();
+    if names.iter().all(String::is_empty) {
+        return Err(bad("empty: needs a header row and rows of numbers".into()));
+    }
+    let index = names.iter().position(|n| n == column).ok_or_else(|| {
+        bad(format!(
+            "no column `{column}` in the header (columns: {})",
+            names.join(", ")
+        ))
     })?;
     let mut values = Vec::new();
-    for (line, row) in lines {
-        let cells: Vec<&str> = row.split(',').collect();
-        if cells.len() != names.len() {
-            return Err(InputError::file(
-                path,
-                format!(
-                    "line {line}: {} cells, the header has {}",
-                    cells.len(),
-                    names.len()
-                ),
-            ));
+    for record in reader.records() {
+        let record = record.map_err(|e| bad(format!("cannot read a row: {e}")))?;
+        let line = record_line(&record);
+        if record.len() != names.len() {
+            return Err(bad(format!(
+                "line {line}: {} cells, the header has {}",
+                record.len(),
+                names.len()
+            )));
         }
-        let cell = unquote(cells[index]);
+        let cell = field(&record, index);
         let value: f64 = cell
             .parse()
             .ok()
             .filter(|v: &f64| v.is_finite())
             .ok_or_else(|| {
-                InputError::file(
-                    path,
-                    format!("line {line}: `{cell}` in column `{column}` is not a number"),
-                )
+                bad(format!(
+                    "line {line}: `{cell}` in column `{column}` is not a number"
+                ))
             })?;
-        let value = VALUE.check(value).map_err(|what| {
-            InputError::file(path, format!("line {line}, column `{column}`: {what}"))
-        })?;
+        let value = VALUE
+            .check(value)
+            .map_err(|what| bad(format!("line {line}, column `{column}`: {what}")))?;
         if values.len() == MAX_ROWS {
-            return Err(InputError::file(
-                path,
-                format!("more than {MAX_ROWS} rows; a CSV sway is a loop of at most a day"),
-            ));
+            return Err(bad(format!(
+                "more than {MAX_ROWS} rows; a CSV sway is a loop of at most a day"
+            )));
         }
         values.push(value);
     }
     if values.is_empty() {
-        return Err(InputError::file(path, "no rows after the header"));
+        return Err(bad("no rows after the header".into()));
     }
     Ok(values)
 }
@@ -97,6 +87,24 @@ mod tests {
         assert_eq!(v, vec![1.5, -2.0, 0.3]);
         let t = parse_csv_column(Path::new("s.csv"), text, "t").unwrap();
         assert_eq!(t, vec![0.0, 0.033, 0.067]);
+    }
+
+    #[test]
+    fn quoted_fields_and_crlf_lines_are_read() {
+        // A header name holding a comma and a quote, quoted numbers, CRLF line ends, a
+        // comment and a blank line between rows: the column is found by its whole name and
+        // the line numbers in messages still count every line; a quote after a space still
+        // quotes.
+        let text = "# recorded\r\nt,\"bend, \"\"deg\"\"\",note\r\n0,\"1.5\",\"a, b\"\r\n\r\n\
+                    0.033, -2 ,plain\r\n0.067,\"3e-1\",\"\"\r\n0.1, \"4\" ,x\r\n";
+        let v = parse_csv_column(Path::new("s.csv"), text, "bend, \"deg\"").unwrap();
+        assert_eq!(v, vec![1.5, -2.0, 0.3, 4.0]);
+        let bad = "t,x\r\n0,1\r\n1,\"oops\"\r\n";
+        let err = parse_csv_column(Path::new("s.csv"), bad, "x").unwrap_err();
+        assert!(
+            err.to_string().contains("line 3: `oops` in column `x`"),
+            "{err}"
+        );
     }
 
     #[test]
