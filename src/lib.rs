@@ -35,6 +35,8 @@
 //!   sway and character phase.
 //! - [`runtime`]: real-time playback: producer thread, frame pool, display loop on absolute
 //!   deadlines, sinks (window, PNG, GIF, y4m), hot reload, metrics. Generic over content.
+//! - [`content`]: content kinds outside the runtime's own: the style figure (a style model
+//!   drawn frame by frame) and its window, so [`style`] never imports the player.
 //! - [`seeded_rng`]: the one named generator (ChaCha8) behind every seeded stream.
 //! - [`csv_input`]: the one CSV dialect every CSV input is read in (the `csv` crate).
 //! - [`error`]: the error kinds that map to the program's exit codes.
@@ -48,6 +50,7 @@
 #![warn(missing_docs)]
 
 pub mod author;
+pub mod content;
 pub mod correspond;
 pub mod csv_input;
 pub mod error;

@@ -7,6 +7,8 @@ use std::sync::Arc;
 use anyhow::Context as _;
 use clap::{Args, Subcommand};
 
+use inbetween::content::style_figure::{StyleContent, read_style_path};
+use inbetween::content::style_window::StyleWindowSink;
 use inbetween::error::InputError;
 use inbetween::runtime::sink::{GifSink, PngDirSink, Y4mSink, screen_size};
 use inbetween::runtime::{NullSink, Options, Runtime, SinkSpec, Stats, StopReason};
@@ -15,7 +17,6 @@ use inbetween::style::fit::{FitOptions, fit_frames};
 use inbetween::style::holdout::{self, Holdout};
 use inbetween::style::model::StyleModel;
 use inbetween::style::pgmm::{CovarianceForm, FitKind, Synthesis};
-use inbetween::style::play::{StyleContent, StyleWindowSink, read_style_path};
 use inbetween::style::prepared::Prepared;
 use inbetween::style::select::{self, Progress, SelectionRow};
 use inbetween::style::values::StyleKind;

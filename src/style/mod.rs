@@ -22,7 +22,6 @@ pub mod holdout;
 pub mod model;
 pub mod pca;
 pub mod pgmm;
-pub mod play;
 pub mod prepared;
 pub mod retarget;
 pub mod select;

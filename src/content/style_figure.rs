@@ -1,23 +1,20 @@
-//! Playing a style model through the real-time runtime: [`StyleContent`] is runtime
-//! [`Content`] (the producer synthesises and draws frame n), and [`StyleWindowSink`] is a
-//! window sink that also reads the mouse: pressing and dragging in the style pad sets the
-//! style value the producer synthesises next. Without a display a scripted style curve
-//! (`--path FILE.csv`) drives the same content into any headless sink.
+//! The style figure as runtime [`Content`]: a fitted style model synthesised and drawn for
+//! frame n (an orbiting camera, the style pad with the training styles), steered by a
+//! scripted style curve (`style play --path FILE.csv`) or by the mouse through [`Steer`]
+//! ([`super::style_window`] writes it). `style/` keeps the model and the math; this is the
+//! player's side of it.
 
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use minifb::{Key, KeyRepeat, MouseButton, MouseMode, Window};
-
-use super::draw::{self, Camera, PadLayout};
-use super::model::{StyleModel, Synthesiser};
-use super::pgmm::Synthesis;
 use crate::csv_input::{csv_records, field, record_line};
 use crate::error::InputError;
 use crate::raster::Pixmap;
-use crate::runtime::pool::Frame;
-use crate::runtime::{Content, Input, Sink, View};
+use crate::runtime::{Content, View};
+use crate::style::draw::{self, Camera, PadLayout};
+use crate::style::model::{StyleModel, Synthesiser};
+use crate::style::pgmm::Synthesis;
 
 /// Seconds for one turn of the orbiting camera.
 pub const ORBIT_SECONDS: f64 = 24.0;
@@ -199,66 +196,31 @@ pub fn read_style_path(path: &Path, s: usize) -> Result<Vec<f64>, InputError> {
     Ok(values)
 }
 
-/// A window that shows frames and turns press-and-drag in the style pad into style values.
-pub struct StyleWindowSink {
-    window: Window,
-    buffer: Vec<u32>,
-    size: (usize, usize),
-    steer: Arc<Steer>,
-    pad: PadLayout,
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-impl StyleWindowSink {
-    /// Opens the window (it must stay on this thread). Fails without panicking when there
-    /// is no display.
-    pub fn open(
-        title: &str,
-        size: (u32, u32),
-        steer: Arc<Steer>,
-        pad: PadLayout,
-    ) -> anyhow::Result<Self> {
-        let (w, h) = (size.0 as usize, size.1 as usize);
-        let window = Window::new(title, w, h, minifb::WindowOptions::default()).map_err(|e| {
-            anyhow::anyhow!("cannot open a window (is DISPLAY set and the X server up?): {e}")
-        })?;
-        Ok(StyleWindowSink {
-            window,
-            buffer: vec![0; w * h],
-            size: (w, h),
-            steer,
-            pad,
-        })
-    }
-}
-
-impl Sink for StyleWindowSink {
-    fn present(&mut self, frame: &Frame, _fresh: bool) -> anyhow::Result<()> {
-        for (px, o) in frame
-            .pixmap
-            .data()
-            .chunks_exact(4)
-            .zip(self.buffer.iter_mut())
-        {
-            *o = u32::from(px[0]) << 16 | u32::from(px[1]) << 8 | u32::from(px[2]);
-        }
-        self.window
-            .update_with_buffer(&self.buffer, self.size.0, self.size.1)
-            .map_err(|e| anyhow::anyhow!("window update failed: {e}"))
-    }
-
-    fn poll_input(&mut self) -> Input {
-        if self.window.get_mouse_down(MouseButton::Left)
-            && let Some((x, y)) = self.window.get_mouse_pos(MouseMode::Discard)
-            && self.pad.contains(x, y)
-        {
-            self.steer.set(self.pad.to_style(x, y));
-        }
-        let pressed = |k| self.window.is_key_pressed(k, KeyRepeat::No);
-        Input {
-            pause: pressed(Key::Space),
-            screenshot: pressed(Key::S),
-            quit: pressed(Key::Q) || pressed(Key::Escape) || !self.window.is_open(),
-            ..Input::default()
-        }
+    #[test]
+    fn a_style_curve_reads_quoted_fields_crlf_and_skips_its_header() {
+        let dir = testkit::TempDir::new("style-path").unwrap();
+        let path = dir.path().join("curve.csv");
+        std::fs::write(
+            &path,
+            "\"height\",reach\r\n140, \"28.5\"\r\n# a pause\r\n\r\n139.5,29\r\n",
+        )
+        .unwrap();
+        assert_eq!(
+            read_style_path(&path, 2).unwrap(),
+            vec![140.0, 28.5, 139.5, 29.0]
+        );
+        std::fs::write(&path, "height,reach\r\n140,28\r\n141\r\n").unwrap();
+        let err = read_style_path(&path, 2).unwrap_err().to_string();
+        assert!(
+            err.contains("curve.csv") && err.contains("line 3: expected 2 numbers"),
+            "{err}"
+        );
+        std::fs::write(&path, "height,reach\n").unwrap();
+        let err = read_style_path(&path, 2).unwrap_err().to_string();
+        assert!(err.contains("no style values"), "{err}");
     }
 }
