@@ -9,7 +9,8 @@
 //!
 //! - [`author`]: making and arranging scenes without writing coordinates (`new`, `edit`).
 //! - [`raster`]: pixel buffers (premultiplied RGBA8) and picture loading with size guards.
-//! - [`scene`]: the scene file (TOML): loading and validation with errors naming file and key.
+//! - [`scene`]: the scene file (TOML) and the retarget file beside it: loading and validation
+//!   with errors naming file and key.
 //! - [`matte`]: mattes for pictures without alpha: level-set regions, GrabCut by max-flow,
 //!   soft edges, moving components, skeletons and clean background plates.
 //! - [`shape`]: mattes, sub-pixel contours, anchor sampling, components.
@@ -32,7 +33,7 @@
 //!   baselines to beat.
 //! - [`motion`]: the motion-source interface (one scalar per frame) and the base timing.
 //! - [`trajectory`]: BARMA fit and step-wise forecast, the pendulum, motion sources for
-//!   sway and character phase.
+//!   sway and character phase, and what a retarget drives (its file is read by [`scene`]).
 //! - [`runtime`]: real-time playback: producer thread, frame pool, display loop on absolute
 //!   deadlines, sinks (window, PNG, GIF, y4m), hot reload, metrics. Generic over content.
 //! - [`content`]: content kinds outside the runtime's own: the style figure (a style model

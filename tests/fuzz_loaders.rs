@@ -28,12 +28,11 @@ use inbetween::render::{PrepareSettings, PreparedScene};
 use inbetween::runtime::show::ShowLoader;
 use inbetween::runtime::test_pattern::TestPatternLoader;
 use inbetween::runtime::{Loader, scene_motion};
+use inbetween::scene::retarget_file::parse_retargets;
 use inbetween::style::bvh;
 use inbetween::style::prepared::Prepared;
 use inbetween::style::values::StyleKind;
-use inbetween::trajectory::{
-    ArmaModel, StoredSeries, load_series, parse_retargets, read_csv_column, store_series,
-};
+use inbetween::trajectory::{ArmaModel, StoredSeries, load_series, read_csv_column, store_series};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
 use testkit::{TempDir, palette_png};

@@ -18,10 +18,9 @@ use crate::render::{
     FitOptions, ModelOutcome, PrepareSettings, PreparedScene, Renderer, default_model_path,
     prepare_fitted,
 };
+use crate::scene::retarget_file::load_retargets;
 use crate::scene::{self, ActorKind, Scene};
-use crate::trajectory::{
-    PhaseSettings, StoredSeries, fit_phase, load_retargets, load_series, store_series,
-};
+use crate::trajectory::{PhaseSettings, StoredSeries, fit_phase, load_series, store_series};
 
 use super::content::{Content, Loader, View, utf8};
 use super::scene_motion::{ActorMotion, MotionState, Rates, retargeted, scene_motions};

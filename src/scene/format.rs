@@ -46,7 +46,7 @@ pub(super) struct RawActor {
     pub period: Option<f64>,
     pub variation: Option<f64>,
     pub overshoot: Option<f64>,
-    /// A character's path: checked by [`crate::trajectory::parse_path`], which shares the
+    /// A character's path: checked by [`super::retarget_file::parse_path`], which shares the
     /// retarget file's source keys.
     pub path: Option<toml::Value>,
     pub correspondence: Option<String>,

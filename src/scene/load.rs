@@ -365,7 +365,7 @@ impl Ctx<'_> {
         let path = a
             .path
             .as_ref()
-            .map(|p| crate::trajectory::parse_path(self.path, &format!("{key}.path"), p))
+            .map(|p| super::retarget_file::parse_path(self.path, &format!("{key}.path"), p))
             .transpose()?
             .map(Box::new);
         Ok(Character {

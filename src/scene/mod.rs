@@ -18,12 +18,14 @@
 //!
 //! Paths are relative to the scene file and must stay inside the scene's folder. Loading
 //! ([`load`]) parses and validates the text and resolves paths; it reads no pictures. Every
-//! error names the file, the key and the problem.
+//! error names the file, the key and the problem. The retarget file beside a scene, and a
+//! character's `path` key, are parsed by [`retarget_file`].
 
 pub mod budget;
 mod format;
 mod load;
 mod placement;
+pub mod retarget_file;
 
 use std::path::PathBuf;
 

@@ -20,8 +20,9 @@
 //! - `stability` / `settle`: the fit-time million-step check, and the fit-validate-adjust
 //!   loop that picks a model a kiosk can play for weeks.
 //! - `plot`: the spatio-temporal and spatial diagrams (paper A, Figure 8) as a PNG.
-//! - `retarget`: `retarget.toml` (which source sways which prop about which pivot, or drives
-//!   a character's layers or path) and a scene's `path` tables;
+//! - `retarget`: what a retarget says (which source sways which prop about which pivot, or
+//!   drives a character's layers or path); `retarget.toml` and a scene's `path` tables are
+//!   parsed into it by [`crate::scene::retarget_file`];
 //!   `csv_series`: a column of a CSV file as a series, for CSV-driven retargets.
 //! - `stored`: fitted series kept by name in the scene's model file (`barma:NAME`).
 //! - `experiment`: the pendulum benchmark (fit one release, forecast fresh ones).
@@ -55,9 +56,7 @@ pub use phase::{
     PhaseSettings, base_timing_series, fit_phase, free_cycle, join_phase, seasonal_fallback,
 };
 pub use plot::{Curve, PlotError, write_trajectory_plot};
-pub use retarget::{
-    PathSpec, Retarget, RetargetDrive, RetargetSource, load_retargets, parse_path, parse_retargets,
-};
+pub use retarget::{PathSpec, Retarget, RetargetDrive, RetargetSource};
 pub use settle::{
     SettleSettings, SettledModel, free_run_rms, make_stationary, settle_barma, settle_linear,
     spectral_radius,
