@@ -1,10 +1,12 @@
 //! Automatic moving parts end to end: a two-part figure is split, matched and drawn in one
 //! piece; one-part figures, unrelated poses and a part seen in one pose only render without
-//! error; identical poses stay exact; the shared walk cycles find several parts.
+//! error; identical poses stay exact; the shared walk cycles find several parts, and on the
+//! robot the parts its drawing shows: each accent it is painted with (the yellow eye, the pink
+//! chest gem) is a part of its own in both poses.
 
 use std::process::Command;
 
-use inbetween::parts::PartSettings;
+use inbetween::parts::{FoundParts, PartSettings, find_parts};
 use inbetween::raster::{Pixmap, load_picture};
 use inbetween::render::{PrepareSettings, PreparedActor, PreparedScene, Renderer, View};
 use testkit::{TempDir, shared_data};
@@ -182,4 +184,173 @@ fn colour_noise_renders_with_automatic_parts_in_bounded_time() {
     assert!(took.as_secs_f64() < 15.0, "took {took:?}");
     let mid = load_picture(&out).unwrap();
     assert!(mid.data().chunks_exact(4).any(|px| px[3] > 0));
+}
+
+/// The robot's accents, read from the drawing itself: it is painted in cool blues and greys,
+/// and its accents are warm (red above blue by 40). Each 4-connected run of 20 or more warm
+/// pixels is one accent: in both walk poses there are two, the yellow eye in the head and the
+/// pink gem on the chest.
+fn accents(p: &Pixmap) -> Vec<Vec<(u32, u32)>> {
+    let (w, h) = (p.width(), p.height());
+    let warm = |x: u32, y: u32| {
+        let [r, _, b, a] = p.pixel(x, y);
+        a >= 128 && r as i32 > b as i32 + 40
+    };
+    let mut seen = vec![false; (w * h) as usize];
+    let mut found = Vec::new();
+    for y0 in 0..h {
+        for x0 in 0..w {
+            if seen[(y0 * w + x0) as usize] || !warm(x0, y0) {
+                continue;
+            }
+            seen[(y0 * w + x0) as usize] = true;
+            let (mut run, mut stack) = (Vec::new(), vec![(x0, y0)]);
+            while let Some((x, y)) = stack.pop() {
+                run.push((x, y));
+                for (dx, dy) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+                    let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                    if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
+                        continue;
+                    }
+                    let (nx, ny) = (nx as u32, ny as u32);
+                    if !seen[(ny * w + nx) as usize] && warm(nx, ny) {
+                        seen[(ny * w + nx) as usize] = true;
+                        stack.push((nx, ny));
+                    }
+                }
+            }
+            if run.len() >= 20 {
+                found.push(run);
+            }
+        }
+    }
+    found
+}
+
+/// The part whose label is at `(x, y)` of pose `pose`, if any.
+fn part_at(found: &FoundParts, pose: usize, x: u32, y: u32) -> Option<usize> {
+    let [r, g, _, a] = found.labels[pose].pixel(x, y);
+    (a > 0).then(|| r as usize + 256 * g as usize - 1)
+}
+
+/// The part holding most of `pixels` in pose `pose`, and the share it holds.
+fn main_part(found: &FoundParts, pose: usize, pixels: &[(u32, u32)]) -> (usize, f64) {
+    let mut count = vec![0usize; found.count];
+    for &(x, y) in pixels {
+        if let Some(k) = part_at(found, pose, x, y) {
+            count[k] += 1;
+        }
+    }
+    let (k, n) = count.iter().enumerate().max_by_key(|(_, n)| **n).unwrap();
+    (k, *n as f64 / pixels.len().max(1) as f64)
+}
+
+/// The pixels of part `k` in pose `pose`.
+fn part_pixels(found: &FoundParts, pose: usize, k: usize) -> usize {
+    let labels = &found.labels[pose];
+    (0..labels.height())
+        .flat_map(|y| (0..labels.width()).map(move |x| (x, y)))
+        .filter(|&(x, y)| part_at(found, pose, x, y) == Some(k))
+        .count()
+}
+
+/// The opaque pixels two or three pixels (Chebyshev) outside `run`: what it is painted on.
+fn surround(p: &Pixmap, run: &[(u32, u32)]) -> Vec<(u32, u32)> {
+    let (x0, x1) = run
+        .iter()
+        .fold((u32::MAX, 0), |(a, b), &(x, _)| (a.min(x), b.max(x)));
+    let (y0, y1) = run
+        .iter()
+        .fold((u32::MAX, 0), |(a, b), &(_, y)| (a.min(y), b.max(y)));
+    let mut ring = Vec::new();
+    for y in y0.saturating_sub(3)..=(y1 + 3).min(p.height() - 1) {
+        for x in x0.saturating_sub(3)..=(x1 + 3).min(p.width() - 1) {
+            let d = run
+                .iter()
+                .map(|&(u, v)| u.abs_diff(x).max(v.abs_diff(y)))
+                .min()
+                .unwrap();
+            if (2..=3).contains(&d) && p.pixel(x, y)[3] >= 128 {
+                ring.push((x, y));
+            }
+        }
+    }
+    ring
+}
+
+fn robot_parts(data: &std::path::Path) -> ([Pixmap; 2], FoundParts) {
+    let dir = data.join("registry/toon/robot");
+    let pictures = [0, 2].map(|i| load_picture(&dir.join(format!("robot_walk{i}.png"))).unwrap());
+    // Both walk poses are 96 x 128, so pose B sits on pose A unshifted.
+    let found = find_parts(
+        [&pictures[0], &pictures[1]],
+        glam::Vec2::ZERO,
+        &PartSettings::default(),
+    )
+    .expect("the robot has parts");
+    (pictures, found)
+}
+
+#[test]
+fn each_accent_of_the_robot_is_a_part_of_its_own_in_both_poses() {
+    let Some(data) = shared_data() else { return };
+    let (pictures, found) = robot_parts(&data);
+    let mut parts = Vec::new();
+    for (pose, picture) in pictures.iter().enumerate() {
+        let accents = accents(picture);
+        assert_eq!(accents.len(), 2, "pose {pose}: the eye and the gem");
+        for run in &accents {
+            let (k, share) = main_part(&found, pose, run);
+            let purity = (share * run.len() as f64) / part_pixels(&found, pose, k) as f64;
+            eprintln!(
+                "pose {pose}: accent of {} px at {:?}: part {k} holds {:.0} % of it and is {:.0} % \
+                 accent",
+                run.len(),
+                run[0],
+                100.0 * share,
+                100.0 * purity
+            );
+            assert!(
+                share >= 0.8,
+                "pose {pose}: the accent is one part ({share})"
+            );
+            assert!(
+                purity >= 0.8,
+                "pose {pose}: the part is the accent ({purity})"
+            );
+            parts.push(k);
+        }
+    }
+    // Runs are found top to bottom, so the eye comes first in both poses: the same part in
+    // each (the match), and the eye and the gem two parts.
+    assert_eq!(parts[..2], parts[2..], "matched between the poses");
+    assert_ne!(parts[0], parts[1], "the eye and the gem are two parts");
+}
+
+/// An accent painted inside another part can only be seen if it is in front of it, so the
+/// painter's order must put it later. The gem is; the eye is not today: it and its socket do
+/// not move apart between the poses, so `parts::depth` casts no vote between them and the eye
+/// falls to the back. Run with `--ignored` once depth orders enclosed parts.
+#[test]
+#[ignore = "the eye is ordered behind its socket (parts::depth has no vote for parts that move together)"]
+fn each_accent_of_the_robot_is_in_front_of_what_it_is_painted_on() {
+    let Some(data) = shared_data() else { return };
+    let (pictures, found) = robot_parts(&data);
+    let place = |k: usize| found.order.iter().position(|&o| o == k).unwrap();
+    for (pose, picture) in pictures.iter().enumerate() {
+        for run in accents(picture) {
+            let (accent, _) = main_part(&found, pose, &run);
+            let ring: Vec<(u32, u32)> = surround(picture, &run)
+                .into_iter()
+                .filter(|&(x, y)| part_at(&found, pose, x, y) != Some(accent))
+                .collect();
+            let (under, _) = main_part(&found, pose, &ring);
+            eprintln!(
+                "pose {pose}: accent part {accent} at place {}, painted on part {under} at place {}",
+                place(accent),
+                place(under)
+            );
+            assert!(place(accent) > place(under), "pose {pose}: accent in front");
+        }
+    }
 }
