@@ -4,6 +4,12 @@
 //! dragged, while a sway's pivot is dragged, while a character is held in a pose with its
 //! correspondences drawn and a skeleton joint is dragged, and in matte mode; only the saves
 //! at the drags' ends (and the preparation a joint's save starts) do.
+//!
+//! The counter is one for the whole process, so, as `runtime_alloc`, this test has no
+//! libtest harness (`harness = false` in Cargo.toml): the harness's own threads allocate
+//! (its "has been running for over 60 seconds" notice would fall into a measurement).
+//! `main` runs the cases one after another; an argument that is not a flag runs only the
+//! cases whose names contain it.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -38,10 +44,6 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static COUNTING: Counting = Counting;
 
-/// The count is one for the process: tests take turns, so one's allocations (a scene
-/// being prepared) are not counted in the other's frames.
-static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
 fn demo_copy() -> TempDir {
     scene_copy("demo", "edit-alloc").unwrap()
 }
@@ -74,9 +76,7 @@ fn mouse(p: Vec2, left: bool) -> Input {
     }
 }
 
-#[test]
 fn playing_and_dragging_allocate_nothing_per_frame() {
-    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = demo_copy();
     let file = dir.path().join("scene.toml");
     let mut editor = Editor::open(&file, (1280, 720)).unwrap();
@@ -134,9 +134,7 @@ fn playing_and_dragging_allocate_nothing_per_frame() {
     assert_eq!((playing, moving, pivoting), (0, 0, 0));
 }
 
-#[test]
 fn holding_a_pose_dragging_a_joint_and_matte_mode_allocate_nothing_per_frame() {
-    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = demo_copy();
     let file = dir.path().join("scene.toml");
     let mut text = std::fs::read_to_string(&file).unwrap();
@@ -204,4 +202,17 @@ fn holding_a_pose_dragging_a_joint_and_matte_mode_allocate_nothing_per_frame() {
          {dragging_joint}, matte mode {matte_mode}"
     );
     assert_eq!((holding, dragging_joint, matte_mode), (0, 0, 0));
+}
+
+fn main() {
+    testkit::run_cases(&[
+        (
+            "playing_and_dragging_allocate_nothing_per_frame",
+            playing_and_dragging_allocate_nothing_per_frame,
+        ),
+        (
+            "holding_a_pose_dragging_a_joint_and_matte_mode_allocate_nothing_per_frame",
+            holding_a_pose_dragging_a_joint_and_matte_mode_allocate_nothing_per_frame,
+        ),
+    ]);
 }

@@ -173,8 +173,9 @@ fn a_kill_9_in_a_save_loop_leaves_the_old_or_the_new_file() {
     let script = format!(
         "B='{bin}'\n\
          for r in $(seq 1 {rounds}); do\n\
-           $B edit '{scene}' --size 480x270 2>/dev/null & ed=$!\n\
-           w=$(xdotool search --sync --name 'inbetween edit' | head -n 1); sleep 1\n\
+           $B edit '{scene}' --size 480x270 2>'{snaps}/'$r.log & ed=$!\n\
+           w=; for i in $(seq 1 600); do w=$(xdotool search --name 'inbetween edit' | head -n 1); [ -n \"$w\" ] && break; sleep 0.1; done\n\
+           [ -n \"$w\" ] || echo $r >> '{snaps}/no-window'; sleep 1\n\
            xdotool mousemove --window $w 104 200; sleep 0.2; xdotool mousedown 1; sleep 0.2; xdotool mouseup 1; sleep 0.2\n\
            xdotool key --delay 9 {pattern} &\n\
            keys=$!\n\
@@ -187,6 +188,17 @@ fn a_kill_9_in_a_save_loop_leaves_the_old_or_the_new_file() {
         snaps = snapshots.display(),
     );
     xvfb(&script);
+    // A round whose editor never showed a window (within 60 s) is a failure saying why,
+    // not a wait without end (`xdotool search --sync` once waited for ever).
+    if let Ok(rounds) = std::fs::read_to_string(snapshots.join("no-window")) {
+        let logs: Vec<String> = rounds
+            .lines()
+            .map(|r| {
+                std::fs::read_to_string(snapshots.join(format!("{r}.log"))).unwrap_or_default()
+            })
+            .collect();
+        panic!("rounds {rounds:?}: no editor window; their logs: {logs:?}");
+    }
     let mut changed = 0;
     for r in 1..=rounds {
         let text = std::fs::read_to_string(snapshots.join(format!("{r}.toml"))).unwrap();
@@ -211,13 +223,15 @@ fn sigterm_right_after_a_wheel_turn_saves_the_new_scale_first() {
     let log = dir.path().join("edit.log");
     let original = std::fs::read_to_string(&scene).unwrap();
     // Select the robot in a 960x540 window, turn the wheel up (one X button-4 click, which
-    // minifb reports as one or more notches of x 1.05 each) and send SIGTERM 0.2 s later,
-    // before the wheel's 0.4 s of rest would save the new scale.
+    // minifb reports as one or more notches of x 1.05 each), wait for the editor's own log
+    // line saying it received the turn, and send SIGTERM at once: before the wheel's 0.4 s
+    // of rest would save the new scale, however slowly the turn arrived.
     let script = format!(
         "B='{bin}'; $B edit '{scene}' --size 960x540 2>'{log}' & ed=$!\n\
          {wait}\n\
          xdotool mousemove --window $w 502 312; sleep 0.2; xdotool mousedown 1; sleep 0.3; xdotool mouseup 1; sleep 0.3\n\
-         xdotool click 4; sleep 0.2\n\
+         xdotool click 4\n\
+         for i in $(seq 1 1500); do grep -q 'received a wheel turn' '{log}' && break; sleep 0.02; done\n\
          kill -TERM $ed; wait $ed",
         bin = env!("CARGO_BIN_EXE_inbetween"),
         scene = scene.display(),
@@ -225,7 +239,16 @@ fn sigterm_right_after_a_wheel_turn_saves_the_new_scale_first() {
         wait = wait_for_editor(&log),
     );
     xvfb(&script);
-    eprintln!("{}", std::fs::read_to_string(&log).unwrap());
+    let log = std::fs::read_to_string(&log).unwrap();
+    eprintln!("{log}");
+    assert!(
+        log.contains("received a wheel turn"),
+        "the editor saw the turn before SIGTERM:\n{log}"
+    );
+    assert!(
+        log.contains("; 1 saves"),
+        "one save, the pending scale's:\n{log}"
+    );
     let saved = std::fs::read_to_string(&scene).unwrap();
     let scaled = (1..=4).find(|&notches| {
         let scale = (1.15f32 * 1.05f32.powi(notches) * 100.0).round() / 100.0;

@@ -247,11 +247,7 @@ fn hundred_reloads_of_the_demo_leave_the_heap_where_the_first_left_it() {
 }
 
 fn main() {
-    let filters: Vec<String> = std::env::args()
-        .skip(1)
-        .filter(|a| !a.starts_with('-'))
-        .collect();
-    let cases: [(&str, fn()); 5] = [
+    testkit::run_cases(&[
         (
             "steady_state_playback_allocates_nothing_per_frame",
             steady_state_playback_allocates_nothing_per_frame,
@@ -272,12 +268,5 @@ fn main() {
             "hundred_reloads_of_the_demo_leave_the_heap_where_the_first_left_it",
             hundred_reloads_of_the_demo_leave_the_heap_where_the_first_left_it,
         ),
-    ];
-    for (name, case) in cases {
-        if filters.is_empty() || filters.iter().any(|f| name.contains(f.as_str())) {
-            println!("test {name} ...");
-            case();
-            println!("test {name} ... ok");
-        }
-    }
+    ]);
 }

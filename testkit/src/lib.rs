@@ -212,3 +212,21 @@ pub fn make_fifo(path: &Path) {
     let made = unsafe { libc::mkfifo(c.as_ptr(), 0o644) };
     assert_eq!(made, 0, "mkfifo {}", path.display());
 }
+
+/// Runs the `cases` of a test program without the libtest harness (`harness = false`), one
+/// after another on the main thread: for tests that count the whole process's allocations,
+/// where the harness's own threads (its "running for over 60 seconds" notice) would be
+/// counted too. An argument that is not a flag runs only the cases whose names contain it.
+pub fn run_cases(cases: &[(&str, fn())]) {
+    let filters: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
+    for (name, case) in cases {
+        if filters.is_empty() || filters.iter().any(|f| name.contains(f.as_str())) {
+            println!("test {name} ...");
+            case();
+            println!("test {name} ... ok");
+        }
+    }
+}

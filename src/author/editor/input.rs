@@ -177,6 +177,11 @@ impl Editor {
             let scale = scale.max(0.01);
             self.set_live_scale(i, scale);
             self.wheel = Some((i, scale, now));
+            // Said once per turn, not per frame: what a script (or a person reading the
+            // log) waits for before it quits or signals the editor.
+            tracing::info!(
+                "edit: received a wheel turn: scale {scale}, saved once the wheel rests"
+            );
         }
         self.settle_wheel(Some(now));
         self.handle_keys(keys);
