@@ -22,8 +22,22 @@ static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn xvfb(script: &str) {
     let _one_at_a_time = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    // `-a` alone starts looking for a free display at :99, where every other xvfb-run on
+    // the host looks too: two starting together can both take it, and one's clients are
+    // then refused ("XOpenDisplay failed"). Starting the search at a number of this
+    // process's own makes that race rare on a host that runs several suites at once.
+    let first = (100 + std::process::id() % 800).to_string();
     let status = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1280x720x24", "sh", "-c", script])
+        .args([
+            "-a",
+            "-n",
+            &first,
+            "-s",
+            "-screen 0 1280x720x24",
+            "sh",
+            "-c",
+            script,
+        ])
         .status()
         .unwrap();
     assert!(status.success(), "xvfb-run {script}");
