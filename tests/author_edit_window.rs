@@ -187,8 +187,11 @@ fn a_kill_9_in_a_save_loop_leaves_the_old_or_the_new_file() {
     let script = format!(
         "B='{bin}'\n\
          for r in $(seq 1 {rounds}); do\n\
-           $B edit '{scene}' --size 480x270 2>'{snaps}/'$r.log & ed=$!\n\
-           w=; for i in $(seq 1 600); do w=$(xdotool search --name 'inbetween edit' | head -n 1); [ -n \"$w\" ] && break; sleep 0.1; done\n\
+           for try in 1 2 3; do\n\
+             $B edit '{scene}' --size 480x270 2>>'{snaps}/'$r.log & ed=$!\n\
+             w=; for i in $(seq 1 600); do w=$(xdotool search --name 'inbetween edit' | head -n 1); [ -n \"$w\" ] && break; kill -0 $ed 2>/dev/null || break; sleep 0.1; done\n\
+             [ -n \"$w\" ] && break; echo $r >> '{snaps}/retried'\n\
+           done\n\
            [ -n \"$w\" ] || echo $r >> '{snaps}/no-window'; sleep 1\n\
            xdotool mousemove --window $w 104 200; sleep 0.2; xdotool mousedown 1; sleep 0.2; xdotool mouseup 1; sleep 0.2\n\
            xdotool key --delay 9 {pattern} &\n\
@@ -202,8 +205,16 @@ fn a_kill_9_in_a_save_loop_leaves_the_old_or_the_new_file() {
         snaps = snapshots.display(),
     );
     xvfb(&script);
-    // A round whose editor never showed a window (within 60 s) is a failure saying why,
-    // not a wait without end (`xdotool search --sync` once waited for ever).
+    // An editor that exits at once because it could not open the display (under load on
+    // a shared host, now and then "XOpenDisplay failed") is started again, at most three
+    // times a round, and counted; a round whose editor never showed a window is a failure
+    // saying why, not a wait without end (`xdotool search --sync` once waited for ever).
+    if let Ok(rounds) = std::fs::read_to_string(snapshots.join("retried")) {
+        eprintln!(
+            "editor restarted in rounds {:?} (it could not open the display)",
+            rounds.lines().collect::<Vec<_>>()
+        );
+    }
     if let Ok(rounds) = std::fs::read_to_string(snapshots.join("no-window")) {
         let logs: Vec<String> = rounds
             .lines()
