@@ -9,7 +9,8 @@
 //!
 //! - [`author`]: making and arranging scenes without writing coordinates (`new`, `edit`).
 //! - [`raster`]: pixel buffers (premultiplied RGBA8) and picture loading with size guards.
-//! - [`scene`]: the scene file (TOML): loading and validation with errors naming file and key.
+//! - [`scene`]: the scene file (TOML) and the retarget file beside it: loading and validation
+//!   with errors naming file and key.
 //! - [`matte`]: mattes for pictures without alpha: level-set regions, GrabCut by max-flow,
 //!   soft edges, moving components, skeletons and clean background plates.
 //! - [`shape`]: mattes, sub-pixel contours, anchor sampling, components.
@@ -32,11 +33,14 @@
 //!   baselines to beat.
 //! - [`motion`]: the motion-source interface (one scalar per frame) and the base timing.
 //! - [`trajectory`]: BARMA fit and step-wise forecast, the pendulum, motion sources for
-//!   sway and character phase.
+//!   sway and character phase, and what a retarget drives (its file is read by [`scene`]).
 //! - [`runtime`]: real-time playback: producer thread, frame pool, display loop on absolute
 //!   deadlines, sinks (window, PNG, GIF, y4m), hot reload, metrics. Generic over content.
 //! - [`reuse`]: prepared stages kept by content, so a reload re-does only what changed.
+//! - [`content`]: content kinds outside the runtime's own: the style figure (a style model
+//!   drawn frame by frame) and its window, so [`style`] never imports the player.
 //! - [`seeded_rng`]: the one named generator (ChaCha8) behind every seeded stream.
+//! - [`csv_input`]: the one CSV dialect every CSV input is read in (the `csv` crate).
 //! - [`error`]: the error kinds that map to the program's exit codes.
 //! - [`input_file`]: opening user files: regular files only, never blocking, size-capped.
 //! - [`input_range`]: the documented range of every number a user gives, checked in one place.
@@ -48,7 +52,9 @@
 #![warn(missing_docs)]
 
 pub mod author;
+pub mod content;
 pub mod correspond;
+pub mod csv_input;
 pub mod error;
 pub mod eval;
 pub mod input_file;
@@ -67,8 +73,6 @@ pub mod scene;
 pub mod seeded_rng;
 pub mod shape;
 pub mod style;
-#[doc(hidden)]
-pub mod testdata;
 pub mod thread_cpu;
 pub mod toml_error;
 pub mod trajectory;

@@ -24,7 +24,7 @@ use std::time::{Duration, Instant};
 use inbetween::raster::Pixmap;
 use inbetween::runtime::scene_content::{SceneContent, SceneLoader};
 use inbetween::runtime::{Content, Loader, NullSink, Options, Runtime, StopReason, View, watcher};
-use inbetween::testdata::{TempDir, scene_copy, write_whole};
+use testkit::{TempDir, scene_copy, write_whole};
 
 /// The tests here measure timing: one at a time, so they do not disturb each other.
 static SERIAL: Mutex<()> = Mutex::new(());

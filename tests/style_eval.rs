@@ -8,14 +8,15 @@
 
 use inbetween::style::bvh;
 use inbetween::style::eval::Scores;
+use inbetween::style::fit::FitOptions;
 use inbetween::style::holdout::{self, CHOSEN};
-use inbetween::style::model::{FitOptions, Prepared};
 use inbetween::style::pgmm::FitKind;
+use inbetween::style::prepared::Prepared;
 use inbetween::style::select::{self, Quiet};
 use inbetween::style::values::StyleKind;
 
 fn check(file: &str, kinds: &[StyleKind]) {
-    let Some(data) = inbetween::testdata::shared_data() else {
+    let Some(data) = testkit::shared_data() else {
         return;
     };
     let motion = bvh::load(&data.join("public/mocap").join(file)).unwrap();

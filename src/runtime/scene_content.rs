@@ -19,10 +19,9 @@ use crate::render::{
     prepare_fitted_reusing,
 };
 use crate::reuse::{Key, Reuse, ReuseCounts};
+use crate::scene::retarget_file::load_retargets;
 use crate::scene::{self, ActorKind, Scene};
-use crate::trajectory::{
-    PhaseSettings, StoredSeries, fit_phase, load_retargets, load_series, store_series,
-};
+use crate::trajectory::{PhaseSettings, StoredSeries, fit_phase, load_series, store_series};
 
 use super::content::{Content, Loader, View, utf8};
 use super::scene_motion::{ActorMotion, MotionState, Rates, retargeted, scene_motions};
@@ -451,8 +450,8 @@ mod tests {
     }
 
     /// A copy of the demo scene in a fresh folder, with `retarget` beside it when given.
-    fn demo_copy(retarget: Option<&str>) -> crate::testdata::TempDir {
-        let dir = crate::testdata::TempDir::new("scene-retarget").unwrap();
+    fn demo_copy(retarget: Option<&str>) -> testkit::TempDir {
+        let dir = testkit::TempDir::new("scene-retarget").unwrap();
         let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/demo");
         for entry in std::fs::read_dir(src).unwrap() {
             let entry = entry.unwrap();
