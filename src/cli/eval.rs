@@ -6,7 +6,7 @@ use inbetween::error::InputError;
 use inbetween::eval::{self, FloatFrame, peer::FfmpegPeer};
 use inbetween::raster::Pixmap;
 use inbetween::render::{
-    FitOptions, Motion, PrepareSettings, PreparedScene, Renderer, View, fit_in_place,
+    Blend, FitOptions, Motion, PrepareSettings, PreparedScene, Renderer, View, fit_in_place,
 };
 
 /// Arguments of `eval`.
@@ -49,6 +49,9 @@ pub struct Args {
     /// How the poses are cut into moving parts (see `render --parts`).
     #[arg(long, value_enum, default_value_t = super::PartsArg::default())]
     pub parts: super::PartsArg,
+    /// How the two warped poses make the in-between (see `render --blend`).
+    #[arg(long, default_value_t = Blend::default())]
+    pub blend: Blend,
 }
 
 /// The peers `--peer` can run.
@@ -71,6 +74,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let settings = PrepareSettings {
         parts: args.parts.settings(),
         rig: args.parts.rig(),
+        blend: args.blend,
         ..PrepareSettings::default()
     };
     let inbetween = |a: &Pixmap, b: &Pixmap, motion: Motion| -> anyhow::Result<FloatFrame> {
@@ -118,15 +122,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .iter()
         .map(|(name, f)| (name.as_str(), f.as_ref()))
         .collect();
-    let report = eval::evaluate(&seq, &methods, |i, n| {
-        if i < n {
-            eprint!("\rtriplet {}/{n}", i + 1);
-        } else {
-            eprintln!("\r{n} triplets done   ");
-        }
-    })
-    // End the progress line so the error starts on its own.
-    .inspect_err(|_| eprintln!())?;
+    let bar = super::progress::bar(
+        seq.frames.len().saturating_sub(2) as u64,
+        "evaluating [{bar:30}] {pos}/{len} triplets ({elapsed})",
+    );
+    let report = eval::evaluate(&seq, &methods, |i, _| bar.set_position(i as u64));
+    bar.finish_and_clear();
+    let report = report?;
     println!(
         "{} ({} frames matching `{}`, {} triplets)",
         args.dir.display(),

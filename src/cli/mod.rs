@@ -12,6 +12,7 @@ mod host_noise;
 mod matte;
 mod new;
 mod play;
+mod progress;
 mod render;
 mod signals;
 mod style;
