@@ -65,7 +65,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 pub fn validate(path: &Path, max_memory: u64) -> anyhow::Result<(Scene, PreparedScene)> {
     let scene = scene::load(path)?;
     scene::check_memory(&scene, max_memory)?;
-    let prepared = PreparedScene::prepare(&scene, &Default::default())?;
+    // Tracing, matching and matting the pictures takes seconds on a big or matted scene.
+    let spinner = super::progress::spinner("preparing the scene's pictures");
+    let prepared = PreparedScene::prepare(&scene, &Default::default());
+    spinner.finish_and_clear();
+    let prepared = prepared?;
     // The layers' phase model as `play` prepares it (read from the model file, or fitted
     // in memory: `check` writes no file), so the motions checked are the ones played.
     let phase_models = phase_models(&scene, &prepared, &default_model_path(path), false);

@@ -16,3 +16,19 @@ pub fn bar(len: u64, template: &str) -> indicatif::ProgressBar {
     );
     bar
 }
+
+/// A spinner saying `what` is being done, ticking on its own on a terminal (for work with
+/// no steps to count, such as preparing a scene), else hidden.
+pub fn spinner(what: &str) -> indicatif::ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} {msg} ({elapsed})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+    );
+    bar.set_message(what.to_string());
+    bar.enable_steady_tick(std::time::Duration::from_millis(120));
+    bar
+}
