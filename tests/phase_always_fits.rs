@@ -1,8 +1,11 @@
 //! A scene `check` accepts is never refused for its phase models (issue 25): the 12-walker
 //! 1080p scene of the issue (shared maleAdventurer walk0 / walk2 at scale 3, variation 1)
 //! plays at periods 0.8, 0.9, 1.0 and 1.2 under seeds 1 to 20, and under 50 names for its
-//! walkers; one walker plays at periods from 0.05 s to an hour, keeping its mean period
+//! walkers (seeds 1 to 5 and 10 names unless `INBETWEEN_LONG=1`); one walker plays at periods from 0.05 s to an hour, keeping its mean period
 //! where it can be measured; the one phase fit they share stays within its CPU budget.
+
+#[path = "support/long.rs"]
+mod long;
 
 use std::path::Path;
 
@@ -85,8 +88,10 @@ fn twelve_walkers_play_at_every_period_and_seed_and_name() {
     let prepared = &playable.prepared;
     assert_eq!(playable.phase_models.iter().flatten().count(), 12);
     let mut plays = 0;
+    let seeds = long::pick("seeds per period", 5, 20);
+    let names = long::pick("renamings", 10, 50);
     for period in [0.8, 0.9, 1.0, 1.2] {
-        for seed in 1..=20 {
+        for seed in 1..=seeds {
             let phases = play_motions(&with(&base, period, seed), prepared, 300);
             assert_eq!(phases[0].len(), 12, "period {period}, seed {seed}");
             assert!(
@@ -103,9 +108,9 @@ fn twelve_walkers_play_at_every_period_and_seed_and_name() {
         .map(|f| f.iter().copied().fold(f64::MIN, f64::max) - f.iter().copied().fold(1.0, f64::min))
         .fold(0.0, f64::max);
     assert!(spread > 0.01, "all twelve walkers in lockstep ({spread})");
-    // Renamed over 50 names: never refused, and the same shared model.
+    // Renamed over 50 names (10 short): never refused, and the same shared model.
     let reference = phase_models(&base, prepared, Path::new("/nonexistent/m"), false);
-    for round in 0..50 {
+    for round in 0..names {
         let mut renamed = base.clone();
         for (k, actor) in renamed.actors.iter_mut().enumerate() {
             actor.name = format!(

@@ -2,8 +2,9 @@
 //! runs as documented.
 //!
 //! The repository's files (everything but `target/` and dot folders) are copied to a
-//! temporary folder, with `../shared` beside the copy pointing at the shared test data, and
-//! each example runs there through `sh -c`, exactly as written, with the built `inbetween`
+//! temporary folder, once for each of two lanes that run at once (see [`FIRST_LANE`]), with
+//! `../shared` beside the copies pointing at the shared test data, and each example runs in
+//! its lane's copy, in documented order, through `sh -c`, exactly as written, with the built `inbetween`
 //! first on `PATH` and no display (so `play` goes headless, as the README says it does).
 //! Page examples (README.md's and docs/'s) are the lines of their unmarked code blocks (a trailing `\` continues a
 //! line, `#` starts a comment); `--help` examples are the indented `inbetween ...` lines
@@ -38,6 +39,32 @@ use inbetween::testdata::{TempDir, shared_data};
 
 /// How long a command that plays until stopped plays before the test sends SIGTERM.
 const PLAY_SECONDS: f64 = 4.0;
+
+/// The examples run in this many lanes at once, each in a copy of the repository of its
+/// own: most of their time is spent playing in real time, not computing, so two lanes take
+/// about half the time of one.
+const LANES: usize = 2;
+
+/// The pages whose examples run in the first lane (the README and what follows from its
+/// first scene, and the real-time playing: about as long as the rest); every other page's
+/// and the `--help` examples run in the second, each page's in order.
+const FIRST_LANE: [&str; 5] = [
+    "README.md",
+    "docs/first-scene.md",
+    "docs/playing.md",
+    "docs/trajectories.md",
+    "docs/warp.md",
+];
+
+/// The lane of the example documented at `origin` (`PAGE:LINE` or a help text).
+fn lane_of(origin: &str) -> usize {
+    let first = FIRST_LANE.iter().any(|page| {
+        origin
+            .strip_prefix(page)
+            .is_some_and(|r| r.starts_with(':'))
+    });
+    if first { 0 } else { 1 }
+}
 
 /// The longest any one example may take before it counts as hung.
 const HUNG_SECONDS: f64 = 240.0;
@@ -326,7 +353,7 @@ fn run(command: &str, dir: &Path, bin_dir: &Path, exe: &Path, stop_after: Option
         bin_dir.display(),
         std::env::var("PATH").unwrap_or_default()
     );
-    let logs = dir.parent().unwrap().join("logs");
+    let logs = dir.with_extension("logs");
     fs::create_dir_all(&logs).unwrap();
     let (out_file, err_file) = (logs.join("stdout"), logs.join("stderr"));
     let start = Instant::now();
@@ -442,19 +469,22 @@ fn every_readme_and_help_example_runs_as_documented() {
     );
 
     let root = TempDir::new("readme-examples").unwrap();
-    let repo = root.path().join("repo");
-    copy_repository(repo_root(), &repo);
+    let repos: Vec<PathBuf> = (0..LANES)
+        .map(|lane| root.path().join(format!("repo-{lane}")))
+        .collect();
+    for repo in &repos {
+        copy_repository(repo_root(), repo);
+    }
     let shared = shared_data();
     if let Some(data) = &shared {
         let target = data.parent().unwrap().canonicalize().unwrap();
         std::os::unix::fs::symlink(target, root.path().join("shared")).unwrap();
     }
 
+    // Which examples run, and how, in the order they are documented.
     let mut seen = HashSet::new();
     let mut skipped_blocks = HashSet::new();
-    let mut failures = Vec::new();
-    let mut ran = 0;
-    let total = Instant::now();
+    let mut lanes: Vec<Vec<(&Example, String, Option<f64>)>> = vec![Vec::new(); LANES];
     for example in &examples {
         let command = runnable(&example.command);
         if !seen.insert(command.clone()) {
@@ -476,30 +506,52 @@ fn every_readme_and_help_example_runs_as_documented() {
             Plan::UntilStopped => Some(PLAY_SECONDS),
             Plan::Run => None,
         };
-        let outcome = run(&command, &repo, &bin_dir, &bin, stop_after);
-        ran += 1;
-        let verdict = judge(&command, &outcome);
-        println!(
-            "{:<28} {:>6.1} s  exit {:<4} {}{command}",
-            example.origin,
-            outcome.seconds,
-            outcome.code.map_or("-".into(), |c| c.to_string()),
-            if stop_after.is_some() {
-                format!("(SIGTERM after {PLAY_SECONDS} s) ")
-            } else {
-                String::new()
-            }
-        );
-        if let Err(why) = verdict {
-            let tail: Vec<&str> = outcome.stderr.lines().rev().take(12).collect();
-            let tail: Vec<&str> = tail.into_iter().rev().collect();
-            failures.push(format!(
-                "{} `{command}`: {why}\n    {}",
-                example.origin,
-                tail.join("\n    ")
-            ));
-        }
+        lanes[lane_of(&example.origin)].push((example, command, stop_after));
     }
+
+    let total = Instant::now();
+    let ran: usize = lanes.iter().map(Vec::len).sum();
+    let failures: Vec<String> = std::thread::scope(|scope| {
+        let workers: Vec<_> = lanes
+            .iter()
+            .zip(&repos)
+            .map(|(lane, repo)| {
+                let (bin_dir, bin) = (&bin_dir, &bin);
+                scope.spawn(move || {
+                    let mut failures = Vec::new();
+                    for (example, command, stop_after) in lane {
+                        let outcome = run(command, repo, bin_dir, bin, *stop_after);
+                        let verdict = judge(command, &outcome);
+                        println!(
+                            "{:<28} {:>6.1} s  exit {:<4} {}{command}",
+                            example.origin,
+                            outcome.seconds,
+                            outcome.code.map_or("-".into(), |c| c.to_string()),
+                            if stop_after.is_some() {
+                                format!("(SIGTERM after {PLAY_SECONDS} s) ")
+                            } else {
+                                String::new()
+                            }
+                        );
+                        if let Err(why) = verdict {
+                            let tail: Vec<&str> = outcome.stderr.lines().rev().take(12).collect();
+                            let tail: Vec<&str> = tail.into_iter().rev().collect();
+                            failures.push(format!(
+                                "{} `{command}`: {why}\n    {}",
+                                example.origin,
+                                tail.join("\n    ")
+                            ));
+                        }
+                    }
+                    failures
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().unwrap())
+            .collect()
+    });
     println!(
         "{ran} examples run in {:.0} s",
         total.elapsed().as_secs_f64()
@@ -571,6 +623,10 @@ fn commands_are_read_as_a_shell_reads_them() {
         found[0].block, 4,
         "blocks are numbered on from the page before"
     );
+    assert_eq!(lane_of("README.md:20"), 0);
+    assert_eq!(lane_of("docs/playing.md:4"), 0);
+    assert_eq!(lane_of("docs/style.md:44"), 1);
+    assert_eq!(lane_of("inbetween fit --help"), 1);
     assert_eq!(runnable("cargo run --release"), "inbetween");
     assert_eq!(
         runnable("cargo run --release -- check x"),
