@@ -4,7 +4,11 @@
 //! are scored on the block. The figures are printed whatever they show (`inbetween style fit
 //! --holdout` prints the same table); the test asserts the protocol: every frame is held out
 //! once, no training frame is within a second of its block, and the figures are those of
-//! models that never saw the block.
+//! models that never saw the block. The pooled figures are the table of `docs/style.md`,
+//! which each test checks for its take.
+
+#[path = "support/docs_table.rs"]
+mod docs_table;
 
 use inbetween::style::bvh;
 use inbetween::style::eval::Scores;
@@ -14,7 +18,40 @@ use inbetween::style::pgmm::FitKind;
 use inbetween::style::select::{self, Quiet};
 use inbetween::style::values::StyleKind;
 
-fn check(file: &str, kinds: &[StyleKind]) {
+/// How far the page's figures may be from the held-out fits': log-likelihood per frame,
+/// error, plausibility, largest jump over the median.
+const TOLERANCE: [f64; 4] = [0.05, 0.005, 0.005, 0.02];
+
+/// docs/style.md's row `row` shows the pooled held-out figures of the chosen models
+/// (`best`) and of one Gaussian (`one`).
+fn check_page(row: &str, best: &Scores, one: &Scores) {
+    let (chosen, single) = ("chosen by selection", "one Gaussian (M = 1, floor 0.001)");
+    let t = docs_table::table("style.md", &["take", chosen, single]);
+    let mut check = docs_table::Check::default();
+    let [l, e, p, j] = TOLERANCE;
+    check.note(
+        &t,
+        &format!(
+            "Checked by `tests/style_eval.rs` against the held-out fits now: log-likelihood \
+             within {l}, error and plausibility within {e} and {p}, jump ratio within {j}."
+        ),
+    );
+    let v = |s: &Scores| [ll(s), s.error, s.plausibility, s.jump_ratio];
+    check.cell(&t, row, chosen, &v(best), &TOLERANCE);
+    check.cell(&t, row, single, &v(one), &TOLERANCE);
+    let cell = |s: &Scores| {
+        format!(
+            "{:.2} / {:.3} / {:.3} / {:.2}",
+            ll(s),
+            s.error,
+            s.plausibility,
+            s.jump_ratio
+        )
+    };
+    check.finish(&format!("| {row} | {} | {} |", cell(best), cell(one)));
+}
+
+fn check(file: &str, kinds: &[StyleKind], row: &str) {
     let Some(data) = inbetween::testdata::shared_data() else {
         return;
     };
@@ -77,6 +114,7 @@ fn check(file: &str, kinds: &[StyleKind]) {
     assert_eq!(nearest.plausibility, 0.0);
     assert!(nearest.error > 0.0);
     assert!(nearest.max_jump > 5.0 * best.max_jump);
+    check_page(row, best, one);
 }
 
 fn ll(s: &Scores) -> f64 {
@@ -85,10 +123,18 @@ fn ll(s: &Scores) -> f64 {
 
 #[test]
 fn walk_held_out_blocks_are_a_second_from_everything_their_models_saw() {
-    check("131_01.bvh", &[StyleKind::Height, StyleKind::Stride]);
+    check(
+        "131_01.bvh",
+        &[StyleKind::Height, StyleKind::Stride],
+        "131_01 (`height,stride`)",
+    );
 }
 
 #[test]
 fn boxer_held_out_blocks_are_a_second_from_everything_their_models_saw() {
-    check("Boxing_Toes.bvh", &[StyleKind::Height, StyleKind::Reach]);
+    check(
+        "Boxing_Toes.bvh",
+        &[StyleKind::Height, StyleKind::Reach],
+        "Boxing_Toes (`height,reach`)",
+    );
 }
