@@ -16,6 +16,9 @@
 //!   setting with the best mean IoU on the other eight photos scores it (its held-out fold);
 //!   the assertions are on those held-out scores only.
 //!
+//! The per-photo held-out means and their mean are the table of `docs/mattes.md`, which
+//! this test checks.
+//!
 //! `MATTE_ACCURACY_SCORES=FILE` writes every composite's IoU under every candidate (one
 //! tab-separated line per composite: index, photo, cut-out, then the candidates in order),
 //! for trying other candidate sets offline.
@@ -25,6 +28,9 @@
 //! `MATTE_ACCURACY_CASES=DIR` writes every composite (`NNN.png`), its true alpha as grey
 //! (`NNN_alpha.png`) and `cases.tsv` (index, photo, cut-out, rectangle x, y, w, h), so another
 //! matting program can be scored on exactly these composites and rectangles.
+
+#[path = "support/docs_table.rs"]
+mod docs_table;
 
 use std::path::{Path, PathBuf};
 
@@ -469,4 +475,36 @@ fn matte_iou_leave_one_photo_out() {
     for (name, m, _) in &held_out {
         assert!(*m >= 0.955, "{name}: held-out mean IoU {m:.4} below 0.955");
     }
+    check_page(&held_out, overall);
+}
+
+/// How far docs/mattes.md's held-out IoU may be from this test's.
+const PAGE_TOLERANCE: f64 = 0.002;
+
+/// docs/mattes.md's table shows each photo's held-out mean IoU and their mean.
+fn check_page(held_out: &[(String, f64, usize)], overall: f64) {
+    let column = "held-out IoU";
+    let t = docs_table::table("mattes.md", &["photo", column]);
+    let mut check = docs_table::Check::default();
+    check.note(
+        &t,
+        &format!(
+            "Checked by `tests/matte_accuracy.rs` against the held-out folds now: within {PAGE_TOLERANCE}."
+        ),
+    );
+    let mut generated = String::new();
+    let rows = held_out
+        .iter()
+        .map(|(name, m, _)| (name.as_str(), *m))
+        .chain([("mean", overall)]);
+    for (name, m) in rows {
+        check.cell(&t, name, column, &[m], &[PAGE_TOLERANCE]);
+        generated += &format!("| {name} | {m:.4} |\n");
+    }
+    check.finish(&generated);
+    assert_eq!(
+        t.rows.len(),
+        held_out.len() + 1,
+        "a row per photo and the mean"
+    );
 }
