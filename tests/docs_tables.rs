@@ -259,6 +259,33 @@ fn regression_in_betweens_beat_direct_interpolation_on_psnr() {
     );
 }
 
+/// Whether a recorded measurement's note gives its date (`YYYY-MM-DD`) and its command (in
+/// backticks, or "the command above" where the paragraph before the table shows it).
+fn dated_with_command(note: &str) -> bool {
+    let dated = note.as_bytes().windows(10).any(|w| {
+        w.iter().enumerate().all(|(i, c)| match i {
+            4 | 7 => *c == b'-',
+            _ => c.is_ascii_digit(),
+        })
+    });
+    dated && (note.contains('`') || note.contains("the command above"))
+}
+
+#[test]
+fn a_recorded_note_needs_a_date_and_a_command() {
+    assert!(dated_with_command(
+        "Recorded 2026-12-17 with `cargo bench`."
+    ));
+    assert!(dated_with_command(
+        "Recorded 2026-12-17 with the command above."
+    ));
+    assert!(!dated_with_command("Recorded with `cargo bench`."));
+    assert!(!dated_with_command("Recorded 2026-12-17 on a busy host."));
+    assert!(!dated_with_command(
+        "Recorded 2026-1-17 with `cargo bench`."
+    ));
+}
+
 /// Every table of every page says on the line below it how it is kept true.
 #[test]
 fn every_docs_table_is_checked_or_marked_recorded() {
@@ -274,7 +301,8 @@ fn every_docs_table_is_checked_or_marked_recorded() {
     for name in &names {
         for t in tables(name, &page(name)) {
             count += 1;
-            let marked = t.note.starts_with("Checked by `tests/") || t.note.starts_with("Recorded");
+            let marked = t.note.starts_with("Checked by `tests/")
+                || (t.note.starts_with("Recorded") && dated_with_command(&t.note));
             if !marked {
                 unmarked.push(format!(
                     "docs/{name}: {:?} (below it: {:?})",
@@ -286,7 +314,8 @@ fn every_docs_table_is_checked_or_marked_recorded() {
     assert!(count >= 6, "only {count} tables found in docs/");
     assert!(
         unmarked.is_empty(),
-        "tables whose next line neither starts with \"Checked by `tests/...\" nor \"Recorded\":\n{}",
+        "tables whose next line neither starts with \"Checked by `tests/...\" nor \"Recorded\" \
+         with a date and a command:\n{}",
         unmarked.join("\n")
     );
 }
