@@ -170,11 +170,13 @@ fn a_kill_9_in_a_save_loop_leaves_the_old_or_the_new_file() {
     // Amplitude keys three up, three down, over and over: one save per frame that sees
     // them, each a new file; each round kills the editor at a different moment.
     let pattern = "a a a shift+a shift+a shift+a ".repeat(60);
+    // The window search gives up after 60 s: an editor that dies before its window opens
+    // (seen twice under load) left it waiting, and the test hung, for a quarter of an hour.
     let script = format!(
         "B='{bin}'\n\
          for r in $(seq 1 {rounds}); do\n\
            $B edit '{scene}' --size 480x270 2>/dev/null & ed=$!\n\
-           w=$(xdotool search --sync --name 'inbetween edit' | head -n 1); sleep 1\n\
+           w=$(timeout 60 xdotool search --sync --name 'inbetween edit' | head -n 1); sleep 1\n\
            xdotool mousemove --window $w 104 200; sleep 0.2; xdotool mousedown 1; sleep 0.2; xdotool mouseup 1; sleep 0.2\n\
            xdotool key --delay 9 {pattern} &\n\
            keys=$!\n\

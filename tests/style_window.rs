@@ -109,7 +109,7 @@ fn dragging_in_the_pad_steers_the_figure() {
     // Positions are relative to the window (xdotool --window, import -window).
     xvfb(&format!(
         "'{bin}' style play '{model}' --sink window --frames 180 & pid=$!; \
-         w=$(xdotool search --sync --name 'inbetween style' | head -n 1); sleep 1; \
+         w=$(timeout 60 xdotool search --sync --name 'inbetween style' | head -n 1); sleep 1; \
          xdotool mousemove --window $w {hx} {hy}; sleep 0.2; xdotool mousedown 1; sleep 1; \
          import -window $w '{tall}'; \
          xdotool mousemove --window $w {mx} {my}; sleep 0.2; xdotool mousemove --window $w {lx} {ly}; \
