@@ -184,6 +184,8 @@ fn a_kill_9_in_a_save_loop_leaves_the_old_or_the_new_file() {
     // Amplitude keys three up, three down, over and over: one save per frame that sees
     // them, each a new file; each round kills the editor at a different moment.
     let pattern = "a a a shift+a shift+a shift+a ".repeat(60);
+    // The window search gives up after 60 s: an editor that dies before its window opens
+    // (seen twice under load) left it waiting, and the test hung, for a quarter of an hour.
     let script = format!(
         "B='{bin}'\n\
          for r in $(seq 1 {rounds}); do\n\
