@@ -40,6 +40,8 @@ mod shape_code;
 mod simd;
 #[cfg(target_arch = "x86_64")]
 mod simd512;
+#[cfg(target_arch = "x86_64")]
+mod simd_morph;
 mod source;
 mod texel;
 mod uncovered;

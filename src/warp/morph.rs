@@ -36,12 +36,12 @@ pub const MORPH_SWITCH_SPAN: f32 = 0.15;
 /// Its coverage goes from the morph's to a fade of each pose's own coverage as the pixel
 /// lies farther outside one and deeper inside the other, with no edge in space or in
 /// phase between the two rules.
-const ONE_SIDED_SPAN: f32 = 32.0;
+pub(crate) const ONE_SIDED_SPAN: f32 = 32.0;
 
 /// Two field pixels inside a warp's outline, where "deep inside" starts (see
 /// [`ONE_SIDED_SPAN`]): nearer the outline the morph alone draws, so the in-between's
 /// outline stays where the mixed distances put it.
-const DEEP_INSIDE_FROM: f32 = 191.0;
+pub(crate) const DEEP_INSIDE_FROM: f32 = 191.0;
 
 /// Where both poses' grids reach a pixel that only one of them draws, the correspondence
 /// put one feature in two places (a limb it did not follow): it crosses over from pose
@@ -64,21 +64,21 @@ fn cross_over(s: f32) -> f32 {
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct MorphPixel {
     /// Weight of pose B in the mixed distance.
-    s: f32,
+    pub(crate) s: f32,
     /// Weight of pose B's coverage where one pose is far outside (see [`ONE_SIDED_SPAN`]).
-    fade_b: f32,
+    pub(crate) fade_b: f32,
     /// Weight of pose B in agreeing colours, in 1/256.
-    s_256: u64,
+    pub(crate) s_256: u64,
     /// Weight of pose B's colour where the two disagree beyond the tolerance, in 1/256.
-    switch_256: u64,
+    pub(crate) switch_256: u64,
     /// Coverage of a mixed code `c` is `offset + slope * c`, clamped to 0..=1: code 0 is
     /// never covered and code 255 always is, at every scale.
-    offset: f32,
-    slope: f32,
+    pub(crate) offset: f32,
+    pub(crate) slope: f32,
     /// Codes at or above this are within [`MORPH_MIX_BAND`] of their warp's outline.
-    near_code: u64,
+    pub(crate) near_code: u64,
     /// [`Morph::colour_tolerance`] as a whole channel difference.
-    colour_tolerance: u64,
+    pub(crate) colour_tolerance: u64,
 }
 
 /// The three colour lanes of a spread texel (the fourth is its coded distance).

@@ -253,6 +253,12 @@ pub(crate) trait Mix: Copy {
     fn wide(&self) -> Option<WideMix> {
         None
     }
+
+    /// The morph whose rule [`Mix::of`] is, for vector kernels that compute it for many
+    /// pixels at once with the same bytes; `None`: only pixel by pixel.
+    fn morph(&self) -> Option<MorphPixel> {
+        None
+    }
 }
 
 /// The cases of a [`Mix`] vector kernels compute eight pixels at a time.
@@ -291,6 +297,10 @@ impl Mix for MorphPixel {
 
     fn wide(&self) -> Option<WideMix> {
         self.opaque_interior()
+    }
+
+    fn morph(&self) -> Option<MorphPixel> {
+        Some(*self)
     }
 }
 

@@ -15,6 +15,7 @@ use super::WarpSource;
 use super::blend::over_pixel;
 use super::fill::{SUB_BITS, SUB_ROUND, SpanSampler, SpanWriter, TO_SUB, rasterize};
 use super::pair::{Mix, PairOverWriter, PoseB, WideMix, rasterize_pair};
+use super::simd_morph::{MorphLanes, outside_both};
 
 /// Whether this CPU runs the AVX2 kernels (detected once, then cached by `std`).
 pub(crate) fn available() -> bool {
@@ -283,7 +284,9 @@ pub(crate) unsafe fn over_span(dst: &mut [u8], s: &SpanSampler, opaque: bool) {
 
 /// Fills a span of RGBA8 pixels (`dst`, 4 bytes each) "over" with the mix of two
 /// samplers' samples, eight pixels of each sampled at once; mixed at once where the mix
-/// allows ([`Mix::wide`]), else pixel by pixel. Always inlined, as [`over_span`].
+/// allows ([`Mix::wide`], else a morph's whole rule, [`Mix::morph`]), else pixel by pixel.
+/// Eight pixels far outside both poses of a morph are skipped. Always inlined, as
+/// [`over_span`].
 ///
 /// # Safety
 /// As [`over_span`].
@@ -292,10 +295,12 @@ pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &Span
     let n = dst.len() / 4;
     let ptr = dst.as_mut_ptr();
     let wide = mix.wide();
+    let morph = mix.morph();
     // SAFETY: as in `over_span`: loads and stores touch pixels x..x + count of `dst` only
     // (masked when fewer than 8 remain); the other stores write the two texel arrays.
     unsafe {
         let (mut lanes_a, mut lanes_b) = (Lanes::new(a), Lanes::new(b));
+        let morph_lanes = morph.as_ref().map(|m| MorphLanes::new(m));
         let (mut ta, mut tb) = ([0u64; 8], [0u64; 8]);
         let mut x = 0;
         while x < n {
@@ -319,7 +324,18 @@ pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &Span
                     let w = (agree as i16, differ as i16, tolerance as i16);
                     Some(pack8(interior4(a0, b0, w), interior4(a1, b1, w)))
                 }
-                _ => None,
+                _ => match &morph_lanes {
+                    Some(_) if outside_both(a0, a1, b0, b1) => {
+                        x += count;
+                        continue;
+                    }
+                    Some(m) => {
+                        let (m0, m1) = m.pixels(a0, a1, b0, b1);
+                        let (d0, d1) = unpack8(_mm256_maskload_epi32(at as *const i32, mask));
+                        Some(pack8(over4(m0, d0), over4(m1, d1)))
+                    }
+                    None => None,
+                },
             };
             match mixed {
                 Some(out) if count == 8 => _mm256_storeu_si256(at as *mut __m256i, out),
