@@ -1,7 +1,8 @@
 //! The warp's acceptance bench: one fully opaque 1920 x 1080 layer, a 50 x 50 grid and a
 //! swirl that moves every vertex, drawn on one core, next to a frame memcpy (the floor),
 //! the one-pass in-between of two such poses (morphed as shape fields, the default, and
-//! cross-dissolved as pictures), and the BLOESS weight application and build.
+//! cross-dissolved as pictures), and the BLOESS weight application and build, in the
+//! thread's CPU time (`tools/remap_opencv.py` times OpenCV's remap of the same frame).
 
 use std::hint::black_box;
 
@@ -12,6 +13,9 @@ use inbetween::warp::{
     Blend, BloessParams, BloessWeights, Edges, Grid, Morph, PairBlend, PairMap, PoseB, WarpSource,
     locate_in_moved_grid, warp, warp_pair,
 };
+
+#[path = "common/cpu_time.rs"]
+mod cpu_time;
 
 const W: u32 = 1920;
 const H: u32 = 1080;
@@ -52,7 +56,7 @@ fn contour_points(n: usize) -> Vec<Vec2> {
         .collect()
 }
 
-fn bench_warp(c: &mut Criterion) {
+fn bench_warp(c: &mut Criterion<cpu_time::ThreadCpu>) {
     let picture = opaque_picture(0);
     let grid = Grid::over_alpha(&picture, 50, 50, Grid::DEFAULT_MARGIN).expect("opaque");
     let source = WarpSource::new(&picture, grid, Edges::Transparent);
@@ -130,5 +134,9 @@ fn bench_warp(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench_warp);
+criterion_group! {
+    name = benches;
+    config = Criterion::default().with_measurement(cpu_time::ThreadCpu);
+    targets = bench_warp
+}
 criterion_main!(benches);
