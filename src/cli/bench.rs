@@ -29,7 +29,9 @@ use super::play::{check_writable_file, parse_size};
 #[derive(Args, Debug)]
 pub struct BenchArgs {
     /// The scene or show to measure (a `[test_pattern]` file works too); without one, the
-    /// embedded demo.
+    /// embedded demo. `scenes/crowd/scene.toml` is the crowd of issue 29: twelve walkers
+    /// (one shared pair of poses) at scale 3 and four swaying bushes at 1920x1080
+    /// (`cargo bench --bench crowd` draws it frame by frame).
     pub file: Option<PathBuf>,
     /// Seconds of real-time playback to measure.
     #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]

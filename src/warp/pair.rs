@@ -254,11 +254,20 @@ pub(crate) trait Mix: Copy {
         None
     }
 
-    /// The morph whose rule [`Mix::of`] is, for vector kernels that compute it for many
-    /// pixels at once with the same bytes; `None`: only pixel by pixel.
-    fn morph(&self) -> Option<MorphPixel> {
+    /// The morph rule [`Mix::of`] is, for vector kernels that compute it for many pixels
+    /// at once with the same bytes; `None`: only pixel by pixel.
+    fn morph(&self) -> Option<MorphRule> {
         None
     }
+}
+
+/// A morph's per-pixel rule as a vector kernel computes it ([`Mix::morph`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum MorphRule {
+    /// [`MorphPixel::of`]: both poses' samples.
+    Both(MorphPixel),
+    /// [`MorphPixel::of_b_alone`]: pose B's sample, where only B has content.
+    BAlone(MorphPixel),
 }
 
 /// The cases of a [`Mix`] vector kernels compute eight pixels at a time.
@@ -299,8 +308,8 @@ impl Mix for MorphPixel {
         self.opaque_interior()
     }
 
-    fn morph(&self) -> Option<MorphPixel> {
-        Some(*self)
+    fn morph(&self) -> Option<MorphRule> {
+        Some(MorphRule::Both(*self))
     }
 }
 
@@ -342,6 +351,13 @@ impl<M: Mix> Mix for OnlyB<M> {
                 weight_a: 0,
                 weight_b,
             }),
+            _ => None,
+        }
+    }
+
+    fn morph(&self) -> Option<MorphRule> {
+        match self.0.morph() {
+            Some(MorphRule::Both(m)) => Some(MorphRule::BAlone(m)),
             _ => None,
         }
     }

@@ -14,7 +14,7 @@ use glam::Vec2;
 use super::WarpSource;
 use super::blend::over_pixel;
 use super::fill::{SUB_BITS, SUB_ROUND, SpanSampler, SpanWriter, TO_SUB, rasterize};
-use super::pair::{Mix, PairOverWriter, PoseB, WideMix, rasterize_pair};
+use super::pair::{Mix, MorphRule, PairOverWriter, PoseB, WideMix, rasterize_pair};
 use super::simd_morph::{MorphLanes, outside_both};
 
 /// Whether this CPU runs the AVX2 kernels (detected once, then cached by `std`).
@@ -300,7 +300,10 @@ pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &Span
     // (masked when fewer than 8 remain); the other stores write the two texel arrays.
     unsafe {
         let (mut lanes_a, mut lanes_b) = (Lanes::new(a), Lanes::new(b));
-        let morph_lanes = morph.as_ref().map(|m| MorphLanes::new(m));
+        let morph_lanes = morph.map(|rule| match rule {
+            MorphRule::Both(m) => (MorphLanes::new(&m), false),
+            MorphRule::BAlone(m) => (MorphLanes::new(&m), true),
+        });
         let (mut ta, mut tb) = ([0u64; 8], [0u64; 8]);
         let mut x = 0;
         while x < n {
@@ -329,8 +332,12 @@ pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &Span
                         x += count;
                         continue;
                     }
-                    Some(m) => {
-                        let (m0, m1) = m.pixels(a0, a1, b0, b1);
+                    Some((m, b_alone)) => {
+                        let (m0, m1) = if *b_alone {
+                            m.b_alone_pixels(b0, b1)
+                        } else {
+                            m.pixels(a0, a1, b0, b1)
+                        };
                         let (d0, d1) = unpack8(_mm256_maskload_epi32(at as *const i32, mask));
                         Some(pack8(over4(m0, d0), over4(m1, d1)))
                     }

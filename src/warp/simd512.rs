@@ -19,8 +19,11 @@ pub(crate) fn available() -> bool {
 /// a core's clock while it runs 512-bit instructions, and its 16-lane gathers are no
 /// faster than two 8-lane ones: on such a Xeon the demo sustained 64 frames per second
 /// with these kernels and 78 with the AVX2 ones (four alternating runs, medians).
+///
+/// Decided once (every warp asks, and CPUID is slow under a hypervisor: it traps).
 pub(crate) fn preferred() -> bool {
-    available() && !lowers_clock_for_512_bit_work()
+    static PREFERRED: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *PREFERRED.get_or_init(|| available() && !lowers_clock_for_512_bit_work())
 }
 
 fn lowers_clock_for_512_bit_work() -> bool {

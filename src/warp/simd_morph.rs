@@ -1,4 +1,5 @@
-//! A morph's per-pixel rule ([`MorphPixel::of`]) eight pixels at a time in AVX2, for the
+//! A morph's per-pixel rules ([`MorphPixel::of`], and [`MorphPixel::of_b_alone`] for what
+//! only pose B has) eight pixels at a time in AVX2, for the
 //! pixels of a one-pass in-between that are not deep inside both poses: outlines, what one
 //! pose alone covers, and what lies outside both. At a character's usual scale these are
 //! most of its pixels (the shape field's codes span four source pixels either side of the
@@ -90,6 +91,23 @@ impl MorphLanes {
         )
     }
 
+    /// [`Self::pixels`] by [`MorphPixel::of_b_alone`]: pose B's own coverage and colour from
+    /// its samples `b0`, `b1`, faded in with the phase.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn b_alone_pixels(&self, b0: __m256i, b1: __m256i) -> (__m256i, __m256i) {
+        let (zero, one) = (_mm256_setzero_ps(), _mm256_set1_ps(1.0));
+        let code = _mm256_cvtepi32_ps(codes(b0, b1));
+        let own = _mm256_add_ps(self.offset, _mm256_mul_ps(self.slope, code));
+        let coverage = _mm256_mul_ps(_mm256_min_ps(_mm256_max_ps(own, zero), one), self.s);
+        let alpha = to_alpha(coverage);
+        let all_b = _mm256_set1_epi32(256);
+        (
+            premultiplied(b0, b0, low_pixels(all_b), low_pixels(alpha)),
+            premultiplied(b1, b1, high_pixels(all_b), high_pixels(alpha)),
+        )
+    }
+
     /// Coverage as alpha 0..=255 per pixel (interleaved lanes, as [`codes`]), 0 where the
     /// pixel is not drawn.
     #[inline]
@@ -125,14 +143,24 @@ impl MorphLanes {
             morphed,
             _mm256_mul_ps(_mm256_sub_ps(faded, morphed), _mm256_mul_ps(far, deep)),
         );
-        let coverage = _mm256_blendv_ps(morphed, blended, one_sided);
-        let drawn = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_GT_OQ>(coverage, zero));
-        let scaled = _mm256_add_ps(
-            _mm256_mul_ps(_mm256_min_ps(coverage, one), _mm256_set1_ps(255.0)),
-            _mm256_set1_ps(0.5),
-        );
-        _mm256_and_si256(_mm256_cvttps_epi32(scaled), drawn)
+        to_alpha(_mm256_blendv_ps(morphed, blended, one_sided))
     }
+}
+
+/// Coverage (at most a rounding step above 1) as alpha `coverage * 255 + 0.5` truncated,
+/// 0 where the coverage is not positive (the pixel is not drawn).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn to_alpha(coverage: __m256) -> __m256i {
+    let drawn = _mm256_cmp_ps::<_CMP_GT_OQ>(coverage, _mm256_setzero_ps());
+    let scaled = _mm256_add_ps(
+        _mm256_mul_ps(
+            _mm256_min_ps(coverage, _mm256_set1_ps(1.0)),
+            _mm256_set1_ps(255.0),
+        ),
+        _mm256_set1_ps(0.5),
+    );
+    _mm256_and_si256(_mm256_cvttps_epi32(scaled), _mm256_castps_si256(drawn))
 }
 
 /// Whether all eight pixels' samples of both poses are far outside (code 0): nothing of
@@ -269,7 +297,7 @@ mod tests {
     }
 
     #[test]
-    fn eight_pixels_at_once_are_the_scalar_rule_exactly() {
+    fn eight_pixels_at_once_are_the_scalar_rules_exactly() {
         if !is_x86_feature_detected!("avx2") {
             eprintln!("skipping: this CPU has no AVX2");
             return;
@@ -305,7 +333,13 @@ mod tests {
                     )
                 };
                 let got: Vec<u64> = lanes(p0).into_iter().chain(lanes(p1)).collect();
+                // SAFETY: as above.
+                let (q0, q1) =
+                    unsafe { lanes_of.b_alone_pixels(vector(&tb[..4]), vector(&tb[4..])) };
+                let alone: Vec<u64> = lanes(q0).into_iter().chain(lanes(q1)).collect();
                 for k in 0..8 {
+                    let want_alone = morph.of_b_alone(tb[k]).unwrap_or(0);
+                    assert_eq!(alone[k], want_alone, "B alone at {phase}: {:#x}", tb[k]);
                     let want = morph.of(ta[k], tb[k]).unwrap_or(0);
                     drawn += usize::from(want != 0);
                     assert_eq!(
