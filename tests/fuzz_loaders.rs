@@ -576,7 +576,8 @@ fn fuzz_new_scene_poses() {
     let pose_b = dir.path().join("b.png");
     picture_of(&figure_bytes(), true).save_png(&pose_b).unwrap();
     let seed = NewScene {
-        poses: [pose_a.clone(), pose_b.clone()],
+        poses: vec![pose_a.clone(), pose_b.clone()],
+        cycle: inbetween::scene::Cycle::PingPong,
         props: Vec::new(),
         background: None,
         matte: CutOut::Refuse,
@@ -587,7 +588,8 @@ fn fuzz_new_scene_poses() {
         let _guard = lock.lock().unwrap();
         picture_of(bytes, true).save_png(&pose_b).unwrap();
         let request = NewScene {
-            poses: [pose_a.clone(), pose_b.clone()],
+            poses: vec![pose_a.clone(), pose_b.clone()],
+            cycle: inbetween::scene::Cycle::PingPong,
             props: Vec::new(),
             background: None,
             matte: CutOut::Refuse,

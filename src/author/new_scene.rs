@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::InputError;
 use crate::raster::{Pixmap, load_picture};
+use crate::scene::Cycle;
 
 use super::atomic::write_new;
 use super::staged_folder::StagedFolder;
@@ -20,11 +21,14 @@ use super::staged_folder::StagedFolder;
 /// The scene file `new` writes in the folder.
 pub const SCENE_FILE: &str = "scene.toml";
 
-/// What goes into a new scene: a character's two poses, props, an optional background.
+/// What goes into a new scene: a character's key poses, props, an optional background.
 #[derive(Clone, Debug)]
 pub struct NewScene {
-    /// Pose A and pose B of the character (pictures with alpha).
-    pub poses: [PathBuf; 2],
+    /// The character's key poses in order, two or more (pictures with alpha).
+    pub poses: Vec<PathBuf>,
+    /// How the poses follow each other (written to the scene when there are more than two
+    /// poses or it is a loop).
+    pub cycle: Cycle,
     /// Props, each one picture that sways.
     pub props: Vec<PathBuf>,
     /// A picture scaled to fill the canvas behind everything.
@@ -60,6 +64,10 @@ const SWAY_LENGTH_M: f64 = 1.5;
 const SWAY_DAMPING: f64 = 0.05;
 /// Seconds for the character's A -> B -> A cycle: a relaxed walking step.
 const PERIOD_S: f64 = 0.9;
+
+/// Seconds per step of a longer key-pose sequence: a walk of eight drawings round is a
+/// one-second cycle (a drawing every three frames at 24 fps, an animator's "on threes").
+const SEQUENCE_STEP_S: f64 = 0.125;
 
 /// The bounding box of a picture's drawn pixels (alpha >= 128), exclusive ends.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -312,11 +320,23 @@ pub fn create<T, E: From<InputError>>(
             .into());
         }
     }
+    if !(2..=crate::scene::MAX_POSES).contains(&request.poses.len()) {
+        return Err(InputError::value(
+            "--poses",
+            format!(
+                "give two to {} pictures (the key poses in order), not {}",
+                crate::scene::MAX_POSES,
+                request.poses.len()
+            ),
+        )
+        .into());
+    }
     let mut files = Vec::new();
-    let poses = [
-        Picture::read_cut_out(&request.poses[0], &mut files, request.matte)?,
-        Picture::read_cut_out(&request.poses[1], &mut files, request.matte)?,
-    ];
+    let poses = request
+        .poses
+        .iter()
+        .map(|p| Picture::read_cut_out(p, &mut files, request.matte))
+        .collect::<Result<Vec<_>, _>>()?;
     let props = request
         .props
         .iter()
@@ -327,7 +347,12 @@ pub fn create<T, E: From<InputError>>(
         .as_deref()
         .map(|p| Picture::read(p, &mut files))
         .transpose()?;
-    let text = scene_text(&poses, &props, background.as_ref(), request.matte);
+    let text = scene_text(
+        (&poses, request.cycle),
+        &props,
+        background.as_ref(),
+        request.matte,
+    );
     if let Some(parent) = dir.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
             .map_err(|e| InputError::file(parent, format!("cannot make the folder: {e}")))?;
@@ -371,14 +396,14 @@ fn copy_new(from: &Path, to: &Path) -> std::io::Result<()> {
     dest.sync_all()
 }
 
-/// The commented scene file for the pictures.
+/// The commented scene file for the pictures (the character's poses and their cycle).
 fn scene_text(
-    poses: &[Picture; 2],
+    (poses, cycle): (&[Picture], Cycle),
     props: &[Picture],
     background: Option<&Picture>,
     cut_out: CutOut,
 ) -> String {
-    let character_width = poses[0].drawn.width().max(poses[1].drawn.width());
+    let character_width = poses.iter().map(|p| p.drawn.width()).max().unwrap_or(1);
     let drawn: Vec<Drawn> = props.iter().map(|p| p.drawn).collect();
     let plan = layout(
         poses[0].drawn,
@@ -446,19 +471,47 @@ fn scene_text(
         }
     }
     let [cx, cy] = plan.character;
-    let _ = writeln!(
-        t,
-        "\n[[actor]]\n\
-         name = {}\n\
-         # A character: pose A and pose B (alpha is the matte); playback in-betweens them.\n\
-         poses = [{}, {}]\n\
-         at = [{cx}, {cy}]   # canvas position of pose A's top-left corner (pose B stands on the same spot)\n\
-         scale = 1           # canvas pixels per picture pixel\n\
-         period = {PERIOD_S}        # seconds for one A -> B -> A cycle",
-        quoted(&character),
-        quoted(&poses[0].name),
-        quoted(&poses[1].name),
-    );
+    let names: Vec<String> = poses.iter().map(|p| quoted(&p.name)).collect();
+    if poses.len() == 2 && cycle == Cycle::PingPong {
+        let _ = writeln!(
+            t,
+            "\n[[actor]]\n\
+             name = {}\n\
+             # A character: pose A and pose B (alpha is the matte); playback in-betweens them.\n\
+             poses = [{}, {}]\n\
+             at = [{cx}, {cy}]   # canvas position of pose A's top-left corner (pose B stands on the same spot)\n\
+             scale = 1           # canvas pixels per picture pixel\n\
+             period = {PERIOD_S}        # seconds for one A -> B -> A cycle",
+            quoted(&character),
+            names[0],
+            names[1],
+        );
+    } else {
+        let steps = match cycle {
+            Cycle::PingPong => 2 * (poses.len() - 1),
+            Cycle::Loop => poses.len(),
+        };
+        let period = SEQUENCE_STEP_S * steps as f64;
+        let how = match cycle {
+            Cycle::PingPong => "to the last and back",
+            Cycle::Loop => "round and on to the first again",
+        };
+        let _ = writeln!(
+            t,
+            "\n[[actor]]\n\
+             name = {}\n\
+             # A character: its key poses in order (alpha is the matte); playback in-betweens\n\
+             # each pose and the next, {how}.\n\
+             poses = [{}]\n\
+             cycle = \"{}\"     # \"loop\" (round) or \"pingpong\" (there and back)\n\
+             at = [{cx}, {cy}]   # canvas position of the first pose's top-left corner (the others stand on the same spot)\n\
+             scale = 1           # canvas pixels per picture pixel\n\
+             period = {period}        # seconds for one cycle through the poses",
+            quoted(&character),
+            names.join(", "),
+            cycle.name(),
+        );
+    }
     if poses.iter().any(|p| p.opaque) {
         let rect = match cut_out {
             CutOut::Matte(rect) => rect,

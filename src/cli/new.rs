@@ -1,19 +1,30 @@
-//! `inbetween new DIR --poses A B [--prop P]... [--background P]`: a scene folder that
-//! plays at once, from pictures alone.
+//! `inbetween new DIR --poses A B [C ...] [--cycle loop] [--prop P]... [--background P]`: a
+//! scene folder that plays at once, from pictures alone.
 
 use std::path::PathBuf;
 
 use inbetween::author::new_scene::{self, CutOut, NewScene};
 use inbetween::matte::image::Rect;
+use inbetween::scene::Cycle;
+
+/// `--cycle`'s value.
+fn parse_cycle(text: &str) -> Result<Cycle, String> {
+    Cycle::parse(text).ok_or_else(|| format!("`{text}` is not a cycle (use loop or pingpong)"))
+}
 
 /// Arguments of `new`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// The scene folder to make (refused when it exists, unless --force).
     pub dir: PathBuf,
-    /// The character's two poses, pose A and pose B (pictures with alpha).
-    #[arg(long, num_args = 2, value_names = ["A", "B"], required = true)]
+    /// The character's key poses in order: pose A and pose B, or a longer sequence such as
+    /// the eight drawings of a walk (pictures with alpha).
+    #[arg(long, num_args = 2.., value_name = "POSE", required = true)]
     pub poses: Vec<PathBuf>,
+    /// How the poses follow each other: `pingpong` (to the last and back) or `loop` (round
+    /// to the first again, as a walk cycle). Default: pingpong for two poses, loop for more.
+    #[arg(long, value_name = "loop|pingpong", value_parser = parse_cycle)]
+    pub cycle: Option<Cycle>,
     /// A prop: one picture that sways about the bottom centre of what it draws (repeat
     /// the flag for more props).
     #[arg(long = "prop", value_name = "PICTURE")]
@@ -48,8 +59,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             CutOut::Matte(Some([r.x, r.y, r.w, r.h]))
         }
     };
+    let cycle = args.cycle.unwrap_or(match args.poses.len() {
+        2 => Cycle::PingPong,
+        _ => Cycle::Loop,
+    });
     let request = NewScene {
-        poses: [args.poses[0].clone(), args.poses[1].clone()],
+        poses: args.poses,
+        cycle,
         props: args.props,
         background: args.background,
         matte,

@@ -56,10 +56,16 @@ impl MattedPictures {
                 ActorKind::Character(c) => match &c.matte {
                     None => None,
                     Some(spec) => {
-                        let (a, ma) = matte_picture(&c.poses[0], spec, &scene.path, &key)?;
-                        let (b, mb) = matte_picture(&c.poses[1], spec, &scene.path, &key)?;
-                        let skeleton = spec.skeleton.and_then(|t| {
-                            let s = aligned_skeleton(t, [&ma, &mb]);
+                        let mut cuts = Vec::with_capacity(c.poses.len());
+                        let mut mattes = Vec::with_capacity(c.poses.len());
+                        for pose in &c.poses {
+                            let (cut, matte) = matte_picture(pose, spec, &scene.path, &key)?;
+                            cuts.push(cut);
+                            mattes.push(matte);
+                        }
+                        // The loader allows a skeleton template on two poses only.
+                        let skeleton = spec.skeleton.filter(|_| mattes.len() == 2).and_then(|t| {
+                            let s = aligned_skeleton(t, [&mattes[0], &mattes[1]]);
                             if s.is_none() {
                                 tracing::warn!(
                                     "{}: key `{key}.skeleton`: the {} template did not fit both \
@@ -71,7 +77,7 @@ impl MattedPictures {
                             s
                         });
                         Some(MattedActor {
-                            poses: vec![a, b],
+                            poses: cuts,
                             skeleton,
                         })
                     }

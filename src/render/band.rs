@@ -114,8 +114,8 @@ impl Band {
         warp::warp(&prop.source, &self.vertices, into);
     }
 
-    /// Draws `c` with each layer at its phase (0 is pose A, 1 is pose B; values outside
-    /// extrapolate), moved by the character's offset.
+    /// Draws `c` with each layer at its phase (0 is pose A, 1 is pose B, k pose k of a
+    /// longer sequence; values outside extrapolate), moved by the character's offset.
     fn draw_character(
         &mut self,
         c: &PreparedCharacter,
@@ -124,9 +124,26 @@ impl Band {
         size: (u32, u32),
         out: &mut RowsMut,
     ) {
-        for (li, layer) in c.layers.iter().enumerate() {
-            let s = placed.phases.get(li).copied().unwrap_or(placed.pose) as f32;
-            let at = placed.offset;
+        // Each layer is drawn from the step of the key poses its phase falls in (two poses:
+        // always the one step, at the phase itself).
+        let whole = c.sequence.locate(placed.pose);
+        let count = match placed.phases.is_empty() {
+            true => c.step(whole.0).0.len(),
+            false => c.layers.len(),
+        };
+        for li in 0..count {
+            let (k, s) = placed
+                .phases
+                .get(li)
+                .map_or(whole, |&p| c.sequence.locate(p));
+            let (layers, origin) = c.step(k);
+            let Some(layer) = layers.get(li) else {
+                continue;
+            };
+            let at = match k {
+                0 => placed.offset,
+                _ => placed.offset + origin * c.scale,
+            };
             let [a, b] = layer.sides();
             if c.blend == Blend::Single || s <= 0.0 || layer.is_still() {
                 self.move_side(layer, 0, s, c, at, view, size);

@@ -1,14 +1,17 @@
-//! A character between its two poses: per layer, the in-between contour at phase s comes
+//! A character between its key poses, one step (a pair of poses) at a time: per layer, the in-between contour at phase s comes
 //! from the layer's [`PointPaths`] (straight lines or fitted key-motions); pose A's grid is
 //! warped onto it, and in one pass samples pose A's texture and pose B's (where B's own grid
 //! at s puts A's vertices), morphed (or blended) by s, or pose A alone.
 //! Each side's grid vertices along the paths are precomputed ([`VertexPaths`]), so a frame
 //! only interpolates them.
 
+use std::sync::Arc;
+
 use glam::Vec2;
 
 use crate::keymotion::AttachedBone;
 use crate::raster::Pixmap;
+use crate::scene::Cycle;
 use crate::shape;
 use crate::warp::{BloessParams, BloessWeights, Edges, Grid, PairMap, UncoveredB, WarpSource};
 
@@ -268,10 +271,142 @@ pub struct PreparedCharacter {
     pub components: Vec<ComponentPairs>,
     /// BLOESS localisation of the layers' weights (rebuilt when a model is attached).
     pub bloess: BloessParams,
-    /// Seconds per A -> B -> A cycle.
+    /// Seconds per cycle (A -> B -> A with two poses).
     pub period: f64,
     /// How the two poses are blended.
     pub blend: Blend,
     /// [`crate::warp::Morph::colour_tolerance`] of this character's morphs.
     pub colour_tolerance: f32,
+    /// The steps of a key-pose sequence after the first (`layers` and `components` are
+    /// the first: poses 0 -> 1); empty for a character of two poses played there and back.
+    pub later_steps: Vec<PoseStep>,
+    /// How a pose value maps onto the steps.
+    pub sequence: PoseSequence,
+    /// Where each step starts and the last ends, as shares of the way through the
+    /// sequence (`[0, ..., 1]`, one more than the steps): each step's time in proportion
+    /// to how much the picture changes in it, so playback moves at an even pace.
+    pub step_pace: Arc<[f64]>,
+}
+
+/// One step of a key-pose sequence after the first: a pair of consecutive poses prepared
+/// exactly as a two-pose character is, placed where its first pose stands.
+#[derive(Clone, Debug)]
+pub struct PoseStep {
+    /// Layers in painter's order (the step's pose A is the sequence's pose k).
+    pub layers: Vec<PreparedLayer>,
+    /// Every component's correspondences, in scene order.
+    pub components: Vec<ComponentPairs>,
+    /// Where this step's first pose's picture origin sits in the first pose's picture
+    /// (picture pixels): every pose stands with its bottom centre on the first pose's.
+    pub origin: Vec2,
+}
+
+/// How a character's pose value walks through its key poses: the value is a position along
+/// the sequence, pose k at value k. A ping-pong of n poses takes values in [0, n - 1]
+/// (beyond either end it extrapolates the first or last step), so two poses are the phase
+/// s of A -> B itself; a loop of n poses takes any value, read modulo n, and its step
+/// n - 1 runs from the last pose back to the first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PoseSequence {
+    /// Key poses (at least two).
+    pub poses: usize,
+    /// There and back, or round.
+    pub cycle: Cycle,
+}
+
+impl PoseSequence {
+    /// Two poses played there and back: one step, the pose value its phase.
+    pub const PAIR: PoseSequence = PoseSequence {
+        poses: 2,
+        cycle: Cycle::PingPong,
+    };
+
+    /// Prepared steps: n - 1 for a ping-pong, n for a loop.
+    pub fn steps(self) -> usize {
+        self.cycle.pairs(self.poses).len()
+    }
+
+    /// The pose values one cycle covers: 0..n-1 (there, then back) for a ping-pong, 0..n
+    /// for a loop (1 for two poses there and back: the phase of A -> B).
+    pub fn span(self) -> f64 {
+        match self.cycle {
+            Cycle::PingPong => (self.poses - 1) as f64,
+            Cycle::Loop => self.poses as f64,
+        }
+    }
+
+    /// The step a pose value `x` falls in and the phase within it (0 at the step's first
+    /// pose, 1 at its second). Two poses in a ping-pong give `(0, x)` exactly.
+    pub fn locate(self, x: f64) -> (usize, f32) {
+        let last = self.steps().saturating_sub(1);
+        match self.cycle {
+            Cycle::PingPong if last == 0 => (0, x as f32),
+            Cycle::PingPong => {
+                let k = x.floor().clamp(0.0, last as f64);
+                (k as usize, (x - k) as f32)
+            }
+            Cycle::Loop => {
+                let wrapped = x.rem_euclid(self.poses as f64);
+                let k = wrapped.floor().min(last as f64);
+                (k as usize, (wrapped - k) as f32)
+            }
+        }
+    }
+}
+
+impl PreparedCharacter {
+    /// Step `k`'s layers (0: [`Self::layers`]) and where its first pose stands in the first
+    /// pose's picture; the last step for a `k` past it.
+    pub fn step(&self, k: usize) -> (&[PreparedLayer], Vec2) {
+        match k
+            .checked_sub(1)
+            .map(|i| i.min(self.later_steps.len().saturating_sub(1)))
+        {
+            Some(i) if !self.later_steps.is_empty() => {
+                let step = &self.later_steps[i];
+                (&step.layers, step.origin)
+            }
+            _ => (&self.layers, Vec2::ZERO),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_poses_locate_to_their_one_step_exactly() {
+        for x in [-0.05, -0.0, 0.0, 0.3, 0.999_999, 1.0, 1.05] {
+            let (k, s) = PoseSequence::PAIR.locate(x);
+            assert_eq!((k, s.to_bits()), (0, (x as f32).to_bits()), "{x}");
+        }
+    }
+
+    #[test]
+    fn a_sequence_locates_each_step_and_meets_at_its_poses() {
+        let there_and_back = PoseSequence {
+            poses: 4,
+            cycle: Cycle::PingPong,
+        };
+        assert_eq!(there_and_back.steps(), 3);
+        assert_eq!(there_and_back.locate(1.25), (1, 0.25));
+        assert_eq!(there_and_back.locate(2.0), (2, 0.0));
+        // Past either end: the first or last step, extrapolated.
+        assert_eq!(there_and_back.locate(-0.05).0, 0);
+        assert_eq!(there_and_back.locate(3.05), (2, 1.05f64 as f32));
+        let round = PoseSequence {
+            poses: 8,
+            cycle: Cycle::Loop,
+        };
+        assert_eq!(round.steps(), 8);
+        assert_eq!(
+            round.locate(7.5),
+            (7, 0.5),
+            "the last step runs back to pose 0"
+        );
+        assert_eq!(round.locate(8.0), (0, 0.0));
+        assert_eq!(round.locate(8.0 * 1e6 + 2.5), (2, 0.5), "a month on");
+        assert_eq!(round.locate(-0.5), (7, 0.5));
+    }
 }

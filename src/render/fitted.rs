@@ -23,7 +23,7 @@ use crate::regress::FieldSettings;
 use crate::scene::{ActorKind, Scene};
 
 use super::paths::PointPaths;
-use super::{PrepareSettings, PreparedActor, PreparedCharacter, PreparedScene};
+use super::{ComponentPairs, PrepareSettings, PreparedActor, PreparedCharacter, PreparedScene};
 
 /// How a character's contour points travel between its poses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -193,24 +193,26 @@ impl PreparedScene {
     pub fn fit_inputs(&self) -> Vec<ComponentInput> {
         self.characters()
             .flat_map(|c| {
-                c.components.iter().map(|comp| {
-                    let point = |v: &Vec2| Point2::new(v.x as f64, v.y as f64);
-                    let mut pieces: Vec<Vec<Vec2>> = Vec::new();
-                    for (i, p) in comp.a.iter().enumerate() {
-                        if i == 0 || comp.pieces[i] != comp.pieces[i - 1] {
-                            pieces.push(Vec::new());
+                (0..c.sequence.steps()).flat_map(move |k| {
+                    step_components(c, k).iter().map(move |comp| {
+                        let point = |v: &Vec2| Point2::new(v.x as f64, v.y as f64);
+                        let mut pieces: Vec<Vec<Vec2>> = Vec::new();
+                        for (i, p) in comp.a.iter().enumerate() {
+                            if i == 0 || comp.pieces[i] != comp.pieces[i - 1] {
+                                pieces.push(Vec::new());
+                            }
+                            if let Some(piece) = pieces.last_mut() {
+                                piece.push(*p);
+                            }
                         }
-                        if let Some(piece) = pieces.last_mut() {
-                            piece.push(*p);
+                        ComponentInput {
+                            name: fitted_name(c, k, &comp.name),
+                            anchors: comp.a.iter().map(point).collect(),
+                            targets: comp.b.iter().map(point).collect(),
+                            pieces,
+                            bone: comp.bone.clone(),
                         }
-                    }
-                    ComponentInput {
-                        name: format!("{}/{}", c.name, comp.name),
-                        anchors: comp.a.iter().map(point).collect(),
-                        targets: comp.b.iter().map(point).collect(),
-                        pieces,
-                        bone: comp.bone.clone(),
-                    }
+                    })
                 })
             })
             .collect()
@@ -230,7 +232,10 @@ impl PreparedScene {
                 format!("does not fit this scene ({what}); run `inbetween fit` to rebuild it"),
             )
         };
-        let expected: usize = self.characters().map(|c| c.components.len()).sum();
+        let expected: usize = self
+            .characters()
+            .flat_map(|c| (0..c.sequence.steps()).map(|k| step_components(c, k).len()))
+            .sum();
         if model.components.len() != expected {
             return Err(mismatch(format!(
                 "{} components, the scene has {expected}",
@@ -246,55 +251,62 @@ impl PreparedScene {
             let PreparedActor::Character(c) = actor else {
                 continue;
             };
-            let mut knots_per_component = Vec::with_capacity(c.components.len());
-            for comp in &c.components {
-                let Some(f) = fitted.next() else {
-                    return Err(mismatch("too few components".into()));
-                };
-                let name = format!("{}/{}", c.name, comp.name);
-                if f.name != name {
-                    return Err(mismatch(format!(
-                        "`{}` where `{name}` was expected",
-                        f.name
-                    )));
-                }
-                let km = &f.key_motions;
-                if km.phases.len() != KEY_MOTIONS
-                    || km.phases.len() != km.contours.len()
-                    || km
-                        .phases
-                        .iter()
-                        .enumerate()
-                        .any(|(i, &p)| (p - key_phase(i + 1)).abs() > 1e-9)
-                {
-                    return Err(mismatch(format!("`{name}` has other key-motion phases")));
-                }
-                let mut knots = vec![comp.a.clone()];
-                knots.extend(km.contours.iter().map(|pieces| flatten(pieces)));
-                knots.push(flatten(&km.end));
-                if knots.iter().any(|k| k.len() != comp.a.len()) {
-                    return Err(mismatch(format!("`{name}` has another number of anchors")));
-                }
-                knots_per_component.push(knots);
-            }
-            for layer in &mut c.layers {
-                let b_smooth: Vec<Vec2> = layer
-                    .members
-                    .iter()
-                    .flat_map(|&ci| knots_per_component[ci][KEY_MOTIONS + 1].iter().copied())
-                    .collect();
-                let knots: Vec<Vec<Vec2>> = (0..phases.len())
-                    .map(|k| {
-                        layer
-                            .members
+            for k in 0..c.sequence.steps() {
+                let mut knots_per_component = Vec::new();
+                for comp in step_components(c, k) {
+                    let Some(f) = fitted.next() else {
+                        return Err(mismatch("too few components".into()));
+                    };
+                    let name = fitted_name(c, k, &comp.name);
+                    if f.name != name {
+                        return Err(mismatch(format!(
+                            "`{}` where `{name}` was expected",
+                            f.name
+                        )));
+                    }
+                    let km = &f.key_motions;
+                    if km.phases.len() != KEY_MOTIONS
+                        || km.phases.len() != km.contours.len()
+                        || km
+                            .phases
                             .iter()
-                            .flat_map(|&ci| knots_per_component[ci][k].iter().copied())
-                            .collect()
-                    })
-                    .collect();
-                let paths = PointPaths::through(&phases, &knots)
-                    .ok_or_else(|| mismatch("its key-motions differ in shape".into()))?;
-                layer.follow(paths, &b_smooth, &c.bloess);
+                            .enumerate()
+                            .any(|(i, &p)| (p - key_phase(i + 1)).abs() > 1e-9)
+                    {
+                        return Err(mismatch(format!("`{name}` has other key-motion phases")));
+                    }
+                    let mut knots = vec![comp.a.clone()];
+                    knots.extend(km.contours.iter().map(|pieces| flatten(pieces)));
+                    knots.push(flatten(&km.end));
+                    if knots.iter().any(|k| k.len() != comp.a.len()) {
+                        return Err(mismatch(format!("`{name}` has another number of anchors")));
+                    }
+                    knots_per_component.push(knots);
+                }
+                let bloess = c.bloess;
+                let layers = match k {
+                    0 => &mut c.layers,
+                    _ => &mut c.later_steps[k - 1].layers,
+                };
+                for layer in layers {
+                    let b_smooth: Vec<Vec2> = layer
+                        .members
+                        .iter()
+                        .flat_map(|&ci| knots_per_component[ci][KEY_MOTIONS + 1].iter().copied())
+                        .collect();
+                    let knots: Vec<Vec<Vec2>> = (0..phases.len())
+                        .map(|k| {
+                            layer
+                                .members
+                                .iter()
+                                .flat_map(|&ci| knots_per_component[ci][k].iter().copied())
+                                .collect()
+                        })
+                        .collect();
+                    let paths = PointPaths::through(&phases, &knots)
+                        .ok_or_else(|| mismatch("its key-motions differ in shape".into()))?;
+                    layer.follow(paths, &b_smooth, &bloess);
+                }
             }
         }
         Ok(())
@@ -305,6 +317,23 @@ impl PreparedScene {
             PreparedActor::Character(c) => Some(c),
             PreparedActor::Prop(_) => None,
         })
+    }
+}
+
+/// Step `k`'s components of `c` (0: the first step's, [`PreparedCharacter::components`]).
+fn step_components(c: &PreparedCharacter, k: usize) -> &[ComponentPairs] {
+    match k {
+        0 => &c.components,
+        _ => &c.later_steps[k - 1].components,
+    }
+}
+
+/// The name a component of step `k` of `c` is fitted and stored under: `actor/component`
+/// for the first step (as for every two-pose character), `actor/step K/component` after.
+fn fitted_name(c: &PreparedCharacter, k: usize, component: &str) -> String {
+    match k {
+        0 => format!("{}/{component}", c.name),
+        _ => format!("{}/step {k}/{component}", c.name),
     }
 }
 

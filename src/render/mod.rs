@@ -17,11 +17,14 @@ mod paths;
 mod pose_b_samples;
 mod prepare;
 mod retained;
+mod step_pace;
 mod sway;
 mod vertex_paths;
 mod view;
 
-pub use character::{Blend, ComponentPairs, PreparedCharacter, PreparedLayer};
+pub use character::{
+    Blend, ComponentPairs, PoseSequence, PoseStep, PreparedCharacter, PreparedLayer,
+};
 pub use fitted::{
     FitOptions, ModelOutcome, Motion, default_model_path, fit_in_place, fit_model, hash_settings,
     prepare_fitted, scene_inputs_hash,

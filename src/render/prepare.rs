@@ -17,9 +17,12 @@ use crate::shape::{self, AnchorSpacing, Component};
 use crate::trajectory::BEND_EXPONENT;
 use crate::warp::{BloessParams, BloessWeights, Edges, Grid, WarpSource};
 
-use super::character::{Blend, ComponentPairs, PoseSide, PreparedCharacter, PreparedLayer};
+use super::character::{
+    Blend, ComponentPairs, PoseSequence, PoseSide, PoseStep, PreparedCharacter, PreparedLayer,
+};
 use super::paths::PointPaths;
 use super::reach;
+use super::step_pace::{pose_change, step_pace};
 
 /// Default [`PrepareSettings::colour_tolerance`]: chosen by leave-one-sequence-out over the
 /// five shared walk cycles among 64, 112, 160 and 208 (the tolerances that still switch
@@ -192,9 +195,11 @@ impl PreparedScene {
             ((size.0 - a.1.width()) / 2) as f32,
             (size.1 - a.1.height()) as f32,
         );
+        let origin_b = bottom_centre_origin(&a.1, &b.1);
         let pair = PosePair {
             paths: [a.0, b.0],
             pictures: [a.1, b.1],
+            origin_b,
             labels: None,
             components: &[],
             layers: &[vec![0]],
@@ -213,6 +218,9 @@ impl PreparedScene {
             period: 1.0,
             blend: settings.blend,
             colour_tolerance: settings.colour_tolerance,
+            later_steps: Vec::new(),
+            sequence: PoseSequence::PAIR,
+            step_pace: step_pace(&[1.0]),
         };
         Ok(PreparedScene {
             size,
@@ -232,8 +240,12 @@ impl PreparedScene {
                 PreparedActor::Character(c) => {
                     let pairs: usize = c.layers.iter().map(|l| l.sides()[0].points.len()).sum();
                     let grid = c.layers[0].sides()[0].source.grid();
+                    let steps = match c.sequence.steps() {
+                        1 => String::new(),
+                        n => format!(" (first of {n} steps, {} poses)", c.sequence.poses),
+                    };
                     format!(
-                        "{} layer(s), {pairs} anchor correspondences, {} x {} grid",
+                        "{} layer(s), {pairs} anchor correspondences, {} x {} grid{steps}",
                         c.layers.len(),
                         grid.cols(),
                         grid.rows()
@@ -262,6 +274,9 @@ fn layer_grid(
     .ok_or_else(|| InputError::file(path, "picture is fully transparent: nothing to draw"))
 }
 
+/// Prepares character `c` (actor `index` of the scene, cut out by `matted` when it has a
+/// matte): every step of its key poses is a [`PosePair`] of two consecutive poses prepared
+/// as a two-pose character is, each pose standing with its bottom centre on the first's.
 fn prepare_character(
     name: &str,
     c: &Character,
@@ -271,39 +286,89 @@ fn prepare_character(
     settings: &PrepareSettings,
 ) -> Result<PreparedCharacter, InputError> {
     let labels = match &c.labels {
-        Some([la, lb]) => Some((
-            [la.as_path(), lb.as_path()],
-            [load_picture(la)?, load_picture(lb)?],
-        )),
+        Some(paths) => Some(
+            paths
+                .iter()
+                .map(|p| load_picture(p))
+                .collect::<Result<Vec<_>, _>>()?,
+        ),
         None => None,
     };
-    let pair = PosePair {
-        paths: [&c.poses[0], &c.poses[1]],
-        pictures: [0, 1]
-            .map(|p| match matted.picture(index, p) {
-                Some(cut) => Ok(cut.clone()),
-                None => load_cut_out(&c.poses[p]),
-            })
-            .try_map_all()?,
-        labels,
-        components: &c.components,
-        layers: &c.layers,
-        skeleton: c.skeleton.as_ref().or(matted.skeleton(index)),
-        mode: c.correspondence,
-        overlap: 0,
+    let pictures = (0..c.poses.len())
+        .map(|p| match matted.picture(index, p) {
+            Some(cut) => Ok(cut.clone()),
+            None => load_cut_out(&c.poses[p]),
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    // Where each pose's picture origin sits in the first pose's picture.
+    let origins: Vec<Vec2> = pictures
+        .iter()
+        .map(|p| bottom_centre_origin(&pictures[0], p))
+        .collect();
+    let mut steps = Vec::new();
+    let mut changes = Vec::new();
+    let pairs = c.cycle.pairs(c.poses.len());
+    for &[from, to] in &pairs {
+        // Only a sequence of more than one step has a pace to share out.
+        let change = match pairs.len() {
+            1 => 1.0,
+            _ => pose_change(&pictures[from], origins[from], &pictures[to], origins[to]),
+        };
+        changes.push(change);
+        let pair = PosePair {
+            paths: [&c.poses[from], &c.poses[to]],
+            pictures: [pictures[from].clone(), pictures[to].clone()],
+            origin_b: origins[to] - origins[from],
+            labels: match (&c.labels, &labels) {
+                (Some(paths), Some(read)) => Some((
+                    [paths[from].as_path(), paths[to].as_path()],
+                    [read[from].clone(), read[to].clone()],
+                )),
+                _ => None,
+            },
+            components: &c.components,
+            layers: &c.layers,
+            skeleton: c.skeleton.as_ref().or(matted.skeleton(index)),
+            mode: c.correspondence,
+            overlap: 0,
+        };
+        let (layers, components) = pair.prepare_with_parts(settings)?;
+        steps.push(PoseStep {
+            layers,
+            components,
+            origin: origins[from],
+        });
+    }
+    let mut steps = steps.into_iter();
+    let Some(first) = steps.next() else {
+        return Err(InputError::file(&c.poses[0], "a character needs two poses"));
     };
-    let (layers, components) = pair.prepare_with_parts(settings)?;
     Ok(PreparedCharacter {
         name: name.to_string(),
         at,
         scale,
-        layers,
-        components,
+        layers: first.layers,
+        components: first.components,
         bloess: settings.bloess,
         period: c.period,
         blend: settings.blend,
         colour_tolerance: settings.colour_tolerance,
+        later_steps: steps.collect(),
+        sequence: PoseSequence {
+            poses: c.poses.len(),
+            cycle: c.cycle,
+        },
+        step_pace: step_pace(&changes),
     })
+}
+
+/// Where picture `b` sits on picture `a` when their bottom centres meet (whole pixels).
+fn bottom_centre_origin(a: &Pixmap, b: &Pixmap) -> Vec2 {
+    Vec2::new(
+        (a.width() as f32 - b.width() as f32) * 0.5,
+        a.height() as f32 - b.height() as f32,
+    )
+    .floor()
 }
 
 /// A skeleton in actor coordinates and the scene's (component, bone) attachments.
@@ -319,10 +384,13 @@ struct Matched {
     pieces: Vec<usize>,
 }
 
-/// The two poses of a character with everything needed to relate them.
+/// The two poses of a character (or of one step of its key poses) with everything needed
+/// to relate them.
 struct PosePair<'a> {
     paths: [&'a Path; 2],
     pictures: [Pixmap; 2],
+    /// Where pose B's picture sits on pose A's (see [`PosePair::origin_b`]).
+    origin_b: Vec2,
     /// Label image paths and pictures, one per pose.
     labels: Option<([&'a Path; 2], [Pixmap; 2])>,
     /// Component names and label colours; empty means the whole picture is one.
@@ -345,14 +413,10 @@ const AUTO_PART_OVERLAP: u32 = 2;
 type PreparedPair = (Vec<PreparedLayer>, Vec<ComponentPairs>);
 
 impl PosePair<'_> {
-    /// Where pose B's picture sits on pose A's: bottom centres aligned.
+    /// Where pose B's picture sits on pose A's: bottom centres aligned (for a step of a
+    /// sequence, both as they stand on the sequence's first pose).
     fn origin_b(&self) -> Vec2 {
-        let [pa, pb] = &self.pictures;
-        Vec2::new(
-            (pa.width() as f32 - pb.width() as f32) * 0.5,
-            pa.height() as f32 - pb.height() as f32,
-        )
-        .floor()
+        self.origin_b
     }
 
     /// [`PosePair::prepare`], on the moving parts [`find_parts`] finds when the settings
@@ -431,6 +495,7 @@ impl PosePair<'_> {
         let labelled = PosePair {
             paths: self.paths,
             pictures: self.pictures.clone(),
+            origin_b: self.origin_b,
             labels: Some((self.paths, labels)),
             components: &components,
             layers: &layers,

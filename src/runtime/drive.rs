@@ -5,8 +5,9 @@
 //! trajectory). Here it is resolved against the scene (the CSV read, the series loaded from
 //! the model file, the BVH's style values computed, on the watcher thread) into a [`Drive`]:
 //! the source's motion and the range of its values, which playback maps onto 0..1 (pose A
-//! to pose B for a layer, the path's start to its end for a position). Values past the
-//! range are clamped to the drive's `clamp`.
+//! to pose B for a layer, the path's start to its end for a position; for a layer of a
+//! key-pose sequence onto its whole cycle, 0..n-1 there and back or 0..n round). Values
+//! past the range are clamped to the drive's `clamp`.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -22,7 +23,8 @@ use crate::trajectory::{
 
 use super::scene_motion::{Motion, Rates};
 
-/// A source driving one value of a character, its values mapped from `range` onto 0..1.
+/// A source driving one value of a character, its values mapped from `range` onto
+/// 0..`span`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Drive {
     /// The source: a pendulum ([`Motion::Sway`]), a looped series ([`Motion::Series`]: a
@@ -33,6 +35,9 @@ pub struct Drive {
     pub range: [f64; 2],
     /// The mapped value is clamped to this (a layer's `[-overshoot, 1 + overshoot]`).
     pub clamp: [f64; 2],
+    /// What the range's end maps to: 1 (pose B, a path's far end), or a key-pose
+    /// sequence's positions per cycle (see [`crate::render::PoseSequence`]).
+    pub span: f64,
     /// `Some(k)`: the source's randomness (gusts, innovations) is seeded by the playback
     /// seed and stream `k`, so `--seed` re-rolls it; `None`: by the seed the motion carries.
     pub seed_stream: Option<u64>,
@@ -64,17 +69,19 @@ impl Drive {
             inner,
             low: self.range[0],
             span: self.range[1] - self.range[0],
+            out: self.span,
             clamp: self.clamp,
         }))
     }
 }
 
-/// A source's values mapped from `[low, low + span]` onto 0..1 and clamped (a constant
-/// source sits at 0.5).
+/// A source's values mapped from `[low, low + span]` onto 0..`out` and clamped (a constant
+/// source sits half way).
 struct Normalised {
     inner: Box<dyn MotionSource>,
     low: f64,
     span: f64,
+    out: f64,
     clamp: [f64; 2],
 }
 
@@ -86,7 +93,7 @@ impl MotionSource for Normalised {
         } else {
             0.5
         };
-        u.clamp(self.clamp[0], self.clamp[1])
+        (u * self.out).clamp(self.clamp[0], self.clamp[1])
     }
 }
 
@@ -108,7 +115,8 @@ impl DriveOrigin<'_> {
         InputError::key(self.file, format!("{}.source", self.key), e.to_string())
     }
 
-    /// Resolves `source` (randomness seeded by `seed`) into a [`Drive`] clamped to `clamp`.
+    /// Resolves `source` (randomness seeded by `seed`) into a [`Drive`] onto 0..1, clamped
+    /// to `clamp`.
     /// Reads the CSV, the model file's series or the BVH; every error names the file and
     /// the key `KEY.source`, and the CSV's or BVH's own problem.
     pub fn resolve(
@@ -159,6 +167,7 @@ impl DriveOrigin<'_> {
             motion,
             range,
             clamp,
+            span: 1.0,
             seed_stream,
         })
     }
@@ -192,6 +201,7 @@ mod tests {
             motion: Motion::Series(values),
             range: [10.0, 69.0],
             clamp: [-0.05, 1.05],
+            span: 1.0,
             seed_stream: None,
         };
         let rates = Rates {
@@ -211,9 +221,20 @@ mod tests {
         assert_eq!(w.sample(59), 1.05);
         let flat = Drive {
             range: [3.0, 3.0],
-            ..drive
+            ..drive.clone()
         };
         assert_eq!(flat.source(rates, 0).unwrap().sample(5), 0.5);
+        // A layer of a walk of eight poses round: the range spans the cycle.
+        let walk = Drive {
+            span: 8.0,
+            clamp: [f64::NEG_INFINITY, f64::INFINITY],
+            ..wide.clone()
+        };
+        let mut k = walk.source(rates, 0).unwrap();
+        assert_eq!(k.sample(10), 0.0);
+        assert_eq!(k.sample(15), 4.0);
+        assert_eq!(k.sample(20), 8.0);
+        assert_eq!(k.sample(25), 12.0, "round again, unclamped");
         assert_eq!(value_range(&[2.0, -1.0, 5.0]), [-1.0, 5.0]);
     }
 }

@@ -24,8 +24,8 @@ use crate::render::{
 use crate::scene::{ActorKind, Scene};
 use crate::trajectory::{
     ArmaModel, ForecastSource, LayerPhase, LoopedSeries, PHASE_CYCLE_FRAMES, PendulumSway,
-    PhasePlay, Retarget, RetargetDrive, RetargetSource, StoredSeries, SwaySettings, block_seed,
-    join_phase, load_series, read_csv_column,
+    PhasePlay, Retarget, RetargetDrive, RetargetSource, StepCycle, StepTiming, StoredSeries,
+    SwaySettings, block_seed, join_phase, load_series, read_csv_column,
 };
 
 use super::drive::{Drive, DriveOrigin, PATH_CLAMP, PathMotion};
@@ -97,6 +97,21 @@ pub enum Motion {
         /// Timing, variation, overshoot and seed of the innovations.
         play: PhasePlay,
     },
+    /// A key-pose sequence's position along its poses (more than two poses, or a loop):
+    /// its cycle's exact timing, or with a phase model's variation of every step.
+    Steps {
+        /// The poses and their cycle.
+        shape: StepCycle,
+        /// Where each step starts, as a share of the way through the sequence.
+        pace: Arc<[f64]>,
+        /// Seconds per cycle.
+        period: f64,
+        /// How far past the ends of a ping-pong a position may go.
+        overshoot: f64,
+        /// The fitted phase model and how it plays (`play.period_s` is the cycle's), when
+        /// the timing varies.
+        varied: Option<(Arc<StoredSeries>, PhasePlay)>,
+    },
     /// A prop that stands still.
     Still,
 }
@@ -124,6 +139,29 @@ impl PartialEq for Motion {
             ) => Arc::ptr_eq(a, b) && na == nb && sa == sb,
             (Motion::Phase { model: a, play: pa }, Motion::Phase { model: b, play: pb }) => {
                 Arc::ptr_eq(a, b) && pa == pb
+            }
+            (
+                Motion::Steps {
+                    shape: a,
+                    pace: ka,
+                    period: pa,
+                    overshoot: oa,
+                    varied: va,
+                },
+                Motion::Steps {
+                    shape: b,
+                    pace: kb,
+                    period: pb,
+                    overshoot: ob,
+                    varied: vb,
+                },
+            ) => {
+                let same_model = match (va, vb) {
+                    (Some((ma, qa)), Some((mb, qb))) => Arc::ptr_eq(ma, mb) && qa == qb,
+                    (None, None) => true,
+                    _ => false,
+                };
+                a == b && ka == kb && pa == pb && oa == ob && same_model
             }
             (Motion::Still, Motion::Still) => true,
             _ => false,
@@ -189,6 +227,18 @@ impl Motion {
             Motion::Phase { model, play } => {
                 Some(Box::new(LayerPhase::at_clock(model, *play, rates.play)))
             }
+            Motion::Steps {
+                shape,
+                pace,
+                period,
+                overshoot,
+                varied,
+            } => Some(Box::new(match varied {
+                Some((model, play)) => {
+                    StepTiming::varied(*shape, pace.clone(), model, *play, rates.play)
+                }
+                None => StepTiming::new(*shape, pace.clone(), *period, rates.play, *overshoot),
+            })),
             Motion::Still => None,
         }
     }
@@ -265,6 +315,29 @@ impl ActorMotion {
                 },
             }
             .source(rates),
+            (
+                Motion::Steps {
+                    shape,
+                    pace,
+                    period,
+                    overshoot,
+                    varied: Some((model, play)),
+                },
+                Some(stream),
+            ) => Motion::Steps {
+                shape: *shape,
+                pace: pace.clone(),
+                period: *period,
+                overshoot: *overshoot,
+                varied: Some((
+                    model.clone(),
+                    PhasePlay {
+                        seed: block_seed(block_seed(seed, stream), l as u64 + 1),
+                        ..*play
+                    },
+                )),
+            }
+            .source(rates),
             (motion, _) => motion.source(rates),
         }
     }
@@ -330,8 +403,21 @@ pub fn scene_motions(
         .zip(&prepared.actors)
         .enumerate()
         .map(|(i, (actor, ready))| {
+            let pace: Arc<[f64]> = match ready {
+                PreparedActor::Character(c) => c.step_pace.clone(),
+                PreparedActor::Prop(_) => Arc::from(Vec::new()),
+            };
             let motion = match &actor.kind {
-                ActorKind::Character(c) => Motion::Cycle { period: c.period },
+                ActorKind::Character(c) => match sequence_shape(c) {
+                    Some(shape) => Motion::Steps {
+                        shape,
+                        pace: pace.clone(),
+                        period: c.period,
+                        overshoot: c.overshoot,
+                        varied: None,
+                    },
+                    None => Motion::Cycle { period: c.period },
+                },
                 ActorKind::Prop(p) => match &p.sway {
                     Some(s) => {
                         let settings = SwaySettings {
@@ -362,26 +448,44 @@ pub fn scene_motions(
             match (ready, &actor.kind) {
                 (PreparedActor::Character(c), ActorKind::Character(spec)) => {
                     let models = phase_models.get(i).and_then(Option::as_ref);
-                    let range = [-spec.overshoot, 1.0 + spec.overshoot];
+                    let shape = sequence_shape(spec);
+                    let range = match shape {
+                        Some(shape) => shape.range(spec.overshoot),
+                        None => [-spec.overshoot, 1.0 + spec.overshoot],
+                    };
+                    let play = PhasePlay {
+                        period_s: spec.period,
+                        cycle_frames: PHASE_CYCLE_FRAMES,
+                        variation: spec.variation,
+                        overshoot: spec.overshoot,
+                        seed: 0,
+                    };
                     out.layers = (0..c.layers.len())
-                        .map(|l| LayerMotion {
-                            phase: match models.and_then(|m| m.get(l)) {
-                                Some(model) if spec.variation > 0.0 => Motion::Phase {
-                                    model: model.clone(),
-                                    play: PhasePlay {
-                                        period_s: spec.period,
-                                        cycle_frames: PHASE_CYCLE_FRAMES,
-                                        variation: spec.variation,
-                                        overshoot: spec.overshoot,
-                                        seed: 0,
-                                    },
+                        .map(|l| {
+                            let model = models
+                                .and_then(|m| m.get(l))
+                                .filter(|_| spec.variation > 0.0);
+                            let phase = match (shape, model) {
+                                (Some(shape), model) => Motion::Steps {
+                                    shape,
+                                    pace: pace.clone(),
+                                    period: spec.period,
+                                    overshoot: spec.overshoot,
+                                    varied: model.map(|m| (m.clone(), play)),
                                 },
-                                _ => Motion::Cycle {
+                                (None, Some(model)) => Motion::Phase {
+                                    model: model.clone(),
+                                    play,
+                                },
+                                (None, None) => Motion::Cycle {
                                     period: spec.period,
                                 },
-                            },
-                            drive: None,
-                            range,
+                            };
+                            LayerMotion {
+                                phase,
+                                drive: None,
+                                range,
+                            }
                         })
                         .collect();
                     out.joins = layer_joins(c);
@@ -408,6 +512,16 @@ pub fn scene_motions(
             Ok(out)
         })
         .collect()
+}
+
+/// The timing shape of a character that is a key-pose sequence (more than two poses, or a
+/// loop); `None` for two poses there and back, which keep the base cycle as it always was.
+pub fn sequence_shape(c: &crate::scene::Character) -> Option<StepCycle> {
+    let shape = StepCycle {
+        poses: c.poses.len(),
+        cycle: c.cycle,
+    };
+    (shape.poses > 2 || shape.cycle == crate::scene::Cycle::Loop).then_some(shape)
 }
 
 /// The motions after applying `retargets` (read from `path`) to `base`, the scene's own:
@@ -514,7 +628,9 @@ pub fn retargeted(
                         })?;
                     let stream = r.seed.is_none().then(|| layer_drive_stream(i, l));
                     if let Some(layer) = out[i].layers.get_mut(l) {
-                        layer.drive = Some(origin.resolve(&r.source, seed, stream, layer.range)?);
+                        let mut drive = origin.resolve(&r.source, seed, stream, layer.range)?;
+                        drive.span = c.sequence.span();
+                        layer.drive = Some(drive);
                     }
                 }
             }

@@ -89,15 +89,19 @@ pub fn estimate(scene: &Scene) -> Result<u64, InputError> {
     }
     for actor in &scene.actors {
         let (pictures, layers, matted): (Vec<&Path>, usize, bool) = match &actor.kind {
-            ActorKind::Character(c) => (
-                c.poses
-                    .iter()
-                    .chain(c.labels.iter().flatten())
-                    .map(|p| p.as_path())
-                    .collect(),
-                c.layers.len(),
-                c.matte.is_some(),
-            ),
+            ActorKind::Character(c) => {
+                // Each step is prepared as a two-pose character of its own: its two poses'
+                // pictures (and label images) and its layers, so N steps cost N pairs.
+                let pairs = c.cycle.pairs(c.poses.len());
+                let mut pictures = Vec::with_capacity(pairs.len() * 4);
+                for [from, to] in &pairs {
+                    for k in [*from, *to] {
+                        pictures.push(c.poses[k].as_path());
+                        pictures.extend(c.labels.iter().map(|l| l[k].as_path()));
+                    }
+                }
+                (pictures, c.layers.len() * pairs.len(), c.matte.is_some())
+            }
             ActorKind::Prop(p) => (vec![p.picture.as_path()], 1, p.matte.is_some()),
         };
         let per_pixel = if matted {
@@ -174,6 +178,36 @@ mod tests {
         assert!(parse_memory_size("2X").is_err());
         assert!(parse_memory_size("1K").is_err(), "below 16M");
         assert!(parse_memory_size("lots").is_err());
+    }
+
+    #[test]
+    fn a_pose_sequence_costs_one_pair_per_step() {
+        let d = crate::testdata::TempDir::new("budget-steps").unwrap();
+        let pixels = 12 * 10;
+        image::save_buffer(
+            d.path().join("a.png"),
+            &[255u8; 4 * 120],
+            12,
+            10,
+            image::ColorType::Rgba8,
+        )
+        .unwrap();
+        let scene_of = |poses: usize, cycle: &str| {
+            let list = vec!["\"a.png\""; poses].join(", ");
+            let text = format!(
+                "[scene]\nsize = [50, 50]\n[[actor]]\nname = \"c\"\nposes = [{list}]\n\
+                 cycle = \"{cycle}\"\nat = [0, 0]\n"
+            );
+            super::super::parse(&d.path().join("scene.toml"), &text).unwrap()
+        };
+        let pair = estimate(&scene_of(2, "pingpong")).unwrap();
+        let one_pair = LAYER_BYTES + 2 * pixels * PICTURE_PIXEL_BYTES;
+        // Eight poses round: eight steps (the last back to the first); there and back:
+        // seven, played both ways.
+        let round = estimate(&scene_of(8, "loop")).unwrap();
+        assert_eq!(round - pair, 7 * one_pair);
+        let there_and_back = estimate(&scene_of(8, "pingpong")).unwrap();
+        assert_eq!(there_and_back - pair, 6 * one_pair);
     }
 
     #[test]

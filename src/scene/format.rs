@@ -34,8 +34,10 @@ fn default_fps() -> u32 {
 #[serde(deny_unknown_fields)]
 pub(super) struct RawActor {
     pub name: String,
-    /// A character: exactly two pictures, pose A and pose B.
+    /// A character: its key poses, two or more pictures.
     pub poses: Option<Vec<String>>,
+    /// A character's cycle through its poses: `pingpong` or `loop`.
+    pub cycle: Option<String>,
     /// A prop: one picture.
     pub picture: Option<String>,
     pub at: [f32; 2],

@@ -8,7 +8,8 @@ use glam::Vec2;
 use super::SkeletonTemplate;
 use super::format::{RawActor, RawMatte, RawScene, RawSkeleton};
 use super::{
-    Actor, ActorKind, Character, CorrespondenceMode, MatteSpec, Prop, Scene, SkeletonSpec, SwaySpec,
+    Actor, ActorKind, Character, CorrespondenceMode, Cycle, MatteSpec, Prop, Scene, SkeletonSpec,
+    SwaySpec,
 };
 use crate::error::InputError;
 use crate::trajectory::SwaySettings;
@@ -26,6 +27,11 @@ const MAX_CANVAS_SIDE: u32 = 16_384;
 /// The most actors a scene may have: preparing one takes tens of milliseconds and a few
 /// megabytes, so 256 is a few seconds and about a gigabyte.
 pub const MAX_ACTORS: usize = 256;
+
+/// The most key poses a character may have: each step between two of them is prepared
+/// like a two-pose character (tens of milliseconds, a few megabytes, and a fit of its own),
+/// and 64 is longer than any drawn cycle (a walk is 8 to 12, a run 6 to 8).
+pub const MAX_POSES: usize = 64;
 
 /// The farthest a position in pixels (an actor's place, a joint, a pivot) may be from the
 /// origin: four times the largest canvas or picture side.
@@ -168,7 +174,7 @@ impl Ctx<'_> {
             (None, None) => {
                 return Err(self.key(
                     key,
-                    "needs `poses = [A, B]` (a character) or `picture = ...` (a prop)",
+                    "needs `poses = [A, B, ...]` (a character) or `picture = ...` (a prop)",
                 ));
             }
             (Some(poses), None) => ActorKind::Character(self.character(key, a, poses)?),
@@ -193,6 +199,7 @@ impl Ctx<'_> {
             ("overshoot", a.overshoot.is_some()),
             ("path", a.path.is_some()),
             ("correspondence", a.correspondence.is_some()),
+            ("cycle", a.cycle.is_some()),
         ] {
             if present {
                 return Err(self.key(
@@ -252,30 +259,47 @@ impl Ctx<'_> {
                 "only props (actors with `picture`) sway",
             ));
         }
-        let [pa, pb] = poses else {
+        if !(2..=MAX_POSES).contains(&poses.len()) {
             return Err(self.key(
                 format!("{key}.poses"),
-                format!("needs exactly two pictures, found {}", poses.len()),
+                format!(
+                    "needs two to {MAX_POSES} pictures (the key poses in order), found {}",
+                    poses.len()
+                ),
             ));
+        }
+        let poses = poses
+            .iter()
+            .enumerate()
+            .map(|(i, p)| self.picture(&format!("{key}.poses[{i}]"), p))
+            .collect::<Result<Vec<_>, _>>()?;
+        let cycle = match a.cycle.as_deref() {
+            None => Cycle::PingPong,
+            Some(name) => Cycle::parse(name).ok_or_else(|| {
+                self.key(
+                    format!("{key}.cycle"),
+                    format!("`{name}` is not a cycle (use \"pingpong\" or \"loop\")"),
+                )
+            })?,
         };
-        let poses = [
-            self.picture(&format!("{key}.poses[0]"), pa)?,
-            self.picture(&format!("{key}.poses[1]"), pb)?,
-        ];
         let labels = match &a.labels {
             None => None,
-            Some(l) => {
-                let [la, lb] = l.as_slice() else {
-                    return Err(self.key(
-                        format!("{key}.labels"),
-                        format!("needs one label image per pose (two), found {}", l.len()),
-                    ));
-                };
-                Some([
-                    self.picture(&format!("{key}.labels[0]"), la)?,
-                    self.picture(&format!("{key}.labels[1]"), lb)?,
-                ])
+            Some(l) if l.len() != poses.len() => {
+                return Err(self.key(
+                    format!("{key}.labels"),
+                    format!(
+                        "needs one label image per pose ({}), found {}",
+                        poses.len(),
+                        l.len()
+                    ),
+                ));
             }
+            Some(l) => Some(
+                l.iter()
+                    .enumerate()
+                    .map(|(i, p)| self.picture(&format!("{key}.labels[{i}]"), p))
+                    .collect::<Result<Vec<_>, _>>()?,
+            ),
         };
         let components = match (&labels, &a.components) {
             (Some(_), None) => {
@@ -287,7 +311,7 @@ impl Ctx<'_> {
             (None, Some(_)) => {
                 return Err(self.key(
                     format!("{key}.components"),
-                    "components need label images (`labels = [A, B]`)",
+                    "components need label images (`labels = [A, B, ...]`, one per pose)",
                 ));
             }
             (None, None) => Vec::new(),
@@ -319,6 +343,21 @@ impl Ctx<'_> {
             ));
         }
         let auto_skeleton = matte.as_ref().is_some_and(|m| m.skeleton.is_some());
+        if (skeleton.is_some() || auto_skeleton) && poses.len() > 2 {
+            let what = if auto_skeleton {
+                "matte.skeleton"
+            } else {
+                "skeleton"
+            };
+            return Err(self.key(
+                format!("{key}.{what}"),
+                format!(
+                    "a skeleton gives joints in two poses; this character has {} (leave the \
+                     skeleton out: its steps find their correspondences automatically)",
+                    poses.len()
+                ),
+            ));
+        }
         let has_skeleton = skeleton.is_some() || auto_skeleton;
         let correspondence = match a.correspondence.as_deref() {
             None if has_skeleton => CorrespondenceMode::Skeleton,
@@ -370,6 +409,7 @@ impl Ctx<'_> {
             .map(Box::new);
         Ok(Character {
             poses,
+            cycle,
             labels,
             components,
             layers,
@@ -618,6 +658,69 @@ period = 1.5
         assert_eq!(c.layers, vec![vec![0]]);
         assert_eq!(c.correspondence, CorrespondenceMode::Automatic);
         assert_eq!(c.period, 1.5);
+    }
+
+    #[test]
+    fn a_pose_sequence_parses_with_its_cycle() {
+        let d = scene_dir();
+        for name in ["a.png", "b.png", "c.png"] {
+            write_png(&d.path().join(name));
+        }
+        let three = GOOD.replace(
+            "[\"a.png\", \"b.png\"]",
+            "[\"a.png\", \"b.png\", \"c.png\"]",
+        );
+        let character = |text: &str| match parse(&d.path().join("scene.toml"), text) {
+            Ok(s) => match s.actors[0].kind.clone() {
+                ActorKind::Character(c) => c,
+                ActorKind::Prop(_) => panic!("a character"),
+            },
+            Err(e) => panic!("{e}"),
+        };
+        let c = character(&three);
+        assert_eq!(c.poses.len(), 3);
+        assert!(c.poses[2].ends_with("c.png"));
+        assert_eq!(c.cycle, Cycle::PingPong, "there and back unless told");
+        let round = character(&three.replace("period = 1.5", "period = 1.5\ncycle = \"loop\""));
+        assert_eq!(round.cycle, Cycle::Loop);
+        assert_eq!(Cycle::Loop.pairs(3), vec![[0, 1], [1, 2], [2, 0]]);
+        assert_eq!(Cycle::PingPong.pairs(3), vec![[0, 1], [1, 2]]);
+        assert_eq!(
+            Cycle::PingPong.pairs(2),
+            vec![[0, 1]],
+            "two poses: today's pair"
+        );
+    }
+
+    #[test]
+    fn pose_sequence_mistakes_are_named() {
+        let e = error_of(&GOOD.replace("[\"a.png\", \"b.png\"]", "[\"a.png\"]"));
+        assert!(e.contains("actor[0].poses") && e.contains("found 1"), "{e}");
+        let many = format!("[{}]", vec!["\"a.png\""; MAX_POSES + 1].join(", "));
+        let e = error_of(&GOOD.replace("[\"a.png\", \"b.png\"]", &many));
+        assert!(e.contains("two to 64"), "{e}");
+        let e = error_of(&GOOD.replace("period = 1.5", "cycle = \"round\""));
+        assert!(e.contains("actor[0].cycle") && e.contains("`round`"), "{e}");
+        let e = error_of(&GOOD.replace(
+            "[\"a.png\", \"b.png\"]",
+            "[\"a.png\", \"b.png\", \"a.png\"]\nlabels = [\"a.png\", \"b.png\"]\ncomponents = { body = \"#ffffff\" }",
+        ));
+        assert!(
+            e.contains("actor[0].labels") && e.contains("one label image per pose (3)"),
+            "{e}"
+        );
+        let three_with_skeleton = format!(
+            "{}\n[actor.skeleton]\njoints = {{ hip = [[1, 2], [1, 2]], knee = [[1, 5], [1, 9]] }}\nbones = [[\"hip\", \"knee\"]]\n",
+            GOOD.replace(
+                "[\"a.png\", \"b.png\"]",
+                "[\"a.png\", \"b.png\", \"a.png\"]"
+            )
+        );
+        let e = error_of(&three_with_skeleton);
+        assert!(
+            e.contains("actor[0].skeleton") && e.contains("has 3"),
+            "{e}"
+        );
     }
 
     fn error_of(text: &str) -> String {

@@ -3,12 +3,13 @@
 //! A scene is a TOML file naming a canvas (size, frame rate, seed, optional background
 //! picture or colour) and actors in painter's order (first is drawn first, at the back):
 //!
-//! - a *character* has two pictures (`poses = [A, B]`, RGBA with alpha as the matte), a
-//!   canvas position, optional component label images (one flat colour per moving
-//!   component), optional layers (groups of components in painter's order), an optional 2D
-//!   skeleton (named joints per pose, bones, which component hangs on which bone), the
-//!   period of its A -> B -> A motion and optionally a `path` its position follows (a
-//!   trajectory source, as in a retarget file);
+//! - a *character* has two or more key poses (`poses = [A, B, ...]`, RGBA with alpha as the
+//!   matte) played as a `cycle` (`pingpong` A -> B -> ... -> A, or `loop` A -> B -> ... ->
+//!   A again), a canvas position, optional component label images (one flat colour per
+//!   moving component, one image per pose), optional layers (groups of components in
+//!   painter's order), an optional 2D skeleton (named joints per pose, bones, which
+//!   component hangs on which bone; two poses only), the period of one cycle and optionally
+//!   a `path` its position follows (a trajectory source, as in a retarget file);
 //! - a *prop* has one picture and may sway about a pivot like a damped pendulum.
 //!
 //! A picture without alpha (a painting, a photo, a scanned panel) gets its alpha from an
@@ -32,7 +33,9 @@ use glam::Vec2;
 use crate::trajectory::PathSpec;
 
 pub use budget::{DEFAULT_MAX_MEMORY, check_memory, check_pair_memory, parse_memory_size};
-pub use load::{DEFAULT_OVERSHOOT, MAX_ACTORS, MAX_COORDINATE, MAX_OVERSHOOT, load, parse};
+pub use load::{
+    DEFAULT_OVERSHOOT, MAX_ACTORS, MAX_COORDINATE, MAX_OVERSHOOT, MAX_POSES, load, parse,
+};
 pub use placement::off_canvas_warnings;
 
 /// A parsed and validated scene: paths resolved, values checked, pictures not yet read.
@@ -67,10 +70,10 @@ pub struct Actor {
     pub kind: ActorKind,
 }
 
-/// Characters in-between two poses; props hold one picture that may sway.
+/// Characters in-between their key poses; props hold one picture that may sway.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ActorKind {
-    /// Two poses, in-betweened.
+    /// Key poses, in-betweened one step after another.
     Character(Character),
     /// One picture.
     Prop(Prop),
@@ -85,13 +88,57 @@ pub enum CorrespondenceMode {
     Skeleton,
 }
 
-/// A character: two poses and how their parts correspond.
+/// How a character's key poses follow each other over one cycle.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Cycle {
+    /// There and back: poses 0, 1, ..., n-1, then back to 0 the same way, eased at both
+    /// ends (two poses: today's A -> B -> A).
+    #[default]
+    PingPong,
+    /// Round: poses 0, 1, ..., n-1 and on to 0 again at an even pace (a walk cycle).
+    Loop,
+}
+
+impl Cycle {
+    /// Parses the scene file's `cycle` value.
+    pub fn parse(name: &str) -> Option<Cycle> {
+        match name {
+            "pingpong" => Some(Cycle::PingPong),
+            "loop" => Some(Cycle::Loop),
+            _ => None,
+        }
+    }
+
+    /// The name used in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Cycle::PingPong => "pingpong",
+            Cycle::Loop => "loop",
+        }
+    }
+
+    /// The pose-to-pose pairs a character of `poses` key poses is prepared as, each
+    /// `[from, to]` into its poses: consecutive poses, and with a loop the last back to the
+    /// first (a ping-pong plays its pairs backwards on the way back).
+    pub fn pairs(self, poses: usize) -> Vec<[usize; 2]> {
+        let mut pairs: Vec<[usize; 2]> = (1..poses).map(|k| [k - 1, k]).collect();
+        if self == Cycle::Loop && poses >= 2 {
+            pairs.push([poses - 1, 0]);
+        }
+        pairs
+    }
+}
+
+/// A character: its key poses and how their parts correspond.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Character {
-    /// Pose A and pose B pictures. Pose B is placed so its bottom centre meets pose A's.
-    pub poses: [PathBuf; 2],
+    /// The key pose pictures, at least two (pose A, pose B, ...). Each is placed so its
+    /// bottom centre meets the first pose's.
+    pub poses: Vec<PathBuf>,
+    /// How the poses follow each other over one cycle of `period` seconds.
+    pub cycle: Cycle,
     /// Optional component label images, one per pose, each the size of its pose.
-    pub labels: Option<[PathBuf; 2]>,
+    pub labels: Option<Vec<PathBuf>>,
     /// Component names and their flat label colours (straight RGB), sorted by name.
     /// Empty without label images: the whole character is one component.
     pub components: Vec<(String, [u8; 3])>,
@@ -99,7 +146,8 @@ pub struct Character {
     pub layers: Vec<Vec<usize>>,
     /// Optional skeleton for skeleton-driven correspondences.
     pub skeleton: Option<SkeletonSpec>,
-    /// Seconds for one A -> B -> A cycle in playback.
+    /// Seconds for one cycle in playback (A -> B -> A with two poses, every step of a
+    /// longer sequence once, and back with a ping-pong).
     pub period: f64,
     /// How far each layer's phase may leave the exact cycle: 0 plays the eased cycle
     /// exactly, 1 the BARMA forecast with its fitted innovations (each layer its own).
@@ -111,7 +159,7 @@ pub struct Character {
     pub path: Option<Box<PathSpec>>,
     /// How correspondences are found.
     pub correspondence: CorrespondenceMode,
-    /// Automatic matte of both poses, when their pictures have no alpha.
+    /// Automatic matte of every pose, when their pictures have no alpha.
     pub matte: Option<MatteSpec>,
 }
 

@@ -8,7 +8,7 @@ use crate::raster::picture_size;
 use super::{ActorKind, Scene};
 
 /// One warning per actor whose picture rectangle (`at` plus the picture's size times
-/// `scale`; the larger pose for a character) does not overlap the canvas at all. Reads only
+/// `scale`; the largest pose for a character) does not overlap the canvas at all. Reads only
 /// the pictures' headers.
 pub fn off_canvas_warnings(scene: &Scene) -> Result<Vec<String>, InputError> {
     let [cw, ch] = scene.size.map(|s| s as f32);
@@ -16,8 +16,12 @@ pub fn off_canvas_warnings(scene: &Scene) -> Result<Vec<String>, InputError> {
     for actor in &scene.actors {
         let (w, h) = match &actor.kind {
             ActorKind::Character(c) => {
-                let (a, b) = (picture_size(&c.poses[0])?, picture_size(&c.poses[1])?);
-                (a.0.max(b.0), a.1.max(b.1))
+                let mut largest = (0, 0);
+                for pose in &c.poses {
+                    let (w, h) = picture_size(pose)?;
+                    largest = (largest.0.max(w), largest.1.max(h));
+                }
+                largest
             }
             ActorKind::Prop(p) => picture_size(&p.picture)?,
         };
