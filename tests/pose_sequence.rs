@@ -1,0 +1,132 @@
+//! Key-pose sequences end to end: each shared toon character's eight walk drawings become a
+//! scene with `new --poses` (a loop), `export` writes 3 s of it at 30 fps as exactly 90
+//! PNGs, and every step is continuous: no frame-to-frame change is more than 1.5 times the
+//! median one, at the pose boundaries (where one step hands over to the next) as anywhere.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use inbetween::runtime::scene_content::SceneLoader;
+use inbetween::runtime::scene_motion::{MotionState, Rates};
+use inbetween::runtime::{Content, Loader};
+use inbetween::testdata::{TempDir, run_ok, shared_data};
+
+fn inbetween() -> Command {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_inbetween"));
+    cmd.env("DISPLAY", "");
+    cmd
+}
+
+/// The shared toon characters: folder and file prefix of their walk drawings.
+const WALKS: [(&str, &str); 4] = [
+    ("robot", "robot"),
+    ("zombie", "zombie"),
+    ("female_adventurer", "femaleAdventurer"),
+    ("male_adventurer", "maleAdventurer"),
+];
+
+/// The largest frame-to-frame change allowed, as a multiple of the median one.
+const MAX_CHANGE_OVER_MEDIAN: f64 = 1.5;
+
+/// Mean absolute difference per channel (straight RGBA) of two frames.
+fn change(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
+    let sum: u64 = a
+        .as_raw()
+        .iter()
+        .zip(b.as_raw())
+        .map(|(x, y)| x.abs_diff(*y) as u64)
+        .sum();
+    sum as f64 / a.as_raw().len() as f64
+}
+
+fn frames(dir: &Path) -> Vec<PathBuf> {
+    let mut names: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "png"))
+        .collect();
+    names.sort();
+    names
+}
+
+#[test]
+fn an_eight_pose_walk_loop_exports_90_continuous_frames() {
+    let Some(data) = shared_data() else {
+        return;
+    };
+    for (folder, prefix) in WALKS {
+        let tmp = TempDir::new("pose-sequence").unwrap();
+        let scene_dir = tmp.path().join("walk");
+        let walk = data.join("registry/toon").join(folder);
+        let poses: Vec<PathBuf> = (0..8)
+            .map(|k| walk.join(format!("{prefix}_walk{k}.png")))
+            .collect();
+        run_ok(
+            inbetween()
+                .arg("new")
+                .arg(&scene_dir)
+                .arg("--poses")
+                .args(&poses),
+        );
+        let scene = scene_dir.join("scene.toml");
+        let text = std::fs::read_to_string(&scene).unwrap();
+        assert!(text.contains("cycle = \"loop\""), "{text}");
+        let out = tmp.path().join("frames");
+        run_ok(
+            inbetween()
+                .arg("export")
+                .arg(&scene)
+                .args(["--seconds", "3", "-o"])
+                .arg(&out),
+        );
+        let files = frames(&out);
+        assert_eq!(files.len(), 90, "{folder}: 3 s at 30 fps");
+
+        // Where the walk is at each frame, to find the frames either side of a pose.
+        let content = SceneLoader::default().load(&scene).unwrap();
+        let rates = Rates {
+            scene: 30,
+            play: 30,
+        };
+        let mut state = MotionState::new(content.motions(), rates, 1);
+        let position: Vec<f64> = (0..90)
+            .map(|n| state.sample(content.motions(), n).poses[0])
+            .collect();
+        assert!(
+            (position[30] - 8.0).abs() < 1e-9,
+            "{folder}: one cycle of eight poses a second ({})",
+            position[30]
+        );
+
+        let pictures: Vec<image::RgbaImage> = files
+            .iter()
+            .map(|f| image::open(f).unwrap().to_rgba8())
+            .collect();
+        let changes: Vec<f64> = pictures.windows(2).map(|w| change(&w[0], &w[1])).collect();
+        let mut sorted = changes.clone();
+        sorted.sort_by(f64::total_cmp);
+        let median = sorted[sorted.len() / 2];
+        assert!(median > 0.0, "{folder}: the walk moves");
+        let boundaries: Vec<usize> = (0..89)
+            .filter(|&n| position[n].floor() != position[n + 1].floor())
+            .collect();
+        assert!(boundaries.len() >= 20, "{folder}: 24 poses passed in 3 s");
+        let at_poses = boundaries.iter().map(|&n| changes[n]).fold(0.0, f64::max);
+        let largest = changes.iter().copied().fold(0.0, f64::max);
+        println!(
+            "{folder}: 90 frames, median change {median:.3}, largest {largest:.3} ({:.2} x), \
+             largest across a pose {at_poses:.3} ({:.2} x), {} pose boundaries",
+            largest / median,
+            at_poses / median,
+            boundaries.len()
+        );
+        assert!(
+            at_poses <= MAX_CHANGE_OVER_MEDIAN * median,
+            "{folder}: a jump at a pose: {at_poses} vs median {median}"
+        );
+        assert!(
+            largest <= MAX_CHANGE_OVER_MEDIAN * median,
+            "{folder}: a jump: {largest} vs median {median} ({changes:?})"
+        );
+    }
+}
