@@ -130,3 +130,36 @@ fn an_eight_pose_walk_loop_exports_90_continuous_frames() {
         );
     }
 }
+
+#[test]
+fn eval_of_a_loop_scores_the_triplets_across_its_seam() {
+    let Some(data) = shared_data() else {
+        return;
+    };
+    let tmp = TempDir::new("pose-sequence-eval").unwrap();
+    let json = tmp.path().join("report.json");
+    let walk = data.join("registry/toon/robot");
+    run_ok(
+        inbetween()
+            .arg("eval")
+            .arg(&walk)
+            .args(["--glob", "*walk*", "--motion", "direct", "--cycle", "loop"])
+            .arg("--json")
+            .arg(&json),
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let triplets = report["triplets"].as_array().unwrap();
+    let names = |t: &serde_json::Value| {
+        ["first", "middle", "last"].map(|k| t[k].as_str().unwrap().to_string())
+    };
+    assert_eq!(triplets.len(), 8, "eight poses round: eight triplets");
+    assert_eq!(
+        names(&triplets[6]),
+        ["robot_walk6.png", "robot_walk7.png", "robot_walk0.png"].map(String::from)
+    );
+    assert_eq!(
+        names(&triplets[7]),
+        ["robot_walk7.png", "robot_walk0.png", "robot_walk1.png"].map(String::from)
+    );
+}

@@ -8,12 +8,13 @@ use inbetween::raster::Pixmap;
 use inbetween::render::{
     FitOptions, Motion, PrepareSettings, PreparedScene, Renderer, View, fit_in_place,
 };
+use inbetween::scene::Cycle;
 
 /// Arguments of `eval`.
 #[derive(clap::Args, Debug)]
 #[command(
     after_help = "For every triplet of frames (i, i+2) -> i+1 (sorted by name, no \
-    wrap-around) the in-between at phase 0.5 of frames i and i+2 is compared with the real \
+    wrap-around unless --cycle loop) the in-between at phase 0.5 of frames i and i+2 is compared with the real \
     frame i+1: silhouette IoU (alpha >= 128), symmetric Chamfer distance between silhouette \
     boundaries (px), and PSNR of RGB where both are opaque (99 dB when identical). The ghost \
     column is the share of a synthesised frame's silhouette that is half transparent \
@@ -49,6 +50,11 @@ pub struct Args {
     /// How the poses are cut into moving parts (see `render --parts`).
     #[arg(long, value_enum, default_value_t = super::PartsArg::default())]
     pub parts: super::PartsArg,
+    /// `loop`: the frames are a cycle played round (a scene's `cycle = "loop"`, a walk), so
+    /// the two triplets across its seam are scored too: (n-2, 0) -> n-1 and (n-1, 1) -> 0.
+    /// Default `pingpong`: no wrap-around.
+    #[arg(long, value_name = "loop|pingpong", default_value = "pingpong", value_parser = super::new::parse_cycle)]
+    pub cycle: Cycle,
 }
 
 /// The peers `--peer` can run.
@@ -63,7 +69,12 @@ type InBetween<'a> = Box<dyn Fn(&Pixmap, &Pixmap) -> anyhow::Result<FloatFrame> 
 
 /// Runs the evaluation and prints the table of means.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let seq = eval::load_sequence(&args.dir, &args.glob)?;
+    let mut seq = eval::load_sequence(&args.dir, &args.glob)?;
+    if args.cycle == Cycle::Loop {
+        // Round the seam: the first two frames again after the last.
+        let seam = seq.frames[..2].to_vec();
+        seq.frames.extend(seam);
+    }
     let peer = match args.peer {
         Some(Peer::Ffmpeg) => Some(FfmpegPeer::find()?),
         None => None,
@@ -130,7 +141,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     println!(
         "{} ({} frames matching `{}`, {} triplets)",
         args.dir.display(),
-        seq.frames.len(),
+        seq.frames.len() - if args.cycle == Cycle::Loop { 2 } else { 0 },
         args.glob,
         report.triplets.len()
     );

@@ -7,8 +7,8 @@ use inbetween::author::new_scene::{self, CutOut, NewScene};
 use inbetween::matte::image::Rect;
 use inbetween::scene::Cycle;
 
-/// `--cycle`'s value.
-fn parse_cycle(text: &str) -> Result<Cycle, String> {
+/// `--cycle`'s value (of `new` and `eval`).
+pub fn parse_cycle(text: &str) -> Result<Cycle, String> {
     Cycle::parse(text).ok_or_else(|| format!("`{text}` is not a cycle (use loop or pingpong)"))
 }
 

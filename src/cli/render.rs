@@ -25,10 +25,13 @@ pub struct Args {
     #[arg(required = true, num_args = 1..=2, value_name = "SCENE | A.png B.png")]
     pub inputs: Vec<PathBuf>,
     /// Phase of the in-between: 0 is pose A, 1 is pose B (-1 to 2: beyond either pose the
-    /// motion extrapolates, at most one pose-to-pose step).
+    /// motion extrapolates, at most one pose-to-pose step). A character of more poses goes
+    /// that share of the way through its cycle: 0.5 is half way from its first pose to its
+    /// last (a loop: half way round).
     #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     pub phase: f64,
-    /// Write N frames from pose A to pose B (phases 0, 1/(N-1), ..., 1) instead of one.
+    /// Write N frames from pose A to pose B (phases 0, 1/(N-1), ..., 1) instead of one
+    /// (through every pose of a longer sequence).
     #[arg(long, value_name = "N")]
     pub frames: Option<u32>,
     /// Output: a PNG file, or a folder (with --frames) that receives frame-00000000.png, ...
@@ -144,7 +147,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let s = phase(i);
         for (pose, actor) in poses.iter_mut().zip(&prepared.actors) {
             *pose = match actor {
-                PreparedActor::Character(_) => s,
+                PreparedActor::Character(c) => s * c.sequence.span(),
                 PreparedActor::Prop(_) => 0.0,
             };
         }
