@@ -163,3 +163,59 @@ fn eval_of_a_loop_scores_the_triplets_across_its_seam() {
         ["robot_walk7.png", "robot_walk0.png", "robot_walk1.png"].map(String::from)
     );
 }
+
+#[test]
+fn the_editor_plays_a_walk_loop_and_saves_it_with_every_pose() {
+    use glam::Vec2;
+    use inbetween::author::editor::{Editor, Input};
+    use inbetween::scene::{ActorKind, Cycle};
+
+    let Some(data) = shared_data() else {
+        return;
+    };
+    let tmp = TempDir::new("pose-sequence-edit").unwrap();
+    let scene_dir = tmp.path().join("walk");
+    let walk = data.join("registry/toon/zombie");
+    let poses: Vec<PathBuf> = (0..8)
+        .map(|k| walk.join(format!("zombie_walk{k}.png")))
+        .collect();
+    run_ok(inbetween().arg("new").arg(&scene_dir).arg("--poses").args(&poses));
+    let file = scene_dir.join("scene.toml");
+    let before = inbetween::scene::load(&file).unwrap();
+    let at = before.actors[0].at;
+
+    let out = (960, 540);
+    let mut editor = Editor::open(&file, out).unwrap();
+    let mut buffer = vec![0u32; (out.0 * out.1) as usize];
+    // It plays: a quarter of a second on, the walk has moved.
+    editor.frame(&Input::default(), 0.0, &mut buffer);
+    let first = buffer.clone();
+    for _ in 0..8 {
+        editor.frame(&Input::default(), 1.0 / 30.0, &mut buffer);
+    }
+    assert_ne!(first, buffer, "the walk plays in the editor");
+
+    // Drag the character 40 canvas pixels right: the move is saved, the poses kept.
+    let mouse = |p: Vec2, left: bool| Input {
+        mouse: Some(p),
+        left,
+        ..Input::default()
+    };
+    let from = editor.to_screen(at + Vec2::new(48.0, 64.0));
+    let to = editor.to_screen(at + Vec2::new(88.0, 64.0));
+    for k in 0..=8 {
+        editor.frame(&mouse(from.lerp(to, k as f32 / 8.0), true), 0.0, &mut buffer);
+    }
+    editor.frame(&mouse(to, false), 0.0, &mut buffer);
+    let after = inbetween::scene::load(&file).unwrap();
+    let moved = after.actors[0].at - at;
+    assert!((moved.x - 40.0).abs() <= 1.0 && moved.y.abs() <= 1.0, "moved by {moved}");
+    let (ActorKind::Character(was), ActorKind::Character(now)) =
+        (&before.actors[0].kind, &after.actors[0].kind)
+    else {
+        panic!("a character");
+    };
+    assert_eq!(now.poses, was.poses, "every pose kept, in order");
+    assert_eq!(now.poses.len(), 8);
+    assert_eq!(now.cycle, Cycle::Loop);
+}
