@@ -6,9 +6,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use inbetween::runtime::Loader;
 use inbetween::runtime::scene_content::SceneLoader;
 use inbetween::runtime::scene_motion::{MotionState, Rates};
-use inbetween::runtime::{Content, Loader};
 use inbetween::testdata::{TempDir, run_ok, shared_data};
 
 fn inbetween() -> Command {
@@ -179,7 +179,13 @@ fn the_editor_plays_a_walk_loop_and_saves_it_with_every_pose() {
     let poses: Vec<PathBuf> = (0..8)
         .map(|k| walk.join(format!("zombie_walk{k}.png")))
         .collect();
-    run_ok(inbetween().arg("new").arg(&scene_dir).arg("--poses").args(&poses));
+    run_ok(
+        inbetween()
+            .arg("new")
+            .arg(&scene_dir)
+            .arg("--poses")
+            .args(&poses),
+    );
     let file = scene_dir.join("scene.toml");
     let before = inbetween::scene::load(&file).unwrap();
     let at = before.actors[0].at;
@@ -204,12 +210,19 @@ fn the_editor_plays_a_walk_loop_and_saves_it_with_every_pose() {
     let from = editor.to_screen(at + Vec2::new(48.0, 64.0));
     let to = editor.to_screen(at + Vec2::new(88.0, 64.0));
     for k in 0..=8 {
-        editor.frame(&mouse(from.lerp(to, k as f32 / 8.0), true), 0.0, &mut buffer);
+        editor.frame(
+            &mouse(from.lerp(to, k as f32 / 8.0), true),
+            0.0,
+            &mut buffer,
+        );
     }
     editor.frame(&mouse(to, false), 0.0, &mut buffer);
     let after = inbetween::scene::load(&file).unwrap();
     let moved = after.actors[0].at - at;
-    assert!((moved.x - 40.0).abs() <= 1.0 && moved.y.abs() <= 1.0, "moved by {moved}");
+    assert!(
+        (moved.x - 40.0).abs() <= 1.0 && moved.y.abs() <= 1.0,
+        "moved by {moved}"
+    );
     let (ActorKind::Character(was), ActorKind::Character(now)) =
         (&before.actors[0].kind, &after.actors[0].kind)
     else {
