@@ -232,3 +232,52 @@ fn the_editor_plays_a_walk_loop_and_saves_it_with_every_pose() {
     assert_eq!(now.poses.len(), 8);
     assert_eq!(now.cycle, Cycle::Loop);
 }
+
+#[test]
+fn a_retarget_drives_a_walk_loop_through_its_whole_cycle() {
+    use inbetween::runtime::scene_content::RETARGET_FILE;
+
+    let Some(data) = shared_data() else {
+        return;
+    };
+    let tmp = TempDir::new("pose-sequence-retarget").unwrap();
+    let scene_dir = tmp.path().join("walk");
+    let walk = data.join("registry/toon/robot");
+    let poses: Vec<PathBuf> = (0..8)
+        .map(|k| walk.join(format!("robot_walk{k}.png")))
+        .collect();
+    run_ok(
+        inbetween()
+            .arg("new")
+            .arg(&scene_dir)
+            .arg("--poses")
+            .args(&poses),
+    );
+    let file = scene_dir.join("scene.toml");
+    let content = SceneLoader::default().load(&file).unwrap();
+    // A CSV column rising from 2 to 5 over 121 rows: its range maps onto the whole cycle,
+    // pose 0 to pose 0 again eight poses on (not just pose A to pose B). The first half is
+    // checked, well before the looped series' seam cross-fade.
+    let mut csv = String::from("frame,x\n");
+    for k in 0..=120 {
+        csv += &format!("{k},{}\n", 2.0 + 3.0 * k as f64 / 120.0);
+    }
+    std::fs::write(scene_dir.join("walk.csv"), csv).unwrap();
+    let retarget = scene_dir.join(RETARGET_FILE);
+    std::fs::write(
+        &retarget,
+        "[stride]\ncomponent = \"robot_walk0\"\nlayer = \"all\"\nsource = \"walk.csv\"\ncolumn = \"x\"\n",
+    )
+    .unwrap();
+    let driven = content.retargeted(&retarget).unwrap();
+    let rates = Rates {
+        scene: 30,
+        play: 30,
+    };
+    let mut state = MotionState::new(driven.motions(), rates, 1);
+    for n in 0..=60u64 {
+        let phase = state.sample(driven.motions(), n).layers.phases[0];
+        let want = 8.0 * n as f64 / 120.0;
+        assert!((phase - want).abs() < 1e-9, "frame {n}: {phase} vs {want}");
+    }
+}

@@ -162,6 +162,37 @@ fn steady_state_playback_of_a_character_with_a_path_and_a_retarget_allocates_not
     assert_eq!(steady_state_allocations(garden, (480, 270), 30), 0);
 }
 
+fn steady_state_playback_of_a_varied_walk_loop_allocates_nothing() {
+    // Eight key poses round, each step's timing varied by the phase model (variation 1):
+    // every frame picks its step and draws it.
+    let Some(data) = inbetween::testdata::shared_data() else {
+        return;
+    };
+    let dir = inbetween::testdata::TempDir::new("alloc-walk").unwrap();
+    let mut names = Vec::new();
+    for k in 0..8 {
+        let name = format!("robot_walk{k}.png");
+        std::fs::copy(
+            data.join("registry/toon/robot").join(&name),
+            dir.path().join(&name),
+        )
+        .unwrap();
+        names.push(format!("\"{name}\""));
+    }
+    let scene = dir.path().join("scene.toml");
+    std::fs::write(
+        &scene,
+        format!(
+            "[scene]\nsize = [240, 160]\n\n[[actor]]\nname = \"robot\"\nposes = [{}]\n\
+             cycle = \"loop\"\nat = [70, 20]\nperiod = 1\nvariation = 1\n",
+            names.join(", ")
+        ),
+    )
+    .unwrap();
+    let walk = SceneLoader::default().load(&scene).unwrap();
+    assert_eq!(steady_state_allocations(walk, (240, 160), 30), 0);
+}
+
 /// A fresh copy of `scenes/demo/` in a temporary folder; returns its scene file.
 fn copy_demo(name: &str) -> PathBuf {
     let src = demo_scene().parent().unwrap().to_path_buf();
@@ -251,7 +282,7 @@ fn main() {
         .skip(1)
         .filter(|a| !a.starts_with('-'))
         .collect();
-    let cases: [(&str, fn()); 5] = [
+    let cases: [(&str, fn()); 6] = [
         (
             "steady_state_playback_allocates_nothing_per_frame",
             steady_state_playback_allocates_nothing_per_frame,
@@ -267,6 +298,10 @@ fn main() {
         (
             "steady_state_playback_of_a_character_with_a_path_and_a_retarget_allocates_nothing",
             steady_state_playback_of_a_character_with_a_path_and_a_retarget_allocates_nothing,
+        ),
+        (
+            "steady_state_playback_of_a_varied_walk_loop_allocates_nothing",
+            steady_state_playback_of_a_varied_walk_loop_allocates_nothing,
         ),
         (
             "hundred_reloads_of_the_demo_leave_the_heap_where_the_first_left_it",

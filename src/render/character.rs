@@ -321,9 +321,13 @@ impl PoseSequence {
         cycle: Cycle::PingPong,
     };
 
-    /// Prepared steps: n - 1 for a ping-pong, n for a loop.
+    /// Prepared steps: n - 1 for a ping-pong, n for a loop (as many as
+    /// [`Cycle::pairs`] gives, counted without allocating: frames call it).
     pub fn steps(self) -> usize {
-        self.cycle.pairs(self.poses).len()
+        match self.cycle {
+            Cycle::PingPong => self.poses.saturating_sub(1),
+            Cycle::Loop => self.poses,
+        }
     }
 
     /// The pose values one cycle covers: 0..n-1 (there, then back) for a ping-pong, 0..n
@@ -390,6 +394,7 @@ mod tests {
             cycle: Cycle::PingPong,
         };
         assert_eq!(there_and_back.steps(), 3);
+        assert_eq!(there_and_back.steps(), Cycle::PingPong.pairs(4).len());
         assert_eq!(there_and_back.locate(1.25), (1, 0.25));
         assert_eq!(there_and_back.locate(2.0), (2, 0.0));
         // Past either end: the first or last step, extrapolated.
@@ -400,6 +405,7 @@ mod tests {
             cycle: Cycle::Loop,
         };
         assert_eq!(round.steps(), 8);
+        assert_eq!(round.steps(), Cycle::Loop.pairs(8).len());
         assert_eq!(
             round.locate(7.5),
             (7, 0.5),
