@@ -2,8 +2,9 @@
 //!
 //! [`PreparedScene::prepare`] does everything that depends only on the pictures, once:
 //! reads them, traces contours, finds correspondences between the two poses of each
-//! character, and builds each layer's warp grid and BLOESS coefficients. [`Renderer`] then
-//! draws a frame for given poses (a character's phase s in [0, 1] along A -> B, a prop's
+//! character (of each step of a longer key-pose sequence), and builds each layer's warp
+//! grid and BLOESS coefficients. [`Renderer`] then draws a frame for given poses (a
+//! character's phase s in [0, 1] along A -> B, or its position k + s along a sequence; a prop's
 //! sway angle) into a caller-owned pixmap through a [`View`]; it reuses its scratch buffers,
 //! so steady-state rendering allocates nothing. Neither sees a thread or a clock: the
 //! runtime decides which poses to draw when.
