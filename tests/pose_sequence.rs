@@ -281,3 +281,40 @@ fn a_retarget_drives_a_walk_loop_through_its_whole_cycle() {
         assert!((phase - want).abs() < 1e-9, "frame {n}: {phase} vs {want}");
     }
 }
+
+#[test]
+fn every_step_is_fitted_once_and_the_model_file_serves_the_next_run() {
+    let Some(data) = shared_data() else {
+        return;
+    };
+    let tmp = TempDir::new("pose-sequence-model").unwrap();
+    let scene_dir = tmp.path().join("walk");
+    let walk = data.join("registry/toon/male_adventurer");
+    let poses: Vec<PathBuf> = (0..8)
+        .map(|k| walk.join(format!("maleAdventurer_walk{k}.png")))
+        .collect();
+    run_ok(
+        inbetween()
+            .arg("new")
+            .arg(&scene_dir)
+            .arg("--poses")
+            .args(&poses),
+    );
+    let scene = scene_dir.join("scene.toml");
+    let render = |name: &str| {
+        let out = run_ok(
+            inbetween()
+                .arg("render")
+                .arg(&scene)
+                .args(["--phase", "0.3", "-o"])
+                .arg(tmp.path().join(name)),
+        );
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let first = render("first.png");
+    assert!(first.contains("fitted 8 component(s)"), "{first}");
+    let second = render("second.png");
+    assert!(second.contains("using the fitted model"), "{second}");
+    let read = |name: &str| std::fs::read(tmp.path().join(name)).unwrap();
+    assert_eq!(read("first.png"), read("second.png"), "the same in-between");
+}
