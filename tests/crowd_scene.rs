@@ -38,7 +38,11 @@ fn the_crowd_is_the_issues_scene() {
         assert_eq!(walker.at.to_array(), expected_at, "{}", walker.name);
         assert_eq!(walker.scale, 3.0);
         assert_eq!((c.period, c.variation), (0.8, 1.0), "{}", walker.name);
-        let names = c.poses.clone().map(|p| p.file_name().unwrap().to_owned());
+        let names: Vec<_> = c
+            .poses
+            .iter()
+            .map(|p| p.file_name().unwrap().to_owned())
+            .collect();
         assert_eq!(
             names,
             ["maleAdventurer_walk0.png", "maleAdventurer_walk2.png"]

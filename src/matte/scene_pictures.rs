@@ -71,8 +71,12 @@ impl MattedPictures {
                 ActorKind::Character(c) => match &c.matte {
                     None => None,
                     Some(spec) => {
-                        let pictures = [load_picture(&c.poses[0])?, load_picture(&c.poses[1])?];
-                        let stage = matte_key(&[&pictures[0], &pictures[1]], spec);
+                        let pictures = c
+                            .poses
+                            .iter()
+                            .map(|pose| load_picture(pose))
+                            .collect::<Result<Vec<_>, _>>()?;
+                        let stage = matte_key(&pictures.iter().collect::<Vec<_>>(), spec);
                         Some(reuse.get_or_try(stage, || {
                             matte_character(scene, c, pictures, spec, &key)
                         })?)
@@ -169,19 +173,25 @@ fn matte_key(pictures: &[&Pixmap], spec: &MatteSpec) -> Key {
     key
 }
 
-/// Character `c`'s two poses (`pictures`, read from its pose files) cut out by `spec`, with
-/// the skeleton the spec asks for aligned to both mattes.
+/// Character `c`'s poses (`pictures`, read from its pose files) cut out by `spec`, with
+/// the skeleton the spec asks for aligned to the mattes (the loader allows a skeleton
+/// template on two poses only).
 fn matte_character(
     scene: &Scene,
     c: &crate::scene::Character,
-    [pa, pb]: [Pixmap; 2],
+    pictures: Vec<Pixmap>,
     spec: &MatteSpec,
     key: &str,
 ) -> Result<MattedActor, InputError> {
-    let (a, ma) = matte_picture(&c.poses[0], pa, spec, &scene.path, key)?;
-    let (b, mb) = matte_picture(&c.poses[1], pb, spec, &scene.path, key)?;
-    let skeleton = spec.skeleton.and_then(|t| {
-        let s = aligned_skeleton(t, [&ma, &mb]);
+    let mut cuts = Vec::with_capacity(pictures.len());
+    let mut mattes = Vec::with_capacity(pictures.len());
+    for (pose, picture) in c.poses.iter().zip(pictures) {
+        let (cut, matte) = matte_picture(pose, picture, spec, &scene.path, key)?;
+        cuts.push(cut);
+        mattes.push(matte);
+    }
+    let skeleton = spec.skeleton.filter(|_| mattes.len() == 2).and_then(|t| {
+        let s = aligned_skeleton(t, [&mattes[0], &mattes[1]]);
         if s.is_none() {
             tracing::warn!(
                 "{}: key `{key}.skeleton`: the {} template did not fit both \
@@ -193,7 +203,7 @@ fn matte_character(
         s
     });
     Ok(MattedActor {
-        poses: vec![a, b],
+        poses: cuts,
         skeleton,
     })
 }

@@ -2,8 +2,9 @@
 //!
 //! [`PreparedScene::prepare`] does everything that depends only on the pictures, once:
 //! reads them, traces contours, finds correspondences between the two poses of each
-//! character, and builds each layer's warp grid and BLOESS coefficients. [`Renderer`] then
-//! draws a frame for given poses (a character's phase s in [0, 1] along A -> B, a prop's
+//! character (of each step of a longer key-pose sequence), and builds each layer's warp
+//! grid and BLOESS coefficients. [`Renderer`] then draws a frame for given poses (a
+//! character's phase s in [0, 1] along A -> B, or its position k + s along a sequence; a prop's
 //! sway angle) into a caller-owned pixmap through a [`View`]; it reuses its scratch buffers,
 //! so steady-state rendering allocates nothing. Neither sees a thread or a clock: the
 //! runtime decides which poses to draw when.
@@ -17,11 +18,14 @@ mod paths;
 mod pose_b_samples;
 mod prepare;
 mod retained;
+mod step_pace;
 mod sway;
 mod vertex_paths;
 mod view;
 
-pub use character::{Blend, ComponentPairs, PreparedCharacter, PreparedLayer};
+pub use character::{
+    Blend, ComponentPairs, PoseSequence, PoseStep, PreparedCharacter, PreparedLayer,
+};
 pub use fitted::{
     FitOptions, ModelOutcome, Motion, default_model_path, fit_in_place, fit_model, hash_settings,
     prepare_fitted, prepare_fitted_reusing, scene_inputs_hash,
