@@ -6,7 +6,7 @@ use glam::{Affine2, Vec2};
 
 use super::fill::{SpanSampler, SpanWriter, prefetch_bytes, rasterize};
 use super::source::{CellKind, WarpSource};
-use super::texel::{alpha, over, pack, spread};
+use super::texel::{over, over_pixel, pack, spread};
 use crate::raster::{Pixmap, RowsMut};
 
 /// How a warp combines its pixels with the destination.
@@ -193,19 +193,6 @@ fn over_scalar<const CLAMP: bool>(row: &mut [u8], s: &mut SpanSampler, opaque: b
     }
     for px in row.chunks_exact_mut(4) {
         over_pixel(spread(s.next::<CLAMP>()), px);
-    }
-}
-
-/// Lays one spread premultiplied pixel `src` over the RGBA8 pixel `px`.
-#[inline(always)]
-pub(crate) fn over_pixel(src: u64, px: &mut [u8]) {
-    match alpha(src) {
-        0 => {}
-        255 => px.copy_from_slice(&pack(src).to_le_bytes()),
-        _ => {
-            let dst = spread(u32::from_le_bytes([px[0], px[1], px[2], px[3]]));
-            px.copy_from_slice(&pack(over(src, dst)).to_le_bytes());
-        }
     }
 }
 

@@ -2,7 +2,7 @@
 //! into one in-between, pixel by pixel: what [`warp_pair`](super::warp_pair) computes from
 //! the two poses' samples of each output pixel.
 
-use super::pair::WideMix;
+use super::mix::{Mix, WideMix};
 use super::texel::{alpha, scale_by_alpha, unweight};
 
 /// How a morph ([`PairBlend::Morph`](super::PairBlend::Morph)) turns two warped shape
@@ -192,5 +192,21 @@ impl MorphPixel {
         // Coverage is positive here, so adding a half and truncating rounds it.
         let a = (coverage * 255.0 + 0.5) as u64;
         Some(scale_by_alpha(straight, a) | (a << 48))
+    }
+}
+
+impl Mix for MorphPixel {
+    #[inline(always)]
+    fn of(&self, ta: u64, tb: u64) -> Option<u64> {
+        MorphPixel::of(self, ta, tb)
+    }
+
+    #[inline(always)]
+    fn of_b_alone(&self, tb: u64) -> Option<u64> {
+        MorphPixel::of_b_alone(self, tb)
+    }
+
+    fn wide(&self) -> Option<WideMix> {
+        self.opaque_interior()
     }
 }

@@ -11,106 +11,17 @@
 
 use std::ops::Range;
 
-use glam::{DVec2, Vec2};
+use glam::Vec2;
 
-use super::Grid;
-use super::blend::{Kernel, over_pixel};
-use super::fill::{SpanSampler, TexelMap, TriangleSpans, clamp_box, outside_rows, prefetch_cell};
+use super::blend::Kernel;
+use super::fill::SpanSampler;
+use super::mix::{DissolvePixel, Mix, OnlyB};
 use super::morph::{Morph, MorphPixel};
-use super::source::{CELL_SLACK, CellKind, WarpSource};
-use super::texel::{spread, unweight};
+use super::pair_map::{PairMap, PoseB};
+use super::pair_raster::{PairSpans, rasterize_pair};
+use super::source::WarpSource;
+use super::texel::{over_pixel, spread};
 use crate::raster::RowsMut;
-
-/// What one pose-B source's texels allow under each cell of pose A's grid, over every phase
-/// a layer is drawn at: the clamp box in B (1/64 texels) that holds all of the cell's B
-/// samples, and whether B is empty or opaque there. Sources cut by the same grid share
-/// their texel layout but not their cell shortcuts, so a picture and its shape field each
-/// have one. Built once per layer.
-#[derive(Clone, Debug, PartialEq)]
-pub struct PairMap {
-    /// Pose A's grid, the mesh drawn.
-    a_grid: Grid,
-    /// [`WarpSource::id`] of the pose-B source this map was built for.
-    b_id: u64,
-    /// Per A cell: the clamp box in B (1/64 texels) and what B's texels there allow.
-    b_cells: Vec<([i32; 4], CellKind)>,
-}
-
-impl PairMap {
-    /// The map drawing `b` through `a`'s grid when A's vertex `j` lies at `positions[j]` in
-    /// B's picture (picture pixels), for every `positions` of `phases` (the phases a layer
-    /// is drawn at, sampled finely enough that a frame's positions stay within a cell's
-    /// slack of them).
-    ///
-    /// Panics when a `positions` does not have one position per vertex of `a`'s grid (a
-    /// caller bug).
-    pub fn new<'p>(
-        a: &WarpSource,
-        b: &WarpSource,
-        phases: impl IntoIterator<Item = &'p [Vec2]>,
-    ) -> PairMap {
-        let grid = *a.grid();
-        let cells = (grid.cols() * grid.rows()) as usize;
-        let per_row = grid.vertices_per_row();
-        let to_texel = b.origin.as_dvec2() + 0.5;
-        let mut bounds = vec![(DVec2::INFINITY, DVec2::NEG_INFINITY); cells];
-        for positions in phases {
-            assert_eq!(
-                positions.len(),
-                grid.vertex_count(),
-                "one pose-B position per grid vertex"
-            );
-            for row in 0..grid.rows() as usize {
-                for col in 0..grid.cols() as usize {
-                    let i00 = row * per_row + col;
-                    let (lo, hi) = &mut bounds[row * grid.cols() as usize + col];
-                    for j in [i00, i00 + 1, i00 + per_row, i00 + per_row + 1] {
-                        let texel = positions[j].as_dvec2() - to_texel;
-                        *lo = lo.min(texel);
-                        *hi = hi.max(texel);
-                    }
-                }
-            }
-        }
-        let max = DVec2::new(
-            (b.stride - 1) as f64 - 1.0 / 64.0,
-            (b.rows - 1) as f64 - 1.0 / 64.0,
-        );
-        let b_cells = bounds
-            .into_iter()
-            .map(|(lo, hi)| {
-                // Clamped into the texture on both sides (a cell may map outside B's
-                // picture, where B is transparent); NaN becomes 0 through `as`.
-                let lo = (lo - CELL_SLACK).clamp(DVec2::ZERO, max);
-                let hi = (hi + CELL_SLACK).clamp(DVec2::ZERO, max);
-                let sample_box = [lo.x, lo.y, hi.x.max(lo.x), hi.y.max(lo.y)];
-                let sample_box = if sample_box.iter().all(|v| v.is_finite()) {
-                    sample_box
-                } else {
-                    [0.0, 0.0, max.x, max.y]
-                };
-                (clamp_box(sample_box), b.classify_box(sample_box))
-            })
-            .collect();
-        PairMap {
-            a_grid: grid,
-            b_id: b.id(),
-            b_cells,
-        }
-    }
-}
-
-/// Pose B as a one-pass in-between samples it this frame.
-#[derive(Clone, Copy, Debug)]
-pub struct PoseB<'a> {
-    /// Pose B's picture or shape field.
-    pub source: &'a WarpSource,
-    /// What `source`'s texels allow under each cell of pose A's grid.
-    pub map: &'a PairMap,
-    /// Where each of pose A's grid vertices lies in pose B's picture this frame (picture
-    /// pixels, row-major as the grid numbers them).
-    pub at: &'a [Vec2],
-}
 
 /// How [`warp_pair`] mixes the two poses' samples of a pixel.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -235,123 +146,6 @@ fn run<M: Mix>(
     rasterize_pair(a, b, dst, out);
 }
 
-/// How two samples of one pixel (spread texels, see [`super::texel`]) become the
-/// premultiplied pixel laid over the canvas; `None` draws nothing.
-pub(crate) trait Mix: Copy {
-    /// The pixel from pose A's sample `ta` and pose B's `tb`.
-    fn of(&self, ta: u64, tb: u64) -> Option<u64>;
-
-    /// The pixel where only pose B has content, beyond pose A's grid (see
-    /// [`super::UncoveredB`]): by default as where A's sample is transparent.
-    #[inline(always)]
-    fn of_b_alone(&self, tb: u64) -> Option<u64> {
-        self.of(0, tb)
-    }
-
-    /// What a vector kernel may compute for many pixels at once and get the same bytes
-    /// as [`Mix::of`]; `None`: only pixel by pixel.
-    fn wide(&self) -> Option<WideMix> {
-        None
-    }
-}
-
-/// The cases of a [`Mix`] vector kernels compute eight pixels at a time.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum WideMix {
-    /// Every pixel is `(ta * weight_a + tb * weight_b + 128) >> 8` per lane.
-    Weighted {
-        /// Pose A's weight in 1/256.
-        weight_a: u64,
-        /// Pose B's weight in 1/256 (the two sum to at most 256).
-        weight_b: u64,
-    },
-    /// A morph whose pixels deep inside both poses (both codes 255) are opaque: their
-    /// colour is A's and B's mixed by `agree` (1/256 of B) where no channel differs by
-    /// more than `tolerance`, else by `differ`. Other pixels go through [`Mix::of`].
-    Interior {
-        /// B's weight where the colours agree.
-        agree: u64,
-        /// B's weight where they differ.
-        differ: u64,
-        /// The largest channel difference that still agrees.
-        tolerance: u64,
-    },
-}
-
-impl Mix for MorphPixel {
-    #[inline(always)]
-    fn of(&self, ta: u64, tb: u64) -> Option<u64> {
-        MorphPixel::of(self, ta, tb)
-    }
-
-    #[inline(always)]
-    fn of_b_alone(&self, tb: u64) -> Option<u64> {
-        MorphPixel::of_b_alone(self, tb)
-    }
-
-    fn wide(&self) -> Option<WideMix> {
-        self.opaque_interior()
-    }
-}
-
-/// The cross-dissolve's weights, summing to at most 256.
-#[derive(Clone, Copy, Debug)]
-struct DissolvePixel {
-    weight_a: u64,
-    weight_b: u64,
-}
-
-impl DissolvePixel {
-    /// The weights at `phase`, quantised to 1/256 (equal samples come back exactly).
-    fn new(phase: f32) -> Self {
-        let quantised = |w: f32| (w.clamp(0.0, 1.0) * 256.0).round() as u64;
-        let weight_a = quantised(1.0 - phase);
-        DissolvePixel {
-            weight_a,
-            weight_b: quantised(phase).min(256 - weight_a),
-        }
-    }
-}
-
-/// A pixel rule applied where pose A is far outside (a transparent sample, code 0): what
-/// only pose B shows, sampled as `tb`.
-#[derive(Clone, Copy, Debug)]
-struct OnlyB<M>(M);
-
-impl<M: Mix> Mix for OnlyB<M> {
-    #[inline(always)]
-    fn of(&self, _ta: u64, tb: u64) -> Option<u64> {
-        self.0.of_b_alone(tb)
-    }
-
-    fn wide(&self) -> Option<WideMix> {
-        // Pose A's weight multiplies zero; the interior case reads A's sample, so it stays
-        // pixel by pixel.
-        match self.0.wide() {
-            Some(WideMix::Weighted { weight_b, .. }) => Some(WideMix::Weighted {
-                weight_a: 0,
-                weight_b,
-            }),
-            _ => None,
-        }
-    }
-}
-
-impl Mix for DissolvePixel {
-    #[inline(always)]
-    fn of(&self, ta: u64, tb: u64) -> Option<u64> {
-        // Premultiplied lanes are at most 255, so the weighted sum fits every lane.
-        Some(unweight(ta * self.weight_a + tb * self.weight_b))
-    }
-
-    fn wide(&self) -> Option<WideMix> {
-        Some(WideMix::Weighted {
-            weight_a: self.weight_a,
-            weight_b: self.weight_b,
-        })
-    }
-}
-
 /// A band of a canvas receiving mixed pixels "over" it.
 pub(crate) struct PairOverWriter<'a, M> {
     /// The rows `rows` of the canvas.
@@ -363,8 +157,11 @@ pub(crate) struct PairOverWriter<'a, M> {
     mix: M,
 }
 
-impl<M: Mix> PairOverWriter<'_, M> {
-    /// Fills pixels `x0..x1` of row `y` from the two samplers, in order.
+impl<M: Mix> PairSpans for PairOverWriter<'_, M> {
+    fn bounds(&self) -> (usize, Range<usize>) {
+        (self.width, self.rows.clone())
+    }
+
     #[inline(always)]
     fn span(&mut self, y: usize, x0: usize, x1: usize, a: &mut SpanSampler, b: &mut SpanSampler) {
         let at = (y - self.rows.start) * self.width;
@@ -400,68 +197,12 @@ fn pair_scalar<const CLAMP: bool, M: Mix>(
     }
 }
 
-/// Draws every cell of `a`'s grid that is not empty in both sources, its vertices at
-/// `dst`, sampling `a` and `b`.
-///
-/// Always inlined, so that the AVX2 build compiles the scan conversion with the vector
-/// kernel inlined into it.
-#[inline(always)]
-pub(crate) fn rasterize_pair<M: Mix>(
-    a: &WarpSource,
-    pose_b: PoseB,
-    dst: &[Vec2],
-    out: &mut PairOverWriter<M>,
-) {
-    let grid = a.grid();
-    let per_row = grid.vertices_per_row();
-    let to_texel = a.origin.as_dvec2() + 0.5;
-    let PoseB { source: b, map, at } = pose_b;
-    let to_texel_b = b.origin.as_dvec2() + 0.5;
-    let (w, rows) = (out.width, out.rows.clone());
-    for row in 0..grid.rows() {
-        for col in 0..grid.cols() {
-            let cell = (row * grid.cols() + col) as usize;
-            let (clamp_b, kind_b) = map.b_cells[cell];
-            if a.cells[cell] == CellKind::Empty && kind_b == CellKind::Empty {
-                continue;
-            }
-            if col + 1 < grid.cols() {
-                prefetch_cell(a, col + 1, row);
-            }
-            let i00 = row as usize * per_row + col as usize;
-            let corners = [i00, i00 + 1, i00 + per_row + 1, i00 + per_row];
-            let to = corners.map(|i| dst[i].as_dvec2());
-            if outside_rows(&to, &rows) {
-                continue;
-            }
-            let from_a = [(0, 0), (1, 0), (1, 1), (0, 1)]
-                .map(|(dc, dr)| grid.vertex(col + dc, row + dr).as_dvec2() - to_texel);
-            let from_b = corners.map(|i| at[i].as_dvec2() - to_texel_b);
-            let clamp_a = clamp_box(a.sample_box(col, row));
-            for [i, j, k] in [[0, 1, 2], [0, 2, 3]] {
-                let tri = [to[i], to[j], to[k]];
-                let (Some(map_a), Some(map_b)) = (
-                    TexelMap::new(&tri, &[from_a[i], from_a[j], from_a[k]]),
-                    TexelMap::new(&tri, &[from_b[i], from_b[j], from_b[k]]),
-                ) else {
-                    continue;
-                };
-                for (y, x0, x1) in TriangleSpans::new(tri, w, &rows) {
-                    let mut sa = map_a.sampler(&a.texels, a.stride, clamp_a, x0, y);
-                    let mut sb = map_b.sampler(&b.texels, b.stride, clamp_b, x0, y);
-                    out.span(y, x0, x1, &mut sa, &mut sb);
-                }
-            }
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::raster::Pixmap;
     use crate::warp::blend::tests::{disc, full_grid, kernels, moved, pattern, swirl};
-    use crate::warp::{Edges, MORPH_SWITCH_SPAN};
+    use crate::warp::{Edges, Grid, MORPH_SWITCH_SPAN};
 
     /// The in-between of two pictures drawn where they are (identity warps, both on the
     /// same full grid), morphed or dissolved.

@@ -12,9 +12,11 @@ use std::arch::x86_64::*;
 use glam::Vec2;
 
 use super::WarpSource;
-use super::blend::over_pixel;
 use super::fill::{SUB_BITS, SUB_ROUND, SpanSampler, SpanWriter, TO_SUB, rasterize};
-use super::pair::{Mix, PairOverWriter, PoseB, WideMix, rasterize_pair};
+use super::mix::{Mix, WideMix};
+use super::pair_map::PoseB;
+use super::pair_raster::{PairSpans, rasterize_pair};
+use super::texel::over_pixel;
 
 /// Whether this CPU runs the AVX2 kernels (detected once, then cached by `std`).
 pub(crate) fn available() -> bool {
@@ -40,11 +42,11 @@ pub(crate) unsafe fn rasterize_avx2<W: SpanWriter>(
 /// # Safety
 /// AVX2 must be [`available`].
 #[target_feature(enable = "avx2")]
-pub(crate) unsafe fn rasterize_pair_avx2<M: Mix>(
+pub(crate) unsafe fn rasterize_pair_avx2<W: PairSpans>(
     a: &WarpSource,
     b: PoseB,
     dst: &[Vec2],
-    out: &mut PairOverWriter<M>,
+    out: &mut W,
 ) {
     rasterize_pair(a, b, dst, out);
 }

@@ -73,6 +73,19 @@ pub(crate) fn unweight(acc: u64) -> u64 {
     ((acc + LANE_HALF) >> 8) & LANE_LOW
 }
 
+/// Lays one spread premultiplied pixel `src` over the RGBA8 pixel `px`.
+#[inline(always)]
+pub(crate) fn over_pixel(src: u64, px: &mut [u8]) {
+    match alpha(src) {
+        0 => {}
+        255 => px.copy_from_slice(&pack(src).to_le_bytes()),
+        _ => {
+            let dst = spread(u32::from_le_bytes([px[0], px[1], px[2], px[3]]));
+            px.copy_from_slice(&pack(over(src, dst)).to_le_bytes());
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

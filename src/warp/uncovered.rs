@@ -11,7 +11,8 @@
 
 use glam::Vec2;
 
-use super::pair::{PairMap, warp_b_only};
+use super::pair::warp_b_only;
+use super::pair_map::PairMap;
 use super::source::{CellKind, WarpSource};
 use super::{Grid, PairBlend};
 use crate::raster::RowsMut;
