@@ -2,7 +2,8 @@
 //! shared walk cycles a phase step of 0.001 next to pose A or pose B changes at most
 //! [`MAX_JUMP_PX`] pixels by more than [`JUMP_LEVEL`] in any channel of the premultiplied
 //! render, and phases 0 and 1 are the two poses' own warps. What only pose B has (a bar
-//! beside a square) fades in linearly over the whole frame. `INBETWEEN_STRIPS=DIR` also
+//! beside a square) fades in linearly: its covered area within 2 % of the straight line at
+//! every phase, checked over the whole frame. `INBETWEEN_STRIPS=DIR` also
 //! writes, per pair, a strip of phases 0, 0.001, 0.25, 0.5, 0.75, 0.999 and 1 to look at.
 
 use std::path::Path;
@@ -149,13 +150,20 @@ fn rectangles(w: u32, h: u32, rects: &[[u32; 4]]) -> Pixmap {
     p
 }
 
+/// How far (percent) the covered area of what only pose B has may stray from the straight
+/// line between the two poses' areas at any phase.
+const MOST_AREA_OFF_LINE: f64 = 2.0;
+
 #[test]
-fn what_only_pose_b_has_is_drawn_before_phase_1_and_does_not_pop_in() {
+fn what_only_pose_b_has_fades_in_linearly_over_the_whole_frame() {
     // Pose A: a 40-px square; pose B: the same square and a 60 x 8 bar beside it, touching
-    // its right side. At 0.999 the bar is there: the frame is pose B's own warp but for at
-    // most MAX_JUMP_PX pixels (one pass over A's grid alone drew 1,890 of B's 2,080
-    // opaque pixels there), and 0.001 is pose A's. The covered area (sum of alpha) along
-    // the phase is printed against the straight line between the two poses' areas.
+    // its right side. At every phase k / 40: the covered area (sum of alpha) is within
+    // MOST_AREA_OFF_LINE % of the straight line between the poses' areas (A's square is not
+    // stretched along the bar); the square is opaque; nothing is drawn more than 3 px from
+    // both shapes; and the bar's inside beyond the square's reach is one even alpha of
+    // 255 s (no rim, no hole, no clipped part). Steps of END_STEP at either end jump at most
+    // MAX_JUMP_PX pixels (one pass over A's grid alone drew 1,890 of B's 2,080 opaque
+    // pixels at 0.999).
     let (w, h) = (160u32, 100u32);
     let square = [30, 30, 70, 70];
     let bar = [70, 46, 130, 54];
@@ -168,23 +176,47 @@ fn what_only_pose_b_has_is_drawn_before_phase_1_and_does_not_pop_in() {
             .map(|px| px[3] as f64 / 255.0)
             .sum::<f64>()
     };
+    let near = |x: u32, y: u32, [x0, y0, x1, y1]: [u32; 4]| {
+        x + 3 >= x0 && x < x1 + 3 && y + 3 >= y0 && y < y1 + 3
+    };
     let [at_a, after_a, before_b, at_b] =
         [0.0, END_STEP, 1.0 - END_STEP, 1.0].map(|s| render(&scene, s));
     let (area_a, area_b) = (area(&at_a), area(&at_b));
     assert!((area_a - 1600.0).abs() < 1.0 && (area_b - 2080.0).abs() < 1.0);
-    for k in 1..20 {
-        let s = k as f64 / 20.0;
+    let mut worst: f64 = 0.0;
+    for k in 0..=40 {
+        let s = k as f64 / 40.0;
+        let frame = render(&scene, s);
         let line = area_a + (area_b - area_a) * s;
-        let got = area(&render(&scene, s));
-        eprintln!(
-            "phase {s:.2}: covered area {got:.0}, the straight line {line:.0} ({:+.1} %)",
-            100.0 * (got - line) / line
+        let got = area(&frame);
+        let off = 100.0 * (got - line) / line;
+        eprintln!("phase {s:.3}: covered area {got:.0}, the straight line {line:.0} ({off:+.2} %)");
+        worst = worst.max(off.abs());
+        assert!(
+            off.abs() <= MOST_AREA_OFF_LINE,
+            "phase {s}: covered area {got:.0} is {off:+.2} % off the line {line:.0}"
         );
+        let even = (255.0 * s).round() as i32;
+        for y in 0..h {
+            for x in 0..w {
+                let alpha = frame.alpha(x, y);
+                if (32..68).contains(&x) && (32..68).contains(&y) {
+                    assert_eq!(alpha, 255, "phase {s}: the square at ({x}, {y})");
+                } else if !near(x, y, square) && !near(x, y, bar) {
+                    assert_eq!(alpha, 0, "phase {s}: ({x}, {y}) is far from both shapes");
+                } else if (78..128).contains(&x) && (47..53).contains(&y) {
+                    assert!(
+                        (alpha as i32 - even).abs() <= 3,
+                        "phase {s}: the bar at ({x}, {y}) is {alpha}, not {even}"
+                    );
+                }
+            }
+        }
     }
     let (start, end) = (jumps(&at_a, &after_a), jumps(&before_b, &at_b));
     eprintln!(
-        "areas {area_a:.0} / {:.0} at 0 / {END_STEP}, {:.0} / {area_b:.0} at {} / 1; {start} and \
-         {end} px jump",
+        "worst {worst:.2} % off the line; areas {area_a:.0} / {:.0} at 0 / {END_STEP}, {:.0} / \
+         {area_b:.0} at {} / 1; {start} and {end} px jump",
         area(&after_a),
         area(&before_b),
         1.0 - END_STEP

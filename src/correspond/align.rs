@@ -52,8 +52,8 @@ const DIAGONAL: u8 = 0;
 const A_ADVANCES: u8 = 1;
 const B_ADVANCES: u8 = 2;
 
-/// Cyclic dynamic-programming alignment of two closed contours sampled with the same count
-/// at uniform arc length, both clockwise.
+/// Cyclic dynamic-programming alignment of two closed contours sampled at uniform arc
+/// length with the same spacing (so a longer outline has more samples), both clockwise.
 ///
 /// The global similarity (translation, scale, rotation and the cyclic offset) is removed
 /// first by Procrustes over every offset, then refitted twice to the best-matching share of
@@ -65,14 +65,35 @@ const B_ADVANCES: u8 = 2;
 /// side stays pay [`AlignOptions::stretch_penalty`]; no step pays more than
 /// [`AlignOptions::skip_cost`]. Matches come back ordered along A, every A sample at least
 /// once; diagonal matches are refined to a fraction of a sample.
-pub(crate) fn align_closed(a: &[Vec2], b: &[Vec2], opts: &AlignOptions) -> Vec<AlignedPoint> {
-    let n = a.len();
-    assert_eq!(n, b.len(), "align_closed needs equally sampled contours");
-    if n < 3 {
-        return (0..n).map(|i| AlignedPoint { a: i, b: i as f32 }).collect();
+///
+/// Sampling both outlines at one spacing matters where one pose has outline the other lacks
+/// (a bar only B has): with one count for both, B's shared outline would be sampled more
+/// sparsely than A's and every match along it slide toward the extra outline.
+///
+/// Turning angles are measured over each outline's own share of its perimeter, unless
+/// `same_windows`: then over the same arc length on both (A's shares), which is what
+/// compares corners when one pose has a long stretch of outline the other lacks.
+pub(crate) fn align_closed(
+    a: &[Vec2],
+    b: &[Vec2],
+    opts: &AlignOptions,
+    same_windows: bool,
+) -> Vec<AlignedPoint> {
+    let (n, m) = (a.len(), b.len());
+    if n < 3 || m < 3 {
+        let last = m.saturating_sub(1) as f32;
+        return (0..n)
+            .map(|i| AlignedPoint {
+                a: i,
+                b: (i as f32).min(last),
+            })
+            .collect();
     }
-    let (ta, tb) = (turning_angles(a), turning_angles(b));
-    let mut dp = Dp::new(n);
+    let (ta, tb) = (
+        turning_angles(a, n),
+        turning_angles(b, if same_windows { n } else { m }),
+    );
+    let mut dp = Dp::new(n, m);
     let mut similarity = Similarity::initial(a, b, opts.allow_rotation);
     let mut path = Vec::new();
     for round in 0..=REFITS {
@@ -95,7 +116,7 @@ const TRUSTED_SHARE: f32 = 0.6;
 
 /// The cheapest start on B for A's point 0, coarse to fine; leaves its path in `dp`.
 fn best_start(dp: &mut Dp, cost: &CostMatrix) -> usize {
-    let n = cost.n;
+    let n = cost.m;
     let coarse = (n / 48).max(1);
     let mut ranked: Vec<(f32, usize)> = (0..n)
         .step_by(coarse)
@@ -138,7 +159,9 @@ impl Similarity {
         let (cb, rb) = centre_and_radius(b);
         let scale = if ra > 0.0 && rb > 0.0 { ra / rb } else { 1.0 };
         let an: Vec<Vec2> = a.iter().map(|p| *p - ca).collect();
-        let bn: Vec<Vec2> = b.iter().map(|p| (*p - cb) * scale).collect();
+        // The offset search pairs A's sample i with B's at i + k: B at A's count.
+        let (n, m) = (a.len(), b.len());
+        let bn: Vec<Vec2> = (0..n).map(|i| (b[i * m / n] - cb) * scale).collect();
         let (_, angle) = best_cyclic_rotation(&an, &bn, allow_rotation);
         Similarity {
             from: cb,
@@ -203,7 +226,8 @@ impl Similarity {
 
 /// Matching costs of every pair (i, j), row-major, and both contours in the aligned frame.
 struct CostMatrix {
-    n: usize,
+    /// B's sample count (A's is `cost.len() / m`).
+    m: usize,
     cost: Vec<f32>,
     a: Vec<Vec2>,
     b: Vec<Vec2>,
@@ -222,15 +246,15 @@ impl CostMatrix {
         similarity: &Similarity,
         opts: &AlignOptions,
     ) -> Self {
-        let n = a.len();
+        let (n, m) = (a.len(), b.len());
         let (ca, ra) = centre_and_radius(a);
         let ra = if ra > 0.0 { ra } else { 1.0 };
         let an: Vec<Vec2> = a.iter().map(|p| (*p - ca) / ra).collect();
         let bn: Vec<Vec2> = b.iter().map(|p| (similarity.apply(*p) - ca) / ra).collect();
         let scales = TURNING_SCALES.len() as f32;
-        let mut cost = Vec::with_capacity(n * n);
+        let mut cost = Vec::with_capacity(n * m);
         for i in 0..n {
-            for j in 0..n {
+            for j in 0..m {
                 let shape: f32 = ta[i]
                     .iter()
                     .zip(&tb[j])
@@ -244,7 +268,7 @@ impl CostMatrix {
             }
         }
         CostMatrix {
-            n,
+            m,
             cost,
             a: an,
             b: bn,
@@ -254,13 +278,13 @@ impl CostMatrix {
     }
 
     fn at(&self, i: usize, j: usize) -> f32 {
-        self.cost[i * self.n + j % self.n]
+        self.cost[i * self.m + j % self.m]
     }
 
     /// Fractional offset in (-0.5, 0.5) from B's sample j toward the point of B's polyline
     /// nearest to A's point i, in the aligned frame: sub-sample accuracy for diagonal runs.
     fn refine(&self, i: usize, j: usize) -> f32 {
-        let n = self.n;
+        let n = self.m;
         let (p, here) = (self.a[i], self.b[j % n]);
         let mut best = (p.distance_squared(here), 0.0f32);
         for (next, sign) in [
@@ -281,31 +305,33 @@ impl CostMatrix {
     }
 }
 
-/// Dynamic-programming tables, reused across start offsets.
+/// Dynamic-programming tables (A's count by B's), reused across start offsets.
 struct Dp {
     n: usize,
+    m: usize,
     total: Vec<f32>,
     step: Vec<u8>,
 }
 
 impl Dp {
-    fn new(n: usize) -> Self {
+    fn new(n: usize, m: usize) -> Self {
         Dp {
             n,
-            total: vec![0.0; n * n],
-            step: vec![0; n * n],
+            m,
+            total: vec![0.0; n * m],
+            step: vec![0; n * m],
         }
     }
 
-    /// Cheapest monotone path from (0, j0) to (n-1, j0+n-1) (B indices unrolled); returns
+    /// Cheapest monotone path from (0, j0) to (n-1, j0+m-1) (B indices unrolled); returns
     /// its total cost and leaves the steps for [`Dp::path`].
     fn run(&mut self, cost: &CostMatrix, j0: usize) -> f32 {
-        let n = self.n;
+        let (n, m) = (self.n, self.m);
         let capped = |c: f32| (c + cost.stretch).min(cost.skip);
         for i in 0..n {
-            for jj in 0..n {
+            for jj in 0..m {
                 let c = cost.at(i, j0 + jj);
-                let k = i * n + jj;
+                let k = i * m + jj;
                 if i == 0 && jj == 0 {
                     self.total[k] = c.min(cost.skip);
                     self.step[k] = DIAGONAL;
@@ -313,10 +339,10 @@ impl Dp {
                 }
                 let mut best = (f32::INFINITY, DIAGONAL);
                 if i > 0 && jj > 0 {
-                    best = (self.total[k - n - 1] + c.min(cost.skip), DIAGONAL);
+                    best = (self.total[k - m - 1] + c.min(cost.skip), DIAGONAL);
                 }
                 if i > 0 {
-                    let t = self.total[k - n] + capped(c);
+                    let t = self.total[k - m] + capped(c);
                     if t < best.0 {
                         best = (t, A_ADVANCES);
                     }
@@ -331,17 +357,17 @@ impl Dp {
                 self.step[k] = best.1;
             }
         }
-        self.total[n * n - 1]
+        self.total[n * m - 1]
     }
 
     /// The path of the last [`Dp::run`], ordered along A, with diagonal matches refined to
     /// the nearest point of B's polyline.
     fn path(&self, cost: &CostMatrix, j0: usize) -> Vec<AlignedPoint> {
-        let n = self.n;
-        let (mut i, mut jj) = (n - 1, n - 1);
-        let mut out = Vec::with_capacity(2 * n);
+        let (n, m) = (self.n, self.m);
+        let (mut i, mut jj) = (n - 1, m - 1);
+        let mut out = Vec::with_capacity(n + m);
         loop {
-            let step = self.step[i * n + jj];
+            let step = self.step[i * m + jj];
             let j = j0 + jj;
             let mut b = j as f32;
             if step == DIAGONAL {
@@ -349,7 +375,7 @@ impl Dp {
             }
             out.push(AlignedPoint {
                 a: i,
-                b: b.rem_euclid(n as f32),
+                b: b.rem_euclid(m as f32),
             });
             if i == 0 && jj == 0 {
                 break;
@@ -384,7 +410,7 @@ mod tests {
     #[test]
     fn identical_contours_align_on_the_diagonal() {
         let a = blob(60, 0.0);
-        let m = align_closed(&a, &a, &AlignOptions::default());
+        let m = align_closed(&a, &a, &AlignOptions::default(), false);
         assert_eq!(m.len(), 60);
         for (i, p) in m.iter().enumerate() {
             assert_eq!(p.a, i);
@@ -396,7 +422,7 @@ mod tests {
     fn shifted_start_is_found() {
         let a = blob(60, 0.0);
         let b: Vec<Vec2> = (0..60).map(|i| a[(i + 17) % 60]).collect();
-        let m = align_closed(&a, &b, &AlignOptions::default());
+        let m = align_closed(&a, &b, &AlignOptions::default(), false);
         for p in &m {
             let want = (p.a + 60 - 17) % 60;
             assert!((p.b - want as f32).abs() < 1e-3, "{} -> {}", p.a, p.b);

@@ -4,6 +4,7 @@ use crate::shape::{Anchor, Component, Contour};
 
 use super::AnchorPair;
 use super::align::{AlignOptions, align_closed};
+use super::excess::{MOST_MATCHES_PER_SAMPLE, collapse_excess};
 use super::geometry::nearest_on_contours;
 
 /// Automatic correspondences between pose A's anchors and pose B's component, with no
@@ -41,10 +42,10 @@ pub fn auto_correspond(
             Some(pb) if run.len() <= MAX_ALIGN_SAMPLES => {
                 let contour = &b.contours[pb];
                 let walker = contour.arc_walker();
-                let step = walker.length() / run.len() as f32;
                 let a_pts: Vec<Vec2> = run.iter().map(|x| x.position).collect();
-                let b_pts = contour.resample(run.len());
-                for m in align_closed(&a_pts, &b_pts, opts) {
+                let (path, count) = align_at_one_spacing(&a_pts, &a.contours[piece], contour, opts);
+                let step = walker.length() / count as f32;
+                for m in path {
                     out.push(AnchorPair {
                         anchor: start + m.a,
                         a: run[m.a].position,
@@ -85,15 +86,16 @@ fn align_subsampled(
 ) -> Vec<AnchorPair> {
     let m = MAX_ALIGN_SAMPLES;
     let (a_step, b_walker) = (a.perimeter() / m as f32, b.arc_walker());
-    let b_step = b_walker.length() / m as f32;
+    let (path, mb) = align_at_one_spacing(&a.resample(m), a, b, opts);
+    let b_step = b_walker.length() / mb as f32;
     // B's position (in samples, unwrapped so it only grows) matched to each sample of A.
     let mut sum = vec![0.0f32; m];
     let mut count = vec![0u32; m];
     let mut last: Option<f32> = None;
-    for hit in align_closed(&a.resample(m), &b.resample(m), opts) {
+    for hit in path {
         let mut pos = hit.b;
         if let Some(prev) = last {
-            pos += ((prev - pos) / m as f32).round().max(0.0) * m as f32;
+            pos += ((prev - pos) / mb as f32).round().max(0.0) * mb as f32;
         }
         last = Some(pos);
         sum[hit.a] += pos;
@@ -112,7 +114,7 @@ fn align_subsampled(
             let next = if i + 1 < m {
                 at[i + 1]
             } else {
-                at[0] + m as f32
+                at[0] + mb as f32
             };
             let pos = at[i] + (x - i as f32).clamp(0.0, 1.0) * (next - at[i]);
             AnchorPair {
@@ -123,6 +125,43 @@ fn align_subsampled(
         })
         .collect()
 }
+
+/// Aligns A's samples `a` (on outline `a_outline`) with B's outline resampled at A's
+/// spacing once the two poses' difference in size is removed (the square root of their
+/// areas' ratio: extra outline in one pose, a bar it alone has, is not a change of size).
+/// Where one outline is [`EXTRA_OUTLINE`] times the other's or more after that, one pose
+/// has a long stretch the other lacks: turning angles are compared over equal arc lengths
+/// and stretches only B has are collapsed ([`collapse_excess`]), so A's outline is not
+/// dragged along them. Returns the matches and how many samples of B they index.
+fn align_at_one_spacing(
+    a: &[Vec2],
+    a_outline: &Contour,
+    b: &Contour,
+    opts: &AlignOptions,
+) -> (Vec<super::align::AlignedPoint>, usize) {
+    let size = (a_outline.area() / b.area()).sqrt();
+    let ratio = b.perimeter() * size / a_outline.perimeter();
+    let ratio = if ratio.is_finite() && ratio > 0.0 {
+        ratio
+    } else {
+        1.0
+    };
+    let count = ((a.len() as f32 * ratio).round() as usize).clamp(3, 2 * MAX_ALIGN_SAMPLES);
+    let extra = ratio >= EXTRA_OUTLINE || ratio * EXTRA_OUTLINE <= 1.0;
+    let path = align_closed(a, &b.resample(count), opts, extra);
+    if extra {
+        (collapse_excess(&path, MOST_MATCHES_PER_SAMPLE), count)
+    } else {
+        (path, count)
+    }
+}
+
+/// How much longer (size removed) one pose's outline must be than the other's for the
+/// difference to be outline only that pose has rather than a limb drawn another way. The
+/// shared walk cycles' pairs (i, i+2) reach 1.38 (legs apart against legs together), the
+/// B-only bar of `tests/phase_continuity.rs` 1.53; within the cycles' range the plain
+/// alignment scores higher (leave-one-sequence-out, in the commit that set this).
+const EXTRA_OUTLINE: f32 = 1.45;
 
 /// For each piece of A, the piece of B it is aligned with (`None`: no partner left).
 fn pair_pieces(a: &[Contour], b: &[Contour]) -> Vec<Option<usize>> {

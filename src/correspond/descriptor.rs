@@ -8,16 +8,18 @@ pub(crate) const TURNING_SCALES: [f32; 3] = [0.02, 0.05, 0.1];
 pub(crate) type Turning = [f32; TURNING_SCALES.len()];
 
 /// Signed turning angles of a uniformly sampled closed contour at each of
-/// [`TURNING_SCALES`]: the angle from the chord arriving at point i (from `w` samples back)
-/// to the chord leaving it (to `w` samples ahead). Invariant to translation, rotation and
-/// scale, so it compares the shapes of two poses once their similarity is removed.
-pub(crate) fn turning_angles(points: &[Vec2]) -> Vec<Turning> {
+/// [`TURNING_SCALES`] of `base` samples: the angle from the chord arriving at point i (from
+/// `w` samples back) to the chord leaving it (to `w` samples ahead). With `base` the
+/// contour's own count it is invariant to translation, rotation and scale, so it compares
+/// the shapes of two poses once their similarity is removed; two contours sampled at one
+/// spacing measured with one `base` compare windows of the same arc length.
+pub(crate) fn turning_angles(points: &[Vec2], base: usize) -> Vec<Turning> {
     let n = points.len();
     let widest = (n.saturating_sub(1) / 2).max(1);
     (0..n)
         .map(|i| {
             TURNING_SCALES.map(|f| {
-                let w = ((f * n as f32).round() as usize).clamp(1, widest);
+                let w = ((f * base as f32).round() as usize).clamp(1, widest);
                 let before = points[(i + n - w % n) % n];
                 let after = points[(i + w) % n];
                 let (d_in, d_out) = (points[i] - before, after - points[i]);
@@ -37,7 +39,7 @@ mod tests {
         let circle: Vec<Vec2> = (0..n)
             .map(|i| Vec2::from_angle(i as f32 / n as f32 * std::f32::consts::TAU) * 10.0)
             .collect();
-        let t = turning_angles(&circle);
+        let t = turning_angles(&circle, n);
         for d in &t {
             // A window of w samples turns 2*pi*w/n in total across both chords.
             assert!((d[0] - std::f32::consts::TAU * 2.0 / n as f32).abs() < 1e-3);
@@ -53,7 +55,7 @@ mod tests {
                 }
             })
             .collect();
-        let t = turning_angles(&square);
+        let t = turning_angles(&square, n);
         assert!((t[25][0] - std::f32::consts::FRAC_PI_2).abs() < 1e-4);
         assert!(t[12][0].abs() < 1e-4);
     }

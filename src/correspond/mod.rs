@@ -17,6 +17,7 @@
 mod align;
 mod auto;
 mod descriptor;
+mod excess;
 mod geometry;
 mod similarity;
 mod skeleton;

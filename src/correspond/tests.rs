@@ -286,3 +286,38 @@ fn densely_anchored_piece_is_aligned_on_fewer_samples() {
         .fold(0.0f32, f32::max);
     assert!(worst < 0.3, "worst point error {worst} px");
 }
+
+/// A flat opaque picture of `w` x `h` with the pixel rectangles `rs` ([x0, y0, x1, y1]).
+fn rectangles(w: u32, h: u32, rs: &[[u32; 4]]) -> Pixmap {
+    let mut p = Pixmap::new(w, h);
+    for &[x0, y0, x1, y1] in rs {
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let i = ((y * w + x) * 4) as usize;
+                p.data_mut()[i..i + 4].copy_from_slice(&[40, 120, 200, 255]);
+            }
+        }
+    }
+    p
+}
+
+#[test]
+fn a_bar_only_pose_b_has_leaves_the_shared_square_in_place() {
+    // Pose A: a 40-px square; pose B: the same square and a 60 x 8 bar on its right side.
+    // Every anchor of A's square stays within a quarter of its side (the slack where the
+    // bar meets the square); none is dragged along the bar, which is B's alone.
+    let pa = rectangles(160, 100, &[[30, 30, 70, 70]]);
+    let pb = rectangles(160, 100, &[[30, 30, 70, 70], [70, 46, 130, 54]]);
+    let a = &extract_components(&pa, None).unwrap()[0];
+    let b = &extract_components(&pb, None).unwrap()[0];
+    let anchors =
+        crate::shape::component_anchors(a, crate::shape::AnchorSpacing::Pixels(2.0), 0).unwrap();
+    let pairs = auto_correspond(&anchors, a, b, &AlignOptions::default());
+    let worst = pairs
+        .iter()
+        .map(|p| p.b.distance(p.a))
+        .fold(0.0f32, f32::max);
+    assert!(worst < 10.0, "an anchor moved {worst} px");
+    let on_bar = pairs.iter().filter(|p| p.b.x > 80.0).count();
+    assert_eq!(on_bar, 0, "anchors matched along the bar");
+}
