@@ -28,13 +28,16 @@ pub struct AlignOptions {
 /// Tuned on real drawn walk cycles (`tests/correspond_quality.rs`): a light position term
 /// (limbs move a good part of the body's radius between key poses), shape as important as
 /// position, a skip as dear as a badly placed point, and no rotation (characters stay
-/// upright; a free rotation turns a stride into a tilt of the whole body).
+/// upright; a free rotation turns a stride into a tilt of the whole body). The stretch
+/// penalty, 0.1 since outlines are sampled at one spacing, was chosen by leave-one-
+/// sequence-out over 0.02, 0.05, 0.1 and 0.2 on the five shared cycles (`tools/
+/// drawn_cycles.py`): four folds pick 0.1, the robot's ties 0.1 and 0.2.
 impl Default for AlignOptions {
     fn default() -> Self {
         AlignOptions {
             position_weight: 1.0,
             shape_weight: 1.0,
-            stretch_penalty: 0.05,
+            stretch_penalty: 0.1,
             skip_cost: 1.0,
             allow_rotation: false,
         }
