@@ -98,8 +98,8 @@ def main():
         net = Rife()
     if args.strips:
         os.makedirs(args.strips, exist_ok=True)
-    methods = [os.path.basename(os.path.dirname(os.path.dirname(os.path.dirname(b)))) + ":" + os.path.basename(b)
-               if b.endswith("target/release/inbetween") else b for b in binaries] + peers
+    methods = [os.path.relpath(os.path.abspath(b), ROOT) if os.path.abspath(b).startswith(ROOT) else b
+               for b in binaries] + peers
     print("cycle               method                               IoU   Chamfer  ghost   (real ghost)")
     with tempfile.TemporaryDirectory() as tmp:
         for name, folder, pattern in CYCLES:
