@@ -12,6 +12,10 @@
 
 use glam::Vec2;
 
+use crate::raster::Pixmap;
+
+use super::pelvis::where_legs_end;
+use super::segments::fit;
 use super::trace::{Traced, arc_length, segment_distance};
 
 /// Feet are ends in this lowest fraction of the figure.
@@ -23,15 +27,18 @@ const MIN_ARM: f32 = 0.12;
 /// At most this many foot candidates are paired (the lowest ones).
 const MAX_FOOT_CANDIDATES: usize = 12;
 
-/// A two-bone limb: root joint, middle joint, end joint, and its half-width.
+/// A two- or three-bone limb: root joint, middle joint, end joint, for a leg with a foot
+/// the toe, and its half-width.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Limb {
     /// Hip or shoulder.
     pub root: Vec2,
     /// Knee or elbow.
     pub middle: Vec2,
-    /// Foot or hand.
+    /// Foot or hand; the ankle when the limb has a [`Limb::tip`].
     pub end: Vec2,
+    /// The toe of a leg whose foot is a bone of its own.
+    pub tip: Option<Vec2>,
     /// Median distance to the outside along the limb's skeleton.
     pub radius: f32,
 }
@@ -53,10 +60,13 @@ pub struct PoseRig {
     pub legs: [Limb; 2],
     /// Zero to two arms.
     pub arms: Vec<Limb>,
+    /// The figure's height in pixels (the unit its measures scale with).
+    pub height: f32,
 }
 
-/// Reads the biped in `traced`; the error says what was missing.
-pub fn find_pose(t: &Traced) -> Result<PoseRig, String> {
+/// Reads the biped in `traced`, drawn in `picture` (whose colours place the pelvis where
+/// the legs' colour ends, [`where_legs_end`]); the error says what was missing.
+pub fn find_pose(t: &Traced, picture: &Pixmap) -> Result<PoseRig, String> {
     let height = t.figure_height();
     let head_end = *t
         .ends
@@ -103,13 +113,20 @@ pub fn find_pose(t: &Traced) -> Result<PoseRig, String> {
             }
         }
     }
-    let (shorter, fa, fb, pelvis_px) = best.ok_or("fewer than two feet")?;
+    let (shorter, fa, fb, fork) = best.ok_or("fewer than two feet")?;
     if shorter < MIN_LEG * height {
         return Err(format!(
             "the two lowest limbs part only {shorter:.0} px above the feet"
         ));
     }
     let points = |c: &[usize]| -> Vec<Vec2> { c.iter().map(|&i| t.point(i)).collect() };
+    let up = chain(fork);
+    let below: Vec<usize> = [fa, fb]
+        .iter()
+        .flat_map(|&l| chains[l].iter().take_while(|&&i| i != fork).copied())
+        .collect();
+    let by_colour = where_legs_end(picture, t, &up, &below);
+    let pelvis_px = by_colour.unwrap_or(fork);
     let leg_path = |c: &[usize]| -> Vec<Vec2> {
         let k = c
             .iter()
@@ -120,14 +137,17 @@ pub fn find_pose(t: &Traced) -> Result<PoseRig, String> {
         p
     };
     let mut paths = [leg_path(&chains[fa]), leg_path(&chains[fb])];
-    // The skeleton forks below the hip (where the crotch is); the hip is where the two
-    // thighs' axes meet.
-    let knees = [0, 1].map(|l| limb(t, &paths[l]).middle);
-    let pelvis = hip(&paths, knees, height);
-    for p in &mut paths {
-        p[0] = pelvis;
+    if by_colour.is_none() {
+        // The skeleton forks below the hip (where the crotch is); the hip is where the two
+        // thighs' axes meet.
+        let knees = [0, 1].map(|l| limb(t, &paths[l], false).middle);
+        let pelvis = hip(&paths, knees, height);
+        for p in &mut paths {
+            p[0] = pelvis;
+        }
     }
-    let legs = paths.map(|p| limb(t, &p));
+    let pelvis = paths[0][0];
+    let legs = paths.map(|p| limb(t, &p, true));
     // The spine: from the pelvis up to the head's end.
     let spine_chain = chain(pelvis_px);
     let on_spine = |i: usize| spine_chain.iter().position(|&s| s == i);
@@ -196,7 +216,7 @@ pub fn find_pose(t: &Traced) -> Result<PoseRig, String> {
                 .filter(|&q| segment_distance(q, pelvis, neck) > spine_radius)
                 .collect();
             outside.insert(0, neck);
-            (outside.len() >= 3).then(|| limb(t, &outside))
+            (outside.len() >= 3).then(|| limb(t, &outside, false))
         })
         .collect();
     Ok(PoseRig {
@@ -207,6 +227,7 @@ pub fn find_pose(t: &Traced) -> Result<PoseRig, String> {
         head_radius,
         legs,
         arms,
+        height,
     })
 }
 
@@ -253,37 +274,23 @@ fn axis(points: &[Vec2]) -> (Vec2, Vec2) {
     (mean, Vec2::from_angle(angle))
 }
 
-/// A limb along `path` (root first): its middle joint is the split that fits the path best
-/// by two segments (least squared distances), its radius the median depth past its root.
-fn limb(t: &Traced, path: &[Vec2]) -> Limb {
-    let (root, end) = (path[0], path[path.len() - 1]);
-    let cost = |k: usize| -> f32 {
-        let m = path[k];
-        path[..=k]
-            .iter()
-            .map(|&p| segment_distance(p, root, m).powi(2))
-            .chain(
-                path[k..]
-                    .iter()
-                    .map(|&p| segment_distance(p, m, end).powi(2)),
-            )
-            .sum()
-    };
-    let inner = 1..path.len().saturating_sub(1);
-    let middle = inner
-        .clone()
-        .min_by(|&x, &y| cost(x).total_cmp(&cost(y)))
-        .map_or(root.lerp(end, 0.5), |k| path[k]);
+/// A limb along `path` (root first): its joints are the splits that fit the path best by
+/// straight bones ([`fit`]; a leg may keep a foot), its radius the median depth past its
+/// root.
+fn limb(t: &Traced, path: &[Vec2], leg: bool) -> Limb {
     let skip = path.len() / 5;
     let depths: Vec<f32> = path[skip..]
         .iter()
         .map(|p| t.depth[p.y as usize * t.width + p.x as usize])
         .collect();
+    let radius = median(depths);
+    let f = fit(path, radius, leg);
     Limb {
-        root,
-        middle,
-        end,
-        radius: median(depths),
+        root: f.root,
+        middle: f.middle,
+        end: f.end,
+        tip: f.tip,
+        radius,
     }
 }
 

@@ -17,6 +17,8 @@
 pub mod bind;
 pub mod find;
 pub mod join;
+pub mod pelvis;
+pub mod segments;
 pub mod trace;
 
 use glam::Vec2;
@@ -61,7 +63,12 @@ pub fn find_rig(pictures: [&Pixmap; 2], origin_b: Vec2) -> Result<FoundRig, Stri
     } else {
         Vec::new()
     };
-    let rig = Layout::new(&legs, &arms);
+    // A leg's foot is a bone of its own where both poses show it.
+    let feet = legs
+        .iter()
+        .map(|&[a, b]| poses[0].legs[a].tip.is_some() && poses[1].legs[b].tip.is_some())
+        .collect();
+    let rig = Layout::new(&legs, &arms, feet);
     let capsules = [0, 1].map(|p| rig.capsules(&poses[p], p));
     let dist = [0, 1].map(|p| distances(pictures[p], &capsules[p]));
     // Back to front: the layout's order (far limbs, trunk, head, near limbs), each limb's
@@ -78,12 +85,37 @@ pub fn find_rig(pictures: [&Pixmap; 2], origin_b: Vec2) -> Result<FoundRig, Stri
         }
         out
     });
+    let skeleton = rig.skeleton(&poses);
+    same_bones(&skeleton, &rig.bones, poses[0].height.max(poses[1].height))?;
     Ok(FoundRig {
         labels,
         bones: rig.bones.iter().map(|b| b.name.clone()).collect(),
         order,
-        skeleton: rig.skeleton(&poses),
+        skeleton,
     })
+}
+
+/// A bone may stretch between the poses by this share of its length ...
+const BONE_STRETCH: f32 = 0.35;
+/// ... plus this share of the figure's height (short bones, a foot, are read less surely).
+const BONE_SLACK: f32 = 0.05;
+
+/// Checks that every bone of `skeleton` is about as long in both poses, as a rig's bones
+/// are: a bone that is much longer in one pose than in the other means a joint was read in
+/// the wrong place (a pelvis at the knee where the thighs overlap), and turning the limbs
+/// of such a rig draws them where neither pose has them.
+fn same_bones(skeleton: &SkeletonSpec, bones: &[LayoutBone], height: f32) -> Result<(), String> {
+    for (b, bone) in skeleton.bones.iter().zip(bones) {
+        let [la, lb] =
+            [0, 1].map(|p| skeleton.joints[b[0]].1[p].distance(skeleton.joints[b[1]].1[p]));
+        if (la - lb).abs() > BONE_STRETCH * la.max(lb) + BONE_SLACK * height {
+            return Err(format!(
+                "the {} is {la:.0} px long in pose A and {lb:.0} px in pose B",
+                bone.name
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The biped in one drawing: read from the skeleton of its opaque mask, or where that
@@ -93,9 +125,9 @@ fn pose_of(picture: &Pixmap) -> Result<PoseRig, String> {
     let mask = join::opaque(picture);
     let whole = Traced::new(mask, picture.width() as usize, picture.height() as usize)
         .ok_or("the pose is empty")?;
-    find_pose(&whole).or_else(|e| {
+    find_pose(&whole, picture).or_else(|e| {
         Traced::of_picture(picture)
-            .and_then(|parts| find_pose(&parts).ok())
+            .and_then(|parts| find_pose(&parts, picture).ok())
             .ok_or(e)
     })
 }
@@ -183,7 +215,7 @@ enum End {
     Pelvis,
     Neck,
     Head,
-    /// A limb's root, middle or end: (leg?, pairing index, 0 root / 1 middle / 2 end).
+    /// A limb's joint: (leg?, pairing index, 0 root / 1 middle / 2 end / 3 a foot's toe).
     Limb(bool, usize, usize),
 }
 
@@ -201,10 +233,12 @@ struct Layout {
     bones: Vec<LayoutBone>,
     legs: Pairing,
     arms: Pairing,
+    /// Per leg (pairing index): whether its foot is a bone of its own (in both poses).
+    feet: Vec<bool>,
 }
 
 impl Layout {
-    fn new(legs: &Pairing, arms: &Pairing) -> Self {
+    fn new(legs: &Pairing, arms: &Pairing, feet: Vec<bool>) -> Self {
         let side = |pairing: &Pairing, k: usize| match (pairing.len(), k) {
             (1, _) => "",
             (_, 0) => "near_",
@@ -212,23 +246,20 @@ impl Layout {
         };
         let limb_bones = |leg: bool, k: usize, pairing: &Pairing| {
             let s = side(pairing, k);
-            let (upper, lower) = if leg {
-                ("thigh", "shin")
-            } else {
-                ("upper_arm", "forearm")
+            let names: &[&str] = match (leg, feet.get(k)) {
+                (true, Some(true)) => &["thigh", "shin", "foot"],
+                (true, _) => &["thigh", "shin"],
+                (false, _) => &["upper_arm", "forearm"],
             };
-            [
-                LayoutBone {
-                    name: format!("{s}{upper}"),
-                    from: End::Limb(leg, k, 0),
-                    to: End::Limb(leg, k, 1),
-                },
-                LayoutBone {
-                    name: format!("{s}{lower}"),
-                    from: End::Limb(leg, k, 1),
-                    to: End::Limb(leg, k, 2),
-                },
-            ]
+            names
+                .iter()
+                .enumerate()
+                .map(|(j, name)| LayoutBone {
+                    name: format!("{s}{name}"),
+                    from: End::Limb(leg, k, j),
+                    to: End::Limb(leg, k, j + 1),
+                })
+                .collect::<Vec<_>>()
         };
         let mut bones = Vec::new();
         for k in (0..arms.len()).rev().filter(|&k| k > 0) {
@@ -257,6 +288,7 @@ impl Layout {
             bones,
             legs: legs.clone(),
             arms: arms.clone(),
+            feet,
         }
     }
 
@@ -282,7 +314,12 @@ impl Layout {
                     0 if leg => pose.pelvis,
                     0 => pose.neck,
                     1 => l.middle,
-                    _ => l.end,
+                    // Without a foot bone in both poses, the shin runs to the toe.
+                    2 if leg && !self.feet.get(k).copied().unwrap_or(false) => {
+                        l.tip.unwrap_or(l.end)
+                    }
+                    2 => l.end,
+                    _ => l.tip.unwrap_or(l.end),
                 }
             }
         }
@@ -318,8 +355,10 @@ impl Layout {
                     (_, 0) => "near_",
                     _ => "far_",
                 };
+                let has_foot = leg && self.feet.get(k).copied().unwrap_or(false);
                 let joint = match (leg, part) {
                     (true, 1) => "knee",
+                    (true, 2) if has_foot => "ankle",
                     (true, _) => "foot",
                     (false, 1) => "elbow",
                     (false, _) => "hand",

@@ -20,10 +20,11 @@ fn capsule(p: &mut Pixmap, a: Vec2, b: Vec2, r: f32, rgba: [u8; 4]) {
     }
 }
 
-/// A capsule with a two-pixel ink outline, drawn over what is there.
-fn outlined(p: &mut Pixmap, a: Vec2, b: Vec2, r: f32, rgba: [u8; 4]) {
-    capsule(p, a, b, r, INK);
-    capsule(p, a, b, r - 2.0, rgba);
+/// A capsule with an ink outline `k` times two pixels wide, its segment and radius scaled
+/// by `k`, drawn over what is there.
+fn outlined(p: &mut Pixmap, k: f32, a: Vec2, b: Vec2, r: f32, rgba: [u8; 4]) {
+    capsule(p, a * k, b * k, r * k, INK);
+    capsule(p, a * k, b * k, (r - 2.0) * k, rgba);
 }
 
 /// The joints of a test figure: pelvis, neck, head centre, and per leg (knee, foot), per
@@ -56,15 +57,20 @@ fn v(x: f32, y: f32) -> Vec2 {
 /// Draws `f` back to front: far arm, far leg, trunk, head, near leg, near arm; both legs
 /// one colour, both arms the trunk's colour.
 fn draw(f: &Figure) -> Pixmap {
-    let mut p = Pixmap::new(128, 170);
+    draw_at(f, 1.0)
+}
+
+/// [`draw`] with every length (canvas, joints, radii, outlines) `k` times as large.
+fn draw_at(f: &Figure, k: f32) -> Pixmap {
+    let mut p = Pixmap::new((128.0 * k) as u32, (170.0 * k) as u32);
     let limb = |p: &mut Pixmap, root: Vec2, [m, e]: [Vec2; 2], r: f32, c: [u8; 4]| {
-        outlined(p, root, m, r, c);
-        outlined(p, m, e, r, c);
+        outlined(p, k, root, m, r, c);
+        outlined(p, k, m, e, r, c);
     };
     limb(&mut p, f.neck, f.arms[1], 4.0, SHIRT);
     limb(&mut p, f.pelvis, f.legs[1], 5.5, LEG);
-    outlined(&mut p, f.pelvis, f.neck, TRUNK, SHIRT);
-    outlined(&mut p, f.head, f.head, HEAD, SKIN);
+    outlined(&mut p, k, f.pelvis, f.neck, TRUNK, SHIRT);
+    outlined(&mut p, k, f.head, f.head, HEAD, SKIN);
     limb(&mut p, f.pelvis, f.legs[0], 5.5, LEG);
     limb(&mut p, f.neck, f.arms[0], 4.0, SHIRT);
     p
@@ -221,7 +227,7 @@ fn figures_without_two_legs_have_no_rig() {
     assert!(find_rig([&Pixmap::new(10, 10), &bar], Vec2::ZERO).is_err());
     // A figure's joints are where its drawing is.
     let t = traced(&draw(&walker(true)));
-    assert!(find::find_pose(&t).is_ok());
+    assert!(find::find_pose(&t, &draw(&walker(true))).is_ok());
 }
 
 /// A figure standing with its legs side by side: they overlap into one blob down to the
@@ -247,7 +253,7 @@ fn legs_that_overlap_into_one_blob_are_told_apart_by_their_outlines() {
     let figure = standing();
     let picture = draw(&figure);
     // The opaque mask's skeleton has no two legs: the blob parts only at the ankles.
-    let whole = find::find_pose(&traced(&picture));
+    let whole = find::find_pose(&traced(&picture), &picture);
     assert!(whole.is_err(), "{whole:?}");
     // Cut along the ink, its parts' bones end in the two feet and the head. (Where the
     // thighs hide each other the fork of the joined bones, and so the pelvis and the
@@ -261,4 +267,50 @@ fn legs_that_overlap_into_one_blob_are_told_apart_by_their_outlines() {
     let e = error(feet[0], feet[1], truth[0], truth[1])
         .min(error(feet[0], feet[1], truth[1], truth[0]));
     assert!(e <= 3.0, "feet {feet:?}, true {truth:?}");
+}
+
+#[test]
+fn the_same_figure_drawn_four_times_as_large_gets_the_same_rig_and_parts() {
+    let (a, b) = (walker(true), walker(false));
+    let rigs = [1.0, 4.0].map(|k| {
+        find_rig([&draw_at(&a, k), &draw_at(&b, k)], Vec2::ZERO)
+            .unwrap_or_else(|e| panic!("no rig at {k}x: {e}"))
+    });
+    assert_eq!(rigs[0].bones, rigs[1].bones);
+    assert_eq!(rigs[0].skeleton.bones, rigs[1].skeleton.bones);
+    // Every joint at the same place (in the small figure's pixels, within 2 of them).
+    let mut worst: f32 = 0.0;
+    for ((name, small), (_, large)) in rigs[0].skeleton.joints.iter().zip(&rigs[1].skeleton.joints)
+    {
+        for p in 0..2 {
+            let e = small[p].distance(large[p] / 4.0);
+            assert!(
+                e <= 2.0,
+                "{name} in pose {p}: {} at 1x, {} at 4x / 4",
+                small[p],
+                large[p] / 4.0
+            );
+            worst = worst.max(e);
+        }
+    }
+    // Every pixel of the small figure in the same part as the middle of its 4 x 4 block.
+    for p in 0..2 {
+        let (small, large) = (&rigs[0].labels[p], &rigs[1].labels[p]);
+        let (mut same, mut opaque) = (0, 0);
+        for y in 0..small.height() {
+            for x in 0..small.width() {
+                let s = small.pixel(x, y);
+                let l = large.pixel(4 * x + 2, 4 * y + 2);
+                if s[3] > 0 && l[3] > 0 {
+                    opaque += 1;
+                    same += usize::from(s == l);
+                }
+            }
+        }
+        let share = same as f32 / opaque as f32;
+        assert!(
+            share >= 0.95,
+            "pose {p}: {share:.3} of pixels in the same part (worst joint {worst:.2} px)"
+        );
+    }
 }
