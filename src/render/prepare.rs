@@ -598,17 +598,21 @@ impl PosePair<'_> {
             .data()
             .chunks_exact(4)
             .map(|lab| {
-                if lab[3] >= 128 {
-                    // Labels are flat opaque colours, so premultiplied equals straight here.
-                    let c = [lab[0], lab[1], lab[2]];
-                    colours.contains(&c) || (back && !known.contains(&c))
-                } else {
-                    back
-                }
+                // Labels are flat opaque colours, so premultiplied equals straight here.
+                let c = [lab[0], lab[1], lab[2]];
+                lab[3] >= 128 && (colours.contains(&c) || (back && !known.contains(&c)))
             })
             .collect();
         for _ in 0..self.overlap {
             keep = grow_mask(&keep, picture.width() as usize);
+        }
+        // The back layer also draws what no label covers; grown, that would reach from the
+        // background into every part's outline and carry the whole figure's rim with the
+        // back part (a ghost outline wherever it moves), so it is added after the growth.
+        if back {
+            for (k, lab) in keep.iter_mut().zip(labels.data().chunks_exact(4)) {
+                *k |= lab[3] < 128;
+            }
         }
         let mut out = picture.clone();
         for (px, keep) in out.data_mut().chunks_exact_mut(4).zip(keep) {
@@ -788,5 +792,47 @@ mod tests {
                 Vec2::ONE
             ]
         );
+    }
+
+    #[test]
+    fn the_back_layer_of_found_parts_does_not_reach_into_the_figures_rim() {
+        // A 20 x 20 square, its left half part 1 (the back layer), its right half part 2;
+        // the parts overlap by two pixels where they meet, and the back layer also takes
+        // what no label covers (the background), but not the right part's rim.
+        let mut picture = Pixmap::new(30, 30);
+        picture.fill_rect([5, 5, 25, 25], [200, 40, 40, 255]);
+        let mut labels = Pixmap::new(30, 30);
+        let [r, g, b] = FoundParts::label_colour(0);
+        labels.fill_rect([5, 5, 15, 25], [r, g, b, 255]);
+        let [r, g, b] = FoundParts::label_colour(1);
+        labels.fill_rect([15, 5, 25, 25], [r, g, b, 255]);
+        let path = Path::new("a.png");
+        let components = [
+            ("part1".to_string(), FoundParts::label_colour(0)),
+            ("part2".to_string(), FoundParts::label_colour(1)),
+        ];
+        let layers = [vec![0], vec![1]];
+        let pair = PosePair {
+            paths: [path, path],
+            pictures: [picture.clone(), picture],
+            labels: Some(([path, path], [labels.clone(), labels])),
+            components: &components,
+            layers: &layers,
+            skeleton: None,
+            mode: CorrespondenceMode::Automatic,
+            overlap: AUTO_PART_OVERLAP,
+        };
+        let back = pair.layer_texture(0, &[0], true);
+        let drawn: Vec<(u32, u32)> = (0..30)
+            .flat_map(|y| (0..30).map(move |x| (x, y)))
+            .filter(|&(x, y)| back.pixel(x, y)[3] > 0)
+            .collect();
+        // Its own half and two columns into the other, nothing of the right half's rim.
+        assert!(
+            drawn
+                .iter()
+                .all(|&(x, y)| (5..17).contains(&x) && (5..25).contains(&y))
+        );
+        assert_eq!(drawn.len(), 12 * 20);
     }
 }

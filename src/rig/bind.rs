@@ -35,7 +35,7 @@ pub fn distances(picture: &Pixmap, capsules: &[Capsule]) -> Vec<f32> {
     let mut out = vec![f32::INFINITY; capsules.len() * n];
     for (b, c) in capsules.iter().enumerate() {
         for (i, px) in picture.data().chunks_exact(4).enumerate() {
-            if px[3] >= 128 {
+            if px[3] > 0 {
                 let p = Vec2::new((i % w) as f32, (i / w) as f32);
                 out[b * n + i] = segment_distance(p, c.from, c.to);
             }
@@ -55,7 +55,9 @@ fn luma(px: &[u8]) -> f32 {
     (0.299 * px[0] as f32 + 0.587 * px[1] as f32 + 0.114 * px[2] as f32) / a.max(1e-3)
 }
 
-/// The bone of every opaque pixel (`usize::MAX` for transparent ones): the front-most
+/// The bone of every pixel with any coverage (`usize::MAX` for fully transparent ones;
+/// a faint antialiased rim left unbound would go to the back layer and travel with the
+/// back-most bone, a ghost outline of the whole figure): the front-most
 /// bone (latest in `order`, back to front) whose capsule holds it, else the bone whose
 /// capsule surface is nearest.
 pub fn bind(picture: &Pixmap, capsules: &[Capsule], dist: &[f32], order: &[usize]) -> Vec<usize> {
@@ -65,7 +67,7 @@ pub fn bind(picture: &Pixmap, capsules: &[Capsule], dist: &[f32], order: &[usize
         .chunks_exact(4)
         .enumerate()
         .map(|(i, px)| {
-            if px[3] < 128 {
+            if px[3] == 0 {
                 return usize::MAX;
             }
             let inside = order

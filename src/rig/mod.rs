@@ -96,7 +96,7 @@ pub fn find_rig(pictures: [&Pixmap; 2], origin_b: Vec2) -> Result<FoundRig, Stri
 }
 
 /// A bone may stretch between the poses by this share of its length ...
-const BONE_STRETCH: f32 = 0.35;
+const BONE_STRETCH: f32 = 0.25;
 /// ... plus this share of the figure's height (short bones, a foot, are read less surely).
 const BONE_SLACK: f32 = 0.05;
 
