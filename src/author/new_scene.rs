@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::InputError;
 use crate::raster::{Pixmap, load_picture};
+use crate::rig::scene_text::skeleton_comment;
 
 use super::atomic::write_new;
 use super::staged_folder::StagedFolder;
@@ -465,8 +466,17 @@ fn scene_text(
             CutOut::Refuse => None,
         };
         t.push_str(&matte_line(rect));
+    } else if let Some(rig) = found_rig(poses) {
+        t.push_str(&rig);
     }
     t
+}
+
+/// The rig found in the two poses, as commented scene lines ([`skeleton_comment`]).
+fn found_rig(poses: &[Picture; 2]) -> Option<String> {
+    let a = load_picture(&poses[0].source).ok()?;
+    let b = load_picture(&poses[1].source).ok()?;
+    skeleton_comment([&a, &b])
 }
 
 /// The `matte` line of an actor whose pictures have no alpha.

@@ -18,6 +18,7 @@ pub mod bind;
 pub mod find;
 pub mod join;
 pub mod pelvis;
+pub mod scene_text;
 pub mod segments;
 pub mod trace;
 

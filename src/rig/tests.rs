@@ -314,3 +314,33 @@ fn the_same_figure_drawn_four_times_as_large_gets_the_same_rig_and_parts() {
         );
     }
 }
+
+#[test]
+fn the_found_rig_is_written_as_a_commented_skeleton_that_parses_uncommented() {
+    let (a, b) = (draw(&walker(true)), draw(&walker(false)));
+    let rig = find_rig([&a, &b], Vec2::ZERO).expect("a rig");
+    let text = scene_text::skeleton_comment([&a, &b]).expect("a comment");
+    assert!(text.lines().all(|l| l.starts_with('#')), "{text}");
+    let uncommented: String = text
+        .lines()
+        .skip_while(|l| *l != "# [actor.skeleton]")
+        .map(|l| format!("{}\n", &l[2..]))
+        .collect();
+    let value: toml::Value = toml::from_str(&uncommented).expect("valid TOML");
+    let skeleton = &value["actor"]["skeleton"];
+    for (name, [pa, pb]) in &rig.skeleton.joints {
+        let at = &skeleton["joints"][name.as_str()];
+        for (p, q) in [pa, pb].into_iter().enumerate() {
+            let x = at[p][0]
+                .as_float()
+                .or(at[p][0].as_integer().map(|i| i as f64));
+            assert_eq!(x, Some(q.x.round() as f64), "{name}: {uncommented}");
+        }
+    }
+    let bones = skeleton["bones"].as_array().expect("bones");
+    assert_eq!(bones.len(), rig.skeleton.bones.len());
+    // A bar has no rig, so nothing is written.
+    let mut bar = Pixmap::new(80, 30);
+    capsule(&mut bar, v(10.0, 15.0), v(70.0, 15.0), 6.0, LEG);
+    assert_eq!(scene_text::skeleton_comment([&bar, &bar]), None);
+}
