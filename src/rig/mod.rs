@@ -96,8 +96,11 @@ pub fn find_rig(pictures: [&Pixmap; 2], origin_b: Vec2) -> Result<FoundRig, Stri
     })
 }
 
-/// A bone may stretch between the poses by this share of its length ...
-const BONE_STRETCH: f32 = 0.25;
+/// A bone may stretch between the poses by this share of its length ... Chosen by
+/// leave-one-sequence-out among 0.15, 0.25 and 0.35 over seven sequences (puppet 131_01 at
+/// gaps 15 and 8, the five shared walks), by mean IoU of `--parts rig --motion rigid`: every
+/// fold chose 0.15 (held out: 0.706, 0.837, 0.804, 0.833, 0.852, 0.832, 0.927).
+const BONE_STRETCH: f32 = 0.15;
 /// ... plus this share of the figure's height (short bones, a foot, are read less surely).
 const BONE_SLACK: f32 = 0.05;
 
