@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::InputError;
 use crate::raster::{Pixmap, load_picture};
+use crate::rig::scene_text::skeleton_comment;
 use crate::scene::Cycle;
 
 use super::atomic::write_new;
@@ -518,8 +519,20 @@ fn scene_text(
             CutOut::Refuse => None,
         };
         t.push_str(&matte_line(rect));
+    } else if let Some(rig) = found_rig(poses) {
+        t.push_str(&rig);
     }
     t
+}
+
+/// The rig found in the two poses, as commented scene lines ([`skeleton_comment`]); none
+/// for a sequence of more poses (a scene's skeleton is for two poses only).
+fn found_rig(poses: &[Picture]) -> Option<String> {
+    let [a, b] = poses else {
+        return None;
+    };
+    let (a, b) = (load_picture(&a.source).ok()?, load_picture(&b.source).ok()?);
+    skeleton_comment([&a, &b])
 }
 
 /// The `matte` line of an actor whose pictures have no alpha.
