@@ -28,6 +28,21 @@ const WALKS: [(&str, &str); 4] = [
 /// The largest frame-to-frame change allowed, as a multiple of the median one.
 const MAX_CHANGE_OVER_MEDIAN: f64 = 1.5;
 
+/// `inbetween new SCENE_DIR --poses` on the eight walk drawings `{prefix}_walk0..7.png` of
+/// the folder `walk`: a scene that loops them.
+fn new_walk_loop(walk: &Path, prefix: &str, scene_dir: &Path) {
+    let poses: Vec<PathBuf> = (0..8)
+        .map(|k| walk.join(format!("{prefix}_walk{k}.png")))
+        .collect();
+    run_ok(
+        inbetween()
+            .arg("new")
+            .arg(scene_dir)
+            .arg("--poses")
+            .args(&poses),
+    );
+}
+
 /// Mean absolute difference per channel (straight RGBA) of two frames.
 fn change(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
     let sum: u64 = a
@@ -57,17 +72,7 @@ fn an_eight_pose_walk_loop_exports_90_continuous_frames() {
     for (folder, prefix) in WALKS {
         let tmp = TempDir::new("pose-sequence").unwrap();
         let scene_dir = tmp.path().join("walk");
-        let walk = data.join("registry/toon").join(folder);
-        let poses: Vec<PathBuf> = (0..8)
-            .map(|k| walk.join(format!("{prefix}_walk{k}.png")))
-            .collect();
-        run_ok(
-            inbetween()
-                .arg("new")
-                .arg(&scene_dir)
-                .arg("--poses")
-                .args(&poses),
-        );
+        new_walk_loop(&data.join("registry/toon").join(folder), prefix, &scene_dir);
         let scene = scene_dir.join("scene.toml");
         let text = std::fs::read_to_string(&scene).unwrap();
         assert!(text.contains("cycle = \"loop\""), "{text}");
@@ -175,17 +180,7 @@ fn the_editor_plays_a_walk_loop_and_saves_it_with_every_pose() {
     };
     let tmp = TempDir::new("pose-sequence-edit").unwrap();
     let scene_dir = tmp.path().join("walk");
-    let walk = data.join("registry/toon/zombie");
-    let poses: Vec<PathBuf> = (0..8)
-        .map(|k| walk.join(format!("zombie_walk{k}.png")))
-        .collect();
-    run_ok(
-        inbetween()
-            .arg("new")
-            .arg(&scene_dir)
-            .arg("--poses")
-            .args(&poses),
-    );
+    new_walk_loop(&data.join("registry/toon/zombie"), "zombie", &scene_dir);
     let file = scene_dir.join("scene.toml");
     let before = inbetween::scene::load(&file).unwrap();
     let at = before.actors[0].at;
@@ -242,17 +237,7 @@ fn a_retarget_drives_a_walk_loop_through_its_whole_cycle() {
     };
     let tmp = TempDir::new("pose-sequence-retarget").unwrap();
     let scene_dir = tmp.path().join("walk");
-    let walk = data.join("registry/toon/robot");
-    let poses: Vec<PathBuf> = (0..8)
-        .map(|k| walk.join(format!("robot_walk{k}.png")))
-        .collect();
-    run_ok(
-        inbetween()
-            .arg("new")
-            .arg(&scene_dir)
-            .arg("--poses")
-            .args(&poses),
-    );
+    new_walk_loop(&data.join("registry/toon/robot"), "robot", &scene_dir);
     let file = scene_dir.join("scene.toml");
     let content = SceneLoader::default().load(&file).unwrap();
     // A CSV column rising from 2 to 5 over 121 rows: its range maps onto the whole cycle,
@@ -289,16 +274,10 @@ fn every_step_is_fitted_once_and_the_model_file_serves_the_next_run() {
     };
     let tmp = TempDir::new("pose-sequence-model").unwrap();
     let scene_dir = tmp.path().join("walk");
-    let walk = data.join("registry/toon/male_adventurer");
-    let poses: Vec<PathBuf> = (0..8)
-        .map(|k| walk.join(format!("maleAdventurer_walk{k}.png")))
-        .collect();
-    run_ok(
-        inbetween()
-            .arg("new")
-            .arg(&scene_dir)
-            .arg("--poses")
-            .args(&poses),
+    new_walk_loop(
+        &data.join("registry/toon/male_adventurer"),
+        "maleAdventurer",
+        &scene_dir,
     );
     let scene = scene_dir.join("scene.toml");
     let render = |name: &str| {
