@@ -7,7 +7,7 @@
 //! are a function of (content, seed, n), so each worker thread draws whole chunks of
 //! frames with its own playback state and the writer takes them back in order.
 
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::Arc;
@@ -289,17 +289,10 @@ fn export_file<L: Loader>(mut loader: L, file: &Path, args: &Args) -> anyhow::Re
 
 /// A progress bar on a terminal, nothing in a pipe or a log.
 fn progress_bar(frames: u64) -> indicatif::ProgressBar {
-    if !std::io::stderr().is_terminal() {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(frames);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "exporting [{bar:30}] {pos}/{len} frames ({elapsed}, {eta} left)",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    bar
+    super::progress::bar(
+        frames,
+        "exporting [{bar:30}] {pos}/{len} frames ({elapsed}, {eta} left)",
+    )
 }
 
 /// What to draw: the prepared content, through one view, frames `0..frames`.

@@ -143,6 +143,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // one GIF frame being encoded) whatever --frames asks for.
     let mut frame = Pixmap::new(prepared.size.0, prepared.size.1);
     let mut poses = vec![0.0; prepared.actors.len()];
+    // Only a run of frames takes long enough to need a bar (one frame is a fraction of a
+    // second); on a terminal only.
+    let progress = match args.frames {
+        Some(_) => super::progress::bar(
+            order.len() as u64,
+            "rendering [{bar:30}] {pos}/{len} frames ({elapsed}, {eta} left)",
+        ),
+        None => indicatif::ProgressBar::hidden(),
+    };
     for (k, &i) in order.iter().enumerate() {
         let s = phase(i);
         for (pose, actor) in poses.iter_mut().zip(&prepared.actors) {
@@ -174,7 +183,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             gif.add(&frame)
                 .with_context(|| format!("writing {}", path.display()))?;
         }
+        progress.inc(1);
     }
+    progress.finish_and_clear();
     if let Some(out) = &args.output {
         match args.frames {
             Some(_) => eprintln!("wrote {count} frames to {}", out.display()),
