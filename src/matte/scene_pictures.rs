@@ -57,7 +57,7 @@ impl MattedPictures {
                     None => None,
                     Some(spec) => {
                         let picture = load_picture(&p.picture)?;
-                        let stage = matte_key(&[&picture], spec);
+                        let stage = matte_key(std::slice::from_ref(&picture), spec);
                         Some(reuse.get_or_try(stage, || {
                             Ok::<_, InputError>(MattedActor {
                                 poses: vec![
@@ -76,7 +76,7 @@ impl MattedPictures {
                             .iter()
                             .map(|pose| load_picture(pose))
                             .collect::<Result<Vec<_>, _>>()?;
-                        let stage = matte_key(&pictures.iter().collect::<Vec<_>>(), spec);
+                        let stage = matte_key(&pictures, spec);
                         Some(reuse.get_or_try(stage, || {
                             matte_character(scene, c, pictures, spec, &key)
                         })?)
@@ -164,7 +164,7 @@ impl MattedPictures {
 
 /// What a matte reads: the pictures' pixels and the scene's `matte` table (the matte's own
 /// parameters are the program's).
-fn matte_key(pictures: &[&Pixmap], spec: &MatteSpec) -> Key {
+fn matte_key(pictures: &[Pixmap], spec: &MatteSpec) -> Key {
     let mut key = Key::new("matte");
     for picture in pictures {
         key.picture(picture);

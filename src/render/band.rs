@@ -127,9 +127,10 @@ impl Band {
         // Each layer is drawn from the step of the key poses its phase falls in (two poses:
         // always the one step, at the phase itself).
         let whole = c.sequence.locate(placed.pose);
-        let count = match placed.phases.is_empty() {
-            true => c.step(whole.0).0.len(),
-            false => c.layers.len(),
+        let count = if placed.phases.is_empty() {
+            c.step(whole.0).0.len()
+        } else {
+            c.layers.len()
         };
         for li in 0..count {
             let (k, s) = placed
@@ -140,10 +141,8 @@ impl Band {
             let Some(layer) = layers.get(li) else {
                 continue;
             };
-            let at = match k {
-                0 => placed.offset,
-                _ => placed.offset + origin * c.scale,
-            };
+            // Step 0's origin is zero: pose 0 stands where the character is placed.
+            let at = placed.offset + origin * c.scale;
             let [a, b] = layer.sides();
             if c.blend == Blend::Single || s <= 0.0 || layer.is_still() {
                 self.move_side(layer, 0, s, c, at, view, size);
