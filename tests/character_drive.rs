@@ -6,9 +6,9 @@
 use std::path::{Path, PathBuf};
 
 use glam::Vec2;
+use inbetween::content::scene::motion::{MotionState, Rates};
+use inbetween::content::scene::{RETARGET_FILE, SceneContent, SceneLoader};
 use inbetween::motion::MotionSource;
-use inbetween::runtime::scene_content::{RETARGET_FILE, SceneContent, SceneLoader};
-use inbetween::runtime::scene_motion::{MotionState, Rates};
 use inbetween::runtime::{Content, Loader};
 use inbetween::trajectory::{PendulumSway, SwaySettings};
 use testkit::{TempDir, scene_copy};

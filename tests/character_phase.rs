@@ -6,11 +6,11 @@
 
 use std::time::Instant;
 
+use inbetween::content::scene::SceneLoader;
+use inbetween::content::scene::motion::{MotionState, Rates};
 use inbetween::motion::{MotionSource, Resampled};
 use inbetween::raster::Pixmap;
 use inbetween::render::{Renderer, View};
-use inbetween::runtime::scene_content::SceneLoader;
-use inbetween::runtime::scene_motion::{MotionState, Rates};
 use inbetween::runtime::{Content, Loader};
 use inbetween::trajectory::{
     LayerPhase, PHASE_BLOCK_CYCLES, PHASE_CYCLE_FRAMES, PhasePlay, PhaseSettings, StoredSeries,
@@ -210,7 +210,7 @@ fn layered_and_cycle_frames(scene: &str, ns: &[u64]) -> Vec<(Pixmap, Pixmap)> {
     let cycle_motions: Vec<_> = content
         .motions()
         .iter()
-        .map(|m| inbetween::runtime::scene_motion::ActorMotion {
+        .map(|m| inbetween::content::scene::motion::ActorMotion {
             layers: Vec::new(),
             joins: Vec::new(),
             ..m.clone()

@@ -20,14 +20,15 @@ use std::time::{Duration, Instant};
 use glam::Vec2;
 use image::ImageEncoder as _;
 use inbetween::author::new_scene::{self, CutOut, NewScene};
+use inbetween::content::scene::motion::scene_motions;
+use inbetween::content::show::ShowLoader;
+use inbetween::content::test_pattern::TestPatternLoader;
 use inbetween::keymotion::file::{FitSummary, FittedComponent, InputHasher, KeyMotionModel};
 use inbetween::keymotion::{ClosedSpline, Interpolation, KeyMotions};
 use inbetween::parts::PartSettings;
 use inbetween::raster::{Pixmap, decode_straight_rgba};
 use inbetween::render::{PrepareSettings, PreparedScene};
-use inbetween::runtime::show::ShowLoader;
-use inbetween::runtime::test_pattern::TestPatternLoader;
-use inbetween::runtime::{Loader, scene_motion};
+use inbetween::runtime::Loader;
 use inbetween::scene::retarget_file::parse_retargets;
 use inbetween::style::bvh;
 use inbetween::style::prepared::Prepared;
@@ -242,7 +243,7 @@ fn fuzz_scene_files() {
             return;
         }
         if let Ok(prepared) = PreparedScene::prepare(&scene, &PrepareSettings::default()) {
-            let _ = scene_motion::scene_motions(&scene, &prepared, &[]);
+            let _ = scene_motions(&scene, &prepared, &[]);
         }
     });
 }
@@ -614,7 +615,7 @@ fn fuzz_path_csv_sources() {
     std::fs::write(&csv, "t,x\n0,0\n1,2.5\n").unwrap();
     let seed_scene = inbetween::scene::load(&scene).expect("the seed scene loads");
     let prepared = PreparedScene::prepare(&seed_scene, &PrepareSettings::default()).unwrap();
-    assert!(scene_motion::scene_motions(&seed_scene, &prepared, &[]).is_ok());
+    assert!(scene_motions(&seed_scene, &prepared, &[]).is_ok());
     let lock = std::sync::Mutex::new(());
     fuzz("path csv", b"t,x\n0,0\n1,2.5\n2,-4\n3,1e3\n", |bytes| {
         let _guard = lock.lock().unwrap();
@@ -623,7 +624,7 @@ fn fuzz_path_csv_sources() {
             return;
         };
         if let Ok(prepared) = PreparedScene::prepare(&scene, &PrepareSettings::default()) {
-            let _ = scene_motion::scene_motions(&scene, &prepared, &[]);
+            let _ = scene_motions(&scene, &prepared, &[]);
         }
     });
 }

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use inbetween::runtime::scene_content::SceneLoader;
+use inbetween::content::scene::SceneLoader;
 use inbetween::runtime::{Loader, NullSink, Options, Runtime, watcher};
 use testkit::{TempDir, make_fifo, palette_png, write_whole};
 

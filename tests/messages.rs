@@ -5,8 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use inbetween::content::scene::SceneLoader;
 use inbetween::runtime::Loader as _;
-use inbetween::runtime::scene_content::SceneLoader;
 use testkit::TempDir;
 
 /// The demo scene's files in `dir`, with `edit` applied to the scene text.

@@ -9,10 +9,10 @@ mod long;
 
 use std::path::Path;
 
+use inbetween::content::scene::motion::{MotionState, Rates, scene_motions};
+use inbetween::content::scene::{Playable, phase_models};
 use inbetween::motion::MotionSource;
 use inbetween::render::PreparedScene;
-use inbetween::runtime::scene_content::{Playable, phase_models};
-use inbetween::runtime::scene_motion::{MotionState, Rates, scene_motions};
 use inbetween::scene::{self, ActorKind, Scene};
 use inbetween::thread_cpu::thread_cpu_ns;
 use inbetween::trajectory::{LayerPhase, PHASE_CYCLE_FRAMES, PhasePlay, PhaseSettings, fit_phase};

@@ -7,9 +7,9 @@
 //! of the seed), and on `rand_distr`'s normal sampler over it: a change of either, or of
 //! any motion model, changes these numbers, and must be a deliberate one.
 
+use inbetween::content::scene::SceneLoader;
+use inbetween::content::scene::motion::{MotionState, Rates};
 use inbetween::runtime::Loader;
-use inbetween::runtime::scene_content::SceneLoader;
-use inbetween::runtime::scene_motion::{MotionState, Rates};
 use testkit::scene_copy;
 
 /// The motion values of `scene` (a shipped scene folder) at each of `frames`: poses, then

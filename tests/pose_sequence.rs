@@ -6,9 +6,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use inbetween::content::scene::SceneLoader;
+use inbetween::content::scene::motion::{MotionState, Rates};
 use inbetween::runtime::Loader;
-use inbetween::runtime::scene_content::SceneLoader;
-use inbetween::runtime::scene_motion::{MotionState, Rates};
 use testkit::{TempDir, run_ok, shared_data};
 
 fn inbetween() -> Command {
@@ -230,7 +230,7 @@ fn the_editor_plays_a_walk_loop_and_saves_it_with_every_pose() {
 
 #[test]
 fn a_retarget_drives_a_walk_loop_through_its_whole_cycle() {
-    use inbetween::runtime::scene_content::RETARGET_FILE;
+    use inbetween::content::scene::RETARGET_FILE;
 
     let Some(data) = shared_data() else {
         return;

@@ -12,12 +12,12 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use inbetween::content::scene::motion::RETARGET_BLEND_SECONDS;
+use inbetween::content::scene::{RETARGET_FILE, SceneLoader};
 use inbetween::motion::MotionSource;
 use inbetween::raster::Pixmap;
 use inbetween::render::{Renderer, View};
 use inbetween::runtime::pool::Frame;
-use inbetween::runtime::scene_content::{RETARGET_FILE, SceneLoader};
-use inbetween::runtime::scene_motion::RETARGET_BLEND_SECONDS;
 use inbetween::runtime::{Loader, Options, Rotation, Runtime, Sink, StopReason, watcher};
 use inbetween::trajectory::{PendulumSway, SwaySettings};
 use testkit::write_whole;

@@ -14,11 +14,10 @@ use std::sync::atomic::{AtomicI64, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use inbetween::content::scene::SceneLoader;
+use inbetween::content::test_pattern::TestPattern;
 use inbetween::runtime::pool::Frame;
-use inbetween::runtime::scene_content::SceneLoader;
-use inbetween::runtime::{
-    Content, Loader, Options, Runtime, Sink, StopReason, TestPattern, watcher,
-};
+use inbetween::runtime::{Content, Loader, Options, Runtime, Sink, StopReason, watcher};
 
 struct Counting;
 

@@ -10,13 +10,12 @@ use std::process::Command;
 use std::sync::Arc;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
+use inbetween::content::scene::{SceneContent, SceneLoader};
+use inbetween::content::test_pattern::TestPattern;
 use inbetween::raster::{Pixmap, load_straight_rgba};
 use inbetween::render::Renderer;
-use inbetween::runtime::scene_content::{SceneContent, SceneLoader};
 use inbetween::runtime::sink::PngDirSink;
-use inbetween::runtime::{
-    Content, Loader, Options, Playback, Rotation, Runtime, TestPattern, View,
-};
+use inbetween::runtime::{Content, Loader, Options, Playback, Rotation, Runtime, View};
 
 const SIZE: (u32, u32) = (320, 180);
 

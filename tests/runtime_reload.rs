@@ -21,8 +21,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+use inbetween::content::scene::{SceneContent, SceneLoader};
 use inbetween::raster::Pixmap;
-use inbetween::runtime::scene_content::{SceneContent, SceneLoader};
 use inbetween::runtime::{Content, Loader, NullSink, Options, Runtime, StopReason, View, watcher};
 use testkit::{TempDir, scene_copy, write_whole};
 

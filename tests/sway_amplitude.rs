@@ -6,10 +6,10 @@
 
 use std::path::Path;
 
+use inbetween::content::scene::SceneLoader;
+use inbetween::content::scene::motion::{Motion, MotionState, Rates};
 use inbetween::motion::MotionSource;
 use inbetween::runtime::Loader;
-use inbetween::runtime::scene_content::SceneLoader;
-use inbetween::runtime::scene_motion::{Motion, MotionState, Rates};
 use inbetween::trajectory::{PendulumSway, SwaySettings};
 
 /// The largest `|angle|` over `frames`, over the amplitude.

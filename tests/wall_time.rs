@@ -6,11 +6,11 @@
 use std::path::Path;
 use std::sync::Arc;
 
+use inbetween::content::scene::motion::{MotionState, Rates};
+use inbetween::content::scene::{SceneContent, SceneLoader};
 use inbetween::raster::Pixmap;
 use inbetween::render::PreparedActor;
 use inbetween::runtime::playback::Playback;
-use inbetween::runtime::scene_content::{SceneContent, SceneLoader};
-use inbetween::runtime::scene_motion::{MotionState, Rates};
 use inbetween::runtime::{Loader, Rotation};
 
 fn load(scene: &str) -> Arc<SceneContent> {

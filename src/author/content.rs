@@ -10,11 +10,11 @@ use std::time::Instant;
 
 use glam::Vec2;
 
+use crate::content::scene::Playable;
+use crate::content::scene::motion::ActorMotion;
 use crate::error::InputError;
 use crate::raster::picture_size;
 use crate::render::PreparedScene;
-use crate::runtime::scene_content::Playable;
-use crate::runtime::scene_motion::ActorMotion;
 use crate::scene::{ActorKind, Scene};
 use crate::trajectory::StoredSeries;
 

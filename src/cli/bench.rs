@@ -22,8 +22,8 @@ use inbetween::runtime::metrics::Summary;
 use inbetween::runtime::{Content, Loader, NullSink, Options, Playback, Rotation, Runtime, Swap};
 
 use super::content_file::{WithLoader, with_loader};
+use super::flags::{check_writable_file, parse_size};
 use super::host_noise::{self, CpuTimes, HostNoise};
-use super::play::{check_writable_file, parse_size};
 
 /// Arguments of `inbetween bench`.
 #[derive(Args, Debug)]

@@ -2,9 +2,9 @@
 
 use std::path::{Path, PathBuf};
 
+use inbetween::content::scene::motion::{retargeted, scene_motions};
+use inbetween::content::scene::{phase_models, retarget_beside};
 use inbetween::render::{PreparedScene, default_model_path};
-use inbetween::runtime::scene_content::{phase_models, retarget_beside};
-use inbetween::runtime::scene_motion::{retargeted, scene_motions};
 use inbetween::scene::retarget_file::load_retargets;
 use inbetween::scene::{self, ActorKind, Scene};
 

@@ -6,10 +6,10 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 
+use inbetween::content::scene::{SceneLoader, retarget_beside};
+use inbetween::content::show::{ShowLoader, is_show_file};
+use inbetween::content::test_pattern::{TestPatternLoader, is_test_pattern_file};
 use inbetween::error::InputError;
-use inbetween::runtime::scene_content::{SceneLoader, retarget_beside};
-use inbetween::runtime::show::{ShowLoader, is_show_file};
-use inbetween::runtime::test_pattern::{TestPatternLoader, is_test_pattern_file};
 use inbetween::runtime::{Loader, Rotation};
 
 /// The flags that say what is played or exported and how it is drawn: the same in `play`
@@ -50,7 +50,7 @@ impl ContentArgs {
         let size = self
             .size
             .as_deref()
-            .map(|s| super::play::parse_size("--size", s))
+            .map(|s| super::flags::parse_size("--size", s))
             .transpose()?;
         Ok((size, Rotation::from_degrees(&self.rotate)?))
     }

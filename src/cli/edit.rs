@@ -31,7 +31,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let size = args
         .size
         .as_deref()
-        .map(|s| super::play::parse_size("--size", s))
+        .map(|s| super::flags::parse_size("--size", s))
         .transpose()?;
     let stop = super::signals::stop_flag()?;
     let stats = inbetween::author::window::run(&args.scene, size, &stop)?;

@@ -176,7 +176,7 @@ fn check_target(target: &Target, force: bool) -> Result<(), InputError> {
             Ok(())
         }
         Target::Gif(file) | Target::Y4m(file) | Target::Video(file, _) => {
-            super::play::check_writable_file("--output", file)?;
+            super::flags::check_writable_file("--output", file)?;
             if file.exists() && !force {
                 return Err(InputError::value(
                     "--output",

@@ -8,6 +8,7 @@ mod edit;
 mod eval;
 mod export;
 mod fit;
+mod flags;
 mod host_noise;
 mod matte;
 mod new;

@@ -499,7 +499,7 @@ fn play(a: PlayArgs) -> anyhow::Result<()> {
             InputError::value("--mode", "gated needs a model fitted with --fit joint").into(),
         );
     }
-    let size = super::play::parse_size("--size", &a.size)?;
+    let size = super::flags::parse_size("--size", &a.size)?;
     let path = a
         .path
         .as_deref()

@@ -10,25 +10,21 @@
 //! The producer owns the mutable [`Playback`] state and draws frame `n` for deadline `n`
 //! into one of [`pool::POOL_FRAMES`] buffers; the display loop presents it at
 //! `origin + n / fps` or, if it is late, shows the last frame again and counts a miss.
-//! Nothing is allocated per frame in steady state. The runtime is generic over what it plays:
-//! scenes, shows and the [`TestPattern`] all implement [`Content`].
+//! Nothing is allocated per frame in steady state. The runtime is generic over what it plays
+//! and names no content kind: scenes, shows, the test pattern and the style figure
+//! ([`crate::content`]) all implement [`Content`], and a [`Loader`] builds them from files.
 
 pub mod clock;
 pub mod content;
 pub mod display;
-pub mod drive;
 pub mod freed_memory;
 pub mod http;
 pub mod metrics;
 pub mod playback;
 pub mod pool;
 pub mod producer;
-pub mod scene_content;
-pub mod scene_motion;
-pub mod show;
 pub mod sink;
 pub mod systemd;
-pub mod test_pattern;
 pub mod watcher;
 
 use std::path::PathBuf;
@@ -45,7 +41,6 @@ pub use metrics::{Metrics, Stats};
 pub use playback::Playback;
 pub use producer::{Control, ControlMsg, Swap};
 pub use sink::{Input, NullSink, Sink, SinkSpec};
-pub use test_pattern::TestPattern;
 
 use display::DisplayParts;
 use producer::{Pacing, ProducerParts, Shared};
@@ -244,29 +239,33 @@ mod tests {
     use super::*;
     use crate::raster::Pixmap;
 
-    /// The test pattern until frame 20, then a bug.
-    struct BreaksAt20(TestPattern);
+    /// The player's own test content (the player names no content kind): frame `n` is grey
+    /// level `n % 256`, and from frame `breaks_at` on drawing it is a bug that panics.
+    struct Grey {
+        breaks_at: u64,
+    }
 
-    impl Content for BreaksAt20 {
-        type State = <TestPattern as Content>::State;
+    impl Content for Grey {
+        type State = ();
         fn canvas_size(&self) -> (u32, u32) {
-            self.0.canvas_size()
+            (64, 36)
         }
-        fn new_state(&self, seed: Option<u64>, out: (u32, u32), fps: u32) -> Self::State {
-            self.0.new_state(seed, out, fps)
-        }
-        fn render(&self, state: &mut Self::State, n: u64, view: &View, out: &mut Pixmap) {
-            assert!(n < 20, "a renderer bug at frame {n}");
-            self.0.render(state, n, view, out);
+        fn new_state(&self, _seed: Option<u64>, _out: (u32, u32), _fps: u32) -> Self::State {}
+        fn render(&self, _state: &mut (), n: u64, _view: &View, out: &mut Pixmap) {
+            assert!(n < self.breaks_at, "a renderer bug at frame {n}");
+            let level = (n % 256) as u8;
+            out.fill_rect(
+                [0, 0, out.width(), out.height()],
+                [level, level, level, 255],
+            );
         }
     }
 
     #[test]
     fn a_panicking_producer_ends_playback_with_an_error() {
         let runtime = Runtime::new(
-            Arc::new(BreaksAt20(TestPattern::default())),
+            Arc::new(Grey { breaks_at: 20 }),
             Options {
-                out_size: Some((64, 36)),
                 frames: Some(300),
                 ..Options::default()
             },
@@ -278,13 +277,15 @@ mod tests {
     #[test]
     fn limited_playback_presents_every_deadline_then_stops() {
         let runtime = Runtime::new(
-            TestPattern::default().shared(),
+            Arc::new(Grey {
+                breaks_at: u64::MAX,
+            }),
             Options {
-                out_size: Some((64, 36)),
                 frames: Some(45),
                 ..Options::default()
             },
         );
+        assert_eq!(runtime.out_size(), (64, 36), "the canvas size by default");
         let (reason, stats) = runtime.run(&mut NullSink).unwrap();
         assert_eq!(reason, StopReason::Limit);
         assert_eq!(stats.frames_presented, 45);

@@ -37,7 +37,7 @@
 //! Parsing validates everything a user can get wrong and names the file and key; it reads
 //! no other file. Resolving sources against a scene (which actor, the CSV's column, the
 //! model file's series) happens where the scene is known
-//! ([`crate::runtime::scene_content`]).
+//! ([`crate::content::scene`]).
 
 use std::collections::BTreeMap;
 use std::path::Path;

@@ -3,7 +3,7 @@
 //! and a scene character's `path` key) is parsed with the other file formats, in
 //! [`crate::scene::retarget_file`]. Resolving sources against a scene (which actor, the
 //! CSV's column, the model file's series) happens where the scene is known
-//! ([`crate::runtime::scene_content`]).
+//! ([`crate::content::scene`]).
 
 use std::path::PathBuf;
 

@@ -30,10 +30,10 @@ use std::time::{Duration, Instant};
 
 use glam::Vec2;
 
+use crate::content::scene::motion::{ActorMotion, MotionState, Rates};
 use crate::error::InputError;
 use crate::raster::Pixmap;
 use crate::render::{LayerPoses, Overlay, PreparedActor, PreparedScene, Renderer, Rotation, View};
-use crate::runtime::scene_motion::{ActorMotion, MotionState, Rates};
 use crate::scene::Scene;
 use crate::trajectory::StoredSeries;
 

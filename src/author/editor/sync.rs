@@ -4,8 +4,8 @@
 
 use std::fmt::Write as _;
 
+use crate::content::scene::motion::{MotionState, Rates, scene_motions};
 use crate::error::InputError;
-use crate::runtime::scene_motion::{MotionState, Rates, scene_motions};
 use crate::scene::{ActorKind, Scene};
 
 use super::super::content::{EditorContent, PendingPreparation, prepares_differently};

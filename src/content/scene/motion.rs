@@ -388,7 +388,7 @@ fn layer_drive_stream(i: usize, l: usize) -> u64 {
 
 /// The motions the scene file gives its actors (sway seeds derived from the scene seed).
 /// `phase_models[i]` holds one fitted phase model per layer of actor `i` when that
-/// character plays with variation (see [`crate::runtime::scene_content`]). Reads the
+/// character plays with variation (see [`crate::content::scene`]). Reads the
 /// sources of characters' paths (CSV, BVH, the model file's series); errors name the scene
 /// file and the key.
 pub fn scene_motions(

@@ -9,9 +9,9 @@ use std::sync::Arc;
 
 use glam::Vec2;
 
-use super::content::{Content, Loader, View, read_file, utf8};
 use crate::error::InputError;
 use crate::raster::{MAX_PICTURE_SIDE, Pixmap};
+use crate::runtime::content::{Content, Loader, View, read_file, utf8};
 use crate::trajectory::{BLOCK_FRAMES, BlockGenerator, Blocked, FADE_FRAMES, block_seed};
 
 /// The test pattern's parameters (all of its picture follows from these, the seed and n).

@@ -25,8 +25,8 @@ use std::sync::Arc;
 use crate::error::InputError;
 use crate::raster::Pixmap;
 
-use super::content::{Content, Loader, View, utf8};
-use super::playback::blend_into;
+use crate::runtime::content::{Content, Loader, View, utf8};
+use crate::runtime::playback::blend_into;
 
 /// How one entry hands over to the next.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -345,9 +345,9 @@ impl<L: Loader> Loader for ShowLoader<L> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::runtime::TestPattern;
+    use crate::content::test_pattern::TestPattern;
+    use crate::content::test_pattern::TestPatternLoader;
     use crate::runtime::content::Rotation;
-    use crate::runtime::test_pattern::TestPatternLoader;
 
     fn pattern(bg: [u8; 3]) -> Arc<TestPattern> {
         Arc::new(TestPattern {

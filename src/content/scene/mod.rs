@@ -1,12 +1,20 @@
-//! Scenes as runtime content: a prepared scene plus the motion that drives each actor.
+//! Scenes as content: a prepared scene plus the motion that drives each actor.
 //!
 //! A character's phase follows its base timing (pose A -> B -> A, eased, once per
 //! `period`, or each layer by its BARMA forecast) and may travel along a `path`; a prop with
 //! a `sway` table swings from a wind-driven damped pendulum. A `retarget.toml` beside the
 //! scene (or given with `--retarget`) replaces the sway of the props it names, or the
 //! phase of a character's layers, or its path; editing it swaps the new motion in while the
-//! pictures stay prepared (see [`super::scene_motion`]). Every source is a function of
+//! pictures stay prepared (see [`motion`]). Every source is a function of
 //! (scene, seed, n), so frame n is reproducible.
+//!
+//! The folder holds this module ([`SceneContent`], its [`SceneLoader`] and the
+//! [`Playable`] the editor shares), [`motion`] (what moves each actor, how a retarget
+//! changes it, the blend at a swap) and [`drive`] (trajectory sources resolved into a
+//! layer's phase or a path). It may import the scene file ([`crate::scene`]), the prepared
+//! scene and renderer ([`crate::render`]), the motion sources ([`crate::motion`],
+//! [`crate::trajectory`], [`crate::style`]'s trajectories) and, of the player, only the
+//! [`Content`] and [`Loader`] traits; the player never imports it.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -23,8 +31,11 @@ use crate::scene::retarget_file::load_retargets;
 use crate::scene::{self, ActorKind, Scene};
 use crate::trajectory::{PhaseSettings, StoredSeries, fit_phase, load_series, store_series};
 
-use super::content::{Content, Loader, View, utf8};
-use super::scene_motion::{ActorMotion, MotionState, Rates, retargeted, scene_motions};
+use self::motion::{ActorMotion, MotionState, Rates, retargeted, scene_motions};
+use crate::runtime::content::{Content, Loader, View, utf8};
+
+pub mod drive;
+pub mod motion;
 
 /// The retarget file a scene picks up from its own folder.
 pub const RETARGET_FILE: &str = "retarget.toml";
@@ -465,7 +476,7 @@ mod tests {
 
     fn amplitude_deg(content: &SceneContent, actor: usize) -> f64 {
         match &content.motions()[actor].motion {
-            super::super::scene_motion::Motion::Sway(s) => s.amplitude_rad.to_degrees(),
+            motion::Motion::Sway(s) => s.amplitude_rad.to_degrees(),
             other => panic!("actor {actor} does not sway from a pendulum: {other:?}"),
         }
     }
