@@ -9,9 +9,8 @@
 //! (scene, seed, n), so frame n is reproducible.
 //!
 //! The folder holds this module ([`SceneContent`], its [`SceneLoader`] and the
-//! [`Playable`] the editor shares), [`motion`] (what moves each actor, how a retarget
-//! changes it, the blend at a swap) and [`drive`] (trajectory sources resolved into a
-//! layer's phase or a path). It may import the scene file ([`crate::scene`]), the prepared
+//! [`Playable`] the editor shares) and [`motion`] (what moves each actor, the trajectories
+//! that drive a character, how a retarget changes them, the blend at a swap). It may import the scene file ([`crate::scene`]), the prepared
 //! scene and renderer ([`crate::render`]), the motion sources ([`crate::motion`],
 //! [`crate::trajectory`], [`crate::style`]'s trajectories) and, of the player, only the
 //! [`Content`] and [`Loader`] traits; the player never imports it.
@@ -34,7 +33,6 @@ use crate::trajectory::{PhaseSettings, StoredSeries, fit_phase, load_series, sto
 use self::motion::{ActorMotion, MotionState, Rates, retargeted, scene_motions};
 use crate::runtime::content::{Content, Loader, View, utf8};
 
-pub mod drive;
 pub mod motion;
 
 /// The retarget file a scene picks up from its own folder.

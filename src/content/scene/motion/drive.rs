@@ -21,7 +21,7 @@ use crate::trajectory::{
     FADE_FRAMES, RetargetSource, SwaySettings, block_seed, load_series, read_csv_column,
 };
 
-use super::motion::{Motion, Rates};
+use super::model::{Motion, Rates};
 
 /// A source driving one value of a character, its values mapped from `range` onto
 /// 0..`span`.
