@@ -34,11 +34,13 @@
 //! - [`motion`]: the motion-source interface (one scalar per frame) and the base timing.
 //! - [`trajectory`]: BARMA fit and step-wise forecast, the pendulum, motion sources for
 //!   sway and character phase, and what a retarget drives (its file is read by [`scene`]).
-//! - [`runtime`]: real-time playback: producer thread, frame pool, display loop on absolute
-//!   deadlines, sinks (window, PNG, GIF, y4m), hot reload, metrics. Generic over content.
+//! - [`runtime`]: the player: producer thread, frame pool, display loop on absolute
+//!   deadlines, sinks (window, PNG, GIF, y4m), hot reload, metrics. Generic over the
+//!   [`runtime::Content`] trait; it names no content kind.
 //! - [`reuse`]: prepared stages kept by content, so a reload re-does only what changed.
-//! - [`content`]: content kinds outside the runtime's own: the style figure (a style model
-//!   drawn frame by frame) and its window, so [`style`] never imports the player.
+//! - [`content`]: what the player plays, each kind in its own place: scenes (prepared
+//!   pictures plus each actor's motion, retargets and the blend at a swap), shows, the test
+//!   pattern, and the style figure with its window (so [`style`] never imports the player).
 //! - [`seeded_rng`]: the one named generator (ChaCha8) behind every seeded stream.
 //! - [`csv_input`]: the one CSV dialect every CSV input is read in (the `csv` crate).
 //! - [`error`]: the error kinds that map to the program's exit codes.

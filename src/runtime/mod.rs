@@ -13,6 +13,11 @@
 //! Nothing is allocated per frame in steady state. The runtime is generic over what it plays
 //! and names no content kind: scenes, shows, the test pattern and the style figure
 //! ([`crate::content`]) all implement [`Content`], and a [`Loader`] builds them from files.
+//!
+//! The folder may import the frame buffers ([`crate::raster`]), the [`View`] and
+//! [`Rotation`] it hands to content ([`crate::render`]), and the leaf utilities (errors,
+//! input files, thread clocks, the atomic write behind `--stats`); never a content kind or
+//! the stages behind one.
 
 pub mod clock;
 pub mod content;
