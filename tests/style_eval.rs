@@ -1,11 +1,11 @@
 //! The held-out measurement on real data: on both shared takes, each hv-block test block is
 //! held out in turn (1 s left out on either side), the whole fit (PCA, selection by its own
 //! hv-block cross-validation, EM) runs on the rest, and the chosen model and one Gaussian
-//! are scored on the block. The figures are printed whatever they show (`inbetween style fit
-//! --holdout` prints the same table); the test asserts the protocol: every frame is held out
-//! once, no training frame is within a second of its block, and the figures are those of
-//! models that never saw the block. The pooled figures are the table of `docs/style.md`,
-//! which each test checks for its take.
+//! are scored on the block. The figures are printed (`inbetween style fit --holdout` prints
+//! the same table); the test asserts the protocol: every frame is held out once, no training
+//! frame is within a second of its block, and the figures are those of models that never
+//! saw the block; and that on those blocks the chosen models are no worse than one Gaussian.
+//! The pooled figures are the table of `docs/style.md`, which each test checks for its take.
 
 #[path = "support/docs_table.rs"]
 mod docs_table;
@@ -109,6 +109,11 @@ fn check(file: &str, kinds: &[StyleKind], row: &str) {
     for s in [best, one] {
         assert!(ll(s).is_finite() && s.error.is_finite() && s.plausibility > 0.0);
     }
+    // On blocks no choice saw, the chosen models are no worse than one Gaussian: as likely
+    // or more, as accurate within selection's tolerance, as near to performed poses.
+    assert!(ll(best) >= ll(one), "{file}: held-out likelihood");
+    assert!(best.error <= select::ERROR_TOLERANCE * one.error, "{file}: error");
+    assert!(best.plausibility <= one.plausibility, "{file}: plausibility");
     // The nearest training frame is plausible by construction but jumps along a curve, and a
     // held-out pose is never a training pose, so it is not exact either.
     let nearest = &h.nearest().scores;

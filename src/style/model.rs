@@ -416,6 +416,7 @@ impl ModelFile {
                         jump_ratio: p.jump_ratio,
                     }),
                     folds: r.folds,
+                    fold_log_likelihoods: Vec::new(),
                 })
                 .collect(),
             training_styles: self.training_styles,

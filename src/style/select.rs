@@ -20,13 +20,20 @@
 //!
 //! Likelihood alone picks the broadest model, one Gaussian, whose synthesised poses average
 //! everything the performer did at a style value. When a [`PoseScorer`] is given, every
-//! fold's model also synthesises the poses of its held-out frames from their style values,
-//! and the most likely candidate wins among those whose poses are [`PLAUSIBILITY_GAIN`]
-//! nearer to performed ones than the reference's (M = 1 with a full covariance and the first
-//! floor, the paper's single Gaussian), with at most [`ERROR_TOLERANCE`] times its pose
-//! error, and smooth along a style curve on every fold (largest jump at most [`JUMP_LIMIT`]
-//! times the median). When none gains plausibility, the most likely of those accurate and
-//! smooth enough wins; without a scorer, or when none is that either, the most likely.
+//! fold's model also synthesises the poses of its held-out frames from their style values.
+//! A candidate is *sound* when its pose error is at most [`ERROR_TOLERANCE`] times the
+//! reference's (M = 1 with a full covariance and the first floor, the paper's single
+//! Gaussian) and it is smooth along a style curve on every fold (largest jump at most
+//! [`JUMP_LIMIT`] times the median). The most likely sound candidate is the default; a sound
+//! candidate whose poses are [`PLAUSIBILITY_GAIN`] nearer to performed ones than the
+//! reference's replaces it only when it is not less likely by more than the fold-to-fold
+//! spread: the mean over the folds of its held-out likelihood less the default's, fold by
+//! fold, is at least minus its standard error (the one-standard-error rule). Without that
+//! guard the plausibility gain bought mixtures that the folds themselves found less likely
+//! (on Boxing_Toes' last quarter M = 8, floor 0.3: 11 per frame below one Gaussian of the
+//! same floor on average, below it on every fold), and on blocks they never saw those
+//! mixtures were less likely still. Without a scorer, or when no
+//! candidate is sound, the most likely wins.
 //!
 //! Fits run on worker threads; their results are combined in (candidate, fold) order,
 //! whatever order the threads finish in, so the same input gives the same table and model
@@ -206,6 +213,10 @@ pub struct SelectionRow {
     pub poses: Option<PoseCv>,
     /// Folds it was scored on: all of them, or 1 when screening left it out.
     pub folds: usize,
+    /// Mean held-out `log P(x | theta)` per frame on each fold it was scored on, in fold
+    /// order: what the one-standard-error rule compares fold by fold. Empty in a table read
+    /// from a model file (only the choice needs it).
+    pub fold_log_likelihoods: Vec<f64>,
 }
 
 /// The table the model was chosen from.
@@ -340,6 +351,16 @@ fn row_of(
             jump_ratio: jump,
         }),
         folds: results.len(),
+        fold_log_likelihoods: results
+            .iter()
+            .map(|(l, k, _)| {
+                if *k > 0 {
+                    l / *k as f64
+                } else {
+                    f64::NEG_INFINITY
+                }
+            })
+            .collect(),
     }
 }
 
@@ -498,13 +519,56 @@ fn keep_after_screening(rows: &[SelectionRow]) -> Vec<usize> {
     kept
 }
 
-/// The index of the chosen row among `among`: with pose scores, the most likely candidate
-/// among those that are at least [`PLAUSIBILITY_GAIN`] more plausible than the reference, at
-/// most [`ERROR_TOLERANCE`] times its pose error and smooth on every fold (see the module
-/// documentation); when none gains plausibility, the most likely of those accurate and
-/// smooth enough; without pose scores, or when none is that either, the most likely.
+/// The index of the chosen row among `among` (see the module documentation): the most
+/// likely sound candidate (accurate and smooth) is the default; the most likely sound
+/// candidate with a plausibility gain replaces it when [`within_spread`] of it; without
+/// pose scores, or when no candidate is sound, the most likely.
 fn choose(rows: &[SelectionRow], among: &[usize]) -> usize {
-    ranked(rows, among).first().copied().unwrap_or(0)
+    let reference = reference_poses(rows);
+    let by_likelihood = |tiers: &[u8]| {
+        among
+            .iter()
+            .copied()
+            .filter(|&i| tiers.contains(&tier(&rows[i], reference)))
+            .max_by(|&a, &b| {
+                rows[a]
+                    .heldout_log_likelihood
+                    .total_cmp(&rows[b].heldout_log_likelihood)
+                    .then(b.cmp(&a))
+            })
+    };
+    let Some(default) = by_likelihood(&[0, 1]).or_else(|| by_likelihood(&[2])) else {
+        return 0;
+    };
+    let mut plausible: Vec<usize> = among
+        .iter()
+        .copied()
+        .filter(|&i| tier(&rows[i], reference) == 0)
+        .filter(|&i| within_spread(&rows[i], &rows[default]))
+        .collect();
+    plausible.sort_by(|&a, &b| {
+        rows[b]
+            .heldout_log_likelihood
+            .total_cmp(&rows[a].heldout_log_likelihood)
+            .then(a.cmp(&b))
+    });
+    plausible.first().copied().unwrap_or(default)
+}
+
+/// Whether `row` is not less likely than `default` by more than the fold-to-fold spread:
+/// the per-fold differences of held-out likelihood (row less default) have a mean of at
+/// least minus their standard error. Rows without the same folds are compared by their
+/// pooled likelihood alone.
+fn within_spread(row: &SelectionRow, default: &SelectionRow) -> bool {
+    let (a, b) = (&row.fold_log_likelihoods, &default.fold_log_likelihoods);
+    if a.len() != b.len() || a.len() < 2 {
+        return row.heldout_log_likelihood >= default.heldout_log_likelihood;
+    }
+    let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+    let k = d.len() as f64;
+    let mean = d.iter().sum::<f64>() / k;
+    let variance = d.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (k - 1.0);
+    mean >= -(variance / k).sqrt()
 }
 
 #[cfg(test)]
@@ -558,10 +622,11 @@ mod tests {
         }
     }
 
+    /// A row scored on every fold with these per-fold likelihoods (pooled: their mean).
     fn row(
         m: usize,
         floor: f64,
-        ll: f64,
+        folds: [f64; FOLDS],
         error: f64,
         plausibility: f64,
         jump: f64,
@@ -571,54 +636,53 @@ mod tests {
             form: CovarianceForm::Full,
             floor,
             parameters: m,
-            heldout_log_likelihood: ll,
+            heldout_log_likelihood: folds.iter().sum::<f64>() / FOLDS as f64,
             poses: Some(PoseCv {
                 error,
                 plausibility,
                 jump_ratio: jump,
             }),
             folds: FOLDS,
+            fold_log_likelihoods: folds.to_vec(),
         }
     }
 
     #[test]
-    fn the_most_likely_candidate_with_a_plausibility_gain_wins() {
+    fn a_plausibility_gain_wins_only_within_the_fold_to_fold_spread() {
         let rows = vec![
-            // The reference: most likely, but not more plausible than itself.
-            row(1, 1e-3, -10.0, 2.0, 1.0, 1.2),
-            // Plausible enough, but less likely than the next one.
-            row(2, 1e-3, -30.0, 2.0, 0.8, 2.0),
-            row(3, 0.1, -20.0, 2.05, 0.84, 2.5),
-            // More likely still, but each fails one condition.
-            row(4, 0.1, -12.0, 2.2, 0.7, 2.0),
-            row(5, 0.1, -13.0, 2.0, 0.9, 2.0),
-            row(6, 0.1, -14.0, 2.0, 0.7, 3.5),
+            // The reference: the most likely sound candidate, the default.
+            row(1, 1e-3, [-10.0; 4], 2.0, 1.0, 1.2),
+            // More plausible, but less likely on every fold: a real loss, never chosen.
+            row(2, 1e-3, [-30.0; 4], 2.0, 0.8, 2.0),
+            // More plausible and less likely by 2 on average, but by less than the spread
+            // of its per-fold differences (6, 4, 2, -20: standard error 6.1).
+            row(3, 0.1, [-4.0, -6.0, -8.0, -30.0], 2.05, 0.84, 2.5),
+            // More likely still, but each fails one condition: error, gain, smoothness.
+            row(4, 0.1, [-8.0; 4], 2.2, 0.7, 2.0),
+            row(5, 0.1, [-13.0; 4], 2.0, 0.9, 2.0),
+            row(6, 0.1, [-9.0; 4], 2.0, 0.7, 3.5),
         ];
         let all = |rows: &[SelectionRow]| (0..rows.len()).collect::<Vec<_>>();
-        assert_eq!(choose(&rows, &all(&rows)), 2);
-        // Only rows that ran on every fold can win.
-        assert_eq!(choose(&rows, &[0, 1, 3]), 1);
+        assert_eq!(choose(&rows, &all(&rows)), 2, "M = 3");
+        // Only rows that ran on every fold can win; a consistent loss keeps the default.
+        assert_eq!(choose(&rows, &[0, 1, 3]), 0);
+        // The same gain with the loss spread evenly over the folds is a real loss.
+        let mut even = rows.clone();
+        even[2] = row(3, 0.1, [-12.0; 4], 2.05, 0.84, 2.5);
+        assert_eq!(choose(&even, &all(&even)), 0);
         // Screening keeps every single Gaussian and the best four mixtures.
         assert_eq!(keep_after_screening(&rows), vec![0, 1, 2, 3, 4]);
         let mut floors = rows.clone();
         floors[5].m = 1;
         assert_eq!(keep_after_screening(&floors), vec![0, 1, 2, 3, 4, 5]);
-        // Without a plausibility gain the most likely accurate and smooth candidate wins.
-        let mut no_gain = rows.clone();
-        no_gain.retain(|r| !matches!(r.m, 2 | 3));
-        no_gain[0].poses = Some(PoseCv {
-            jump_ratio: 3.2,
-            ..no_gain[0].poses.unwrap()
-        });
-        assert_eq!(
-            choose(&no_gain, &all(&no_gain)),
-            2,
-            "M = 5 is accurate and smooth"
-        );
-        // Without any such candidate the most likely wins.
-        assert_eq!(choose(&no_gain[..1], &[0]), 0);
+        // The default is the most likely sound candidate, a mixture when it is that.
+        let mut likely = rows.clone();
+        likely[4] = row(5, 0.1, [-9.5; 4], 2.0, 0.9, 2.0);
+        assert_eq!(choose(&likely, &[0, 1, 4, 5]), 4, "M = 5");
+        // Without any sound candidate the most likely wins.
+        assert_eq!(choose(&rows, &[3, 5]), 3);
         let mut without_poses = rows.clone();
         without_poses[2].poses = None;
-        assert_eq!(choose(&without_poses, &all(&without_poses)), 0);
+        assert_eq!(choose(&without_poses, &all(&without_poses)), 3);
     }
 }
