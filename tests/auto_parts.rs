@@ -2,7 +2,7 @@
 //! piece; one-part figures, unrelated poses and a part seen in one pose only render without
 //! error; identical poses stay exact; the shared walk cycles find several parts, and on the
 //! robot the parts its drawing shows: each accent it is painted with (the yellow eye, the pink
-//! chest gem) is a part of its own in both poses.
+//! chest gem) is a part of its own in both poses, in front of the part it is painted on.
 
 use std::process::Command;
 
@@ -328,11 +328,10 @@ fn each_accent_of_the_robot_is_a_part_of_its_own_in_both_poses() {
 }
 
 /// An accent painted inside another part can only be seen if it is in front of it, so the
-/// painter's order must put it later. The gem is; the eye is not today: it and its socket do
-/// not move apart between the poses, so `parts::depth` casts no vote between them and the eye
-/// falls to the back. Run with `--ignored` once depth orders enclosed parts.
+/// painter's order must put it later. The eye and its socket do not move apart between the
+/// poses, so no part covers the other; the evidence is the outline: the eye is enclosed by
+/// what it is painted on in both poses (`parts::depth`'s enclosure votes).
 #[test]
-#[ignore = "the eye is ordered behind its socket (parts::depth has no vote for parts that move together)"]
 fn each_accent_of_the_robot_is_in_front_of_what_it_is_painted_on() {
     let Some(data) = shared_data() else { return };
     let (pictures, found) = robot_parts(&data);
