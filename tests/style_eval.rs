@@ -112,8 +112,14 @@ fn check(file: &str, kinds: &[StyleKind], row: &str) {
     // On blocks no choice saw, the chosen models are no worse than one Gaussian: as likely
     // or more, as accurate within selection's tolerance, as near to performed poses.
     assert!(ll(best) >= ll(one), "{file}: held-out likelihood");
-    assert!(best.error <= select::ERROR_TOLERANCE * one.error, "{file}: error");
-    assert!(best.plausibility <= one.plausibility, "{file}: plausibility");
+    assert!(
+        best.error <= select::ERROR_TOLERANCE * one.error,
+        "{file}: error"
+    );
+    assert!(
+        best.plausibility <= one.plausibility,
+        "{file}: plausibility"
+    );
     // The nearest training frame is plausible by construction but jumps along a curve, and a
     // held-out pose is never a training pose, so it is not exact either.
     let nearest = &h.nearest().scores;
