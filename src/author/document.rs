@@ -22,6 +22,7 @@ use crate::error::InputError;
 use crate::scene::{self, Scene};
 
 use super::atomic::write_atomically;
+use super::skeleton_table::add_found_skeleton;
 
 /// A value of a prop's sway the editor changes by keys.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -114,6 +115,9 @@ pub struct SceneDocument {
     redo: Vec<String>,
     /// How many times the file was found changed by another program and taken as it was.
     outside_changes: u64,
+    /// The rig found for a character the file gives no `[actor.skeleton]` (the actor and
+    /// its skeleton): a joint edit on that actor writes it whole, with the joint moved.
+    found: Option<(usize, scene::SkeletonSpec)>,
 }
 
 /// A number as the scene file writes it: whole numbers without a fraction, others rounded
@@ -181,6 +185,7 @@ impl SceneDocument {
             undo: Vec::new(),
             redo: Vec::new(),
             outside_changes: 0,
+            found: None,
         })
     }
 
@@ -233,6 +238,13 @@ impl SceneDocument {
         self.redo.clear();
         self.outside_changes += 1;
         Ok(())
+    }
+
+    /// Offers the rig found for character `actor` (which the file gives no skeleton): an
+    /// [`Edit::Joint`] on it then adds the whole rig as its `[actor.skeleton]`, the joint
+    /// moved ([`add_found_skeleton`]). Replaces any rig offered before.
+    pub fn offer_found_skeleton(&mut self, actor: usize, skeleton: scene::SkeletonSpec) {
+        self.found = Some((actor, skeleton));
     }
 
     /// Whether there is a save to undo, and one to redo.
@@ -317,14 +329,21 @@ impl SceneDocument {
         at: Vec2,
     ) -> Result<(), InputError> {
         let key = format!("actor[{actor}].skeleton");
-        let name = match self.scene.actors.get(actor).map(|a| &a.kind) {
-            Some(scene::ActorKind::Character(c)) => c
-                .skeleton
-                .as_ref()
-                .and_then(|s| s.joints.get(joint))
-                .map(|(name, _)| name.as_str()),
+        let written = match self.scene.actors.get(actor).map(|a| &a.kind) {
+            Some(scene::ActorKind::Character(c)) => c.skeleton.as_ref(),
             _ => None,
         };
+        if let (None, Some((_, found))) = (written, self.found.as_ref().filter(|f| f.0 == actor))
+            && table.get("skeleton").is_none()
+            && joint < found.joints.len()
+            && pose < 2
+        {
+            add_found_skeleton(table, found, (joint, pose, at));
+            return Ok(());
+        }
+        let name = written
+            .and_then(|s| s.joints.get(joint))
+            .map(|(name, _)| name.as_str());
         let (Some(name), Some(poses)) = (
             name,
             table
@@ -594,6 +613,93 @@ mod tests {
             "{err}"
         );
         assert_eq!(std::fs::read_to_string(&file).unwrap(), text);
+    }
+
+    #[test]
+    fn a_joint_moved_on_a_found_rig_writes_the_whole_rig_under_its_own_actor() {
+        let dir = demo_copy();
+        let file = dir.path().join("scene.toml");
+        // A prop after the robot: the robot's new table must stay under the robot.
+        let original = std::fs::read_to_string(&file).unwrap()
+            + "\n[[actor]]\nname = \"rock\"\npicture = \"bush.png\"\nat = [0, 126]\n";
+        std::fs::write(&file, &original).unwrap();
+        let mut doc = SceneDocument::open(&file).unwrap();
+        let found = scene::SkeletonSpec {
+            joints: vec![
+                ("hip".into(), [Vec2::new(48.2, 84.0), Vec2::new(50.0, 84.4)]),
+                (
+                    "neck".into(),
+                    [Vec2::new(48.0, 40.0), Vec2::new(50.0, 40.0)],
+                ),
+            ],
+            bones: vec![[1, 0]],
+            attach: vec![(0, 0)],
+        };
+        let edit = Edit::Joint {
+            actor: 2,
+            joint: 1,
+            pose: 1,
+            at: Vec2::new(53.0, 37.0),
+        };
+        let err = doc.apply(edit, |_| Ok(())).unwrap_err().to_string();
+        assert!(err.contains("no `[actor.skeleton]`"), "{err}");
+        doc.offer_found_skeleton(2, found.clone());
+        doc.apply(edit, |_| Ok(())).unwrap();
+        let saved = std::fs::read_to_string(&file).unwrap();
+        assert!(
+            saved.starts_with(&original[..original.find("\n[[actor]]\nname = \"rock\"").unwrap()]),
+            "everything before is kept:\n{saved}"
+        );
+        assert!(
+            saved.contains("# The rig `inbetween` found"),
+            "the table says where it came from:\n{saved}"
+        );
+        let robot_at = saved.find("name = \"robot\"").unwrap();
+        let table_at = saved.find("[actor.skeleton]").unwrap();
+        let rock_at = saved.find("name = \"rock\"").unwrap();
+        assert!(robot_at < table_at && table_at < rock_at, "{saved}");
+        let ActorKind::Character(robot) = &doc.scene().actors[2].kind else {
+            panic!("the robot is a character")
+        };
+        let written = robot
+            .skeleton
+            .as_ref()
+            .expect("the rig is the robot's skeleton now");
+        assert_eq!(
+            written.joints,
+            vec![
+                (
+                    "hip".to_string(),
+                    [Vec2::new(48.0, 84.0), Vec2::new(50.0, 84.0)]
+                ),
+                (
+                    "neck".to_string(),
+                    [Vec2::new(48.0, 40.0), Vec2::new(53.0, 37.0)]
+                ),
+            ]
+        );
+        assert_eq!(written.bones, vec![[1, 0]]);
+        assert_eq!(doc.scene().actors.len(), 4);
+        // From then on a joint edit moves the written joint in place.
+        doc.apply(
+            Edit::Joint {
+                actor: 2,
+                joint: 0,
+                pose: 0,
+                at: Vec2::new(47.0, 88.0),
+            },
+            |_| Ok(()),
+        )
+        .unwrap();
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert_eq!(
+            text,
+            saved.replace("hip = [[48, 84], [50, 84]]", "hip = [[47, 88], [50, 84]]")
+        );
+        // Undo takes the table out again.
+        doc.undo().unwrap().unwrap();
+        doc.undo().unwrap().unwrap();
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), original);
     }
 
     #[test]

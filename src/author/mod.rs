@@ -21,6 +21,7 @@ pub mod content;
 pub mod document;
 pub mod editor;
 pub mod new_scene;
+pub mod skeleton_table;
 pub mod staged_folder;
 pub mod text;
 pub mod window;
