@@ -525,15 +525,21 @@ fn scene_text(
     t
 }
 
-/// The rig found in the two poses, as commented scene lines ([`skeleton_comment`]); none
-/// for a sequence of more poses (a scene's skeleton is for two poses only).
+/// The rig found in the two poses, as commented scene lines ([`skeleton_comment`]); for a
+/// sequence of more poses, a comment saying why none is written (a scene's skeleton gives
+/// its joints in two poses).
 fn found_rig(poses: &[Picture]) -> Option<String> {
     let [a, b] = poses else {
-        return None;
+        return Some(SEQUENCE_RIG.to_string());
     };
     let (a, b) = (load_picture(&a.source).ok()?, load_picture(&b.source).ok()?);
     skeleton_comment([&a, &b])
 }
+
+/// What a key-pose sequence's scene says in place of a found rig.
+const SEQUENCE_RIG: &str = "# No rig is written for a key-pose sequence: an `[actor.skeleton]` gives its joints in two\n\
+     # poses only. `render --parts rig` finds each step's rig from its own two poses, and J in\n\
+     # `inbetween edit` shows the rig of the first two.\n";
 
 /// The `matte` line of an actor whose pictures have no alpha.
 fn matte_line(rect: Option<[u32; 4]>) -> String {

@@ -1,8 +1,9 @@
 //! A character's skeleton in the editor: J holds the selected character in pose A, then
 //! pose B, drawn with its correspondences and parts (as `render --debug` draws them) and
-//! its `[actor.skeleton]` bones and joints on top; a joint is dragged in the pose held,
-//! and its new position (that pose's picture pixels) is saved once the character has
-//! prepared with it.
+//! its `[actor.skeleton]` bones and joints on top, or, without one, the rig the program
+//! finds ([`super::found_rig`], drawn in its own colour until saved); a joint is dragged in
+//! the pose held, and its new position (that pose's picture pixels) is saved once the
+//! character has prepared with it.
 
 use std::fmt::Write as _;
 
@@ -19,6 +20,9 @@ use super::{Drag, Editor, GREY, HANDLE_GRAB, WHITE};
 /// A joint at rest, and a bone.
 const JOINT: u32 = 0x0000_e0ff;
 const BONE: u32 = 0x0000_a0c0;
+/// A joint and a bone of a found rig not saved yet.
+const FOUND_JOINT: u32 = 0x00ff_60ff;
+const FOUND_BONE: u32 = 0x00c0_40c0;
 /// Half the side of a joint's square handle, screen pixels.
 const KNOB: i32 = 3;
 
@@ -78,7 +82,7 @@ impl Editor {
     }
 
     /// Actor `i`'s `[actor.skeleton]` as saved.
-    fn skeleton(&self, i: usize) -> Option<&SkeletonSpec> {
+    pub(super) fn skeleton(&self, i: usize) -> Option<&SkeletonSpec> {
         match &self.document.scene().actors.get(i)?.kind {
             ActorKind::Character(c) => c.skeleton.as_ref(),
             ActorKind::Prop(_) => None,
@@ -113,8 +117,9 @@ impl Editor {
         {
             return Some((at, rgb));
         }
-        let (_, both) = self.skeleton(i)?.joints.get(j)?;
-        Some((both[pose], JOINT))
+        let (rig, written) = self.shown_rig(i)?;
+        let (_, both) = rig.joints.get(j)?;
+        Some((both[pose], if written { JOINT } else { FOUND_JOINT }))
     }
 
     /// Joint `j` of the held pose on the output, with its colour.
@@ -138,7 +143,7 @@ impl Editor {
     /// press there grabs one.
     pub(super) fn grab_joint(&self, m: Vec2, p: Vec2) -> Option<Drag> {
         let (i, pose) = self.held_pose()?;
-        let count = self.skeleton(i)?.joints.len();
+        let count = self.shown_rig(i)?.0.joints.len();
         let (joint, _) = (0..count)
             .filter_map(|j| Some((j, self.joint_on_screen(i, j, pose)?.0.distance(m))))
             .filter(|&(_, d)| d <= HANDLE_GRAB)
@@ -185,20 +190,30 @@ impl Editor {
             Some(0) => Some(1),
             Some(_) => None,
         };
-        let has_joints = self.skeleton(i).is_some();
-        match (self.pose_view, has_joints) {
+        let written = self.skeleton(i).is_some();
+        match (self.pose_view, written) {
             (None, _) => self.say(GREY, format_args!("playing")),
             (Some(pose), true) => self.say(
                 GREY,
                 format_args!("pose {}: drag a joint to move it", POSE_NAMES[pose]),
             ),
-            (Some(pose), false) => self.say(
-                GREY,
-                format_args!(
-                    "pose {}: no [actor.skeleton] joints to drag (its correspondences are shown)",
-                    POSE_NAMES[pose]
+            (Some(0), false) => self.find_rig_for(i),
+            (Some(pose), false) => match &self.found {
+                Some(found) if found.actor == i && found.rig.is_ok() => self.say(
+                    GREY,
+                    format_args!(
+                        "pose {}: the rig found (not saved): drag a joint to correct it",
+                        POSE_NAMES[pose]
+                    ),
                 ),
-            ),
+                _ => self.say(
+                    GREY,
+                    format_args!(
+                        "pose {}: no rig to drag (its correspondences are shown)",
+                        POSE_NAMES[pose]
+                    ),
+                ),
+            },
         }
     }
 
@@ -221,8 +236,8 @@ impl Editor {
         };
         let _ = write!(line, "pose {} held (J: next)", POSE_NAMES[pose]);
         let x = c.text(&self.atlas, x, y, line.as_str(), WHITE) + 12;
-        let Some(skeleton) = self.skeleton(i) else {
-            c.text(&self.atlas, x, y, "no [actor.skeleton] joints", GREY);
+        let Some((skeleton, written)) = self.shown_rig(i) else {
+            c.text(&self.atlas, x, y, "no skeleton, no rig found", GREY);
             return;
         };
         let shown = match self.drag {
@@ -241,7 +256,8 @@ impl Editor {
             }
             None => {
                 line.clear();
-                let _ = write!(line, "{} joints: drag one", skeleton.joints.len());
+                let what = if written { "joints" } else { "joints found" };
+                let _ = write!(line, "{} {what}: drag one", skeleton.joints.len());
                 c.text(&self.atlas, x, y, line.as_str(), GREY);
             }
         }
@@ -255,15 +271,16 @@ impl Editor {
         if self.matte_mode {
             return;
         }
-        let Some(skeleton) = self.skeleton(i) else {
+        let Some((skeleton, written)) = self.shown_rig(i) else {
             return;
         };
+        let bone = if written { BONE } else { FOUND_BONE };
         for &[a, b] in &skeleton.bones {
             if let (Some((pa, _)), Some((pb, _))) = (
                 self.joint_on_screen(i, a, pose),
                 self.joint_on_screen(i, b, pose),
             ) {
-                c.line(pa, pb, BONE);
+                c.line(pa, pb, bone);
             }
         }
         for j in 0..skeleton.joints.len() {

@@ -9,7 +9,8 @@
 //! [`SceneDocument`] validates and saves. A value that does not validate is shown in red
 //! with the reason, the live scene goes back to the saved one, and nothing is written.
 //!
-//! A change to what is prepared (a skeleton joint dragged in pose A or B, see [`joints`];
+//! A change to what is prepared (a skeleton joint dragged in pose A or B, see [`joints`],
+//! on a written skeleton or on the rig found for a character without one, see [`found_rig`];
 //! a matte rectangle drawn, see [`matte_tool`]) is validated by preparing the changed scene
 //! on a thread ([`PendingPreparation`]) while the last one keeps playing; it is saved, and
 //! its pictures swapped in, when that succeeds.
@@ -19,6 +20,7 @@
 //! - `draw`: the overlays, panel and help.
 
 mod draw;
+mod found_rig;
 mod input;
 mod joints;
 mod matte_tool;
@@ -126,6 +128,8 @@ pub struct Editor {
     help: bool,
     /// The pose (0: A, 1: B) the selected character is held in, to drag joints on.
     pose_view: Option<usize>,
+    /// The rig found when J was last turned on for a character without a skeleton.
+    found: Option<found_rig::FoundRig>,
     /// Whether characters' correspondences and parts are drawn.
     overlay: bool,
     /// Whether a drag on the selected actor draws a matte rectangle.
@@ -182,6 +186,7 @@ impl Editor {
             status_rgb: GREY,
             help: false,
             pose_view: None,
+            found: None,
             overlay: false,
             matte_mode: false,
             frame_poses: Vec::new(),

@@ -1,0 +1,148 @@
+//! The rig J shows on a character whose scene gives no `[actor.skeleton]`: the one
+//! `render --parts rig` and `inbetween new` find ([`crate::rig::find_rig`]), read from its
+//! first two poses when J is turned on. The document is offered it, so the first joint
+//! dragged writes the whole rig, corrected, as the actor's `[actor.skeleton]`; from then on
+//! J edits that written skeleton.
+//!
+//! A key-pose sequence (more than two poses) is shown the rig of the two poses J holds
+//! (its first and second), but the scene format gives a skeleton's joints in two poses
+//! only, so a drag there is refused by validation, with the format's reason.
+
+use glam::Vec2;
+
+use crate::raster::{Pixmap, load_cut_out};
+use crate::render::PreparedActor;
+use crate::rig::find_rig;
+use crate::scene::{ActorKind, Character, SkeletonSpec};
+
+use super::{Editor, GREY, RED};
+
+/// The rig found for one character, or why none was.
+pub(super) struct FoundRig {
+    /// The character it was found for.
+    pub actor: usize,
+    /// Its skeleton (joints in each pose's picture pixels), or why none was found.
+    pub rig: Result<SkeletonSpec, String>,
+}
+
+/// Where picture `b` stands on picture `a`, bottom centres together (as preparation puts a
+/// character's pose B on its pose A).
+fn bottom_centre_origin(a: &Pixmap, b: &Pixmap) -> Vec2 {
+    Vec2::new(
+        (a.width() as f32 - b.width() as f32) * 0.5,
+        a.height() as f32 - b.height() as f32,
+    )
+    .floor()
+}
+
+/// The rig of character `c`'s first two poses, as `render --parts rig` reads it, or why
+/// there is none.
+fn find_for(c: &Character) -> Result<SkeletonSpec, String> {
+    if c.matte.as_ref().is_some_and(|m| m.skeleton.is_some()) {
+        return Err(
+            "its skeleton is the matte's template, aligned to each pose when it is \
+                    prepared"
+                .into(),
+        );
+    }
+    if c.matte.is_some() {
+        return Err(
+            "its poses are cut out by a matte, and a rig is read from pictures with \
+                    alpha (`matte.skeleton = \"biped\"` aligns a template instead)"
+                .into(),
+        );
+    }
+    let read = |k: usize| load_cut_out(&c.poses[k]).map_err(|e| e.to_string());
+    let (a, b) = (read(0)?, read(1)?);
+    find_rig([&a, &b], bottom_centre_origin(&a, &b)).map(|rig| rig.skeleton)
+}
+
+impl Editor {
+    /// The skeleton J shows on actor `i`: its written `[actor.skeleton]` (true), else the
+    /// rig found for it (false).
+    pub(super) fn shown_rig(&self, i: usize) -> Option<(&SkeletonSpec, bool)> {
+        if let Some(written) = self.skeleton(i) {
+            return Some((written, true));
+        }
+        match &self.found {
+            Some(FoundRig { actor, rig: Ok(s) }) if *actor == i => Some((s, false)),
+            _ => None,
+        }
+    }
+
+    /// Finds the rig of character `i` when its scene gives no skeleton (J turned on):
+    /// offers it to the document and says what was found, or why nothing was, in the
+    /// status line and one log line.
+    pub(super) fn find_rig_for(&mut self, i: usize) {
+        let actor = &self.document.scene().actors[i];
+        let ActorKind::Character(c) = &actor.kind else {
+            return;
+        };
+        if c.skeleton.is_some() {
+            return;
+        }
+        let name = actor.name.clone();
+        let poses = c.poses.len();
+        let rig = find_for(c);
+        match &rig {
+            Ok(s) => {
+                tracing::info!(
+                    "edit: found the rig of {name}: {} joints, {} bones",
+                    s.joints.len(),
+                    s.bones.len()
+                );
+                self.document.offer_found_skeleton(i, s.clone());
+                if poses > 2 {
+                    self.say(
+                        GREY,
+                        format_args!(
+                            "pose 1: the rig found in poses 1 and 2; a key-pose sequence takes \
+                             no [actor.skeleton] (its joints are for two poses), so it is not saved"
+                        ),
+                    );
+                } else {
+                    self.say(
+                        GREY,
+                        format_args!(
+                            "pose A: the rig found ({} joints, not saved): drag a joint to \
+                             correct it and save it as [actor.skeleton]",
+                            s.joints.len()
+                        ),
+                    );
+                }
+            }
+            Err(why) => {
+                tracing::info!("edit: no rig found for {name}: {why}");
+                self.say(
+                    RED,
+                    format_args!("pose A: no rig found ({why}); its correspondences are shown"),
+                );
+            }
+        }
+        self.found = Some(FoundRig { actor: i, rig });
+    }
+
+    /// The joints J shows for character `actor` in `pose` (0: A, 1: B), in that pose's
+    /// picture pixels, by name: its written skeleton's, else the rig found when J was
+    /// turned on. For scripts and tests that check what J shows.
+    pub fn rig_joints(&self, actor: usize, pose: usize) -> Vec<(String, Vec2)> {
+        let pose = pose.min(1);
+        let is_character = matches!(
+            self.prepared.actors.get(actor),
+            Some(PreparedActor::Character(_))
+        );
+        match self.shown_rig(actor).filter(|_| is_character) {
+            Some((s, _)) => s
+                .joints
+                .iter()
+                .map(|(name, both)| (name.clone(), both[pose]))
+                .collect(),
+            None => Vec::new(),
+        }
+    }
+
+    /// The status line as shown now: for scripts and tests.
+    pub fn status(&self) -> &str {
+        self.status.as_str()
+    }
+}
