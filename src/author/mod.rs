@@ -7,6 +7,8 @@
 //!   draw matte rectangles; [`document`] validates each change and saves it into the
 //!   user's own file, comments and all; [`content`] prepares the scene (again, on a thread
 //!   of its own, after a change to a joint or a matte); [`canvas`] draws the overlays.
+//! - [`skeleton_table`]: the rig J found, written whole as the actor's `[actor.skeleton]`
+//!   when its first joint is dragged.
 //! - [`text`]: the embedded font's glyphs for the editor's on-screen values and help.
 //! - [`atomic`]: the one safe path for every write that replaces a user's file (here and
 //!   across the crate): a create-new temporary file beside it, flushed, renamed over it,

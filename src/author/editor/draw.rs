@@ -147,7 +147,10 @@ impl Editor {
             ("drag", "move it (its `at`)"),
             ("wheel", "scale it"),
             ("drag the handle", "move a sway's pivot"),
-            ("J", "character: hold pose A, then B, to drag its joints"),
+            (
+                "J",
+                "character: hold pose A, then B, to drag its joints (or the rig found)",
+            ),
             ("C", "show characters' correspondences and parts"),
             ("M", "draw a matte rectangle (see the cut-out)"),
             ("A / Shift+A", "sway amplitude up / down (1 deg)"),
