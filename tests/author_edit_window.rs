@@ -2,7 +2,10 @@
 //! a copy of the demo saves exactly the values dragged and typed, keeps every comment, and
 //! a `play` of the same file meanwhile applies one reload per save and rejects none; a
 //! `kill -9` in the middle of a save loop leaves the old or the new file, never a part;
-//! SIGTERM saves what is pending (a wheel turn) before the editor exits 0.
+//! SIGTERM saves what is pending (a wheel turn) before the editor exits 0; J on a figure
+//! without a skeleton shows the rig found, and a joint dragged on it is saved as the
+//! scene's `[actor.skeleton]`, which the player reloads (the script waits for the editor's
+//! and the player's own log lines).
 //! Without a display, and on a missing scene, `edit` exits 2 with a message. Window tests
 //! skip (with a printed reason) where Xvfb or xdotool is missing; in CI (`CI=true`, where
 //! `.ci/run` installs them) they must be there.
@@ -307,4 +310,124 @@ fn without_a_display_or_a_scene_edit_exits_2_saying_why() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("nothing.toml: file not found"), "{err}");
+}
+
+/// Shell lines waiting (up to `seconds`) until `log` has `count` lines containing
+/// `pattern`: what the editor or the player says once it has done a thing, so the script
+/// goes on when it is done, not after a guess at how long it takes.
+fn wait_for_line(log: &Path, pattern: &str, count: usize, seconds: u32) -> String {
+    format!(
+        "for i in $(seq 1 {tries}); do [ \"$(grep -c '{pattern}' '{log}')\" -ge {count} ] && break; sleep 0.1; done; \
+         [ \"$(grep -c '{pattern}' '{log}')\" -ge {count} ] || {{ echo 'no \"{pattern}\" in {log}'; exit 3; }}",
+        tries = seconds * 10,
+        log = log.display()
+    )
+}
+
+// The figure the rig tests draw, of which this test uses the walker alone.
+#[allow(dead_code)]
+#[path = "support/walker.rs"]
+mod walker;
+
+#[test]
+fn j_on_a_figure_without_a_skeleton_shows_its_rig_and_a_drag_saves_it_for_the_player() {
+    use glam::Vec2;
+    if !tools_or_skip(&["xvfb-run", "xdotool"]) {
+        return;
+    }
+    let dir = TempDir::new("edit-rig-window").unwrap();
+    let pictures = [walker::walker(true), walker::walker(false)].map(|f| walker::draw(&f));
+    for (k, p) in pictures.iter().enumerate() {
+        p.save_png(&dir.path().join(format!("pose{k}.png")))
+            .unwrap();
+    }
+    // A 480x270 canvas in a 960x540 window: a canvas pixel is 2 window pixels.
+    let at = Vec2::new(176.0, 50.0);
+    let scene = dir.path().join("scene.toml");
+    let original = format!(
+        "[scene]\nsize = [480, 270]\nfps = 30\nbackground_color = \"#9fd3f0\"\n\n\
+         [[actor]]\nname = \"walker\"   # two legs, no skeleton\nposes = [\"pose0.png\", \"pose1.png\"]\n\
+         at = [{}, {}]\nperiod = 0.9\n",
+        at.x, at.y
+    );
+    std::fs::write(&scene, &original).unwrap();
+    // The rig the editor will find, as `render --parts rig` finds it.
+    let rig = inbetween::rig::find_rig([&pictures[0], &pictures[1]], Vec2::ZERO)
+        .expect("the walker has a rig");
+    let joints = &rig.skeleton.joints;
+    let foot = joints.iter().position(|(n, _)| n == "near_foot").unwrap();
+    let window = |p: Vec2| ((at + p) * 2.0).round();
+    let from = window(joints[foot].1[0]);
+    let to = from + Vec2::new(12.0, -6.0);
+    let (play_log, edit_log) = (dir.path().join("play.log"), dir.path().join("edit.log"));
+    let play_stats = dir.path().join("play.json");
+    let script = [
+        format!(
+            "B='{bin}'; $B play '{scene}' --sink null --seconds 120 --stats '{stats}' 2>'{plog}' & play=$!",
+            bin = env!("CARGO_BIN_EXE_inbetween"),
+            scene = scene.display(),
+            stats = play_stats.display(),
+            plog = play_log.display()
+        ),
+        format!(
+            "$B edit '{scene}' --size 960x540 2>'{log}' & ed=$!",
+            scene = scene.display(),
+            log = edit_log.display()
+        ),
+        wait_for_editor(&edit_log),
+        // Select the walker (its trunk), then J: pose A with the rig found.
+        format!(
+            "xdotool mousemove --window $w {} {}; sleep 0.2; xdotool mousedown 1; sleep 0.3; xdotool mouseup 1; sleep 0.3",
+            (at.x + 64.0) * 2.0,
+            (at.y + 70.0) * 2.0
+        ),
+        "xdotool keydown j; sleep 0.1; xdotool keyup j".into(),
+        wait_for_line(&edit_log, "edit: found the rig of walker", 1, 30),
+        // Drag the near foot 6 canvas px right and 3 up, a step at a time as a hand does.
+        format!(
+            "xdotool mousemove --window $w {} {}; sleep 0.2; xdotool mousedown 1; sleep 0.3; \
+             xdotool mousemove --window $w {} {}; sleep 0.3; \
+             xdotool mousemove --window $w {} {}; sleep 0.3; xdotool mouseup 1",
+            from.x,
+            from.y,
+            (from.x + to.x) / 2.0,
+            (from.y + to.y) / 2.0,
+            to.x,
+            to.y
+        ),
+        wait_for_line(&edit_log, "edit: prepared the change in", 1, 120),
+        wait_for_line(&play_log, "reload: ", 1, 60),
+        "xdotool keydown q; sleep 0.1; xdotool keyup q".into(),
+        "wait $ed; edit=$?; kill -INT $play; wait $play; exit $edit".into(),
+    ]
+    .join("\n");
+    xvfb(&script);
+    let log = std::fs::read_to_string(&edit_log).unwrap();
+    eprintln!("{log}");
+    let saved = std::fs::read_to_string(&scene).unwrap();
+    let loaded = inbetween::scene::load(&scene).unwrap();
+    let inbetween::scene::ActorKind::Character(c) = &loaded.actors[0].kind else {
+        panic!("the walker is a character")
+    };
+    let written = c
+        .skeleton
+        .as_ref()
+        .expect("the rig is saved as the skeleton");
+    assert_eq!(written.joints.len(), joints.len(), "{saved}");
+    for (j, ((name, both), (found, truth))) in written.joints.iter().zip(joints).enumerate() {
+        assert_eq!(name, found, "{saved}");
+        let moved = if j == foot {
+            Vec2::new(6.0, -3.0)
+        } else {
+            Vec2::ZERO
+        };
+        assert_eq!(both[0], (truth[0] + moved).round(), "{name} in pose A");
+        assert_eq!(both[1], truth[1].round(), "{name} in pose B");
+    }
+    assert!(saved.starts_with(&original), "{saved}");
+    assert!(log.contains("; 1 saves"), "{log}");
+    let s = stats(&play_stats);
+    assert_eq!(s["reloads_applied"], 1, "the player reloads the save once");
+    assert_eq!(s["reloads_rejected"], 0);
+    assert!(temporary_files(dir.path()).is_empty(), "no temporary file");
 }
