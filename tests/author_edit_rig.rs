@@ -159,6 +159,7 @@ fn j_shows_the_found_rig_and_a_drag_writes_it_as_the_skeleton() {
     );
     for (pose, figure) in [(0, &fa), (1, &fb)] {
         let (worst, report) = worst_error(&editor.rig_joints(0, pose), figure);
+        eprintln!("pose {pose}: worst joint {worst:.2} px from the truth\n{report}");
         assert!(worst <= 3.0, "pose {pose}:\n{report}");
     }
     // Its joints are drawn where they are (pose A's picture stands at the actor's `at`).
