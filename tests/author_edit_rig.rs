@@ -67,6 +67,17 @@ fn press_j(editor: &mut Editor, buffer: &mut [u32]) {
         ..Input::default()
     };
     editor.frame(&j, 0.0, buffer);
+    // The rig is found on a thread of its own: the window keeps drawing meanwhile.
+    let started = Instant::now();
+    while editor.is_finding_rig() {
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "finding the rig never finished"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+        editor.frame(&Input::default(), 0.0, buffer);
+    }
+    editor.frame(&Input::default(), 0.0, buffer);
 }
 
 /// Clicks the character (actor 0) at picture point `p` of pose A.

@@ -1,6 +1,7 @@
 //! The rig J shows on a character whose scene gives no `[actor.skeleton]`: the one
 //! `render --parts rig` and `inbetween new` find ([`crate::rig::find_rig`]), read from its
-//! first two poses when J is turned on. The document is offered it, so the first joint
+//! first two poses when J is turned on (on a thread of its own: at 1080 px it takes about
+//! half a second). The document is offered it, so the first joint
 //! dragged writes the whole rig, corrected, as the actor's `[actor.skeleton]`; from then on
 //! J edits that written skeleton.
 //!
@@ -15,7 +16,8 @@ use crate::render::PreparedActor;
 use crate::rig::find_rig;
 use crate::scene::{ActorKind, Character, SkeletonSpec};
 
-use super::{Editor, GREY, RED};
+use super::joints::POSE_NAMES;
+use super::{Editor, GREY, PREPARING, RED};
 
 /// The rig found for one character, or why none was.
 pub(super) struct FoundRig {
@@ -70,20 +72,58 @@ impl Editor {
         }
     }
 
-    /// Finds the rig of character `i` when its scene gives no skeleton (J turned on):
-    /// offers it to the document and says what was found, or why nothing was, in the
-    /// status line and one log line.
+    /// Starts finding the rig of character `i` on a thread of its own when its scene gives
+    /// no skeleton (J turned on; a large picture takes a while, and the window keeps
+    /// drawing meanwhile). [`Self::poll_found_rig`] takes the result in.
     pub(super) fn find_rig_for(&mut self, i: usize) {
-        let actor = &self.document.scene().actors[i];
-        let ActorKind::Character(c) = &actor.kind else {
+        let ActorKind::Character(c) = &self.document.scene().actors[i].kind else {
             return;
         };
         if c.skeleton.is_some() {
             return;
         }
+        let c = c.clone();
+        let job = std::thread::Builder::new()
+            .name("edit-find-rig".into())
+            .spawn(move || find_for(&c));
+        match job {
+            Ok(job) => {
+                self.finding = Some((i, job));
+                self.say(PREPARING, format_args!("finding the rig..."));
+            }
+            Err(e) => self.found_rig(i, Err(format!("cannot start finding it: {e}"))),
+        }
+    }
+
+    /// Whether the rig of a character is being found (J turned on a moment ago).
+    pub fn is_finding_rig(&self) -> bool {
+        self.finding.is_some()
+    }
+
+    /// Takes in a rig found on its thread (checked every frame; allocates nothing until
+    /// it has finished).
+    pub(super) fn poll_found_rig(&mut self) {
+        if let Some((i, job)) = self.finding.take_if(|(_, job)| job.is_finished()) {
+            let rig = job
+                .join()
+                .unwrap_or_else(|_| Err("finding it failed unexpectedly".into()));
+            self.found_rig(i, rig);
+        }
+    }
+
+    /// Keeps the rig found for character `i` (or why none was): offers it to the document,
+    /// says so in the status line and in one log line.
+    fn found_rig(&mut self, i: usize, rig: Result<SkeletonSpec, String>) {
+        let actor = &self.document.scene().actors[i];
         let name = actor.name.clone();
-        let poses = c.poses.len();
-        let rig = find_for(c);
+        let poses = match &actor.kind {
+            ActorKind::Character(c) => c.poses.len(),
+            ActorKind::Prop(_) => 0,
+        };
+        let pose = match self.held_pose() {
+            Some((held, pose)) if held == i => POSE_NAMES[pose],
+            _ => POSE_NAMES[0],
+        };
         match &rig {
             Ok(s) => {
                 tracing::info!(
@@ -96,15 +136,16 @@ impl Editor {
                     self.say(
                         GREY,
                         format_args!(
-                            "pose 1: the rig found in poses 1 and 2; a key-pose sequence takes \
-                             no [actor.skeleton] (its joints are for two poses), so it is not saved"
+                            "pose {pose}: the rig found in poses 1 and 2; a key-pose sequence \
+                             takes no [actor.skeleton] (its joints are for two poses), so it is \
+                             not saved"
                         ),
                     );
                 } else {
                     self.say(
                         GREY,
                         format_args!(
-                            "pose A: the rig found ({} joints, not saved): drag a joint to \
+                            "pose {pose}: the rig found ({} joints, not saved): drag a joint to \
                              correct it and save it as [actor.skeleton]",
                             s.joints.len()
                         ),
@@ -115,7 +156,9 @@ impl Editor {
                 tracing::info!("edit: no rig found for {name}: {why}");
                 self.say(
                     RED,
-                    format_args!("pose A: no rig found ({why}); its correspondences are shown"),
+                    format_args!(
+                        "pose {pose}: no rig found ({why}); its correspondences are shown"
+                    ),
                 );
             }
         }

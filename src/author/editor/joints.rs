@@ -15,7 +15,7 @@ use crate::scene::{ActorKind, SkeletonSpec};
 use super::super::canvas::Canvas;
 use super::super::document::Edit;
 use super::super::text::Line;
-use super::{Drag, Editor, GREY, HANDLE_GRAB, WHITE};
+use super::{Drag, Editor, GREY, HANDLE_GRAB, PREPARING, WHITE};
 
 /// A joint at rest, and a bone.
 const JOINT: u32 = 0x0000_e0ff;
@@ -27,7 +27,7 @@ const FOUND_BONE: u32 = 0x00c0_40c0;
 const KNOB: i32 = 3;
 
 /// The pose names the panel shows.
-const POSE_NAMES: [&str; 2] = ["A", "B"];
+pub(super) const POSE_NAMES: [&str; 2] = ["A", "B"];
 
 impl Editor {
     /// The selected character and the pose it is held in (J; matte mode holds pose A,
@@ -198,6 +198,10 @@ impl Editor {
                 format_args!("pose {}: drag a joint to move it", POSE_NAMES[pose]),
             ),
             (Some(0), false) => self.find_rig_for(i),
+            (Some(pose), false) if self.finding.as_ref().is_some_and(|f| f.0 == i) => self.say(
+                PREPARING,
+                format_args!("pose {}: still finding the rig...", POSE_NAMES[pose]),
+            ),
             (Some(pose), false) => match &self.found {
                 Some(found) if found.actor == i && found.rig.is_ok() => self.say(
                     GREY,

@@ -36,7 +36,7 @@ use crate::error::InputError;
 use crate::raster::Pixmap;
 use crate::render::{LayerPoses, Overlay, PreparedActor, PreparedScene, Renderer, Rotation, View};
 use crate::runtime::scene_motion::{ActorMotion, MotionState, Rates};
-use crate::scene::Scene;
+use crate::scene::{Scene, SkeletonSpec};
 use crate::trajectory::StoredSeries;
 
 use super::content::{EditorContent, PendingPreparation};
@@ -130,6 +130,8 @@ pub struct Editor {
     pose_view: Option<usize>,
     /// The rig found when J was last turned on for a character without a skeleton.
     found: Option<found_rig::FoundRig>,
+    /// The character whose rig is being found, on its own thread.
+    finding: Option<(usize, std::thread::JoinHandle<Result<SkeletonSpec, String>>)>,
     /// Whether characters' correspondences and parts are drawn.
     overlay: bool,
     /// Whether a drag on the selected actor draws a matte rectangle.
@@ -187,6 +189,7 @@ impl Editor {
             help: false,
             pose_view: None,
             found: None,
+            finding: None,
             overlay: false,
             matte_mode: false,
             frame_poses: Vec::new(),
@@ -314,6 +317,7 @@ impl Editor {
     pub fn frame(&mut self, input: &Input, dt: f64, out: &mut [u32]) -> bool {
         let started = Instant::now();
         self.poll_preparation();
+        self.poll_found_rig();
         let quit = self.handle(input, started);
         if quit {
             self.close();
