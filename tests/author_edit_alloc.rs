@@ -2,7 +2,8 @@
 //! `runtime_alloc` measures the player): at 1280x720 its per-frame work (input, motion,
 //! drawing, overlays and text) allocates nothing while the demo plays, while an actor is
 //! dragged, while a sway's pivot is dragged, while a character is held in a pose with its
-//! correspondences drawn and a skeleton joint is dragged, and in matte mode; only the saves
+//! correspondences drawn and a skeleton joint is dragged (a written one, or one of the rig
+//! found for a figure without a skeleton), and in matte mode; only the saves
 //! at the drags' ends (and the preparation a joint's save starts) do.
 //!
 //! The counter is one for the whole process, so, as `runtime_alloc`, this test has no
@@ -204,6 +205,57 @@ fn holding_a_pose_dragging_a_joint_and_matte_mode_allocate_nothing_per_frame() {
     assert_eq!((holding, dragging_joint, matte_mode), (0, 0, 0));
 }
 
+// The figure the rig tests draw, of which this test uses the walker alone.
+#[allow(dead_code)]
+#[path = "support/walker.rs"]
+mod walker;
+
+fn holding_a_found_rig_and_dragging_its_joint_allocate_nothing_per_frame() {
+    let dir = TempDir::new("edit-alloc-rig").unwrap();
+    for (k, near_forward) in [true, false].into_iter().enumerate() {
+        let picture = walker::draw(&walker::walker(near_forward));
+        picture
+            .save_png(&dir.path().join(format!("pose{k}.png")))
+            .unwrap();
+    }
+    let file = dir.path().join("scene.toml");
+    std::fs::write(
+        &file,
+        "[scene]\nsize = [480, 270]\nfps = 30\n\n[[actor]]\nname = \"walker\"\n\
+         poses = [\"pose0.png\", \"pose1.png\"]\nat = [176, 50]\nperiod = 0.9\n",
+    )
+    .unwrap();
+    let mut editor = Editor::open(&file, (1280, 720)).unwrap();
+    let mut buffer = vec![0u32; 1280 * 720];
+    let walker = editor.to_screen(Vec2::new(176.0 + 64.0, 50.0 + 70.0));
+    editor.frame(&mouse(walker, true), 0.03, &mut buffer);
+    editor.frame(&mouse(walker, false), 0.03, &mut buffer);
+    let j = Input {
+        keys: Keys {
+            pose_view: true,
+            ..Keys::default()
+        },
+        ..Input::default()
+    };
+    editor.frame(&j, 0.03, &mut buffer);
+    let aside = editor.to_screen(Vec2::new(300.0, 30.0));
+    let started = std::time::Instant::now();
+    while editor.is_finding_rig() {
+        assert!(started.elapsed().as_secs() < 60, "finding never finished");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+        editor.frame(&mouse(aside, false), 0.03, &mut buffer);
+    }
+    let holding = allocations(&mut editor, &mut buffer, 120, 30, |_| mouse(aside, false));
+    let knee = editor
+        .joint_position(0, 0, 0)
+        .expect("the found rig is drawn");
+    let dragging = allocations(&mut editor, &mut buffer, 150, 30, |k| {
+        mouse(knee + Vec2::new(0.0, (k / 3) as f32), true)
+    });
+    eprintln!("allocations: holding the found rig {holding}, dragging its joint {dragging}");
+    assert_eq!((holding, dragging), (0, 0));
+}
+
 fn main() {
     testkit::run_cases(&[
         (
@@ -213,6 +265,10 @@ fn main() {
         (
             "holding_a_pose_dragging_a_joint_and_matte_mode_allocate_nothing_per_frame",
             holding_a_pose_dragging_a_joint_and_matte_mode_allocate_nothing_per_frame,
+        ),
+        (
+            "holding_a_found_rig_and_dragging_its_joint_allocate_nothing_per_frame",
+            holding_a_found_rig_and_dragging_its_joint_allocate_nothing_per_frame,
         ),
     ]);
 }
