@@ -246,11 +246,11 @@ fn holding_a_found_rig_and_dragging_its_joint_allocate_nothing_per_frame() {
         editor.frame(&mouse(aside, false), 0.03, &mut buffer);
     }
     let holding = allocations(&mut editor, &mut buffer, 120, 30, |_| mouse(aside, false));
-    let knee = editor
+    let joint = editor
         .joint_position(0, 0, 0)
-        .expect("the found rig is drawn");
+        .expect("the found rig is drawn (its first joint)");
     let dragging = allocations(&mut editor, &mut buffer, 150, 30, |k| {
-        mouse(knee + Vec2::new(0.0, (k / 3) as f32), true)
+        mouse(joint + Vec2::new(0.0, (k / 3) as f32), true)
     });
     eprintln!("allocations: holding the found rig {holding}, dragging its joint {dragging}");
     assert_eq!((holding, dragging), (0, 0));
