@@ -236,6 +236,8 @@ impl SceneDocument {
         self.scene = scene;
         self.undo.clear();
         self.redo.clear();
+        // A rig found in the file as it was may now belong to another actor, or none.
+        self.found = None;
         self.outside_changes += 1;
         Ok(())
     }

@@ -9,6 +9,8 @@
 //! (its first and second), but the scene format gives a skeleton's joints in two poses
 //! only, so a drag there is refused by validation, with the format's reason.
 
+use std::path::PathBuf;
+
 use glam::Vec2;
 
 use crate::raster::{Pixmap, load_cut_out};
@@ -21,8 +23,10 @@ use super::{Editor, GREY, PREPARING, RED};
 
 /// The rig found for one character, or why none was.
 pub(super) struct FoundRig {
-    /// The character it was found for.
+    /// The character it was found for, and its pose pictures then (a file changed by
+    /// another program may have put another character in its place).
     pub actor: usize,
+    pub poses: Vec<PathBuf>,
     /// Its skeleton (joints in each pose's picture pixels), or why none was found.
     pub rig: Result<SkeletonSpec, String>,
 }
@@ -66,8 +70,12 @@ impl Editor {
         if let Some(written) = self.skeleton(i) {
             return Some((written, true));
         }
+        let poses = match &self.document.scene().actors.get(i)?.kind {
+            ActorKind::Character(c) => &c.poses,
+            ActorKind::Prop(_) => return None,
+        };
         match &self.found {
-            Some(FoundRig { actor, rig: Ok(s) }) if *actor == i => Some((s, false)),
+            Some(f) if f.actor == i && f.poses == *poses => f.rig.as_ref().ok().map(|s| (s, false)),
             _ => None,
         }
     }
@@ -116,10 +124,11 @@ impl Editor {
     fn found_rig(&mut self, i: usize, rig: Result<SkeletonSpec, String>) {
         let actor = &self.document.scene().actors[i];
         let name = actor.name.clone();
-        let poses = match &actor.kind {
-            ActorKind::Character(c) => c.poses.len(),
-            ActorKind::Prop(_) => 0,
+        let pictures = match &actor.kind {
+            ActorKind::Character(c) => c.poses.clone(),
+            ActorKind::Prop(_) => Vec::new(),
         };
+        let poses = pictures.len();
         let pose = match self.held_pose() {
             Some((held, pose)) if held == i => POSE_NAMES[pose],
             _ => POSE_NAMES[0],
@@ -162,7 +171,11 @@ impl Editor {
                 );
             }
         }
-        self.found = Some(FoundRig { actor: i, rig });
+        self.found = Some(FoundRig {
+            actor: i,
+            poses: pictures,
+            rig,
+        });
     }
 
     /// The joints J shows for character `actor` in `pose` (0: A, 1: B), in that pose's

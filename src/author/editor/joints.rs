@@ -202,22 +202,20 @@ impl Editor {
                 PREPARING,
                 format_args!("pose {}: still finding the rig...", POSE_NAMES[pose]),
             ),
-            (Some(pose), false) => match &self.found {
-                Some(found) if found.actor == i && found.rig.is_ok() => self.say(
-                    GREY,
-                    format_args!(
-                        "pose {}: the rig found (not saved): drag a joint to correct it",
-                        POSE_NAMES[pose]
-                    ),
+            (Some(pose), false) if self.shown_rig(i).is_some() => self.say(
+                GREY,
+                format_args!(
+                    "pose {}: the rig found (not saved): drag a joint to correct it",
+                    POSE_NAMES[pose]
                 ),
-                _ => self.say(
-                    GREY,
-                    format_args!(
-                        "pose {}: no rig to drag (its correspondences are shown)",
-                        POSE_NAMES[pose]
-                    ),
+            ),
+            (Some(pose), false) => self.say(
+                GREY,
+                format_args!(
+                    "pose {}: no rig to drag (its correspondences are shown)",
+                    POSE_NAMES[pose]
                 ),
-            },
+            ),
         }
     }
 
