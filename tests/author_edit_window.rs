@@ -375,6 +375,12 @@ fn j_on_a_figure_without_a_skeleton_shows_its_rig_and_a_drag_saves_it_for_the_pl
             log = edit_log.display()
         ),
         wait_for_editor(&edit_log),
+        // On a host running other X servers a first search can fail to open the display:
+        // look again until the window is found.
+        "for i in $(seq 1 100); do [ -n \"$w\" ] && break; sleep 0.1; \
+         w=$(xdotool search --name 'inbetween edit' 2>/dev/null | head -n 1); done; \
+         [ -n \"$w\" ] || { echo 'no editor window'; exit 3; }"
+            .into(),
         // Select the walker (its trunk), then J: pose A with the rig found.
         format!(
             "xdotool mousemove --window $w {} {}; sleep 0.2; xdotool mousedown 1; sleep 0.3; xdotool mouseup 1; sleep 0.3",
