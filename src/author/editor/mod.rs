@@ -9,7 +9,8 @@
 //! [`SceneDocument`] validates and saves. A value that does not validate is shown in red
 //! with the reason, the live scene goes back to the saved one, and nothing is written.
 //!
-//! A change to what is prepared (a skeleton joint dragged in pose A or B, see [`joints`];
+//! A change to what is prepared (a skeleton joint dragged in pose A or B, see [`joints`],
+//! on a written skeleton or on the rig found for a character without one, see [`found_rig`];
 //! a matte rectangle drawn, see [`matte_tool`]) is validated by preparing the changed scene
 //! on a thread ([`PendingPreparation`]) while the last one keeps playing; it is saved, and
 //! its pictures swapped in, when that succeeds.
@@ -19,6 +20,7 @@
 //! - `draw`: the overlays, panel and help.
 
 mod draw;
+mod found_rig;
 mod input;
 mod joints;
 mod matte_tool;
@@ -34,7 +36,7 @@ use crate::content::scene::motion::{ActorMotion, MotionState, Rates};
 use crate::error::InputError;
 use crate::raster::Pixmap;
 use crate::render::{LayerPoses, Overlay, PreparedActor, PreparedScene, Renderer, Rotation, View};
-use crate::scene::Scene;
+use crate::scene::{Scene, SkeletonSpec};
 use crate::trajectory::StoredSeries;
 
 use super::content::{EditorContent, PendingPreparation};
@@ -126,6 +128,10 @@ pub struct Editor {
     help: bool,
     /// The pose (0: A, 1: B) the selected character is held in, to drag joints on.
     pose_view: Option<usize>,
+    /// The rig found when J was last turned on for a character without a skeleton.
+    found: Option<found_rig::FoundRig>,
+    /// The character whose rig is being found, on its own thread.
+    finding: Option<(usize, std::thread::JoinHandle<Result<SkeletonSpec, String>>)>,
     /// Whether characters' correspondences and parts are drawn.
     overlay: bool,
     /// Whether a drag on the selected actor draws a matte rectangle.
@@ -182,6 +188,8 @@ impl Editor {
             status_rgb: GREY,
             help: false,
             pose_view: None,
+            found: None,
+            finding: None,
             overlay: false,
             matte_mode: false,
             frame_poses: Vec::new(),
@@ -309,6 +317,7 @@ impl Editor {
     pub fn frame(&mut self, input: &Input, dt: f64, out: &mut [u32]) -> bool {
         let started = Instant::now();
         self.poll_preparation();
+        self.poll_found_rig();
         let quit = self.handle(input, started);
         if quit {
             self.close();
