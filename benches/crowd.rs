@@ -9,8 +9,9 @@ use std::f64::consts::TAU;
 use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use inbetween::prepare::PrepareSettings;
 use inbetween::raster::Pixmap;
-use inbetween::render::{PrepareSettings, PreparedActor, PreparedScene, Renderer, View};
+use inbetween::render::{PreparedActor, PreparedScene, Renderer, View};
 
 #[path = "common/cpu_time.rs"]
 mod cpu_time;

@@ -27,8 +27,10 @@
 //!   or a clock.
 //! - [`style`]: motion capture (BVH) to a style space: features, PCA, a parametric Gaussian
 //!   mixture (EM, BIC) mapping style values such as body height and reach to 3D poses.
-//! - [`render`]: prepares a scene once (pictures, layers, correspondences, grids) and draws
-//!   frames of it for given poses through a view (scale to fit, letterbox, rotation).
+//! - [`prepare`]: everything before the frame loop, once per scene: mattes, parts and rig,
+//!   correspondences, warp grids, the key-motion fit; its result is the prepared scene.
+//! - [`render`]: draws frames of a prepared scene for given poses through a view (scale to
+//!   fit, letterbox, rotation); it imports no offline algorithm, only the prepared data.
 //! - [`eval`]: in-between quality against real drawn frames (IoU, Chamfer, PSNR) and the
 //!   baselines to beat.
 //! - [`motion`]: the motion-source interface (one scalar per frame) and the base timing.
@@ -63,6 +65,7 @@ pub mod keymotion;
 pub mod matte;
 pub mod motion;
 pub mod parts;
+pub mod prepare;
 pub mod raster;
 pub mod regress;
 pub mod render;

@@ -7,8 +7,9 @@
 use std::process::Command;
 
 use inbetween::parts::{FoundParts, PartSettings, find_parts};
+use inbetween::prepare::PrepareSettings;
 use inbetween::raster::{Pixmap, load_picture};
-use inbetween::render::{PrepareSettings, PreparedActor, PreparedScene, Renderer, View};
+use inbetween::render::{PreparedActor, PreparedScene, Renderer, View};
 use testkit::{TempDir, shared_data};
 
 fn auto() -> PrepareSettings {

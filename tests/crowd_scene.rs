@@ -5,8 +5,9 @@
 
 use std::path::Path;
 
+use inbetween::prepare::PrepareSettings;
 use inbetween::raster::Pixmap;
-use inbetween::render::{PrepareSettings, PreparedScene, Renderer, View};
+use inbetween::render::{PreparedScene, Renderer, View};
 use inbetween::scene::{ActorKind, Scene};
 
 fn crowd() -> Scene {

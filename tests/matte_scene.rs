@@ -10,8 +10,9 @@
 use std::path::Path;
 
 use inbetween::matte::MattedPictures;
+use inbetween::prepare::PrepareSettings;
 use inbetween::raster::{Pixmap, load_picture};
-use inbetween::render::{PrepareSettings, PreparedScene, Renderer, View};
+use inbetween::render::{PreparedScene, Renderer, View};
 use inbetween::scene;
 use testkit::{TempDir, shared_data};
 

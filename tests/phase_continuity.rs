@@ -9,8 +9,9 @@
 use std::path::Path;
 
 use inbetween::eval::load_sequence;
+use inbetween::prepare::{FitOptions, PrepareSettings, fit_in_place};
 use inbetween::raster::Pixmap;
-use inbetween::render::{FitOptions, PrepareSettings, PreparedScene, Renderer, View, fit_in_place};
+use inbetween::render::{PreparedScene, Renderer, View};
 use testkit::shared_data;
 
 /// A channel change above this is a visible jump.

@@ -4,8 +4,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use inbetween::prepare::PrepareSettings;
 use inbetween::raster::{Pixmap, load_picture};
-use inbetween::render::{PrepareSettings, PreparedScene, Renderer, View};
+use inbetween::render::{PreparedScene, Renderer, View};
 use testkit::{TempDir, shared_data};
 
 fn run(args: &[&str]) {

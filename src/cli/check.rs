@@ -2,7 +2,8 @@
 
 use std::path::{Path, PathBuf};
 
-use inbetween::render::{PreparedScene, default_model_path};
+use inbetween::prepare::default_model_path;
+use inbetween::render::PreparedScene;
 use inbetween::runtime::scene_content::{phase_models, retarget_beside};
 use inbetween::runtime::scene_motion::{retargeted, scene_motions};
 use inbetween::scene::retarget_file::load_retargets;

@@ -4,10 +4,9 @@ use std::path::PathBuf;
 
 use inbetween::error::InputError;
 use inbetween::eval::{self, FloatFrame, peer::FfmpegPeer};
+use inbetween::prepare::{FitOptions, Motion, PrepareSettings, fit_in_place};
 use inbetween::raster::Pixmap;
-use inbetween::render::{
-    Blend, FitOptions, Motion, PrepareSettings, PreparedScene, Renderer, View, fit_in_place,
-};
+use inbetween::render::{Blend, PreparedScene, Renderer, View};
 use inbetween::scene::Cycle;
 
 /// Arguments of `eval`.

@@ -7,10 +7,10 @@ use std::time::Instant;
 use inbetween::error::InputError;
 use inbetween::keymotion::file::KeyMotionModel;
 use inbetween::keymotion::fit::ComponentResult;
-use inbetween::render::{
-    FitOptions, Motion, PrepareSettings, PreparedActor, PreparedScene, default_model_path,
-    fit_model, scene_inputs_hash,
+use inbetween::prepare::{
+    FitOptions, Motion, PrepareSettings, default_model_path, fit_model, scene_inputs_hash,
 };
+use inbetween::render::{PreparedActor, PreparedScene};
 use inbetween::scene::{self, ActorKind};
 use inbetween::thread_cpu;
 use inbetween::trajectory::{PhaseSettings, fit_phase};

@@ -4,12 +4,12 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use inbetween::error::InputError;
-use inbetween::raster::{Pixmap, load_picture};
-use inbetween::render::{
-    Blend, DEFAULT_COLOUR_TOLERANCE, FitOptions, LayerPoses, ModelOutcome, Motion, Overlay,
-    PrepareSettings, PreparedActor, PreparedScene, Renderer, View, default_model_path,
-    fit_in_place, prepare_fitted,
+use inbetween::prepare::{
+    DEFAULT_COLOUR_TOLERANCE, FitOptions, ModelOutcome, Motion, PrepareSettings,
+    default_model_path, fit_in_place, prepare_fitted,
 };
+use inbetween::raster::{Pixmap, load_picture};
+use inbetween::render::{Blend, LayerPoses, Overlay, PreparedActor, PreparedScene, Renderer, View};
 use inbetween::runtime::sink::PngDirSink;
 use inbetween::scene;
 

@@ -1,24 +1,24 @@
 //! Rendering: a prepared scene plus one pose value per actor becomes one frame.
 //!
-//! [`PreparedScene::prepare`] does everything that depends only on the pictures, once:
-//! reads them, traces contours, finds correspondences between the two poses of each
-//! character (of each step of a longer key-pose sequence), and builds each layer's warp
-//! grid and BLOESS coefficients. [`Renderer`] then draws a frame for given poses (a
-//! character's phase s in [0, 1] along A -> B, or its position k + s along a sequence; a prop's
-//! sway angle) into a caller-owned pixmap through a [`View`]; it reuses its scratch buffers,
-//! so steady-state rendering allocates nothing. Neither sees a thread or a clock: the
-//! runtime decides which poses to draw when.
+//! [`PreparedScene`] is what [`crate::prepare`] made of a scene, once: each actor's
+//! pictures cut into layers with their warp grids, BLOESS coefficients and contour paths
+//! (this module holds those types and the geometry that reads them, never the offline
+//! algorithms that find them: nothing here imports matte, parts, rig, correspond or
+//! regress, or fits key-motions). [`Renderer`] draws a frame for given poses (a
+//! character's phase s in [0, 1] along A -> B, or its position k + s along a sequence; a
+//! prop's sway angle) into a caller-owned pixmap through a [`View`]; it reuses its scratch
+//! buffers, so steady-state rendering allocates nothing. Neither sees a thread or a clock:
+//! the runtime decides which poses to draw when.
 
 mod band;
 mod band_worker;
 mod character;
-mod fitted;
 mod overlay;
 mod paths;
 mod pose_b_samples;
-mod prepare;
+mod pose_side;
+mod prepared;
 mod retained;
-mod step_pace;
 mod sway;
 mod vertex_paths;
 mod view;
@@ -26,15 +26,9 @@ mod view;
 pub use character::{
     Blend, ComponentPairs, PoseSequence, PoseStep, PreparedCharacter, PreparedLayer,
 };
-pub use fitted::{
-    FitOptions, ModelOutcome, Motion, default_model_path, fit_in_place, fit_model, hash_settings,
-    prepare_fitted, prepare_fitted_reusing, scene_inputs_hash,
-};
 pub use paths::PointPaths;
-pub use prepare::{
-    DEFAULT_COLOUR_TOLERANCE, PrepareSettings, PreparedActor, PreparedProp, PreparedScene,
-    PreparedSway,
-};
+pub use pose_side::PoseSide;
+pub use prepared::{PreparedActor, PreparedProp, PreparedScene, PreparedSway};
 pub use sway::{reach, sway_vertices};
 pub use view::{Rotation, View};
 

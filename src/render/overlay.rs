@@ -13,7 +13,7 @@ use glam::Vec2;
 
 use crate::raster::{Pixmap, draw_dot, draw_line};
 
-use super::character::PoseSide;
+use super::pose_side::PoseSide;
 use super::{LayerPoses, Overlay, PreparedActor, PreparedCharacter, PreparedScene, Renderer, View};
 
 const GRID: [u8; 4] = [30, 30, 30, 70];

@@ -11,7 +11,7 @@ use glam::Vec2;
 
 use crate::warp::{PairMap, UncoveredB, WarpSource, locate_in_moved_grid};
 
-use super::character::PoseSide;
+use super::pose_side::PoseSide;
 use super::vertex_paths::VertexPaths;
 
 /// Phases sampled between two knots of the paths: a vertex moves along a straight segment

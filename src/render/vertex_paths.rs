@@ -9,8 +9,8 @@
 
 use glam::Vec2;
 
-use super::character::PoseSide;
 use super::paths::{PointPaths, segment};
+use super::pose_side::PoseSide;
 
 /// Every grid vertex of one pose side, in actor coordinates, at each knot of the layer's
 /// [`PointPaths`].

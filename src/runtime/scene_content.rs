@@ -12,12 +12,12 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use crate::error::InputError;
+use crate::prepare::{
+    FitOptions, ModelOutcome, PrepareSettings, default_model_path, prepare_fitted_reusing,
+};
 use crate::raster::Pixmap;
 use crate::render::PreparedActor;
-use crate::render::{
-    FitOptions, ModelOutcome, PrepareSettings, PreparedScene, Renderer, default_model_path,
-    prepare_fitted_reusing,
-};
+use crate::render::{PreparedScene, Renderer};
 use crate::reuse::{Key, Reuse, ReuseCounts};
 use crate::scene::retarget_file::load_retargets;
 use crate::scene::{self, ActorKind, Scene};

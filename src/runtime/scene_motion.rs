@@ -17,9 +17,9 @@ use glam::Vec2;
 
 use crate::error::InputError;
 use crate::motion::{MotionSource, PingPong, Resampled};
+use crate::prepare::default_model_path;
 use crate::render::{
-    LayerPoses, PreparedActor, PreparedCharacter, PreparedProp, PreparedScene, PreparedSway,
-    default_model_path, reach,
+    LayerPoses, PreparedActor, PreparedCharacter, PreparedProp, PreparedScene, PreparedSway, reach,
 };
 use crate::scene::{ActorKind, Scene};
 use crate::trajectory::{

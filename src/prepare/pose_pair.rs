@@ -1,5 +1,8 @@
-//! From a validated scene to everything rendering needs: pictures read, layers cut out,
-//! contours traced, correspondences found, warp grids and BLOESS coefficients built.
+//! One pair of consecutive key poses (a two-pose character, or one step of a longer
+//! sequence) to layers ready to warp: the pictures cut into components (label images,
+//! parts [`crate::parts`] finds, or the bones of a rig [`crate::rig`] reads), anchor
+//! correspondences found between the two poses ([`crate::correspond`]) and smoothed along
+//! each contour, and each layer's warp grid and BLOESS weights on both sides.
 
 use std::path::Path;
 
@@ -8,276 +11,19 @@ use glam::Vec2;
 use crate::correspond::{self, AlignOptions, BoneSpec, Joint, Skeleton2d};
 use crate::error::InputError;
 use crate::keymotion::{AttachedBone, SkeletonMotion};
-use crate::matte::MattedPictures;
-use crate::parts::{FoundParts, PartSettings, find_parts};
-use crate::raster::{Pixmap, load_cut_out, load_picture, neighbours4};
-use crate::reuse::{Key, Reuse};
+use crate::parts::{FoundParts, find_parts};
+use crate::raster::{Pixmap, neighbours4};
+use crate::render::{ComponentPairs, PointPaths, PoseSide, PreparedLayer};
+use crate::reuse::Key;
 use crate::rig::{FoundRig, find_rig};
-use crate::scene::{ActorKind, Character, CorrespondenceMode, Scene, SkeletonSpec};
+use crate::scene::{CorrespondenceMode, SkeletonSpec};
 use crate::shape::{self, AnchorSpacing, Component};
-use crate::trajectory::BEND_EXPONENT;
-use crate::warp::{BloessParams, BloessWeights, Edges, Grid, WarpSource};
+use crate::warp::{BloessWeights, Grid};
 
-use super::character::{
-    Blend, ComponentPairs, PoseSequence, PoseSide, PoseStep, PreparedCharacter, PreparedLayer,
-};
-use super::paths::PointPaths;
-use super::reach;
-use super::step_pace::{pose_change, step_pace};
+use super::PrepareSettings;
 
-/// Default [`PrepareSettings::colour_tolerance`]: chosen by leave-one-sequence-out over the
-/// five shared walk cycles among 64, 112, 160 and 208 (the tolerances that still switch
-/// colours that differ a lot; 255 would mix everything), by mean PSNR of the in-between at
-/// phase 0.5 (the outline, and so IoU, does not depend on it): every fold chose 208.
-pub const DEFAULT_COLOUR_TOLERANCE: f32 = 208.0;
-
-/// Knobs of preparation; the defaults are what scenes get.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PrepareSettings {
-    /// Cells per side of each layer's warp grid, at most.
-    pub grid_cells: u32,
-    /// The smallest side of a grid cell in picture pixels: a small picture gets fewer
-    /// cells ([`Grid::MIN_CELL_PX`]).
-    pub min_cell_px: f32,
-    /// Arc-length spacing of anchor points along contours, in picture pixels.
-    pub anchor_spacing: f32,
-    /// Radius, in pixels of contour, of the median filter applied to correspondence
-    /// displacements before the warp (0 turns it off).
-    pub displacement_smoothing: f32,
-    /// BLOESS localisation.
-    pub bloess: BloessParams,
-    /// How the two poses are blended.
-    pub blend: Blend,
-    /// [`crate::warp::Morph::colour_tolerance`]: colours of the two warps closer than this
-    /// are mixed, farther ones switched.
-    pub colour_tolerance: f32,
-    /// Split characters without label images (and without a skeleton, whose attachments
-    /// name scene components) into the moving parts [`crate::parts`] finds; `None` warps
-    /// each such character as one piece.
-    pub parts: Option<PartSettings>,
-    /// Cut characters without label images or a skeleton into the bones of the rig
-    /// [`crate::rig`] reads from their two drawings, each on its found bone (before
-    /// `parts`; a figure without a rig falls back with one log line).
-    pub rig: bool,
-}
-
-impl Default for PrepareSettings {
-    fn default() -> Self {
-        PrepareSettings {
-            grid_cells: Grid::DEFAULT_CELLS,
-            min_cell_px: Grid::MIN_CELL_PX,
-            anchor_spacing: 2.0,
-            displacement_smoothing: 24.0,
-            bloess: BloessParams::default(),
-            blend: Blend::Morph,
-            colour_tolerance: DEFAULT_COLOUR_TOLERANCE,
-            parts: None,
-            rig: false,
-        }
-    }
-}
-
-/// A scene ready to render: immutable, shareable between threads.
-#[derive(Clone, Debug)]
-pub struct PreparedScene {
-    /// Canvas size (width, height) in pixels.
-    pub size: (u32, u32),
-    /// Frames per second of playback.
-    pub fps: u32,
-    /// Seed for playback randomness.
-    pub seed: u64,
-    /// Background picture, scaled to the canvas when drawn.
-    pub background: Option<WarpSource>,
-    /// Colour under everything (straight RGBA).
-    pub background_color: [u8; 4],
-    /// Actors in painter's order.
-    pub actors: Vec<PreparedActor>,
-}
-
-/// One actor ready to draw.
-#[derive(Clone, Debug)]
-pub enum PreparedActor {
-    /// Two poses, in-betweened by phase.
-    Character(PreparedCharacter),
-    /// One picture, optionally swaying.
-    Prop(PreparedProp),
-}
-
-/// A prop ready to draw.
-#[derive(Clone, Debug)]
-pub struct PreparedProp {
-    /// Canvas position of the picture's origin.
-    pub at: Vec2,
-    /// Canvas pixels per picture pixel.
-    pub scale: f32,
-    /// The picture with its warp grid over the opaque area.
-    pub source: WarpSource,
-    /// Sway pivot and reach, when it sways.
-    pub sway: Option<PreparedSway>,
-}
-
-/// A prop's sway geometry in picture coordinates (the scene's, or a retarget's).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PreparedSway {
-    /// The point that stays put.
-    pub pivot: Vec2,
-    /// Distance from the pivot where the full sway angle is reached (by default the
-    /// farthest grid vertex).
-    pub reach: f32,
-    /// Exponent of the bend profile (see [`super::sway_vertices`]).
-    pub bend: f32,
-}
-
-impl PreparedScene {
-    /// Reads every picture of `scene` and prepares it for rendering.
-    pub fn prepare(scene: &Scene, settings: &PrepareSettings) -> Result<Self, InputError> {
-        PreparedScene::prepare_reusing(scene, settings, &mut Reuse::off())
-    }
-
-    /// [`PreparedScene::prepare`], taking every matte, clean plate, pose pair and prop grid
-    /// whose inputs are unchanged from `reuse` (the same result, computed once).
-    pub fn prepare_reusing(
-        scene: &Scene,
-        settings: &PrepareSettings,
-        reuse: &mut Reuse,
-    ) -> Result<Self, InputError> {
-        // Pictures without alpha: automatic mattes, and the clean plate behind them.
-        let matted = MattedPictures::build_reusing(scene, reuse)?;
-        let background = match scene.background.as_deref() {
-            Some(path) => {
-                let plate = matted.clean_plate_reusing(scene, path, load_picture(path)?, reuse);
-                Some(WarpSource::whole(&plate, Edges::Extend))
-            }
-            None => None,
-        };
-        let mut actors = Vec::with_capacity(scene.actors.len());
-        for (i, actor) in scene.actors.iter().enumerate() {
-            actors.push(match &actor.kind {
-                ActorKind::Character(c) => PreparedActor::Character(prepare_character(
-                    &actor.name,
-                    c,
-                    (&matted, i),
-                    actor.at,
-                    actor.scale,
-                    settings,
-                    reuse,
-                )?),
-                ActorKind::Prop(p) => {
-                    let picture = match matted.picture(i, 0) {
-                        Some(cut) => cut.clone(),
-                        None => load_cut_out(&p.picture)?,
-                    };
-                    let mut key = Key::new("prop");
-                    key.picture(&picture).debug(settings);
-                    let source = reuse.get_or_try(key, || {
-                        let grid = layer_grid(&picture, settings, &p.picture)?;
-                        Ok::<_, InputError>(WarpSource::new(&picture, grid, Edges::Transparent))
-                    })?;
-                    let sway = p.sway.as_ref().map(|s| {
-                        let rest: Vec<Vec2> = source.grid().vertices().collect();
-                        PreparedSway {
-                            pivot: s.pivot,
-                            reach: reach(&rest, s.pivot),
-                            bend: BEND_EXPONENT,
-                        }
-                    });
-                    PreparedActor::Prop(PreparedProp {
-                        at: actor.at,
-                        scale: actor.scale,
-                        source,
-                        sway,
-                    })
-                }
-            });
-        }
-        Ok(PreparedScene {
-            size: (scene.size[0], scene.size[1]),
-            fps: scene.fps,
-            seed: scene.seed,
-            background,
-            background_color: scene.background_color,
-            actors,
-        })
-    }
-
-    /// Prepares an in-between of two pictures with no scene file: one character at the
-    /// origin of a canvas the size of the larger picture, nothing behind it.
-    pub fn from_two_pictures(
-        a: (&Path, Pixmap),
-        b: (&Path, Pixmap),
-        settings: &PrepareSettings,
-    ) -> Result<Self, InputError> {
-        let size = (a.1.width().max(b.1.width()), a.1.height().max(b.1.height()));
-        let at = Vec2::new(
-            ((size.0 - a.1.width()) / 2) as f32,
-            (size.1 - a.1.height()) as f32,
-        );
-        let origin_b = bottom_centre_origin(&a.1, &b.1);
-        let pair = PosePair {
-            paths: [a.0, b.0],
-            pictures: [a.1, b.1],
-            origin_b,
-            labels: None,
-            components: &[],
-            layers: &[vec![0]],
-            skeleton: None,
-            mode: CorrespondenceMode::Automatic,
-            overlap: 0,
-        };
-        let (layers, components) = pair.prepare_with_parts(settings)?;
-        let character = PreparedCharacter {
-            name: "character".into(),
-            at,
-            scale: 1.0,
-            layers,
-            components,
-            bloess: settings.bloess,
-            period: 1.0,
-            blend: settings.blend,
-            colour_tolerance: settings.colour_tolerance,
-            later_steps: Vec::new(),
-            sequence: PoseSequence::PAIR,
-            step_pace: step_pace(&[1.0]),
-        };
-        Ok(PreparedScene {
-            size,
-            fps: 30,
-            seed: 0,
-            background: None,
-            background_color: [0; 4],
-            actors: vec![PreparedActor::Character(character)],
-        })
-    }
-
-    /// One line per actor saying what preparation found (for `check` and logs).
-    pub fn actor_summaries(&self) -> Vec<String> {
-        self.actors
-            .iter()
-            .map(|a| match a {
-                PreparedActor::Character(c) => {
-                    let pairs: usize = c.layers.iter().map(|l| l.sides()[0].points.len()).sum();
-                    let grid = c.layers[0].sides()[0].source.grid();
-                    let steps = match c.sequence.steps() {
-                        1 => String::new(),
-                        n => format!(" (first of {n} steps, {} poses)", c.sequence.poses),
-                    };
-                    format!(
-                        "{} layer(s), {pairs} anchor correspondences, {} x {} grid{steps}",
-                        c.layers.len(),
-                        grid.cols(),
-                        grid.rows()
-                    )
-                }
-                PreparedActor::Prop(p) => {
-                    let grid = p.source.grid();
-                    format!("{} x {} grid", grid.cols(), grid.rows())
-                }
-            })
-            .collect()
-    }
-}
-
-fn layer_grid(
+/// The warp grid over `picture`'s opaque area (`path` names it when there is none).
+pub(super) fn layer_grid(
     picture: &Pixmap,
     settings: &PrepareSettings,
     path: &Path,
@@ -289,105 +35,6 @@ fn layer_grid(
         Grid::DEFAULT_MARGIN,
     )
     .ok_or_else(|| InputError::file(path, "picture is fully transparent: nothing to draw"))
-}
-
-/// Prepares character `c` (actor `index` of the scene, cut out by `matted` when it has a
-/// matte): every step of its key poses is a [`PosePair`] of two consecutive poses prepared
-/// as a two-pose character is, each pose standing with its bottom centre on the first's.
-fn prepare_character(
-    name: &str,
-    c: &Character,
-    (matted, index): (&MattedPictures, usize),
-    at: Vec2,
-    scale: f32,
-    settings: &PrepareSettings,
-    reuse: &mut Reuse,
-) -> Result<PreparedCharacter, InputError> {
-    let labels = match &c.labels {
-        Some(paths) => Some(
-            paths
-                .iter()
-                .map(|p| load_picture(p))
-                .collect::<Result<Vec<_>, _>>()?,
-        ),
-        None => None,
-    };
-    let pictures = (0..c.poses.len())
-        .map(|p| match matted.picture(index, p) {
-            Some(cut) => Ok(cut.clone()),
-            None => load_cut_out(&c.poses[p]),
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    // Where each pose's picture origin sits in the first pose's picture.
-    let origins: Vec<Vec2> = pictures
-        .iter()
-        .map(|p| bottom_centre_origin(&pictures[0], p))
-        .collect();
-    let mut steps = Vec::new();
-    let mut changes = Vec::new();
-    let pairs = c.cycle.pairs(c.poses.len());
-    for &[from, to] in &pairs {
-        // Only a sequence of more than one step has a pace to share out.
-        let change = match pairs.len() {
-            1 => 1.0,
-            _ => pose_change(&pictures[from], origins[from], &pictures[to], origins[to]),
-        };
-        changes.push(change);
-        let pair = PosePair {
-            paths: [&c.poses[from], &c.poses[to]],
-            pictures: [pictures[from].clone(), pictures[to].clone()],
-            origin_b: origins[to] - origins[from],
-            labels: match (&c.labels, &labels) {
-                (Some(paths), Some(read)) => Some((
-                    [paths[from].as_path(), paths[to].as_path()],
-                    [read[from].clone(), read[to].clone()],
-                )),
-                _ => None,
-            },
-            components: &c.components,
-            layers: &c.layers,
-            skeleton: c.skeleton.as_ref().or(matted.skeleton(index)),
-            mode: c.correspondence,
-            overlap: 0,
-        };
-        let (layers, components) =
-            reuse.get_or_try(pair.key(settings), || pair.prepare_with_parts(settings))?;
-        steps.push(PoseStep {
-            layers,
-            components,
-            origin: origins[from],
-        });
-    }
-    let mut steps = steps.into_iter();
-    let Some(first) = steps.next() else {
-        return Err(InputError::file(&c.poses[0], "a character needs two poses"));
-    };
-    Ok(PreparedCharacter {
-        name: name.to_string(),
-        at,
-        scale,
-        layers: first.layers,
-        components: first.components,
-        bloess: settings.bloess,
-        period: c.period,
-        blend: settings.blend,
-        colour_tolerance: settings.colour_tolerance,
-        later_steps: steps.collect(),
-        sequence: PoseSequence {
-            poses: c.poses.len(),
-            cycle: c.cycle,
-        },
-        step_pace: step_pace(&changes),
-    })
-}
-
-/// Where picture `b` sits on picture `a` when their bottom centres meet (whole pixels).
-fn bottom_centre_origin(a: &Pixmap, b: &Pixmap) -> Vec2 {
-    Vec2::new(
-        (a.width() as f32 - b.width() as f32) * 0.5,
-        a.height() as f32 - b.height() as f32,
-    )
-    .floor()
 }
 
 /// A skeleton in actor coordinates and the scene's (component, bone) attachments.
@@ -405,22 +52,22 @@ struct Matched {
 
 /// The two poses of a character (or of one step of its key poses) with everything needed
 /// to relate them.
-struct PosePair<'a> {
-    paths: [&'a Path; 2],
-    pictures: [Pixmap; 2],
+pub(super) struct PosePair<'a> {
+    pub(super) paths: [&'a Path; 2],
+    pub(super) pictures: [Pixmap; 2],
     /// Where pose B's picture sits on pose A's (see [`PosePair::origin_b`]).
-    origin_b: Vec2,
+    pub(super) origin_b: Vec2,
     /// Label image paths and pictures, one per pose.
-    labels: Option<([&'a Path; 2], [Pixmap; 2])>,
+    pub(super) labels: Option<([&'a Path; 2], [Pixmap; 2])>,
     /// Component names and label colours; empty means the whole picture is one.
-    components: &'a [(String, [u8; 3])],
+    pub(super) components: &'a [(String, [u8; 3])],
     /// Layers as lists of component indices (index 0 is "all" without labels).
-    layers: &'a [Vec<usize>],
-    skeleton: Option<&'a SkeletonSpec>,
-    mode: CorrespondenceMode,
+    pub(super) layers: &'a [Vec<usize>],
+    pub(super) skeleton: Option<&'a SkeletonSpec>,
+    pub(super) mode: CorrespondenceMode,
     /// Pixels each layer's texture reaches beyond its own label into its neighbours', so
     /// parts that meet leave no seam between their antialiased edges (0: labels exactly).
-    overlap: u32,
+    pub(super) overlap: u32,
 }
 
 /// [`PosePair::overlap`] of automatic parts: two pixels, the width of an antialiased edge
@@ -435,7 +82,7 @@ impl PosePair<'_> {
     /// Everything [`PosePair::prepare_with_parts`] reads: both poses' and labels' pixels,
     /// the components, layers, skeleton and correspondence mode, and the settings (the
     /// file names only appear in errors and log lines).
-    fn key(&self, settings: &PrepareSettings) -> Key {
+    pub(super) fn key(&self, settings: &PrepareSettings) -> Key {
         let mut key = Key::new("pose pair");
         for picture in self
             .pictures
@@ -467,7 +114,10 @@ impl PosePair<'_> {
     /// ask for them and the scene gives neither labels nor a skeleton. A split that finds
     /// fewer than two parts, or whose parts cannot be traced, falls back to the whole
     /// figure (with a log line), so automatic parts never make a character fail.
-    fn prepare_with_parts(&self, settings: &PrepareSettings) -> Result<PreparedPair, InputError> {
+    pub(super) fn prepare_with_parts(
+        &self,
+        settings: &PrepareSettings,
+    ) -> Result<PreparedPair, InputError> {
         if settings.rig && self.labels.is_none() && self.skeleton.is_none() {
             match find_rig([&self.pictures[0], &self.pictures[1]], self.origin_b()) {
                 Ok(rig) => return self.prepare_with_rig(rig, settings),
@@ -775,10 +425,7 @@ fn grow_mask(mask: &[bool], width: usize) -> Vec<bool> {
 
 /// The points of a layer's member components, concatenated in member order: in pose A and
 /// in pose B (actor coordinates).
-pub(super) fn layer_points(
-    components: &[ComponentPairs],
-    members: &[usize],
-) -> (Vec<Vec2>, Vec<Vec2>) {
+fn layer_points(components: &[ComponentPairs], members: &[usize]) -> (Vec<Vec2>, Vec<Vec2>) {
     let (mut a, mut b) = (Vec::new(), Vec::new());
     for &ci in members {
         a.extend_from_slice(&components[ci].a);

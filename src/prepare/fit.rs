@@ -1,4 +1,4 @@
-//! The regression in the render pipeline: which inputs a prepared scene hands to the fit,
+//! The regression in preparation: which inputs a prepared scene hands to the fit,
 //! the hash of everything the fit reads, the model file beside the scene, and attaching a
 //! fitted model's key-motions to the layers so the renderer draws the regression's
 //! in-between contours instead of straight-line anchor paths.
@@ -24,8 +24,9 @@ use crate::regress::FieldSettings;
 use crate::reuse::{Key, Reuse};
 use crate::scene::{ActorKind, Scene};
 
-use super::paths::PointPaths;
-use super::{ComponentPairs, PrepareSettings, PreparedActor, PreparedCharacter, PreparedScene};
+use crate::render::{ComponentPairs, PointPaths, PreparedActor, PreparedCharacter, PreparedScene};
+
+use super::PrepareSettings;
 
 /// How a character's contour points travel between its poses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
