@@ -17,9 +17,12 @@
 //! - `scene`: a scene to its prepared actors (`PreparedScene::prepare`).
 //! - `pose_pair`: one pair of key poses to layers and correspondences.
 //! - `step_pace`: each step's share of a key-pose sequence's cycle.
-//! - `fit`: the key-motion fit, the model file, and attaching key-motions to the layers.
+//! - `key_motions`: what each component hands the fit, and the fitted key-motions
+//!   attached back to the layers.
+//! - `fit`: the key-motion fit (reusing unchanged components) and the model file.
 
 mod fit;
+mod key_motions;
 mod pose_pair;
 mod scene;
 mod settings;
