@@ -7,6 +7,8 @@
 #   (default scenes: scenes/demo scenes/garden scenes/chelsea; run from the repository root)
 # Each binary works on its own copy of each scene folder, so each prepares and fits with its
 # own code (a model file one of them wrote is never read by the other).
+# FRAMES_IDENTICAL_LEAD (seconds, default 20) is how long after start frame 10^6 is due: raise
+# it on a host so loaded that a scene takes longer than that to prepare (a missing frame fails).
 # Prints every comparison; exits 1 on any difference or missing frame, 2 on bad usage.
 set -u
 
@@ -70,23 +72,37 @@ for scene_dir in "${scenes[@]}"; do
         f=$(printf 'frame-%08d.png' $n)
         compare "$name export frame $n" "$work/a/$name-export/$f" "$work/b/$name-export/$f"
     done
+    # The frames between: each difference is reported (0 and 100 were above).
+    same=0
     for f in $(ls "$work/a/$name-export" 2> /dev/null); do
-        if ! cmp -s "$work/a/$name-export/$f" "$work/b/$name-export/$f"; then
+        if cmp -s "$work/a/$name-export/$f" "$work/b/$name-export/$f"; then
+            same=$((same + 1))
+        elif [ "$f" != frame-00000000.png ] && [ "$f" != frame-00000100.png ]; then
             compare "$name export $f" "$work/a/$name-export/$f" "$work/b/$name-export/$f"
         fi
     done
+    echo "        $name export: $same of $count frames byte-identical"
     # Frame 10^6 through play: frame 0 pinned so that frame 10^6 is due `lead` seconds on.
+    # A loaded host can make a run miss it (still preparing, or the frame skipped as late):
+    # such a run is tried again with a longer lead, three times at most.
+    f=$(printf 'frame-%08d.png' $far)
     for side in a b; do
         bin=$bin_a
         [ $side = b ] && bin=$bin_b
-        now=$(date +%s)
-        epoch=$((now + lead - far / fps))
-        frames=$(((lead + 3) * fps))
-        "$bin" play "$work/$side/$name/scene.toml" --no-watch --sink "png:$work/$side/$name-play" \
-            --epoch "$epoch" --frames "$frames" > "$work/$side/$name-play.log" 2>&1 \
-            || { echo "play of $name failed with $bin:"; tail -n 5 "$work/$side/$name-play.log"; }
+        for try in 1 2 3; do
+            wait_s=$((lead * try))
+            now=$(date +%s)
+            epoch=$((now + wait_s - far / fps))
+            frames=$(((wait_s + 3) * fps))
+            rm -rf "$work/$side/$name-play"
+            "$bin" play "$work/$side/$name/scene.toml" --no-watch \
+                --sink "png:$work/$side/$name-play" --epoch "$epoch" --frames "$frames" \
+                > "$work/$side/$name-play.log" 2>&1
+            [ -f "$work/$side/$name-play/$f" ] && break
+            echo "        $name: $bin did not draw frame $far with a ${wait_s} s lead:"
+            tail -n 3 "$work/$side/$name-play.log" | sed 's/^/        /'
+        done
     done
-    f=$(printf 'frame-%08d.png' $far)
     compare "$name play frame $far" "$work/a/$name-play/$f" "$work/b/$name-play/$f"
 done
 
