@@ -4,7 +4,8 @@ use std::path::{Path, PathBuf};
 
 use inbetween::content::scene::motion::{retargeted, scene_motions};
 use inbetween::content::scene::{phase_models, retarget_beside};
-use inbetween::render::{PreparedScene, default_model_path};
+use inbetween::prepare::default_model_path;
+use inbetween::render::PreparedScene;
 use inbetween::scene::retarget_file::load_retargets;
 use inbetween::scene::{self, ActorKind, Scene};
 

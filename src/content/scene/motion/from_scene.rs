@@ -3,7 +3,8 @@
 use std::sync::Arc;
 
 use crate::error::InputError;
-use crate::render::{PreparedActor, PreparedScene, default_model_path};
+use crate::prepare::default_model_path;
+use crate::render::{PreparedActor, PreparedScene};
 use crate::scene::{ActorKind, Scene};
 use crate::trajectory::{
     PHASE_CYCLE_FRAMES, PendulumSway, PhasePlay, StepCycle, StoredSeries, SwaySettings, block_seed,
