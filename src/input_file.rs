@@ -124,7 +124,7 @@ pub fn create_output(path: &Path) -> Result<File, InputError> {
 /// Refuses an output file (written whole at the end: stats, reports) that exists and is
 /// not a regular file after following links: a FIFO would block the write, a device
 /// would be written over. What is written goes through
-/// [`crate::author::atomic::write_atomically`].
+/// [`crate::atomic_file::write_atomically`].
 pub fn check_output_file(path: &Path) -> Result<(), InputError> {
     match std::fs::metadata(path) {
         Ok(meta) if !meta.is_file() => Err(InputError::file(

@@ -39,6 +39,9 @@
 //! - [`reuse`]: prepared stages kept by content, so a reload re-does only what changed.
 //! - [`content`]: content kinds outside the runtime's own: the style figure (a style model
 //!   drawn frame by frame) and its window, so [`style`] never imports the player.
+//! - [`atomic_file`]: the one safe path for every write that replaces a user's file: a
+//!   create-new temporary beside it, flushed, renamed over it, the folder flushed, so a
+//!   player reloading it (or a crash) sees the old file or the new one, never a part.
 //! - [`seeded_rng`]: the one named generator (ChaCha8) behind every seeded stream.
 //! - [`csv_input`]: the one CSV dialect every CSV input is read in (the `csv` crate).
 //! - [`error`]: the error kinds that map to the program's exit codes.
@@ -51,6 +54,7 @@
 //! its own small mutable playback state.
 #![warn(missing_docs)]
 
+pub mod atomic_file;
 pub mod author;
 pub mod content;
 pub mod correspond;

@@ -21,7 +21,7 @@ use toml_edit::{DocumentMut, Item, TableLike, Value};
 use crate::error::InputError;
 use crate::scene::{self, Scene};
 
-use super::atomic::write_atomically;
+use crate::atomic_file::write_atomically;
 
 /// A value of a prop's sway the editor changes by keys.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

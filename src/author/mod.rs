@@ -8,14 +8,11 @@
 //!   user's own file, comments and all; [`content`] prepares the scene (again, on a thread
 //!   of its own, after a change to a joint or a matte); [`canvas`] draws the overlays.
 //! - [`text`]: the embedded font's glyphs for the editor's on-screen values and help.
-//! - [`atomic`]: the one safe path for every write that replaces a user's file (here and
-//!   across the crate): a create-new temporary file beside it, flushed, renamed over it,
-//!   the folder flushed; symlinks written through, so a player reloading it (or a crash)
-//!   sees the old file or the new one, never a part.
+//! - Every save here goes through [`crate::atomic_file`], the crate's one safe path for
+//!   replacing a user's file.
 //! - [`staged_folder`]: `new` builds a whole scene folder beside its place, validates it
 //!   there and moves it in whole (replacing the old folder in one step with `--force`).
 
-pub mod atomic;
 pub mod canvas;
 pub mod content;
 pub mod document;

@@ -16,8 +16,8 @@ use crate::raster::{Pixmap, load_picture};
 use crate::rig::scene_text::skeleton_comment;
 use crate::scene::Cycle;
 
-use super::atomic::write_new;
 use super::staged_folder::StagedFolder;
+use crate::atomic_file::write_new;
 
 /// The scene file `new` writes in the folder.
 pub const SCENE_FILE: &str = "scene.toml";

@@ -111,7 +111,7 @@ impl StagedFolder {
     pub fn commit(mut self) -> io::Result<()> {
         let parent = parent_of(&self.dir).to_path_buf();
         for_each_file(&self.staging, &mut |f| std::fs::File::open(f)?.sync_all())?;
-        crate::author::atomic::sync_folder(&self.staging)?;
+        crate::atomic_file::sync_folder(&self.staging)?;
         if std::fs::symlink_metadata(&self.dir).is_err() {
             std::fs::rename(&self.staging, &self.dir)?;
             self.committed = true;
@@ -121,7 +121,7 @@ impl StagedFolder {
             // The staging name now holds the old folder.
             std::fs::remove_dir_all(&self.staging)?;
         }
-        crate::author::atomic::sync_folder(&parent)
+        crate::atomic_file::sync_folder(&parent)
     }
 }
 

@@ -316,7 +316,7 @@ fn print_table(r: &Report) {
 }
 
 fn write_json(r: &Report, path: &Path) -> anyhow::Result<()> {
-    inbetween::author::atomic::write_atomically(
+    inbetween::atomic_file::write_atomically(
         path,
         (serde_json::to_string_pretty(r)? + "\n").as_bytes(),
     )

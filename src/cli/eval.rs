@@ -150,7 +150,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     print!("{}", report.table());
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report)?;
-        inbetween::author::atomic::write_atomically(path, text.as_bytes())
+        inbetween::atomic_file::write_atomically(path, text.as_bytes())
             .map_err(|e| InputError::file(path, format!("cannot write: {e}")))?;
     }
     Ok(())

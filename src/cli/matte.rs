@@ -149,7 +149,7 @@ pub fn run(args: MatteArgs) -> anyhow::Result<()> {
                 path.display()
             );
         }
-        inbetween::author::atomic::write_atomically(path, aligned.skeleton.to_toml().as_bytes())
+        inbetween::atomic_file::write_atomically(path, aligned.skeleton.to_toml().as_bytes())
             .map_err(|e| InputError::file(path, format!("cannot write: {e}")))?;
         fitted = Some(aligned.skeleton);
     }

@@ -174,7 +174,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 Some(_) => frame.save_png(&PngDirSink::frame_path(out, i as u64))?,
                 None => {
                     let png = frame.encode_png(out)?;
-                    inbetween::author::atomic::write_atomically(out, &png)
+                    inbetween::atomic_file::write_atomically(out, &png)
                         .map_err(|e| InputError::file(out, format!("cannot write: {e}")))?;
                 }
             }

@@ -581,7 +581,7 @@ fn trajectory(a: TrajectoryArgs) -> anyhow::Result<()> {
             a.amplitude_deg * (2.0 * source.sample(n) - 1.0)
         ));
     }
-    inbetween::author::atomic::write_atomically(&a.output, csv.as_bytes())
+    inbetween::atomic_file::write_atomically(&a.output, csv.as_bytes())
         .with_context(|| format!("cannot write {}", a.output.display()))?;
     println!(
         "{}: {} of {} frames at {} fps -> {} ({frames} angles, +-{} degrees)",

@@ -176,7 +176,7 @@ fn pendulum(a: PendulumArgs) -> anyhow::Result<()> {
         let t = n as f64 / a.fps;
         csv.push_str(&format!("{t:.6},{exact:.6},{b:.6},{linear:.6}\n"));
     }
-    inbetween::author::atomic::write_atomically(&a.csv, csv.as_bytes())
+    inbetween::atomic_file::write_atomically(&a.csv, csv.as_bytes())
         .map_err(|e| InputError::file(&a.csv, format!("cannot write the CSV: {e}")))?;
     if let Some(path) = &a.plot {
         let curves = [

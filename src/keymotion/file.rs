@@ -178,12 +178,12 @@ impl KeyMotionModel {
     }
 
     /// Write to `path` atomically, through the one safe path for replacing a user's file
-    /// ([`crate::author::atomic::write_atomically`]).
+    /// ([`crate::atomic_file::write_atomically`]).
     pub fn save(&self, path: &Path) -> Result<(), InputError> {
         let bytes = self
             .to_bytes()
             .map_err(|e| InputError::file(path, format!("cannot encode the model: {e}")))?;
-        crate::author::atomic::write_atomically(path, &bytes)
+        crate::atomic_file::write_atomically(path, &bytes)
             .map(drop)
             .map_err(|e| InputError::file(path, format!("cannot write the model file: {e}")))
     }

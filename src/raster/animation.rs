@@ -15,10 +15,10 @@ const NEUQUANT_SPEED: i32 = 10;
 
 /// A looping GIF being written frame by frame, so a long animation costs one frame of
 /// memory however many it has. It replaces the file atomically
-/// ([`crate::author::atomic::Replacement`]): until [`GifWriter::finish`] the old file
+/// ([`crate::atomic_file::Replacement`]): until [`GifWriter::finish`] the old file
 /// stays, and a failure leaves it.
 pub struct GifWriter {
-    encoder: gif::Encoder<BufWriter<crate::author::atomic::Replacement>>,
+    encoder: gif::Encoder<BufWriter<crate::atomic_file::Replacement>>,
     size: (u32, u32),
     fps: u32,
     written: u64,
@@ -29,7 +29,7 @@ impl GifWriter {
     /// Starts a GIF of `width` x `height` frames at `fps` frames per second at `path`.
     pub fn create(path: &Path, width: u32, height: u32, fps: u32) -> anyhow::Result<GifWriter> {
         let (w16, h16) = gif_size(path, width, height)?;
-        let file = crate::author::atomic::Replacement::create(path)
+        let file = crate::atomic_file::Replacement::create(path)
             .map_err(|e| InputError::file(path, format!("cannot create: {e}")))?;
         let mut encoder = gif::Encoder::new(BufWriter::new(file), w16, h16, &[])?;
         encoder.set_repeat(gif::Repeat::Infinite)?;

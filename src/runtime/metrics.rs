@@ -277,7 +277,7 @@ impl Stats {
     /// Writes the stats as pretty JSON.
     pub fn write_json(&self, path: &std::path::Path) -> anyhow::Result<()> {
         let text = serde_json::to_string_pretty(self)?;
-        crate::author::atomic::write_atomically(path, (text + "\n").as_bytes()).map_err(|e| {
+        crate::atomic_file::write_atomically(path, (text + "\n").as_bytes()).map_err(|e| {
             crate::error::InputError::file(path, format!("cannot write stats: {e}"))
         })?;
         Ok(())

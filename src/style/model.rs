@@ -118,12 +118,12 @@ impl StyleModel {
     }
 
     /// Writes the model as JSON over `path` atomically, through the one safe path for
-    /// replacing a user's file ([`crate::author::atomic::write_atomically`]), so a reader
+    /// replacing a user's file ([`crate::atomic_file::write_atomically`]), so a reader
     /// never sees half a file.
     pub fn save(&self, path: &Path) -> anyhow::Result<()> {
         let file = ModelFile::from_model(self);
         let text = serde_json::to_string(&file)?;
-        crate::author::atomic::write_atomically(path, text.as_bytes())
+        crate::atomic_file::write_atomically(path, text.as_bytes())
             .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         Ok(())
     }
