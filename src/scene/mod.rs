@@ -34,6 +34,10 @@ use glam::Vec2;
 
 use crate::trajectory::PathSpec;
 
+/// The scene file's `cycle` key names one of these (the timing's own type, kept in
+/// [`crate::trajectory`] so the math never reads scene types).
+pub use crate::trajectory::Cycle;
+
 pub use budget::{DEFAULT_MAX_MEMORY, check_memory, check_pair_memory, parse_memory_size};
 pub use load::{
     DEFAULT_OVERSHOOT, MAX_ACTORS, MAX_COORDINATE, MAX_OVERSHOOT, MAX_POSES, load, parse,
@@ -88,47 +92,6 @@ pub enum CorrespondenceMode {
     Automatic,
     /// Bone projection as in the paper (the default with a skeleton).
     Skeleton,
-}
-
-/// How a character's key poses follow each other over one cycle.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Cycle {
-    /// There and back: poses 0, 1, ..., n-1, then back to 0 the same way, eased at both
-    /// ends (two poses: today's A -> B -> A).
-    #[default]
-    PingPong,
-    /// Round: poses 0, 1, ..., n-1 and on to 0 again at an even pace (a walk cycle).
-    Loop,
-}
-
-impl Cycle {
-    /// Parses the scene file's `cycle` value.
-    pub fn parse(name: &str) -> Option<Cycle> {
-        match name {
-            "pingpong" => Some(Cycle::PingPong),
-            "loop" => Some(Cycle::Loop),
-            _ => None,
-        }
-    }
-
-    /// The name used in scene files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Cycle::PingPong => "pingpong",
-            Cycle::Loop => "loop",
-        }
-    }
-
-    /// The pose-to-pose pairs a character of `poses` key poses is prepared as, each
-    /// `[from, to]` into its poses: consecutive poses, and with a loop the last back to the
-    /// first (a ping-pong plays its pairs backwards on the way back).
-    pub fn pairs(self, poses: usize) -> Vec<[usize; 2]> {
-        let mut pairs: Vec<[usize; 2]> = (1..poses).map(|k| [k - 1, k]).collect();
-        if self == Cycle::Loop && poses >= 2 {
-            pairs.push([poses - 1, 0]);
-        }
-        pairs
-    }
 }
 
 /// A character: its key poses and how their parts correspond.

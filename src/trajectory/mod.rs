@@ -18,7 +18,8 @@
 //!   keep the period), forecast with innovations held `variation` of the way from the base
 //!   cycle, and the bounded offset between joined layers.
 //! - `step_timing`: where along a key-pose sequence a character is at each frame (a
-//!   ping-pong or a loop through its poses), its steps' timing varied by a phase model.
+//!   [`Cycle`]: a ping-pong or a loop through its poses), its steps' timing varied by a
+//!   phase model.
 //! - `stability` / `settle`: the fit-time million-step check, and the fit-validate-adjust
 //!   loop that picks a model a kiosk can play for weeks.
 //! - `plot`: the spatio-temporal and spatial diagrams (paper A, Figure 8) as a PNG.
@@ -71,5 +72,5 @@ pub use sources::{
 pub use stability::{
     ALIVE_FRACTION, ALIVE_WINDOW, CHECK_STEPS, RANGE_MARGIN, StabilityReport, Verdict, check,
 };
-pub use step_timing::{StepCycle, StepTiming};
+pub use step_timing::{Cycle, StepCycle, StepTiming};
 pub use stored::{StoredSeries, load_series, store_series};

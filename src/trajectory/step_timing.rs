@@ -21,10 +21,50 @@
 use std::sync::Arc;
 
 use crate::motion::{MotionSource, PingPong, Resampled};
-use crate::scene::Cycle;
 
 use super::phase::{LayerPhase, PhasePlay};
 use super::stored::StoredSeries;
+
+/// How a character's key poses follow each other over one cycle.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Cycle {
+    /// There and back: poses 0, 1, ..., n-1, then back to 0 the same way, eased at both
+    /// ends (two poses: today's A -> B -> A).
+    #[default]
+    PingPong,
+    /// Round: poses 0, 1, ..., n-1 and on to 0 again at an even pace (a walk cycle).
+    Loop,
+}
+
+impl Cycle {
+    /// Parses a `cycle` value as the scene file and `new --cycle` write it.
+    pub fn parse(name: &str) -> Option<Cycle> {
+        match name {
+            "pingpong" => Some(Cycle::PingPong),
+            "loop" => Some(Cycle::Loop),
+            _ => None,
+        }
+    }
+
+    /// The name used in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Cycle::PingPong => "pingpong",
+            Cycle::Loop => "loop",
+        }
+    }
+
+    /// The pose-to-pose pairs a character of `poses` key poses is prepared as, each
+    /// `[from, to]` into its poses: consecutive poses, and with a loop the last back to the
+    /// first (a ping-pong plays its pairs backwards on the way back).
+    pub fn pairs(self, poses: usize) -> Vec<[usize; 2]> {
+        let mut pairs: Vec<[usize; 2]> = (1..poses).map(|k| [k - 1, k]).collect();
+        if self == Cycle::Loop && poses >= 2 {
+            pairs.push([poses - 1, 0]);
+        }
+        pairs
+    }
+}
 
 /// The shape of a key-pose sequence as its timing needs it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
