@@ -23,10 +23,13 @@
 //! character's `path` key, are parsed by [`retarget_file`].
 
 pub mod budget;
+mod character;
 mod format;
 mod load;
 mod placement;
 pub mod retarget_file;
+#[cfg(test)]
+mod test_scene;
 
 use std::path::PathBuf;
 
