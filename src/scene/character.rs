@@ -1,15 +1,27 @@
 //! A character's keys, validated: its key poses and how they cycle, its parts (label
 //! images, components, layers), its skeleton, and its timing. The rest of the scene is
-//! checked in [`super::load`].
+//! checked in [`super::load`], what every actor shares in [`super::checks`].
 
 use std::collections::BTreeMap;
 
 use glam::Vec2;
 
+use super::checks::{Ctx, parse_color};
 use super::format::{RawActor, RawSkeleton};
-use super::load::{Ctx, DEFAULT_OVERSHOOT, MAX_OVERSHOOT, MAX_POSES, parse_color};
 use super::{Character, CorrespondenceMode, Cycle, SkeletonSpec};
 use crate::error::InputError;
+
+/// How far past pose A or B a forecast phase may go unless the scene says otherwise.
+pub const DEFAULT_OVERSHOOT: f64 = 0.05;
+
+/// The most overshoot a scene may ask for: beyond half the way again the extrapolated
+/// key-motions stop looking like the character.
+pub const MAX_OVERSHOOT: f64 = 0.5;
+
+/// The most key poses a character may have: each step between two of them is prepared
+/// like a two-pose character (tens of milliseconds, a few megabytes, and a fit of its own),
+/// and 64 is longer than any drawn cycle (a walk is 8 to 12, a run 6 to 8).
+pub const MAX_POSES: usize = 64;
 
 impl Ctx<'_> {
     /// A character's keys: its poses and cycle, label images and components, layers,

@@ -1,23 +1,17 @@
 //! From scene text to a validated [`Scene`]: parse, check every value, resolve every path.
-//! The canvas, the actor list, props and mattes are checked here; a character's poses,
-//! parts and skeleton in [`super::character`].
+//! The canvas, the actor list and props are checked here; a character's poses, parts and
+//! skeleton in [`super::character`]; what both share (paths, positions, mattes, colours) in
+//! [`super::checks`].
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::Vec2;
 
-use super::SkeletonTemplate;
-use super::format::{RawActor, RawMatte, RawScene};
-use super::{Actor, ActorKind, MatteSpec, Prop, Scene, SwaySpec};
+use super::checks::{Ctx, parse_color};
+use super::format::{RawActor, RawScene};
+use super::{Actor, ActorKind, Prop, Scene, SwaySpec};
 use crate::error::InputError;
 use crate::trajectory::SwaySettings;
-
-/// How far past pose A or B a forecast phase may go unless the scene says otherwise.
-pub const DEFAULT_OVERSHOOT: f64 = 0.05;
-
-/// The most overshoot a scene may ask for: beyond half the way again the extrapolated
-/// key-motions stop looking like the character.
-pub const MAX_OVERSHOOT: f64 = 0.5;
 
 /// The largest canvas side we accept (a 16K wall is still inside).
 const MAX_CANVAS_SIDE: u32 = 16_384;
@@ -25,15 +19,6 @@ const MAX_CANVAS_SIDE: u32 = 16_384;
 /// The most actors a scene may have: preparing one takes tens of milliseconds and a few
 /// megabytes, so 256 is a few seconds and about a gigabyte.
 pub const MAX_ACTORS: usize = 256;
-
-/// The most key poses a character may have: each step between two of them is prepared
-/// like a two-pose character (tens of milliseconds, a few megabytes, and a fit of its own),
-/// and 64 is longer than any drawn cycle (a walk is 8 to 12, a run 6 to 8).
-pub const MAX_POSES: usize = 64;
-
-/// The farthest a position in pixels (an actor's place, a joint, a pivot) may be from the
-/// origin: four times the largest canvas or picture side.
-pub const MAX_COORDINATE: f32 = 65_536.0;
 
 /// Reads and validates the scene file at `path`.
 pub fn load(path: &Path) -> Result<Scene, InputError> {
@@ -45,13 +30,7 @@ pub fn load(path: &Path) -> Result<Scene, InputError> {
 pub fn parse(path: &Path, text: &str) -> Result<Scene, InputError> {
     let raw: RawScene = toml::from_str(text)
         .map_err(|e| crate::toml_error::input_error(path, text, &e, "scene TOML"))?;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let dir = if dir.as_os_str().is_empty() {
-        Path::new(".")
-    } else {
-        dir
-    };
-    let ctx = Ctx { path, dir };
+    let ctx = Ctx::new(path);
 
     let [w, h] = raw.scene.size;
     if w == 0 || h == 0 || w > MAX_CANVAS_SIDE || h > MAX_CANVAS_SIDE {
@@ -123,42 +102,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Scene, InputError> {
     })
 }
 
-/// What every check needs: the scene file (named in each error) and its folder (which
-/// paths resolve against).
-pub(super) struct Ctx<'a> {
-    pub(super) path: &'a Path,
-    dir: &'a Path,
-}
-
 impl Ctx<'_> {
-    /// An error naming the scene file, `key` and the problem.
-    pub(super) fn key(&self, key: impl Into<String>, what: impl Into<String>) -> InputError {
-        InputError::key(self.path, key, what)
-    }
-
-    /// Resolves a picture path: relative, inside the scene folder, a regular file.
-    pub(super) fn picture(&self, key: &str, rel: &str) -> Result<PathBuf, InputError> {
-        crate::input_file::resolve_inside(self.dir, rel, "pictures")
-            .map_err(|what| self.key(key, what))
-    }
-
-    /// A position in pixels: finite and within [`MAX_COORDINATE`] of the origin, so every
-    /// later stage (correspondences, the fit, the sway) computes with ordinary numbers.
-    pub(super) fn coordinates(&self, key: &str, p: [f32; 2]) -> Result<(), InputError> {
-        if p.iter().all(|v| v.is_finite() && v.abs() <= MAX_COORDINATE) {
-            return Ok(());
-        }
-        let what = if p.iter().all(|v| v.is_finite()) {
-            format!(
-                "[{}, {}] is too far out: positions are pixels within {MAX_COORDINATE} of the origin",
-                p[0], p[1]
-            )
-        } else {
-            "must be finite numbers (found NaN or infinity)".to_string()
-        };
-        Err(self.key(key, what))
-    }
-
     fn actor(&self, key: &str, a: &RawActor) -> Result<Actor, InputError> {
         let scale = a.scale.unwrap_or(1.0);
         if !(scale.is_finite() && scale > 0.0 && scale <= 64.0) {
@@ -247,78 +191,12 @@ impl Ctx<'_> {
             matte,
         })
     }
-
-    /// The actor's `matte` table; `character` says whether the actor has two poses.
-    pub(super) fn matte(
-        &self,
-        key: &str,
-        m: &RawMatte,
-        character: bool,
-    ) -> Result<MatteSpec, InputError> {
-        let mkey = format!("{key}.matte");
-        if let Some([_, _, w, h]) = m.rect
-            && (w < 3 || h < 3)
-        {
-            return Err(self.key(
-                format!("{mkey}.rect"),
-                format!("rectangle {w} x {h} is too small (at least 3 x 3 pixels)"),
-            ));
-        }
-        let components = match &m.components {
-            None => Vec::new(),
-            Some(_) if character => {
-                return Err(self.key(
-                    format!("{mkey}.components"),
-                    "selecting matte components is for props; a character's components come \
-                     from label images (`labels` and `components`)",
-                ));
-            }
-            Some(c) if c.is_empty() => {
-                return Err(self.key(
-                    format!("{mkey}.components"),
-                    "is empty; leave it out to keep the whole matte",
-                ));
-            }
-            Some(c) => c.clone(),
-        };
-        let skeleton = match m.skeleton.as_deref() {
-            None => None,
-            Some(_) if !character => {
-                return Err(self.key(
-                    format!("{mkey}.skeleton"),
-                    "only characters (actors with `poses`) take a skeleton",
-                ));
-            }
-            Some(name) => Some(SkeletonTemplate::parse(name).ok_or_else(|| {
-                self.key(
-                    format!("{mkey}.skeleton"),
-                    format!("`{name}` is not a template (use biped, quadruped or stem)"),
-                )
-            })?),
-        };
-        Ok(MatteSpec {
-            rect: m.rect,
-            components,
-            skeleton,
-        })
-    }
-}
-
-/// `#rrggbb` or `#rrggbbaa` to straight RGBA.
-pub(super) fn parse_color(s: &str) -> Option<[u8; 4]> {
-    let hex = s.strip_prefix('#')?;
-    if !(hex.len() == 6 || hex.len() == 8) || !hex.is_ascii() {
-        return None;
-    }
-    let byte = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16).ok();
-    let a = if hex.len() == 8 { byte(6)? } else { 255 };
-    Some([byte(0)?, byte(2)?, byte(4)?, a])
 }
 
 #[cfg(test)]
 mod tests {
-    use super::super::CorrespondenceMode;
     use super::super::test_scene::{GOOD, error_of, scene_dir, write_png};
+    use super::super::{CorrespondenceMode, SkeletonTemplate};
     use super::*;
 
     #[test]
@@ -414,13 +292,5 @@ mod tests {
             c.matte.as_ref().unwrap().skeleton,
             Some(SkeletonTemplate::Biped)
         );
-    }
-
-    #[test]
-    fn colours_parse() {
-        assert_eq!(parse_color("#ff8000"), Some([255, 128, 0, 255]));
-        assert_eq!(parse_color("#ff800080"), Some([255, 128, 0, 128]));
-        assert_eq!(parse_color("ff8000"), None);
-        assert_eq!(parse_color("#ff80"), None);
     }
 }

@@ -24,6 +24,7 @@
 
 pub mod budget;
 mod character;
+mod checks;
 mod format;
 mod load;
 mod placement;
@@ -42,9 +43,9 @@ use crate::trajectory::PathSpec;
 pub use crate::trajectory::Cycle;
 
 pub use budget::{DEFAULT_MAX_MEMORY, check_memory, check_pair_memory, parse_memory_size};
-pub use load::{
-    DEFAULT_OVERSHOOT, MAX_ACTORS, MAX_COORDINATE, MAX_OVERSHOOT, MAX_POSES, load, parse,
-};
+pub use character::{DEFAULT_OVERSHOOT, MAX_OVERSHOOT, MAX_POSES};
+pub use checks::MAX_COORDINATE;
+pub use load::{MAX_ACTORS, load, parse};
 pub use placement::off_canvas_warnings;
 
 /// A parsed and validated scene: paths resolved, values checked, pictures not yet read.
