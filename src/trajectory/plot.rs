@@ -76,6 +76,25 @@ fn downsample(big: &[u8], (width, height): (u32, u32), k: u32) -> Vec<u8> {
     out
 }
 
+/// The legend both diagrams draw in their upper right corner: labels of `size` output
+/// pixels on a translucent white box, in a drawing `k` times the output size.
+fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    size: u32,
+    k: u32,
+) -> Result<(), PlotError> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FAMILY, size * k))
+        .legend_area_size(28 * k)
+        .margin(8 * k)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(draw_err)
+}
+
 /// Draws both diagrams for curves sampled at `fps` of a pendulum of `length_m`, as a
 /// `width` x `height` PNG at `path`.
 pub fn write_trajectory_plot(
@@ -139,16 +158,7 @@ pub fn write_trajectory_plot(
                     PathElement::new([(x, y), (x + px(20) as i32, y)], colour.stroke_width(width))
                 });
         }
-        temporal
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font(font(14))
-            .legend_area_size(px(28))
-            .margin(px(8))
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(draw_err)?;
+        draw_legend(&mut temporal, 14, k)?;
 
         let mut spatial = ChartBuilder::on(&right)
             .caption("(b) spatial", font(22))
@@ -192,16 +202,7 @@ pub fn write_trajectory_plot(
                 BLACK.filled(),
             )))
             .map_err(draw_err)?;
-        spatial
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font(font(13))
-            .legend_area_size(px(28))
-            .margin(px(8))
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(draw_err)?;
+        draw_legend(&mut spatial, 13, k)?;
         root.present().map_err(draw_err)?;
     }
     let rgb = downsample(&big, (width, height), k);
