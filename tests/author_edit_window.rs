@@ -16,31 +16,9 @@ fn demo_copy(tag: &str) -> TempDir {
     scene_copy("demo", tag).unwrap()
 }
 
-/// The window tests run one at a time: each drives its own X server, but under a loaded
-/// host two at once can slow the editor to a frame per xdotool step.
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
 fn xvfb(script: &str) {
-    let _one_at_a_time = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    // `-a` alone starts looking for a free display at :99, where every other xvfb-run on
-    // the host looks too: two starting together can both take it, and one's clients are
-    // then refused ("XOpenDisplay failed"). Starting the search at a number of this
-    // process's own makes that race rare on a host that runs several suites at once.
-    let first = (100 + std::process::id() % 800).to_string();
-    let status = Command::new("xvfb-run")
-        .args([
-            "-a",
-            "-n",
-            &first,
-            "-s",
-            "-screen 0 1280x720x24",
-            "sh",
-            "-c",
-            script,
-        ])
-        .status()
-        .unwrap();
-    assert!(status.success(), "xvfb-run {script}");
+    let status = testkit::run_on_x_server("1280x720x24", script);
+    assert!(status.success(), "under Xvfb: {script}");
 }
 
 /// Shell lines that find the editor's window (as `$w`) and wait until the editor, whose
@@ -101,7 +79,7 @@ fn temporary_files(dir: &Path) -> Vec<PathBuf> {
 
 #[test]
 fn a_scripted_session_saves_the_expected_values_and_the_player_reloads_each_save() {
-    if !tools_or_skip(&["xvfb-run", "xdotool"]) {
+    if !tools_or_skip(&["Xvfb", "xdotool"]) {
         return;
     }
     let dir = demo_copy("edit-session");
@@ -172,7 +150,7 @@ fn a_scripted_session_saves_the_expected_values_and_the_player_reloads_each_save
 
 #[test]
 fn a_kill_9_in_a_save_loop_leaves_the_old_or_the_new_file() {
-    if !tools_or_skip(&["xvfb-run", "xdotool"]) {
+    if !tools_or_skip(&["Xvfb", "xdotool"]) {
         return;
     }
     let dir = demo_copy("edit-kill");
@@ -242,7 +220,7 @@ fn a_kill_9_in_a_save_loop_leaves_the_old_or_the_new_file() {
 
 #[test]
 fn sigterm_right_after_a_wheel_turn_saves_the_new_scale_first() {
-    if !tools_or_skip(&["xvfb-run", "xdotool"]) {
+    if !tools_or_skip(&["Xvfb", "xdotool"]) {
         return;
     }
     let dir = demo_copy("edit-term");

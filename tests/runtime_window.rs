@@ -4,7 +4,7 @@
 //! stats. Skipped (with a printed reason) where Xvfb is not installed; CI installs it.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::Duration;
 
 use testkit::tools_or_skip;
@@ -30,7 +30,7 @@ fn stats(path: &Path) -> serde_json::Value {
 
 #[test]
 fn window_under_xvfb_shows_the_test_pattern_and_exits_cleanly() {
-    if !tools_or_skip(&["xvfb-run", "import"]) {
+    if !tools_or_skip(&["Xvfb", "import"]) {
         return;
     }
     let dir = scratch("window");
@@ -43,10 +43,7 @@ fn window_under_xvfb_shows_the_test_pattern_and_exits_cleanly() {
         stats = stats_file.display(),
         shot = shot.display()
     );
-    let status = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1280x720x24", "sh", "-c", &script])
-        .status()
-        .unwrap();
+    let status = testkit::run_on_x_server("1280x720x24", &script);
     assert!(status.success(), "play under Xvfb: {status}");
     let s = stats(&stats_file);
     assert_eq!(s["frames_presented"], 150, "{s}");
@@ -75,31 +72,19 @@ fn losing_the_x_server_exits_with_the_display_lost_code() {
     }
     let dir = scratch("xlost");
     let stats_file = dir.join("stats.json");
-    let display = format!(":{}", 70 + std::process::id() % 200);
-    let mut xvfb = Command::new("Xvfb")
-        .args([
-            display.as_str(),
-            "-screen",
-            "0",
-            "800x600x24",
-            "-nolisten",
-            "tcp",
-        ])
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_secs(1));
+    // Its own X server, so the test can kill it (none of the other tests' starts meanwhile).
+    let _one_at_a_time = testkit::x_server_lock();
+    let mut xvfb = testkit::XServer::start("800x600x24");
     let mut play = Command::new(env!("CARGO_BIN_EXE_inbetween"))
         .arg("play")
         .arg(pattern_file(&dir))
         .args(["--sink", "window", "--stats"])
         .arg(&stats_file)
-        .env("DISPLAY", &display)
+        .env("DISPLAY", xvfb.display())
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_secs(2));
-    xvfb.kill().unwrap();
-    xvfb.wait().unwrap();
+    xvfb.kill();
     let status = play.wait().unwrap();
     assert_eq!(
         status.code(),
@@ -113,7 +98,7 @@ fn losing_the_x_server_exits_with_the_display_lost_code() {
 
 #[test]
 fn kiosk_fills_the_screen_rendered_at_its_resolution() {
-    if !tools_or_skip(&["xvfb-run", "import"]) {
+    if !tools_or_skip(&["Xvfb", "import"]) {
         return;
     }
     let dir = scratch("kiosk");
@@ -125,10 +110,7 @@ fn kiosk_fills_the_screen_rendered_at_its_resolution() {
         pattern = pattern_file(&dir).display(),
         shot = shot.display()
     );
-    let status = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1280x720x24", "sh", "-c", &script])
-        .status()
-        .unwrap();
+    let status = testkit::run_on_x_server("1280x720x24", &script);
     assert!(status.success(), "kiosk under Xvfb: {status}");
     // The 640x360 pattern is drawn at 1280x720 (the screen's own resolution, same aspect):
     // its canvas colour reaches every corner, and the bar is drawn at twice its size.
@@ -160,7 +142,7 @@ fn kiosk_fills_the_screen_rendered_at_its_resolution() {
 
 #[test]
 fn the_embedded_demo_plays_in_a_window() {
-    if !tools_or_skip(&["xvfb-run", "import"]) {
+    if !tools_or_skip(&["Xvfb", "import"]) {
         return;
     }
     let dir = scratch("demo-window");
@@ -172,10 +154,7 @@ fn the_embedded_demo_plays_in_a_window() {
         stats = stats_file.display(),
         shot = shot.display()
     );
-    let status = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1280x720x24", "sh", "-c", &script])
-        .status()
-        .unwrap();
+    let status = testkit::run_on_x_server("1280x720x24", &script);
     assert!(status.success(), "demo under Xvfb: {status}");
     assert_eq!(stats(&stats_file)["frames_presented"], 120);
     // The 480x270 demo opens at zoom 2 on the 1280x720 screen (the largest whole zoom that

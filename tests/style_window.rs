@@ -32,11 +32,8 @@ fn model(dir: &Path) -> Option<PathBuf> {
 }
 
 fn xvfb(script: &str) {
-    let status = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1280x720x24", "sh", "-c", script])
-        .status()
-        .unwrap();
-    assert!(status.success(), "xvfb-run {script}");
+    let status = testkit::run_on_x_server("1280x720x24", script);
+    assert!(status.success(), "under Xvfb: {script}");
 }
 
 /// Light pixels (all channels >= 190) in a rectangle of the screenshot.
@@ -55,7 +52,7 @@ fn head_row(img: &image::RgbImage) -> u32 {
 
 #[test]
 fn scripted_path_plays_in_a_window_and_the_screenshot_shows_figure_and_pad() {
-    if !tools_or_skip(&["xvfb-run", "import"]) {
+    if !tools_or_skip(&["Xvfb", "import"]) {
         return;
     }
     let dir = scratch("window");
@@ -92,7 +89,7 @@ fn scripted_path_plays_in_a_window_and_the_screenshot_shows_figure_and_pad() {
 
 #[test]
 fn dragging_in_the_pad_steers_the_figure() {
-    if !tools_or_skip(&["xvfb-run", "import", "xdotool"]) {
+    if !tools_or_skip(&["Xvfb", "import", "xdotool"]) {
         return;
     }
     let dir = scratch("drag");

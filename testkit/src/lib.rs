@@ -56,6 +56,98 @@ pub fn tools_or_skip(tools: &[&str]) -> bool {
     false
 }
 
+/// One X server at a time per test program: on a loaded host two window tests at once
+/// slow each other's window to a frame per input step. Hold it while an X server runs.
+pub fn x_server_lock() -> std::sync::MutexGuard<'static, ()> {
+    static X_SERVER: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    X_SERVER.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// An Xvfb server of the test's own, stopped (and waited for) when dropped, so a failing
+/// test leaks no server. Xvfb picks a free display number itself and says which once it
+/// accepts clients (`-displayfd`): no number is guessed from lock files (as `xvfb-run -a`
+/// does, racing every other test program on the host that starts from :99) and no sleep
+/// stands in for readiness.
+pub struct XServer {
+    server: std::process::Child,
+    display: String,
+}
+
+impl XServer {
+    /// Starts Xvfb with one screen (`1280x720x24` and the like) and waits until it accepts
+    /// clients, however slowly a loaded host starts it.
+    pub fn start(screen: &str) -> XServer {
+        use std::io::BufRead;
+        let mut server = Command::new("Xvfb")
+            .args([
+                "-displayfd",
+                "1",
+                "-screen",
+                "0",
+                screen,
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("Xvfb starts");
+        let mut number = String::new();
+        let read = std::io::BufReader::new(server.stdout.take().expect("Xvfb's stdout"))
+            .read_line(&mut number);
+        let number = number.trim();
+        if read.is_err() || number.is_empty() || !number.bytes().all(|b| b.is_ascii_digit()) {
+            let _ = server.kill();
+            let _ = server.wait();
+            panic!("Xvfb did not start (it said {number:?})");
+        }
+        XServer {
+            server,
+            display: format!(":{number}"),
+        }
+    }
+
+    /// The `DISPLAY` its clients use.
+    pub fn display(&self) -> &str {
+        &self.display
+    }
+
+    /// Kills the server at once (SIGKILL), as a crash would, and waits for it to be gone.
+    pub fn kill(&mut self) {
+        let _ = self.server.kill();
+        let _ = self.server.wait();
+    }
+}
+
+impl Drop for XServer {
+    /// Stops the server (SIGTERM, so it removes its lock file and socket) and waits for it.
+    fn drop(&mut self) {
+        if let Ok(None) = self.server.try_wait() {
+            #[cfg(target_os = "linux")]
+            // SAFETY: kill(2) on our own child's pid, which is not reaped yet.
+            unsafe {
+                libc::kill(self.server.id() as libc::pid_t, libc::SIGTERM);
+            }
+            #[cfg(not(target_os = "linux"))]
+            let _ = self.server.kill();
+            let _ = self.server.wait();
+        }
+    }
+}
+
+/// Runs the shell `script` with a fresh [`XServer`] of one screen (`1280x720x24` and the
+/// like) as its `DISPLAY`, one at a time ([`x_server_lock`]), and returns how it exited.
+pub fn run_on_x_server(screen: &str, script: &str) -> std::process::ExitStatus {
+    let _one_at_a_time = x_server_lock();
+    let server = XServer::start(screen);
+    Command::new("sh")
+        .args(["-c", script])
+        .env("DISPLAY", server.display())
+        .env_remove("XAUTHORITY")
+        .status()
+        .expect("sh runs")
+}
+
 /// Whether the shell finds `tool` as a command.
 fn on_path(tool: &str) -> bool {
     Command::new("sh")
