@@ -43,6 +43,9 @@
 //! - [`content`]: what the player plays, each kind in its own place: scenes (prepared
 //!   pictures plus each actor's motion, retargets and the blend at a swap), shows, the test
 //!   pattern, and the style figure with its window (so [`style`] never imports the player).
+//! - [`atomic_file`]: the one safe path for every write that replaces a user's file: a
+//!   create-new temporary beside it, flushed, renamed over it, the folder flushed, so a
+//!   player reloading it (or a crash) sees the old file or the new one, never a part.
 //! - [`seeded_rng`]: the one named generator (ChaCha8) behind every seeded stream.
 //! - [`csv_input`]: the one CSV dialect every CSV input is read in (the `csv` crate).
 //! - [`error`]: the error kinds that map to the program's exit codes.
@@ -55,6 +58,7 @@
 //! its own small mutable playback state.
 #![warn(missing_docs)]
 
+pub mod atomic_file;
 pub mod author;
 pub mod content;
 pub mod correspond;

@@ -21,8 +21,8 @@ use toml_edit::{DocumentMut, Item, TableLike, Value};
 use crate::error::InputError;
 use crate::scene::{self, Scene};
 
-use super::atomic::write_atomically;
 use super::skeleton_table::add_found_skeleton;
+use crate::atomic_file::write_atomically;
 
 /// A value of a prop's sway the editor changes by keys.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
