@@ -75,8 +75,30 @@ pub struct XServer {
 
 impl XServer {
     /// Starts Xvfb with one screen (`1280x720x24` and the like) and waits until it accepts
-    /// clients, however slowly a loaded host starts it.
+    /// clients, however slowly a loaded host starts it. A server that came up without its
+    /// socket file (Xvfb carries on when a stale `/tmp/.X11-unix/X<n>` of a dead server is in
+    /// the way, and clients then cannot connect) is set aside, still holding its number so the
+    /// next one picks another, and stopped once a good one runs.
     pub fn start(screen: &str) -> XServer {
+        let mut set_aside = Vec::new();
+        for _ in 0..8 {
+            let (server, number) = Self::spawn(screen);
+            let socket = format!("/tmp/.X11-unix/X{number}");
+            let reachable = std::os::unix::net::UnixStream::connect(&socket).is_ok();
+            let server = XServer {
+                server,
+                display: format!(":{number}"),
+            };
+            if reachable {
+                return server;
+            }
+            set_aside.push(server);
+        }
+        panic!("Xvfb started 8 times but no server took its socket file under /tmp/.X11-unix");
+    }
+
+    /// Spawns one Xvfb and returns it with the display number it reports once it runs.
+    fn spawn(screen: &str) -> (std::process::Child, String) {
         use std::io::BufRead;
         let mut server = Command::new("Xvfb")
             .args([
@@ -95,16 +117,13 @@ impl XServer {
         let mut number = String::new();
         let read = std::io::BufReader::new(server.stdout.take().expect("Xvfb's stdout"))
             .read_line(&mut number);
-        let number = number.trim();
+        let number = number.trim().to_owned();
         if read.is_err() || number.is_empty() || !number.bytes().all(|b| b.is_ascii_digit()) {
             let _ = server.kill();
             let _ = server.wait();
             panic!("Xvfb did not start (it said {number:?})");
         }
-        XServer {
-            server,
-            display: format!(":{number}"),
-        }
+        (server, number)
     }
 
     /// The `DISPLAY` its clients use.
@@ -112,10 +131,15 @@ impl XServer {
         &self.display
     }
 
-    /// Kills the server at once (SIGKILL), as a crash would, and waits for it to be gone.
+    /// Kills the server at once (SIGKILL), as a crash would, and waits for it to be gone;
+    /// then removes the lock file and socket file a crashed server leaves behind, which would
+    /// otherwise hand a later server a number whose socket it cannot take.
     pub fn kill(&mut self) {
         let _ = self.server.kill();
         let _ = self.server.wait();
+        let number = &self.display[1..];
+        let _ = std::fs::remove_file(format!("/tmp/.X{number}-lock"));
+        let _ = std::fs::remove_file(format!("/tmp/.X11-unix/X{number}"));
     }
 }
 
