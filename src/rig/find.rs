@@ -29,7 +29,7 @@ const MAX_FOOT_CANDIDATES: usize = 12;
 
 /// A two- or three-bone limb: root joint, middle joint, end joint, for a leg with a foot
 /// the toe, and its half-width.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Limb {
     /// Hip or shoulder.
     pub root: Vec2,
@@ -41,6 +41,9 @@ pub struct Limb {
     pub tip: Option<Vec2>,
     /// Median distance to the outside along the limb's skeleton.
     pub radius: f32,
+    /// The skeleton path it was fitted to, root first (its joints are re-chosen across
+    /// poses, [`super::knees`]).
+    pub path: Vec<Vec2>,
 }
 
 /// The biped found in one drawing, in its picture's pixels.
@@ -291,6 +294,7 @@ fn limb(t: &Traced, path: &[Vec2], leg: bool) -> Limb {
         end: f.end,
         tip: f.tip,
         radius,
+        path: path.to_vec(),
     }
 }
 

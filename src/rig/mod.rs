@@ -17,6 +17,7 @@
 pub mod bind;
 pub mod find;
 pub mod join;
+pub mod knees;
 pub mod pelvis;
 pub mod scene_text;
 pub mod segments;
@@ -53,14 +54,29 @@ type Pairing = Vec<[usize; 2]>;
 /// says why no rig was found (the caller falls back to the whole figure).
 pub fn find_rig(pictures: [&Pixmap; 2], origin_b: Vec2) -> Result<FoundRig, String> {
     let [pa, pb] = pictures.map(pose_of);
-    let poses = [
+    let mut poses = [
         pa.map_err(|e| format!("pose A: {e}"))?,
         pb.map_err(|e| format!("pose B: {e}"))?,
     ];
+    // Each pose's knees as its own drawing shows them; where that makes a bone stretch
+    // between the poses, the knees chosen jointly ([`knees`]) get a second try.
+    rig_of(pictures, &poses, origin_b).or_else(|first| {
+        knees::choose_jointly(&mut poses);
+        rig_of(pictures, &poses, origin_b).map_err(|_| first)
+    })
+}
+
+/// The rig of two pictures from the bipeds found in them: limbs paired, pixels bound,
+/// bones checked for stretch ([`same_bones`], the error).
+fn rig_of(
+    pictures: [&Pixmap; 2],
+    poses: &[PoseRig; 2],
+    origin_b: Vec2,
+) -> Result<FoundRig, String> {
     let offsets = [Vec2::ZERO, origin_b];
-    let legs = pair_limbs(pictures, &poses, offsets, |p| p.legs.to_vec());
+    let legs = pair_limbs(pictures, poses, offsets, |p| p.legs.to_vec());
     let arms = if poses[0].arms.len() == poses[1].arms.len() {
-        pair_limbs(pictures, &poses, offsets, |p| p.arms.clone())
+        pair_limbs(pictures, poses, offsets, |p| p.arms.clone())
     } else {
         Vec::new()
     };
@@ -86,7 +102,7 @@ pub fn find_rig(pictures: [&Pixmap; 2], origin_b: Vec2) -> Result<FoundRig, Stri
         }
         out
     });
-    let skeleton = rig.skeleton(&poses);
+    let skeleton = rig.skeleton(poses);
     same_bones(&skeleton, &rig.bones, poses[0].height.max(poses[1].height))?;
     Ok(FoundRig {
         labels,

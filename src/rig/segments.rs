@@ -117,6 +117,57 @@ fn resample(path: &[Vec2]) -> Vec<Vec2> {
         .collect()
 }
 
+/// Every place a two-bone limb's path can bend at its middle joint, with what each costs:
+/// the two straight bones' squared error, and the share of the path's length the upper
+/// bone takes. A rig's limbs keep their lengths between poses and its two legs (or arms)
+/// are alike, so where one path bends clearly its knee tells a straight path's where to
+/// bend ([`super::knees`]).
+pub struct Splits {
+    /// The (resampled) path's points.
+    points: Vec<Vec2>,
+    /// Per split `k` (1..n-1): the fit's squared error and the upper bone's share.
+    options: Vec<(f32, f32)>,
+    /// What a split at the wrong share costs per squared share: [`EVEN_BONES`] times the
+    /// squared half-width per path point, times 4 (so that centred on the even share 0.5
+    /// it is [`fit`]'s prior).
+    weight: f32,
+}
+
+impl Splits {
+    /// The splits of `path` (root first) of a limb `radius` wide; `None` for a path too
+    /// short to bend.
+    pub fn new(path: &[Vec2], radius: f32) -> Option<Self> {
+        let points = resample(path);
+        let n = points.len();
+        if n < 3 {
+            return None;
+        }
+        let cost = SegmentCosts::new(&points);
+        let length = cost.arc(0, n - 1).max(f32::EPSILON);
+        let options = (1..n - 1)
+            .map(|k| (cost.get(0, k) + cost.get(k, n - 1), cost.arc(0, k) / length))
+            .collect();
+        Some(Splits {
+            points,
+            options,
+            weight: 4.0 * EVEN_BONES * n as f32 * radius * radius,
+        })
+    }
+
+    /// The cheapest split when the upper bone should take `share` of the path: its cost
+    /// (fit plus [`fit`]'s prior, centred on `share`) and the point it is at.
+    pub fn best(&self, share: f32) -> (f32, Vec2) {
+        self.options
+            .iter()
+            .enumerate()
+            .map(|(i, &(c, s))| (c + self.weight * (s - share) * (s - share), i + 1))
+            .min_by(|x, y| x.0.total_cmp(&y.0))
+            .map_or((0.0, self.points[self.points.len() / 2]), |(c, k)| {
+                (c, self.points[k])
+            })
+    }
+}
+
 /// The squared error of every straight segment between two points of a path, and the
 /// arc length between them.
 struct SegmentCosts {
