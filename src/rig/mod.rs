@@ -59,10 +59,22 @@ pub fn find_rig(pictures: [&Pixmap; 2], origin_b: Vec2) -> Result<FoundRig, Stri
         pb.map_err(|e| format!("pose B: {e}"))?,
     ];
     // Each pose's knees as its own drawing shows them; where that makes a bone stretch
-    // between the poses, the knees chosen jointly ([`knees`]) get a second try.
+    // between the poses, the knees chosen jointly ([`knees`]) get a second try, and where
+    // an arm still stretches, the legs and trunk a third without arms (they go with the
+    // trunk, as a figure's arms hanging along it do).
     rig_of(pictures, &poses, origin_b).or_else(|first| {
         knees::choose_jointly(&mut poses);
-        rig_of(pictures, &poses, origin_b).map_err(|_| first)
+        rig_of(pictures, &poses, origin_b)
+            .or_else(|_| {
+                if poses.iter().all(|p| p.arms.is_empty()) {
+                    return Err(String::new());
+                }
+                for p in &mut poses {
+                    p.arms.clear();
+                }
+                rig_of(pictures, &poses, origin_b)
+            })
+            .map_err(|_| first)
     })
 }
 

@@ -344,3 +344,27 @@ fn the_found_rig_is_written_as_a_commented_skeleton_that_parses_uncommented() {
     capsule(&mut bar, v(10.0, 15.0), v(70.0, 15.0), 6.0, LEG);
     assert_eq!(scene_text::skeleton_comment([&bar, &bar]), None);
 }
+
+#[test]
+fn arms_that_stretch_between_the_poses_leave_the_rig_to_the_legs_and_trunk() {
+    let a = walker(true);
+    let mut b = walker(false);
+    // Pose B's arms 0.6 as long: no turn of pose A's arms draws them (a rig with arms is
+    // refused as stretched).
+    for arm in &mut b.arms {
+        for j in arm.iter_mut() {
+            *j = b.neck + (*j - b.neck) * 0.6;
+        }
+    }
+    let rig = find_rig([&draw(&a), &draw(&b)], Vec2::ZERO).expect("a rig of legs and trunk");
+    assert!(
+        rig.bones.iter().all(|n| !n.contains("arm")),
+        "{:?}",
+        rig.bones
+    );
+    assert!(
+        rig.bones.iter().any(|n| n == "near_thigh"),
+        "{:?}",
+        rig.bones
+    );
+}
