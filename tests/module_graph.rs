@@ -30,8 +30,6 @@ const OFFLINE_STAGES: &[&str] = &["matte", "parts", "regress", "correspond", "ri
 const KNOWN: &[&str] = &[
     // morph (issue 29): the circle warp/morph <-> mix.
     "circle in warp: mix, morph",
-    // legs (issue 24): the circle rig/join <-> trace <-> bind.
-    "circle in rig: bind, join, trace",
 ];
 
 /// Every `.rs` file under `dir`, as (path relative to `root` with `/`, text), sorted.

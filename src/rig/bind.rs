@@ -25,8 +25,6 @@ pub struct Capsule {
     pub radius: f32,
 }
 
-/// Ink is darker than this (straight luminance, 0-255): an outline or an occlusion line.
-const INK_LUMA: f32 = 45.0;
 /// Distances from every pixel of `picture` to every capsule's segment:
 /// `out[bone * pixels + pixel]`.
 pub fn distances(picture: &Pixmap, capsules: &[Capsule]) -> Vec<f32> {
@@ -42,17 +40,6 @@ pub fn distances(picture: &Pixmap, capsules: &[Capsule]) -> Vec<f32> {
         }
     }
     out
-}
-
-/// Whether a premultiplied pixel is ink: opaque and dark.
-pub fn is_ink(px: &[u8]) -> bool {
-    px[3] >= 128 && luma(px) < INK_LUMA
-}
-
-/// Straight luminance of a premultiplied pixel.
-fn luma(px: &[u8]) -> f32 {
-    let a = px[3] as f32 / 255.0;
-    (0.299 * px[0] as f32 + 0.587 * px[1] as f32 + 0.114 * px[2] as f32) / a.max(1e-3)
 }
 
 /// The bone of every pixel with any coverage (`usize::MAX` for fully transparent ones;

@@ -9,7 +9,7 @@
 
 use crate::raster::Pixmap;
 
-use super::bind::is_ink;
+use super::ink::is_ink;
 
 /// Parts smaller than this fraction of the figure's height squared (an eye, a speck of
 /// fill between two outlines) are not bones.

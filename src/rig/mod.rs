@@ -16,6 +16,7 @@
 
 pub mod bind;
 pub mod find;
+pub mod ink;
 pub mod join;
 pub mod knees;
 pub mod pelvis;
@@ -234,7 +235,7 @@ fn ink_along(picture: &Pixmap, from: Vec2, to: Vec2, radius: f32) -> usize {
             continue;
         }
         let (x, y) = (q.x as u32, q.y as u32);
-        if bind::is_ink(&picture.pixel(x, y)) && !seen.contains(&(x, y)) {
+        if ink::is_ink(&picture.pixel(x, y)) && !seen.contains(&(x, y)) {
             seen.push((x, y));
         }
     }

@@ -10,7 +10,7 @@
 
 use crate::raster::Pixmap;
 
-use super::bind::is_ink;
+use super::ink::is_ink;
 use super::trace::Traced;
 
 /// The colour changes within this share of the figure's height above the fork, or the
