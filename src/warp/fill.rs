@@ -209,10 +209,17 @@ pub(crate) fn outside_rows(dst: &[DVec2; 4], rows: &Range<usize>) -> bool {
 /// the first touch of each texture line would otherwise stall the sampling loop.
 #[inline(always)]
 pub(crate) fn prefetch_cell(source: &WarpSource, col: u32, row: u32) {
+    prefetch_texels(source, source.sample_box(col, row));
+}
+
+/// Asks the cache for the texels of `source` that samples inside `sample_box` (texel
+/// sample coordinates, inside the texture) read: both taps of every row and column.
+#[inline(always)]
+pub(crate) fn prefetch_texels(source: &WarpSource, sample_box: [f64; 4]) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-        let [x0, y0, x1, y1] = source.sample_box(col, row);
+        let [x0, y0, x1, y1] = sample_box;
         let (x0, x1) = (x0 as usize, x1 as usize + 1);
         for y in y0 as usize..=y1 as usize + 1 {
             let line = &source.texels[y * source.stride + x0..=y * source.stride + x1];
@@ -228,13 +235,26 @@ pub(crate) fn prefetch_cell(source: &WarpSource, col: u32, row: u32) {
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = (source, col, row);
+    let _ = (source, sample_box);
 }
 
 /// Hints the writer about the destination box of the cell with corners `corners`.
 #[inline(always)]
 fn prefetch_destination<W: SpanWriter>(out: &W, corners: [Vec2; 4]) {
     let (w, rows) = out.bounds();
+    if let Some([y0, y1, x0, x1]) = destination_box(w, &rows, corners) {
+        out.prefetch(y0, y1, x0, x1);
+    }
+}
+
+/// The pixels `[y0, y1, x0, x1]` (end exclusive) of a destination `w` wide holding rows
+/// `rows` that the cell with corners `corners` may touch; `None` when none.
+#[inline(always)]
+pub(crate) fn destination_box(
+    w: usize,
+    rows: &Range<usize>,
+    corners: [Vec2; 4],
+) -> Option<[usize; 4]> {
     let lo = corners.iter().fold(Vec2::INFINITY, |m, c| m.min(*c));
     let hi = corners.iter().fold(Vec2::NEG_INFINITY, |m, c| m.max(*c));
     // `as` saturates (NaN gives 0), so wild corners give an empty or clipped box.
@@ -248,9 +268,7 @@ fn prefetch_destination<W: SpanWriter>(out: &W, corners: [Vec2; 4]) {
             .saturating_add(1)
             .clamp(rows.start, rows.end),
     );
-    if x0 < x1 && y0 < y1 {
-        out.prefetch(y0, y1, x0, x1);
-    }
+    (x0 < x1 && y0 < y1).then_some([y0, y1, x0, x1])
 }
 
 /// What the two triangles of one cell share.

@@ -44,6 +44,8 @@ mod simd;
 #[cfg(target_arch = "x86_64")]
 mod simd512;
 #[cfg(target_arch = "x86_64")]
+mod simd512_pair;
+#[cfg(target_arch = "x86_64")]
 mod simd_morph;
 mod source;
 mod texel;

@@ -14,7 +14,7 @@ use std::ops::Range;
 use glam::Vec2;
 
 use super::blend::Kernel;
-use super::fill::SpanSampler;
+use super::fill::{SpanSampler, prefetch_bytes};
 use super::mix::{DissolvePixel, Mix, OnlyB};
 use super::morph::{Morph, MorphPixel};
 use super::pair_map::{PairMap, PoseB};
@@ -129,7 +129,7 @@ fn draw_mixed<M: Mix>(
 }
 
 /// Scan-converts with the rasterizer compiled for `kernel`'s instruction set, so the span
-/// kernel inlines into it. The pair kernel is AVX2 at most (an AVX-512 CPU runs it).
+/// kernel inlines into it.
 fn run<M: Mix>(
     a: &WarpSource,
     b: PoseB,
@@ -137,12 +137,16 @@ fn run<M: Mix>(
     out: &mut PairOverWriter<M>,
     kernel: Kernel,
 ) {
+    // SAFETY: a vector kernel is only chosen when this CPU runs it (`Kernel::best`, or
+    // the tests' list of this CPU's kernels).
     #[cfg(target_arch = "x86_64")]
-    if kernel != Kernel::Scalar && super::simd::available() {
-        // SAFETY: AVX2 was just found on this CPU.
-        return unsafe { super::simd::rasterize_pair_avx2(a, b, dst, out) };
+    match kernel {
+        Kernel::Avx512 => {
+            return unsafe { super::simd512_pair::rasterize_pair_avx512(a, b, dst, out) };
+        }
+        Kernel::Avx2 => return unsafe { super::simd::rasterize_pair_avx2(a, b, dst, out) },
+        Kernel::Scalar => {}
     }
-    let _ = kernel;
     rasterize_pair(a, b, dst, out);
 }
 
@@ -162,15 +166,26 @@ impl<M: Mix> PairSpans for PairOverWriter<'_, M> {
         (self.width, self.rows.clone())
     }
 
+    fn prefetch(&self, y0: usize, y1: usize, x0: usize, x1: usize) {
+        for y in y0..y1 {
+            let at = (y - self.rows.start) * self.width;
+            prefetch_bytes(&self.data[(at + x0) * 4..(at + x1) * 4]);
+        }
+    }
+
     #[inline(always)]
     fn span(&mut self, y: usize, x0: usize, x1: usize, a: &mut SpanSampler, b: &mut SpanSampler) {
         let at = (y - self.rows.start) * self.width;
         let row = &mut self.data[(at + x0) * 4..(at + x1) * 4];
-        // SAFETY: the vector kernel is only chosen when this CPU runs it, and then spans
+        // SAFETY: a vector kernel is only chosen when this CPU runs it, and then spans
         // are drawn from within the rasterizer compiled for it (see `run`).
         #[cfg(target_arch = "x86_64")]
-        if self.kernel != Kernel::Scalar {
-            return unsafe { super::simd::pair_span(row, a, b, self.mix) };
+        match self.kernel {
+            Kernel::Avx512 => {
+                return unsafe { super::simd512_pair::pair_span(row, a, b, self.mix) };
+            }
+            Kernel::Avx2 => return unsafe { super::simd::pair_span(row, a, b, self.mix) },
+            Kernel::Scalar => {}
         }
         let n = x1 - x0;
         if a.span_inside(n) && b.span_inside(n) {

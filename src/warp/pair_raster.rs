@@ -7,7 +7,10 @@ use std::ops::Range;
 
 use glam::Vec2;
 
-use super::fill::{SpanSampler, TexelMap, TriangleSpans, clamp_box, outside_rows, prefetch_cell};
+use super::fill::{
+    SUB_BITS, SpanSampler, TexelMap, TriangleSpans, clamp_box, destination_box, outside_rows,
+    prefetch_cell, prefetch_texels,
+};
 use super::pair_map::PoseB;
 use super::source::{CellKind, WarpSource};
 
@@ -17,6 +20,27 @@ pub(crate) trait PairSpans {
     fn bounds(&self) -> (usize, Range<usize>);
     /// Fills pixels `x0..x1` of row `y` from the two samplers, in order.
     fn span(&mut self, y: usize, x0: usize, x1: usize, a: &mut SpanSampler, b: &mut SpanSampler);
+    /// Hints that pixels `x0..x1` of rows `y0..y1` (already clipped) are drawn next.
+    fn prefetch(&self, y0: usize, y1: usize, x0: usize, x1: usize);
+}
+
+/// The most texels of pose B one cell's prefetch asks for: a cell that B stretches over
+/// more (a wild correspondence) is left to the sampling loop.
+const MOST_PREFETCHED_B: f64 = 128.0 * 128.0;
+
+/// Asks the cache for pose B's texels under the next cell (its clamp box `clamp_b`, in
+/// 1/64 texels) and for the canvas pixels the next cell covers (its corners `next`).
+#[inline(always)]
+fn prefetch_next<W: PairSpans>(b: &WarpSource, clamp_b: [i32; 4], next: [Vec2; 4], out: &W) {
+    let sub = (1 << SUB_BITS) as f64;
+    let [x0, y0, x1, y1] = clamp_b.map(|v| v as f64 / sub);
+    if (x1 - x0 + 2.0) * (y1 - y0 + 2.0) <= MOST_PREFETCHED_B {
+        prefetch_texels(b, [x0, y0, x1, y1]);
+    }
+    let (w, rows) = out.bounds();
+    if let Some([y0, y1, x0, x1]) = destination_box(w, &rows, next) {
+        out.prefetch(y0, y1, x0, x1);
+    }
 }
 
 /// Draws every cell of `a`'s grid that is not empty in both sources, its vertices at
@@ -44,10 +68,12 @@ pub(crate) fn rasterize_pair<W: PairSpans>(
             if a.cells[cell] == CellKind::Empty && kind_b == CellKind::Empty {
                 continue;
             }
+            let i00 = row as usize * per_row + col as usize;
             if col + 1 < grid.cols() {
                 prefetch_cell(a, col + 1, row);
+                let next = [i00 + 1, i00 + 2, i00 + per_row + 1, i00 + per_row + 2];
+                prefetch_next(b, map.b_cells[cell + 1].0, next.map(|i| dst[i]), out);
             }
-            let i00 = row as usize * per_row + col as usize;
             let corners = [i00, i00 + 1, i00 + per_row + 1, i00 + per_row];
             let to = corners.map(|i| dst[i].as_dvec2());
             if outside_rows(&to, &rows) {

@@ -53,7 +53,7 @@ pub(crate) unsafe fn rasterize_pair_avx2<W: PairSpans>(
 }
 
 /// A span's sampling state for eight consecutive pixels.
-struct Lanes {
+pub(super) struct Lanes {
     u: __m256i,
     v: __m256i,
     du8: __m256i,
@@ -72,7 +72,7 @@ impl Lanes {
     /// # Safety
     /// As [`over_span`] (always inlined into AVX2 code).
     #[inline(always)]
-    unsafe fn new(s: &SpanSampler) -> Lanes {
+    pub(super) unsafe fn new(s: &SpanSampler) -> Lanes {
         // SAFETY: AVX2 is enabled in the caller (this function's contract).
         unsafe {
             let [u0, v0, du, dv] = s.steps();
@@ -108,7 +108,7 @@ impl Lanes {
     /// [`SpanSampler`] guarantees by construction).
     #[inline]
     #[target_feature(enable = "avx2")]
-    unsafe fn next_wide(&mut self) -> (__m256i, __m256i) {
+    pub(super) unsafe fn next_wide(&mut self) -> (__m256i, __m256i) {
         let round = _mm256_set1_epi32(SUB_ROUND);
         let tu = _mm256_srai_epi32::<{ TO_SUB as i32 }>(_mm256_add_epi32(self.u, round));
         let tv = _mm256_srai_epi32::<{ TO_SUB as i32 }>(_mm256_add_epi32(self.v, round));
@@ -295,26 +295,71 @@ pub(crate) unsafe fn over_span(dst: &mut [u8], s: &SpanSampler, opaque: bool) {
 #[inline(always)]
 pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &SpanSampler, mix: M) {
     let n = dst.len() / 4;
-    let ptr = dst.as_mut_ptr();
-    let wide = mix.wide();
-    let morph = mix.morph();
-    // SAFETY: as in `over_span`: loads and stores touch pixels x..x + count of `dst` only
-    // (masked when fewer than 8 remain); the other stores write the two texel arrays.
+    // SAFETY: forwarded contract.
     unsafe {
-        let (mut lanes_a, mut lanes_b) = (Lanes::new(a), Lanes::new(b));
-        let morph_lanes = morph.map(|rule| match rule {
-            MorphRule::Both(m) => (MorphLanes::new(&m), false),
-            MorphRule::BAlone(m) => (MorphLanes::new(&m), true),
-        });
-        let (mut ta, mut tb) = ([0u64; 8], [0u64; 8]);
+        let mut lanes = PairLanes::new(a, b, mix);
         let mut x = 0;
         while x < n {
             let count = (n - x).min(8);
-            let (a0, a1) = lanes_a.next_wide();
-            let (b0, b1) = lanes_b.next_wide();
-            let at = ptr.add(x * 4);
+            lanes.step(dst, x, count);
+            x += count;
+        }
+    }
+}
+
+/// A pair span's state: both poses' samplers and the mix in the forms vector kernels
+/// compute it, set up once per span.
+pub(super) struct PairLanes<M> {
+    /// Pose A's sampler.
+    pub(super) a: Lanes,
+    /// Pose B's sampler.
+    pub(super) b: Lanes,
+    /// [`Mix::wide`].
+    pub(super) wide: Option<WideMix>,
+    /// A morph's rule in lanes, and whether it is the "B alone" one.
+    pub(super) morph: Option<(MorphLanes, bool)>,
+    /// The mix, for pixels no vector case covers.
+    pub(super) mix: M,
+}
+
+impl<M: Mix> PairLanes<M> {
+    /// The state at the start of the span `a` and `b` sample.
+    ///
+    /// # Safety
+    /// As [`over_span`].
+    #[inline(always)]
+    pub(super) unsafe fn new(a: &SpanSampler, b: &SpanSampler, mix: M) -> Self {
+        // SAFETY: forwarded contract.
+        unsafe {
+            PairLanes {
+                a: Lanes::new(a),
+                b: Lanes::new(b),
+                wide: mix.wide(),
+                morph: mix.morph().map(|rule| match rule {
+                    MorphRule::Both(m) => (MorphLanes::new(&m), false),
+                    MorphRule::BAlone(m) => (MorphLanes::new(&m), true),
+                }),
+                mix,
+            }
+        }
+    }
+
+    /// Samples the next eight pixels of both poses and lays the first `count` (1..=8)
+    /// mixed over pixels `x..x + count` of `dst`.
+    ///
+    /// # Safety
+    /// As [`over_span`]; `x + count` is at most `dst`'s pixel count.
+    #[inline(always)]
+    pub(super) unsafe fn step(&mut self, dst: &mut [u8], x: usize, count: usize) {
+        // SAFETY: as in `over_span`: loads and stores touch pixels x..x + count of `dst`
+        // only (masked when fewer than 8 remain); the other stores write the two texel
+        // arrays.
+        unsafe {
+            let (a0, a1) = self.a.next_wide();
+            let (b0, b1) = self.b.next_wide();
+            let at = dst.as_mut_ptr().add(x * 4);
             let mask = first_lanes32(count);
-            let mixed = match wide {
+            let mixed = match self.wide {
                 Some(WideMix::Weighted { weight_a, weight_b }) => {
                     let w = (weight_a as i16, weight_b as i16);
                     let (m0, m1) = (weighted4(a0, b0, w), weighted4(a1, b1, w));
@@ -329,11 +374,8 @@ pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &Span
                     let w = (agree as i16, differ as i16, tolerance as i16);
                     Some(pack8(interior4(a0, b0, w), interior4(a1, b1, w)))
                 }
-                _ => match &morph_lanes {
-                    Some(_) if outside_both(a0, a1, b0, b1) => {
-                        x += count;
-                        continue;
-                    }
+                _ => match &self.morph {
+                    Some(_) if outside_both(a0, a1, b0, b1) => return,
                     Some((m, b_alone)) => {
                         let (m0, m1) = if *b_alone {
                             m.b_alone_pixels(b0, b1)
@@ -350,6 +392,7 @@ pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &Span
                 Some(out) if count == 8 => _mm256_storeu_si256(at as *mut __m256i, out),
                 Some(out) => _mm256_maskstore_epi32(at as *mut i32, mask, out),
                 None => {
+                    let (mut ta, mut tb) = ([0u64; 8], [0u64; 8]);
                     for (samples, out) in [((a0, a1), &mut ta), ((b0, b1), &mut tb)] {
                         let to = out.as_mut_ptr() as *mut __m256i;
                         _mm256_storeu_si256(to, samples.0);
@@ -357,13 +400,12 @@ pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &Span
                     }
                     let pixels = dst[x * 4..(x + count) * 4].chunks_exact_mut(4);
                     for ((px, &sa), &sb) in pixels.zip(&ta).zip(&tb) {
-                        if let Some(src) = mix.of(sa, sb) {
+                        if let Some(src) = self.mix.of(sa, sb) {
                             over_pixel(src, px);
                         }
                     }
                 }
             }
-            x += count;
         }
     }
 }

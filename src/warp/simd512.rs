@@ -181,7 +181,7 @@ unsafe fn blend8(top: __m512i, bottom: __m512i, wx: __m512i, wy: __m512i) -> __m
 /// # Safety
 /// Only inside AVX-512 code.
 #[inline(always)]
-unsafe fn pack16(a: __m512i, b: __m512i) -> __m512i {
+pub(super) unsafe fn pack16(a: __m512i, b: __m512i) -> __m512i {
     // SAFETY: AVX-512 is enabled in the caller (this function's contract).
     unsafe {
         let order = _mm512_setr_epi64(0, 2, 4, 6, 1, 3, 5, 7);
@@ -194,7 +194,7 @@ unsafe fn pack16(a: __m512i, b: __m512i) -> __m512i {
 /// # Safety
 /// Only inside AVX-512 code.
 #[inline(always)]
-unsafe fn over8(src: __m512i, dst: __m512i) -> __m512i {
+pub(super) unsafe fn over8(src: __m512i, dst: __m512i) -> __m512i {
     // SAFETY: AVX-512 is enabled in the caller (this function's contract).
     unsafe {
         let alpha = lanes4!(6, 7, 6, 7, 6, 7, 6, 7, 14, 15, 14, 15, 14, 15, 14, 15);
