@@ -53,7 +53,7 @@ pub(crate) unsafe fn rasterize_pair_avx2<W: PairSpans>(
 }
 
 /// A span's sampling state for eight consecutive pixels.
-pub(super) struct Lanes {
+struct Lanes {
     u: __m256i,
     v: __m256i,
     du8: __m256i,
@@ -72,7 +72,7 @@ impl Lanes {
     /// # Safety
     /// As [`over_span`] (always inlined into AVX2 code).
     #[inline(always)]
-    pub(super) unsafe fn new(s: &SpanSampler) -> Lanes {
+    unsafe fn new(s: &SpanSampler) -> Lanes {
         // SAFETY: AVX2 is enabled in the caller (this function's contract).
         unsafe {
             let [u0, v0, du, dv] = s.steps();
@@ -108,7 +108,7 @@ impl Lanes {
     /// [`SpanSampler`] guarantees by construction).
     #[inline]
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn next_wide(&mut self) -> (__m256i, __m256i) {
+    unsafe fn next_wide(&mut self) -> (__m256i, __m256i) {
         let round = _mm256_set1_epi32(SUB_ROUND);
         let tu = _mm256_srai_epi32::<{ TO_SUB as i32 }>(_mm256_add_epi32(self.u, round));
         let tv = _mm256_srai_epi32::<{ TO_SUB as i32 }>(_mm256_add_epi32(self.v, round));
@@ -297,23 +297,21 @@ pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &Span
     let n = dst.len() / 4;
     // SAFETY: forwarded contract.
     unsafe {
-        let mut lanes = PairLanes::new(a, b, mix);
+        let (mut lanes_a, mut lanes_b) = (Lanes::new(a), Lanes::new(b));
+        let pair = PairMix::new(mix);
         let mut x = 0;
         while x < n {
             let count = (n - x).min(8);
-            lanes.step(dst, x, count);
+            let (a0, a1) = lanes_a.next_wide();
+            let (b0, b1) = lanes_b.next_wide();
+            pair.eight(dst, x, count, [a0, a1, b0, b1]);
             x += count;
         }
     }
 }
 
-/// A pair span's state: both poses' samplers and the mix in the forms vector kernels
-/// compute it, set up once per span.
-pub(super) struct PairLanes<M> {
-    /// Pose A's sampler.
-    pub(super) a: Lanes,
-    /// Pose B's sampler.
-    pub(super) b: Lanes,
+/// A pair span's mix in the forms vector kernels compute it, set up once per span.
+pub(super) struct PairMix<M> {
     /// [`Mix::wide`].
     pub(super) wide: Option<WideMix>,
     /// A morph's rule in lanes, and whether it is the "B alone" one.
@@ -322,18 +320,16 @@ pub(super) struct PairLanes<M> {
     pub(super) mix: M,
 }
 
-impl<M: Mix> PairLanes<M> {
-    /// The state at the start of the span `a` and `b` sample.
+impl<M: Mix> PairMix<M> {
+    /// The vector forms of `mix`.
     ///
     /// # Safety
     /// As [`over_span`].
     #[inline(always)]
-    pub(super) unsafe fn new(a: &SpanSampler, b: &SpanSampler, mix: M) -> Self {
+    pub(super) unsafe fn new(mix: M) -> Self {
         // SAFETY: forwarded contract.
         unsafe {
-            PairLanes {
-                a: Lanes::new(a),
-                b: Lanes::new(b),
+            PairMix {
                 wide: mix.wide(),
                 morph: mix.morph().map(|rule| match rule {
                     MorphRule::Both(m) => (MorphLanes::new(&m), false),
@@ -344,19 +340,24 @@ impl<M: Mix> PairLanes<M> {
         }
     }
 
-    /// Samples the next eight pixels of both poses and lays the first `count` (1..=8)
-    /// mixed over pixels `x..x + count` of `dst`.
+    /// Lays the first `count` (1..=8) of eight pixels mixed from both poses' samples over
+    /// pixels `x..x + count` of `dst`: `[a0, a1, b0, b1]`, pose A's pixels 0..4 and 4..8
+    /// and pose B's, as [`Lanes::next_wide`] gives them.
     ///
     /// # Safety
     /// As [`over_span`]; `x + count` is at most `dst`'s pixel count.
     #[inline(always)]
-    pub(super) unsafe fn step(&mut self, dst: &mut [u8], x: usize, count: usize) {
+    pub(super) unsafe fn eight(
+        &self,
+        dst: &mut [u8],
+        x: usize,
+        count: usize,
+        [a0, a1, b0, b1]: [__m256i; 4],
+    ) {
         // SAFETY: as in `over_span`: loads and stores touch pixels x..x + count of `dst`
         // only (masked when fewer than 8 remain); the other stores write the two texel
         // arrays.
         unsafe {
-            let (a0, a1) = self.a.next_wide();
-            let (b0, b1) = self.b.next_wide();
             let at = dst.as_mut_ptr().add(x * 4);
             let mask = first_lanes32(count);
             let mixed = match self.wide {

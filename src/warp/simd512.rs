@@ -66,7 +66,7 @@ macro_rules! lanes4 {
 }
 
 /// A span's sampling state for sixteen consecutive pixels.
-struct Lanes {
+pub(super) struct Lanes {
     u: __m512i,
     v: __m512i,
     du16: __m512i,
@@ -77,6 +77,8 @@ struct Lanes {
     hi_v: __m512i,
     stride16: __m512i,
     below: __m256i,
+    /// Texels per texture row.
+    stride: isize,
     texels: *const i64,
 }
 
@@ -84,7 +86,7 @@ impl Lanes {
     /// # Safety
     /// Only inside AVX-512 code (always inlined into [`rasterize_avx512`]).
     #[inline(always)]
-    unsafe fn new(s: &SpanSampler) -> Lanes {
+    pub(super) unsafe fn new(s: &SpanSampler) -> Lanes {
         let [u0, v0, du, dv] = s.steps();
         let [lo_u, lo_v, hi_u, hi_v] = s.clamp_box();
         // SAFETY: AVX-512 is enabled in the caller (this function's contract).
@@ -107,20 +109,20 @@ impl Lanes {
                 hi_v: _mm512_set1_epi32(hi_v),
                 stride16: _mm512_set1_epi32(s.stride() as i32),
                 below: _mm256_set1_epi32(s.stride() as i32),
+                stride: s.stride() as isize,
                 texels: s.texels().as_ptr() as *const i64,
             }
         }
     }
 
-    /// Bilinear samples of the next sixteen pixels as 16-bit channels, in memory order:
-    /// pixels 0..8 in the first vector, 8..16 in the second.
+    /// The next sixteen pixels' texel indices (of the first tap), their byte weight pairs
+    /// (64 - fx, fx) and their rounding-multiply factors fy * 512, one pixel per 32-bit lane.
     ///
     /// # Safety
-    /// Only inside AVX-512 code; the clamp box keeps every gather inside the texture.
+    /// Only inside AVX-512 code.
     #[inline(always)]
-    unsafe fn next_wide(&mut self) -> (__m512i, __m512i) {
-        // SAFETY: AVX-512 is enabled in the caller; positions are clamped to the cell's
-        // box, whose taps (x, x + 1) and rows (y, y + 1) lie inside the texture.
+    unsafe fn positions(&mut self) -> [__m512i; 3] {
+        // SAFETY: AVX-512 is enabled in the caller.
         unsafe {
             let round = _mm512_set1_epi32(SUB_ROUND);
             let tu = _mm512_srai_epi32::<{ TO_SUB }>(_mm512_add_epi32(self.u, round));
@@ -135,8 +137,21 @@ impl Lanes {
             let idx = _mm512_add_epi32(row, _mm512_srai_epi32::<{ SUB_BITS }>(tu));
             let one = _mm512_set1_epi32(1 << SUB_BITS);
             let wx = _mm512_or_si512(_mm512_sub_epi32(one, fx), _mm512_slli_epi32::<8>(fx));
-            let wy = _mm512_slli_epi32::<9>(fy);
+            [idx, wx, _mm512_slli_epi32::<9>(fy)]
+        }
+    }
 
+    /// Bilinear samples of the next sixteen pixels as 16-bit channels, in memory order:
+    /// pixels 0..8 in the first vector, 8..16 in the second.
+    ///
+    /// # Safety
+    /// Only inside AVX-512 code; the clamp box keeps every gather inside the texture.
+    #[inline(always)]
+    unsafe fn next_wide(&mut self) -> (__m512i, __m512i) {
+        // SAFETY: AVX-512 is enabled in the caller; positions are clamped to the cell's
+        // box, whose taps (x, x + 1) and rows (y, y + 1) lie inside the texture.
+        unsafe {
+            let [idx, wx, wy] = self.positions();
             let (idx_a, idx_b) = (
                 _mm512_castsi512_si256(idx),
                 _mm512_extracti64x4_epi64::<1>(idx),
@@ -147,14 +162,71 @@ impl Lanes {
                 _mm512_i32gather_epi64::<4>(_mm256_add_epi32(idx_a, self.below), self.texels);
             let bottom_b =
                 _mm512_i32gather_epi64::<4>(_mm256_add_epi32(idx_b, self.below), self.texels);
-            let widen_a = |x: __m512i| _mm512_cvtepu32_epi64(_mm512_castsi512_si256(x));
-            let widen_b = |x: __m512i| _mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64::<1>(x));
             (
-                blend8(top_a, bottom_a, widen_a(wx), widen_a(wy)),
-                blend8(top_b, bottom_b, widen_b(wx), widen_b(wy)),
+                blend8(top_a, bottom_a, low_half(wx), low_half(wy)),
+                blend8(top_b, bottom_b, high_half(wx), high_half(wy)),
             )
         }
     }
+
+    /// [`Self::next_wide`] by plain loads, eight indices through the stack: for the
+    /// one-pass in-between, whose two poses' gathers measured slower than loads on an AMD
+    /// Zen 5 (morph 9.8 against 9.0 ms CPU). With `HALF`, only the first eight pixels are
+    /// sampled (the second vector is zero), for a span's last eight pixels or fewer.
+    ///
+    /// # Safety
+    /// As [`Self::next_wide`].
+    #[inline(always)]
+    pub(super) unsafe fn next_loaded<const HALF: bool>(&mut self) -> (__m512i, __m512i) {
+        // SAFETY: as `next_wide`: every load is of two taps inside the texture.
+        unsafe {
+            let [idx, wx, wy] = self.positions();
+            let mut at = [0i32; 16];
+            _mm512_storeu_si512(at.as_mut_ptr() as *mut __m512i, idx);
+            let (texels, below) = (self.texels as *const u32, self.stride);
+            let pair = |i: i32, row: isize| {
+                (texels.offset(i as isize + row) as *const i64).read_unaligned()
+            };
+            let eight = |k: usize, row: isize| {
+                _mm512_setr_epi64(
+                    pair(at[k], row),
+                    pair(at[k + 1], row),
+                    pair(at[k + 2], row),
+                    pair(at[k + 3], row),
+                    pair(at[k + 4], row),
+                    pair(at[k + 5], row),
+                    pair(at[k + 6], row),
+                    pair(at[k + 7], row),
+                )
+            };
+            let first = blend8(eight(0, 0), eight(0, below), low_half(wx), low_half(wy));
+            if HALF {
+                return (first, _mm512_setzero_si512());
+            }
+            let second = blend8(eight(8, 0), eight(8, below), high_half(wx), high_half(wy));
+            (first, second)
+        }
+    }
+}
+
+/// Pixels 0..8's 32-bit lanes, each widened to the 64-bit lane of that pixel.
+///
+/// # Safety
+/// Only inside AVX-512 code.
+#[inline(always)]
+unsafe fn low_half(x: __m512i) -> __m512i {
+    // SAFETY: AVX-512 is enabled in the caller (this function's contract).
+    unsafe { _mm512_cvtepu32_epi64(_mm512_castsi512_si256(x)) }
+}
+
+/// Pixels 8..16's 32-bit lanes, each widened to the 64-bit lane of that pixel.
+///
+/// # Safety
+/// Only inside AVX-512 code.
+#[inline(always)]
+unsafe fn high_half(x: __m512i) -> __m512i {
+    // SAFETY: AVX-512 is enabled in the caller (this function's contract).
+    unsafe { _mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64::<1>(x)) }
 }
 
 /// Eight pixels' taps to 16-bit samples (memory order), as `simd::blend4` does for four.

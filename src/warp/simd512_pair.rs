@@ -1,8 +1,8 @@
 //! The one-pass in-between's span kernel in AVX-512: sixteen pixels per step, both poses
-//! sampled by the AVX2 sampler's loads, mixed sixteen at a time where the mix allows (a
+//! sampled by plain loads (not gathers), mixed sixteen at a time where the mix allows (a
 //! dissolve's weights; a morph's opaque interior), a morph's other pixels by the AVX2 rule
 //! (`simd_morph`) on each half, else pixel by pixel. A span's last eight pixels or fewer
-//! go to the AVX2 kernel, so a short span is not drawn sixteen lanes at a time. The same
+//! are sampled eight wide and mixed by the AVX2 step, so a short span is not drawn sixteen lanes at a time. The same
 //! bytes as the AVX2 and scalar pair kernels.
 
 use std::arch::x86_64::*;
@@ -14,9 +14,9 @@ use super::fill::SpanSampler;
 use super::mix::{Mix, WideMix};
 use super::pair_map::PoseB;
 use super::pair_raster::{PairSpans, rasterize_pair};
-use super::simd::{Lanes, PairLanes};
+use super::simd::PairMix;
 use super::simd_morph::outside_both;
-use super::simd512::{over8, pack16};
+use super::simd512::{Lanes, over8, pack16};
 use super::texel::over_pixel;
 
 /// [`rasterize_pair`] compiled for AVX-512, so span setup and the kernel inline into one
@@ -68,13 +68,14 @@ pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &Span
     // stores touch pixels x..x + count of `dst` only, through the mask; the other stores
     // write the two texel arrays.
     unsafe {
-        let mut lanes = PairLanes::new(a, b, mix);
+        let (mut lanes_a, mut lanes_b) = (Lanes::new(a), Lanes::new(b));
+        let pair = PairMix::new(mix);
         let mut x = 0;
         while n - x > 8 {
             let count = (n - x).min(16);
             let mask: __mmask16 = if count == 16 { !0 } else { (1 << count) - 1 };
-            let (a0, a1) = sixteen(&mut lanes.a);
-            let (b0, b1) = sixteen(&mut lanes.b);
+            let (a0, a1) = lanes_a.next_loaded::<false>();
+            let (b0, b1) = lanes_b.next_loaded::<false>();
             let at = ptr.add(x);
             let canvas = || {
                 let d = _mm512_maskz_loadu_epi32(mask, at);
@@ -83,7 +84,7 @@ pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &Span
                     _mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64::<1>(d)),
                 )
             };
-            let mixed = match lanes.wide {
+            let mixed = match pair.wide {
                 Some(WideMix::Weighted { weight_a, weight_b }) => {
                     let w = (weight_a as i16, weight_b as i16);
                     let (d0, d1) = canvas();
@@ -98,7 +99,7 @@ pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &Span
                     let w = (agree as i16, differ as i16, tolerance as i16);
                     Some(pack16(interior8(a0, b0, w), interior8(a1, b1, w)))
                 }
-                _ => match &lanes.morph {
+                _ => match &pair.morph {
                     Some(_)
                         if outside_both(low(a0), high(a0), low(b0), high(b0))
                             && outside_both(low(a1), high(a1), low(b1), high(b1)) =>
@@ -132,7 +133,7 @@ pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &Span
                     }
                     let pixels = dst[x * 4..(x + count) * 4].chunks_exact_mut(4);
                     for ((px, &sa), &sb) in pixels.zip(&ta).zip(&tb) {
-                        if let Some(src) = lanes.mix.of(sa, sb) {
+                        if let Some(src) = pair.mix.of(sa, sb) {
                             over_pixel(src, px);
                         }
                     }
@@ -140,27 +141,13 @@ pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &Span
             }
             x += count;
         }
-        // The last eight pixels or fewer, eight lanes wide, the samplers going on.
+        // The last eight pixels or fewer: sampled eight wide, mixed by the AVX2 step.
         if x < n {
-            lanes.step(dst, x, n - x);
+            let (a0, _) = lanes_a.next_loaded::<true>();
+            let (b0, _) = lanes_b.next_loaded::<true>();
+            let halves = [low(a0), high(a0), low(b0), high(b0)];
+            pair.eight(dst, x, n - x, halves);
         }
-    }
-}
-
-/// The next sixteen pixels' bilinear samples as 16-bit channels, in memory order (pixels
-/// 0..8 in the first vector, 8..16 in the second), by the AVX2 sampler's plain loads
-/// (eight indices through the stack): on this machine's AMD Zen 5 those beat the 16-lane
-/// hardware gathers the AVX-512 warp uses (one-pass morph 9.0 against 9.8 ms CPU).
-///
-/// # Safety
-/// As [`pair_span`].
-#[inline(always)]
-unsafe fn sixteen(lanes: &mut Lanes) -> (__m512i, __m512i) {
-    // SAFETY: forwarded contract; the sampler's clamp box keeps loads in the texture.
-    unsafe {
-        let (p0, p1) = lanes.next_wide();
-        let (p2, p3) = lanes.next_wide();
-        (join(p0, p1), join(p2, p3))
     }
 }
 
