@@ -1,5 +1,5 @@
 //! AVX-512 span kernels: the AVX2 kernels of [`simd`](super::simd) sixteen pixels wide,
-//! with hardware gathers for the texel pairs and mask registers for span ends. They
+//! with plain loads for the texel pairs and mask registers for span ends. They
 //! sample exactly as the scalar path does (same 16.16 stepping, same rounding).
 
 use std::arch::x86_64::*;
@@ -76,10 +76,9 @@ pub(super) struct Lanes {
     hi_u: __m512i,
     hi_v: __m512i,
     stride16: __m512i,
-    below: __m256i,
     /// Texels per texture row.
     stride: isize,
-    texels: *const i64,
+    texels: *const u32,
 }
 
 impl Lanes {
@@ -108,9 +107,8 @@ impl Lanes {
                 hi_u: _mm512_set1_epi32(hi_u),
                 hi_v: _mm512_set1_epi32(hi_v),
                 stride16: _mm512_set1_epi32(s.stride() as i32),
-                below: _mm256_set1_epi32(s.stride() as i32),
                 stride: s.stride() as isize,
-                texels: s.texels().as_ptr() as *const i64,
+                texels: s.texels().as_ptr(),
             }
         }
     }
@@ -142,48 +140,24 @@ impl Lanes {
     }
 
     /// Bilinear samples of the next sixteen pixels as 16-bit channels, in memory order:
-    /// pixels 0..8 in the first vector, 8..16 in the second.
+    /// pixels 0..8 in the first vector, 8..16 in the second. The texel pairs come by plain
+    /// 64-bit loads, sixteen indices through the stack: on an AMD Zen 5 those beat the
+    /// 16-lane hardware gathers (warp 4.21 against 4.87 ms CPU, one-pass morph 9.0 against
+    /// 9.8). With `HALF`, only the first eight pixels are sampled (the second vector is
+    /// zero), for a span's last eight pixels or fewer.
     ///
     /// # Safety
-    /// Only inside AVX-512 code; the clamp box keeps every gather inside the texture.
+    /// Only inside AVX-512 code; the clamp box keeps both taps of every position inside
+    /// the texture.
     #[inline(always)]
-    unsafe fn next_wide(&mut self) -> (__m512i, __m512i) {
+    pub(super) unsafe fn next_loaded<const HALF: bool>(&mut self) -> (__m512i, __m512i) {
         // SAFETY: AVX-512 is enabled in the caller; positions are clamped to the cell's
         // box, whose taps (x, x + 1) and rows (y, y + 1) lie inside the texture.
         unsafe {
             let [idx, wx, wy] = self.positions();
-            let (idx_a, idx_b) = (
-                _mm512_castsi512_si256(idx),
-                _mm512_extracti64x4_epi64::<1>(idx),
-            );
-            let top_a = _mm512_i32gather_epi64::<4>(idx_a, self.texels);
-            let top_b = _mm512_i32gather_epi64::<4>(idx_b, self.texels);
-            let bottom_a =
-                _mm512_i32gather_epi64::<4>(_mm256_add_epi32(idx_a, self.below), self.texels);
-            let bottom_b =
-                _mm512_i32gather_epi64::<4>(_mm256_add_epi32(idx_b, self.below), self.texels);
-            (
-                blend8(top_a, bottom_a, low_half(wx), low_half(wy)),
-                blend8(top_b, bottom_b, high_half(wx), high_half(wy)),
-            )
-        }
-    }
-
-    /// [`Self::next_wide`] by plain loads, eight indices through the stack: for the
-    /// one-pass in-between, whose two poses' gathers measured slower than loads on an AMD
-    /// Zen 5 (morph 9.8 against 9.0 ms CPU). With `HALF`, only the first eight pixels are
-    /// sampled (the second vector is zero), for a span's last eight pixels or fewer.
-    ///
-    /// # Safety
-    /// As [`Self::next_wide`].
-    #[inline(always)]
-    pub(super) unsafe fn next_loaded<const HALF: bool>(&mut self) -> (__m512i, __m512i) {
-        // SAFETY: as `next_wide`: every load is of two taps inside the texture.
-        unsafe {
-            let [idx, wx, wy] = self.positions();
             let mut at = [0i32; 16];
             _mm512_storeu_si512(at.as_mut_ptr() as *mut __m512i, idx);
-            let (texels, below) = (self.texels as *const u32, self.stride);
+            let (texels, below) = (self.texels, self.stride);
             let pair = |i: i32, row: isize| {
                 (texels.offset(i as isize + row) as *const i64).read_unaligned()
             };
@@ -293,7 +267,7 @@ pub(crate) unsafe fn over_span(dst: &mut [u8], s: &SpanSampler, opaque: bool) {
         while x < n {
             let count = (n - x).min(16);
             let mask: __mmask16 = if count == 16 { !0 } else { (1 << count) - 1 };
-            let (a, b) = lanes.next_wide();
+            let (a, b) = lanes.next_loaded::<false>();
             let at = ptr.add(x);
             let out = if opaque {
                 pack16(a, b)
