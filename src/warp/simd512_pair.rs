@@ -1,7 +1,7 @@
 //! The one-pass in-between's span kernel in AVX-512: sixteen pixels per step, both poses
 //! sampled by plain loads (not gathers), mixed sixteen at a time where the mix allows (a
-//! dissolve's weights; a morph's opaque interior), a morph's other pixels by the AVX2 rule
-//! (`simd_morph`) on each half, else pixel by pixel. A span's last eight pixels or fewer
+//! dissolve's weights; a morph's opaque interior), a morph's other pixels by the AVX2 step
+//! on each half, else pixel by pixel. A span's last eight pixels or fewer
 //! are sampled eight wide and mixed by the AVX2 step, so a short span is not drawn sixteen lanes at a time. The same
 //! bytes as the AVX2 and scalar pair kernels.
 
@@ -15,7 +15,6 @@ use super::mix::{Mix, WideMix};
 use super::pair_map::PoseB;
 use super::pair_raster::{PairSpans, rasterize_pair};
 use super::simd::PairMix;
-use super::simd_morph::outside_both;
 use super::simd512::{Lanes, over8, pack16};
 use super::texel::over_pixel;
 
@@ -46,13 +45,6 @@ fn low(x: __m512i) -> __m256i {
 #[target_feature(enable = "avx2,avx512f,avx512bw")]
 fn high(x: __m512i) -> __m256i {
     _mm512_extracti64x4_epi64::<1>(x)
-}
-
-/// Two vectors of four 16-bit pixels as one of eight.
-#[inline]
-#[target_feature(enable = "avx2,avx512f,avx512bw")]
-fn join(lo: __m256i, hi: __m256i) -> __m512i {
-    _mm512_inserti64x4::<1>(_mm512_castsi256_si512(lo), hi)
 }
 
 /// As `simd::pair_span`, sixteen pixels per step: fills a span of RGBA8 pixels (`dst`)
@@ -99,28 +91,19 @@ pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &Span
                     let w = (agree as i16, differ as i16, tolerance as i16);
                     Some(pack16(interior8(a0, b0, w), interior8(a1, b1, w)))
                 }
-                _ => match &pair.morph {
-                    Some(_)
-                        if outside_both(low(a0), high(a0), low(b0), high(b0))
-                            && outside_both(low(a1), high(a1), low(b1), high(b1)) =>
-                    {
-                        x += count;
-                        continue;
+                // A morph's outlines and one-sided pixels: eight at a time by the AVX2
+                // step, which skips eight pixels far outside both poses (most of a
+                // magnified character's box) where sixteen would rarely all be.
+                _ if pair.morph.is_some() => {
+                    pair.eight(dst, x, count.min(8), [low(a0), high(a0), low(b0), high(b0)]);
+                    if count > 8 {
+                        let halves = [low(a1), high(a1), low(b1), high(b1)];
+                        pair.eight(dst, x + 8, count - 8, halves);
                     }
-                    Some((m, b_alone)) => {
-                        let rule = |a: __m512i, b: __m512i| {
-                            let (m0, m1) = if *b_alone {
-                                m.b_alone_pixels(low(b), high(b))
-                            } else {
-                                m.pixels(low(a), high(a), low(b), high(b))
-                            };
-                            join(m0, m1)
-                        };
-                        let (d0, d1) = canvas();
-                        Some(pack16(over8(rule(a0, b0), d0), over8(rule(a1, b1), d1)))
-                    }
-                    None => None,
-                },
+                    x += count;
+                    continue;
+                }
+                _ => None,
             };
             match mixed {
                 Some(out) => _mm512_mask_storeu_epi32(at, mask, out),
