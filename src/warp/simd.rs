@@ -295,26 +295,72 @@ pub(crate) unsafe fn over_span(dst: &mut [u8], s: &SpanSampler, opaque: bool) {
 #[inline(always)]
 pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &SpanSampler, mix: M) {
     let n = dst.len() / 4;
-    let ptr = dst.as_mut_ptr();
-    let wide = mix.wide();
-    let morph = mix.morph();
-    // SAFETY: as in `over_span`: loads and stores touch pixels x..x + count of `dst` only
-    // (masked when fewer than 8 remain); the other stores write the two texel arrays.
+    // SAFETY: forwarded contract.
     unsafe {
         let (mut lanes_a, mut lanes_b) = (Lanes::new(a), Lanes::new(b));
-        let morph_lanes = morph.map(|rule| match rule {
-            MorphRule::Both(m) => (MorphLanes::new(&m), false),
-            MorphRule::BAlone(m) => (MorphLanes::new(&m), true),
-        });
-        let (mut ta, mut tb) = ([0u64; 8], [0u64; 8]);
+        let pair = PairMix::new(mix);
         let mut x = 0;
         while x < n {
             let count = (n - x).min(8);
             let (a0, a1) = lanes_a.next_wide();
             let (b0, b1) = lanes_b.next_wide();
-            let at = ptr.add(x * 4);
+            pair.eight(dst, x, count, [a0, a1, b0, b1]);
+            x += count;
+        }
+    }
+}
+
+/// A pair span's mix in the forms vector kernels compute it, set up once per span.
+pub(super) struct PairMix<M> {
+    /// [`Mix::wide`].
+    pub(super) wide: Option<WideMix>,
+    /// A morph's rule in lanes, and whether it is the "B alone" one.
+    pub(super) morph: Option<(MorphLanes, bool)>,
+    /// The mix, for pixels no vector case covers.
+    pub(super) mix: M,
+}
+
+impl<M: Mix> PairMix<M> {
+    /// The vector forms of `mix`.
+    ///
+    /// # Safety
+    /// As [`over_span`].
+    #[inline(always)]
+    pub(super) unsafe fn new(mix: M) -> Self {
+        // SAFETY: forwarded contract.
+        unsafe {
+            PairMix {
+                wide: mix.wide(),
+                morph: mix.morph().map(|rule| match rule {
+                    MorphRule::Both(m) => (MorphLanes::new(&m), false),
+                    MorphRule::BAlone(m) => (MorphLanes::new(&m), true),
+                }),
+                mix,
+            }
+        }
+    }
+
+    /// Lays the first `count` (1..=8) of eight pixels mixed from both poses' samples over
+    /// pixels `x..x + count` of `dst`: `[a0, a1, b0, b1]`, pose A's pixels 0..4 and 4..8
+    /// and pose B's, as [`Lanes::next_wide`] gives them.
+    ///
+    /// # Safety
+    /// As [`over_span`]; `x + count` is at most `dst`'s pixel count.
+    #[inline(always)]
+    pub(super) unsafe fn eight(
+        &self,
+        dst: &mut [u8],
+        x: usize,
+        count: usize,
+        [a0, a1, b0, b1]: [__m256i; 4],
+    ) {
+        // SAFETY: as in `over_span`: loads and stores touch pixels x..x + count of `dst`
+        // only (masked when fewer than 8 remain); the other stores write the two texel
+        // arrays.
+        unsafe {
+            let at = dst.as_mut_ptr().add(x * 4);
             let mask = first_lanes32(count);
-            let mixed = match wide {
+            let mixed = match self.wide {
                 Some(WideMix::Weighted { weight_a, weight_b }) => {
                     let w = (weight_a as i16, weight_b as i16);
                     let (m0, m1) = (weighted4(a0, b0, w), weighted4(a1, b1, w));
@@ -329,11 +375,8 @@ pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &Span
                     let w = (agree as i16, differ as i16, tolerance as i16);
                     Some(pack8(interior4(a0, b0, w), interior4(a1, b1, w)))
                 }
-                _ => match &morph_lanes {
-                    Some(_) if outside_both(a0, a1, b0, b1) => {
-                        x += count;
-                        continue;
-                    }
+                _ => match &self.morph {
+                    Some(_) if outside_both(a0, a1, b0, b1) => return,
                     Some((m, b_alone)) => {
                         let (m0, m1) = if *b_alone {
                             m.b_alone_pixels(b0, b1)
@@ -350,6 +393,7 @@ pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &Span
                 Some(out) if count == 8 => _mm256_storeu_si256(at as *mut __m256i, out),
                 Some(out) => _mm256_maskstore_epi32(at as *mut i32, mask, out),
                 None => {
+                    let (mut ta, mut tb) = ([0u64; 8], [0u64; 8]);
                     for (samples, out) in [((a0, a1), &mut ta), ((b0, b1), &mut tb)] {
                         let to = out.as_mut_ptr() as *mut __m256i;
                         _mm256_storeu_si256(to, samples.0);
@@ -357,13 +401,12 @@ pub(crate) unsafe fn pair_span<M: Mix>(dst: &mut [u8], a: &SpanSampler, b: &Span
                     }
                     let pixels = dst[x * 4..(x + count) * 4].chunks_exact_mut(4);
                     for ((px, &sa), &sb) in pixels.zip(&ta).zip(&tb) {
-                        if let Some(src) = mix.of(sa, sb) {
+                        if let Some(src) = self.mix.of(sa, sb) {
                             over_pixel(src, px);
                         }
                     }
                 }
             }
-            x += count;
         }
     }
 }

@@ -1,5 +1,5 @@
 //! AVX-512 span kernels: the AVX2 kernels of [`simd`](super::simd) sixteen pixels wide,
-//! with hardware gathers for the texel pairs and mask registers for span ends. They
+//! with plain loads for the texel pairs and mask registers for span ends. They
 //! sample exactly as the scalar path does (same 16.16 stepping, same rounding).
 
 use std::arch::x86_64::*;
@@ -66,7 +66,7 @@ macro_rules! lanes4 {
 }
 
 /// A span's sampling state for sixteen consecutive pixels.
-struct Lanes {
+pub(super) struct Lanes {
     u: __m512i,
     v: __m512i,
     du16: __m512i,
@@ -76,15 +76,16 @@ struct Lanes {
     hi_u: __m512i,
     hi_v: __m512i,
     stride16: __m512i,
-    below: __m256i,
-    texels: *const i64,
+    /// Texels per texture row.
+    stride: isize,
+    texels: *const u32,
 }
 
 impl Lanes {
     /// # Safety
     /// Only inside AVX-512 code (always inlined into [`rasterize_avx512`]).
     #[inline(always)]
-    unsafe fn new(s: &SpanSampler) -> Lanes {
+    pub(super) unsafe fn new(s: &SpanSampler) -> Lanes {
         let [u0, v0, du, dv] = s.steps();
         let [lo_u, lo_v, hi_u, hi_v] = s.clamp_box();
         // SAFETY: AVX-512 is enabled in the caller (this function's contract).
@@ -106,21 +107,20 @@ impl Lanes {
                 hi_u: _mm512_set1_epi32(hi_u),
                 hi_v: _mm512_set1_epi32(hi_v),
                 stride16: _mm512_set1_epi32(s.stride() as i32),
-                below: _mm256_set1_epi32(s.stride() as i32),
-                texels: s.texels().as_ptr() as *const i64,
+                stride: s.stride() as isize,
+                texels: s.texels().as_ptr(),
             }
         }
     }
 
-    /// Bilinear samples of the next sixteen pixels as 16-bit channels, in memory order:
-    /// pixels 0..8 in the first vector, 8..16 in the second.
+    /// The next sixteen pixels' texel indices (of the first tap), their byte weight pairs
+    /// (64 - fx, fx) and their rounding-multiply factors fy * 512, one pixel per 32-bit lane.
     ///
     /// # Safety
-    /// Only inside AVX-512 code; the clamp box keeps every gather inside the texture.
+    /// Only inside AVX-512 code.
     #[inline(always)]
-    unsafe fn next_wide(&mut self) -> (__m512i, __m512i) {
-        // SAFETY: AVX-512 is enabled in the caller; positions are clamped to the cell's
-        // box, whose taps (x, x + 1) and rows (y, y + 1) lie inside the texture.
+    unsafe fn positions(&mut self) -> [__m512i; 3] {
+        // SAFETY: AVX-512 is enabled in the caller.
         unsafe {
             let round = _mm512_set1_epi32(SUB_ROUND);
             let tu = _mm512_srai_epi32::<{ TO_SUB }>(_mm512_add_epi32(self.u, round));
@@ -135,26 +135,72 @@ impl Lanes {
             let idx = _mm512_add_epi32(row, _mm512_srai_epi32::<{ SUB_BITS }>(tu));
             let one = _mm512_set1_epi32(1 << SUB_BITS);
             let wx = _mm512_or_si512(_mm512_sub_epi32(one, fx), _mm512_slli_epi32::<8>(fx));
-            let wy = _mm512_slli_epi32::<9>(fy);
-
-            let (idx_a, idx_b) = (
-                _mm512_castsi512_si256(idx),
-                _mm512_extracti64x4_epi64::<1>(idx),
-            );
-            let top_a = _mm512_i32gather_epi64::<4>(idx_a, self.texels);
-            let top_b = _mm512_i32gather_epi64::<4>(idx_b, self.texels);
-            let bottom_a =
-                _mm512_i32gather_epi64::<4>(_mm256_add_epi32(idx_a, self.below), self.texels);
-            let bottom_b =
-                _mm512_i32gather_epi64::<4>(_mm256_add_epi32(idx_b, self.below), self.texels);
-            let widen_a = |x: __m512i| _mm512_cvtepu32_epi64(_mm512_castsi512_si256(x));
-            let widen_b = |x: __m512i| _mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64::<1>(x));
-            (
-                blend8(top_a, bottom_a, widen_a(wx), widen_a(wy)),
-                blend8(top_b, bottom_b, widen_b(wx), widen_b(wy)),
-            )
+            [idx, wx, _mm512_slli_epi32::<9>(fy)]
         }
     }
+
+    /// Bilinear samples of the next sixteen pixels as 16-bit channels, in memory order:
+    /// pixels 0..8 in the first vector, 8..16 in the second. The texel pairs come by plain
+    /// 64-bit loads, sixteen indices through the stack: on an AMD Zen 5 those beat the
+    /// 16-lane hardware gathers (warp 4.21 against 4.87 ms CPU, one-pass morph 9.0 against
+    /// 9.8). With `HALF`, only the first eight pixels are sampled (the second vector is
+    /// zero), for a span's last eight pixels or fewer.
+    ///
+    /// # Safety
+    /// Only inside AVX-512 code; the clamp box keeps both taps of every position inside
+    /// the texture.
+    #[inline(always)]
+    pub(super) unsafe fn next_loaded<const HALF: bool>(&mut self) -> (__m512i, __m512i) {
+        // SAFETY: AVX-512 is enabled in the caller; positions are clamped to the cell's
+        // box, whose taps (x, x + 1) and rows (y, y + 1) lie inside the texture.
+        unsafe {
+            let [idx, wx, wy] = self.positions();
+            let mut at = [0i32; 16];
+            _mm512_storeu_si512(at.as_mut_ptr() as *mut __m512i, idx);
+            let (texels, below) = (self.texels, self.stride);
+            let pair = |i: i32, row: isize| {
+                (texels.offset(i as isize + row) as *const i64).read_unaligned()
+            };
+            let eight = |k: usize, row: isize| {
+                _mm512_setr_epi64(
+                    pair(at[k], row),
+                    pair(at[k + 1], row),
+                    pair(at[k + 2], row),
+                    pair(at[k + 3], row),
+                    pair(at[k + 4], row),
+                    pair(at[k + 5], row),
+                    pair(at[k + 6], row),
+                    pair(at[k + 7], row),
+                )
+            };
+            let first = blend8(eight(0, 0), eight(0, below), low_half(wx), low_half(wy));
+            if HALF {
+                return (first, _mm512_setzero_si512());
+            }
+            let second = blend8(eight(8, 0), eight(8, below), high_half(wx), high_half(wy));
+            (first, second)
+        }
+    }
+}
+
+/// Pixels 0..8's 32-bit lanes, each widened to the 64-bit lane of that pixel.
+///
+/// # Safety
+/// Only inside AVX-512 code.
+#[inline(always)]
+unsafe fn low_half(x: __m512i) -> __m512i {
+    // SAFETY: AVX-512 is enabled in the caller (this function's contract).
+    unsafe { _mm512_cvtepu32_epi64(_mm512_castsi512_si256(x)) }
+}
+
+/// Pixels 8..16's 32-bit lanes, each widened to the 64-bit lane of that pixel.
+///
+/// # Safety
+/// Only inside AVX-512 code.
+#[inline(always)]
+unsafe fn high_half(x: __m512i) -> __m512i {
+    // SAFETY: AVX-512 is enabled in the caller (this function's contract).
+    unsafe { _mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64::<1>(x)) }
 }
 
 /// Eight pixels' taps to 16-bit samples (memory order), as `simd::blend4` does for four.
@@ -181,7 +227,7 @@ unsafe fn blend8(top: __m512i, bottom: __m512i, wx: __m512i, wy: __m512i) -> __m
 /// # Safety
 /// Only inside AVX-512 code.
 #[inline(always)]
-unsafe fn pack16(a: __m512i, b: __m512i) -> __m512i {
+pub(super) unsafe fn pack16(a: __m512i, b: __m512i) -> __m512i {
     // SAFETY: AVX-512 is enabled in the caller (this function's contract).
     unsafe {
         let order = _mm512_setr_epi64(0, 2, 4, 6, 1, 3, 5, 7);
@@ -194,7 +240,7 @@ unsafe fn pack16(a: __m512i, b: __m512i) -> __m512i {
 /// # Safety
 /// Only inside AVX-512 code.
 #[inline(always)]
-unsafe fn over8(src: __m512i, dst: __m512i) -> __m512i {
+pub(super) unsafe fn over8(src: __m512i, dst: __m512i) -> __m512i {
     // SAFETY: AVX-512 is enabled in the caller (this function's contract).
     unsafe {
         let alpha = lanes4!(6, 7, 6, 7, 6, 7, 6, 7, 14, 15, 14, 15, 14, 15, 14, 15);
@@ -221,7 +267,7 @@ pub(crate) unsafe fn over_span(dst: &mut [u8], s: &SpanSampler, opaque: bool) {
         while x < n {
             let count = (n - x).min(16);
             let mask: __mmask16 = if count == 16 { !0 } else { (1 << count) - 1 };
-            let (a, b) = lanes.next_wide();
+            let (a, b) = lanes.next_loaded::<false>();
             let at = ptr.add(x);
             let out = if opaque {
                 pack16(a, b)
