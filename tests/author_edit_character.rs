@@ -9,11 +9,13 @@
 //!   backdrop, not the picture; a rectangle that cannot be matted (the photo broke on
 //!   disk) is not saved and the last cut-out plays on.
 
-use std::time::{Duration, Instant};
-
 use glam::Vec2;
 use inbetween::author::editor::{Editor, Input, Keys};
 use testkit::{TempDir, scene_copy};
+
+#[path = "support/editor_steps.rs"]
+mod editor_steps;
+use editor_steps::{drag, mouse, settle};
 
 const OUT: (u32, u32) = (960, 540);
 
@@ -21,43 +23,11 @@ fn copy_scene(name: &str, tag: &str) -> TempDir {
     scene_copy(name, tag).unwrap()
 }
 
-fn mouse(p: Vec2, left: bool) -> Input {
-    Input {
-        mouse: Some(p),
-        left,
-        ..Input::default()
-    }
-}
-
 fn keys(keys: Keys) -> Input {
     Input {
         keys,
         ..Input::default()
     }
-}
-
-/// Runs frames (time standing still) until the change being prepared is saved or
-/// refused.
-fn settle(editor: &mut Editor, buffer: &mut [u32]) {
-    let started = Instant::now();
-    while editor.is_preparing() {
-        assert!(
-            started.elapsed() < Duration::from_secs(120),
-            "preparing never finished"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-        editor.frame(&Input::default(), 0.0, buffer);
-    }
-    editor.frame(&Input::default(), 0.0, buffer);
-}
-
-/// Presses at `from`, drags to `to` over a few frames and releases there.
-fn drag(editor: &mut Editor, buffer: &mut [u32], from: Vec2, to: Vec2) {
-    for k in 0..=8 {
-        let p = from.lerp(to, k as f32 / 8.0);
-        editor.frame(&mouse(p, true), 0.0, buffer);
-    }
-    editor.frame(&mouse(to, false), 0.0, buffer);
 }
 
 /// The demo with a commented skeleton on the robot (joints sorted by name: foot, hip,

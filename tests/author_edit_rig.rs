@@ -21,6 +21,10 @@ use inbetween::raster::Pixmap;
 use inbetween::scene::{ActorKind, Cycle};
 use testkit::TempDir;
 
+#[path = "support/editor_steps.rs"]
+mod editor_steps;
+use editor_steps::{drag, mouse, settle};
+
 const OUT: (u32, u32) = (960, 540);
 
 #[path = "support/walker.rs"]
@@ -48,14 +52,6 @@ fn new_scene(tmp: &TempDir, pictures: &[Pixmap], cycle: Cycle) -> PathBuf {
     let dir = tmp.path().join("scene");
     let (file, ()) = create(&dir, &request, false, |_| Ok::<(), InputError>(())).unwrap();
     file
-}
-
-fn mouse(p: Vec2, left: bool) -> Input {
-    Input {
-        mouse: Some(p),
-        left,
-        ..Input::default()
-    }
 }
 
 fn press_j(editor: &mut Editor, buffer: &mut [u32]) {
@@ -86,28 +82,6 @@ fn select(editor: &mut Editor, buffer: &mut [u32], p: Vec2) {
     let m = editor.to_screen(at + p);
     editor.frame(&mouse(m, true), 0.0, buffer);
     editor.frame(&mouse(m, false), 0.0, buffer);
-}
-
-/// Runs frames until the change being prepared is saved or refused.
-fn settle(editor: &mut Editor, buffer: &mut [u32]) {
-    let started = Instant::now();
-    while editor.is_preparing() {
-        assert!(
-            started.elapsed() < Duration::from_secs(120),
-            "preparing never finished"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-        editor.frame(&Input::default(), 0.0, buffer);
-    }
-    editor.frame(&Input::default(), 0.0, buffer);
-}
-
-/// Presses at `from`, drags to `to` over a few frames and releases there.
-fn drag(editor: &mut Editor, buffer: &mut [u32], from: Vec2, to: Vec2) {
-    for k in 0..=8 {
-        editor.frame(&mouse(from.lerp(to, k as f32 / 8.0), true), 0.0, buffer);
-    }
-    editor.frame(&mouse(to, false), 0.0, buffer);
 }
 
 fn joint_index(joints: &[(String, Vec2)], name: &str) -> usize {

@@ -1,6 +1,7 @@
 //! The crate's structural rules (issue 30), checked on `src/` as it is: no file over 800
 //! lines; no import circle, neither among the files (and sub-folders) of a folder nor among
-//! the folders at the top level; nothing under `style/` imports the runtime; nothing under
+//! the folders at the top level; nothing under `style/` imports the runtime, and the runtime
+//! (the player, generic over `Content`) imports no content kind; nothing under
 //! `render/` imports an offline stage (matte, parts, regress, correspond, rig) or calls
 //! key-motion fitting (`keymotion::fit`). The imports are those of the code that ships: a
 //! `#[cfg(test)]` module's imports are its tests', which may use any module (a test of the
@@ -22,15 +23,6 @@ const MAX_LINES: usize = 800;
 /// The stages `render/` may not import: it draws a prepared scene, and preparation is
 /// offline work.
 const OFFLINE_STAGES: &[&str] = &["matte", "parts", "regress", "correspond", "rig"];
-
-/// Today's violations in the folders other issue-30 work is still moving, each removed by
-/// the work its comment names; the lead empties this list as that work merges. Nothing
-/// outside render/ and runtime/ belongs here, except the three circles at the end, which
-/// the other open branches remove (see their comments).
-const KNOWN: &[&str] = &[
-    // morph (issue 29): the circle warp/morph <-> mix.
-    "circle in warp: mix, morph",
-];
 
 /// Every `.rs` file under `dir`, as (path relative to `root` with `/`, text), sorted.
 fn sources(root: &Path, dir: &Path, out: &mut Vec<(String, String)>) {
@@ -60,7 +52,7 @@ fn under(module: &str, top: &str) -> bool {
     module == top || module.starts_with(&format!("{top}::"))
 }
 
-/// Every broken rule in `graph`, as a key (what [`KNOWN`] lists) and what shows it.
+/// Every broken rule in `graph`, as a name and what shows it.
 fn violations(graph: &Graph) -> BTreeMap<String, String> {
     let mut out = BTreeMap::new();
     for (file, &lines) in &graph.lines {
@@ -86,6 +78,13 @@ fn violations(graph: &Graph) -> BTreeMap<String, String> {
         if under(&imp.from, "style") && under(&imp.to, "runtime") {
             out.entry(format!(
                 "style imports the runtime: {} -> runtime",
+                imp.from
+            ))
+            .or_insert_with(|| format!("{} ({})", imp.to, imp.at));
+        }
+        if under(&imp.from, "runtime") && under(&imp.to, "content") {
+            out.entry(format!(
+                "the player names a content kind: {} -> content",
                 imp.from
             ))
             .or_insert_with(|| format!("{} ({})", imp.to, imp.at));
@@ -122,32 +121,20 @@ fn src_keeps_the_structural_rules() {
     );
     let graph = Graph::from_sources(&files);
     let found = violations(&graph);
-    let new: Vec<String> = found
+    let broken: Vec<String> = found
         .iter()
-        .filter(|(k, _)| !KNOWN.contains(&k.as_str()))
         .map(|(k, why)| format!("{k}\n    {why}"))
         .collect();
-    let gone: Vec<&str> = KNOWN
-        .iter()
-        .filter(|k| !found.contains_key(**k))
-        .copied()
-        .collect();
     assert!(
-        new.is_empty(),
+        broken.is_empty(),
         "{} broken rule(s) under src/:\n{}",
-        new.len(),
-        new.join("\n")
-    );
-    assert!(
-        gone.is_empty(),
-        "fixed, so take these off KNOWN in tests/module_graph.rs:\n{}",
-        gone.join("\n")
+        broken.len(),
+        broken.join("\n")
     );
     eprintln!(
-        "{} modules, {} imports; known violations left: {}",
+        "{} modules, {} imports, no rule broken",
         graph.modules.len(),
-        graph.imports.len(),
-        KNOWN.len()
+        graph.imports.len()
     );
 }
 

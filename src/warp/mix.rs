@@ -128,3 +128,32 @@ impl Mix for DissolvePixel {
         })
     }
 }
+
+/// The morph's rule lives beside the others here, so [`super::morph`] (its arithmetic)
+/// does not import the trait that names it.
+impl Mix for MorphPixel {
+    #[inline(always)]
+    fn of(&self, ta: u64, tb: u64) -> Option<u64> {
+        MorphPixel::of(self, ta, tb)
+    }
+
+    #[inline(always)]
+    fn of_b_alone(&self, tb: u64) -> Option<u64> {
+        MorphPixel::of_b_alone(self, tb)
+    }
+
+    /// The interior case vector kernels compute at once ([`WideMix::Interior`]), when a
+    /// pixel deep inside both poses is opaque at this scale.
+    fn wide(&self) -> Option<WideMix> {
+        let coverage = (self.offset + self.slope * 255.0).clamp(0.0, 1.0);
+        (coverage >= 1.0).then_some(WideMix::Interior {
+            agree: self.s_256,
+            differ: self.switch_256,
+            tolerance: self.colour_tolerance,
+        })
+    }
+
+    fn morph(&self) -> Option<MorphRule> {
+        Some(MorphRule::Both(*self))
+    }
+}

@@ -2,7 +2,6 @@
 //! into one in-between, pixel by pixel: what [`warp_pair`](super::warp_pair) computes from
 //! the two poses' samples of each output pixel.
 
-use super::mix::{Mix, MorphRule, WideMix};
 use super::texel::{alpha, scale_by_alpha, unweight};
 
 /// How a morph ([`PairBlend::Morph`](super::PairBlend::Morph)) turns two warped shape
@@ -119,17 +118,6 @@ impl MorphPixel {
         Some(scale_by_alpha(tb & COLOUR, a) | (a << 48))
     }
 
-    /// The interior case vector kernels compute at once ([`WideMix::Interior`]), when a
-    /// pixel deep inside both poses is opaque at this scale.
-    pub(crate) fn opaque_interior(&self) -> Option<WideMix> {
-        let coverage = (self.offset + self.slope * 255.0).clamp(0.0, 1.0);
-        (coverage >= 1.0).then_some(WideMix::Interior {
-            agree: self.s_256,
-            differ: self.switch_256,
-            tolerance: self.colour_tolerance,
-        })
-    }
-
     /// One pixel from the two warped field texels (spread: straight colour lanes, coded
     /// distance in the alpha lane); `None` when it is outside the in-between.
     ///
@@ -192,25 +180,5 @@ impl MorphPixel {
         // Coverage is positive here, so adding a half and truncating rounds it.
         let a = (coverage * 255.0 + 0.5) as u64;
         Some(scale_by_alpha(straight, a) | (a << 48))
-    }
-}
-
-impl Mix for MorphPixel {
-    #[inline(always)]
-    fn of(&self, ta: u64, tb: u64) -> Option<u64> {
-        MorphPixel::of(self, ta, tb)
-    }
-
-    #[inline(always)]
-    fn of_b_alone(&self, tb: u64) -> Option<u64> {
-        MorphPixel::of_b_alone(self, tb)
-    }
-
-    fn wide(&self) -> Option<WideMix> {
-        self.opaque_interior()
-    }
-
-    fn morph(&self) -> Option<MorphRule> {
-        Some(MorphRule::Both(*self))
     }
 }

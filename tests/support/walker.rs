@@ -5,6 +5,7 @@
 
 use glam::Vec2;
 use inbetween::raster::Pixmap;
+use inbetween::rig::trace::segment_distance;
 
 pub const INK: [u8; 4] = [20, 20, 30, 255];
 pub const SKIN: [u8; 4] = [230, 190, 150, 255];
@@ -20,23 +21,12 @@ pub fn v(x: f32, y: f32) -> Vec2 {
     Vec2::new(x, y)
 }
 
-/// Distance from `p` to the segment `a`-`b`.
-pub fn to_segment(p: Vec2, a: Vec2, b: Vec2) -> f32 {
-    let ab = b - a;
-    let t = if ab.length_squared() > 0.0 {
-        ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    p.distance(a + ab * t)
-}
-
 /// Paints a capsule (segment `a`-`b`, radius `r`) in `rgba` with a two-pixel ink outline,
 /// over what is there.
 pub fn outlined(p: &mut Pixmap, a: Vec2, b: Vec2, r: f32, rgba: [u8; 4]) {
     for y in 0..p.height() {
         for x in 0..p.width() {
-            let d = to_segment(v(x as f32, y as f32), a, b);
+            let d = segment_distance(v(x as f32, y as f32), a, b);
             if d <= r {
                 let c = if d <= r - 2.0 { rgba } else { INK };
                 p.fill_rect([x, y, x + 1, y + 1], c);
