@@ -17,7 +17,8 @@
 //! - [`parts`]: a character's moving parts found from its colours, matched between the two
 //!   poses and put in depth order (the labels a scene would otherwise give by hand).
 //! - [`rig`]: a character's rig read from its two drawings: joints and bones matched by
-//!   name (the near limb stays the near limb), pixels bound to bones, bones in depth order.
+//!   name between the poses, pixels bound to bones, bones in depth order (off by default:
+//!   `--parts rig`; docs/inbetweens.md says where it is found and where it falls back).
 //! - [`correspond`]: anchor correspondences between two poses (skeleton-driven or automatic).
 //! - [`regress`]: ERBF kernel regression by RJMCMC: the displacement field between two poses,
 //!   and the generic sampler BARMA reuses.
