@@ -67,7 +67,9 @@ pub fn x_server_lock() -> std::sync::MutexGuard<'static, ()> {
 /// test leaks no server. Xvfb picks a free display number itself and says which once it
 /// accepts clients (`-displayfd`): no number is guessed from lock files (as `xvfb-run -a`
 /// does, racing every other test program on the host that starts from :99) and no sleep
-/// stands in for readiness.
+/// stands in for readiness. It never resets (`-noreset`): by default an X server resets when
+/// its last client leaves, and a client connecting during that reset (the player right after
+/// a script's `xdotool search`) fails to open the display.
 pub struct XServer {
     server: std::process::Child,
     display: String,
@@ -109,6 +111,7 @@ impl XServer {
                 screen,
                 "-nolisten",
                 "tcp",
+                "-noreset",
             ])
             .stdout(std::process::Stdio::piped())
             .stderr(std::process::Stdio::null())
