@@ -1,12 +1,11 @@
-//! Pixels bound to bones, and which bone is drawn in front of which.
+//! Pixels bound to bones.
 //!
 //! Each bone is a capsule: its segment and a radius (the drawing's half-width along it).
-//! Where an outline is drawn over another bone's inside, that bone is behind: an ink pixel
-//! that lies on bone i's outline (at about its radius from its segment) and well inside
-//! bone j's capsule is a vote for "i in front of j". The votes of both poses decide the
-//! painter's order ([`crate::parts::order_from_votes`]). A pixel is then bound to the
-//! front-most bone whose capsule holds it (so one-colour limbs split along the occlusion
-//! line), or, inside none, to the bone whose capsule is nearest.
+//! Given the bones' painter's order (today the rig's layout order: far limbs, trunk, head,
+//! near limbs; occlusion votes order only `--parts auto`'s layers, in `parts::depth`), a
+//! pixel is bound to the front-most bone whose capsule holds it (so one-colour limbs split
+//! where the near limb covers the far one), or, inside none, to the bone whose capsule is
+//! nearest.
 
 use glam::Vec2;
 
