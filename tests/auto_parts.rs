@@ -9,8 +9,12 @@ use std::process::Command;
 use inbetween::parts::{FoundParts, PartSettings, find_parts};
 use inbetween::prepare::PrepareSettings;
 use inbetween::raster::{Pixmap, load_picture};
-use inbetween::render::{PreparedActor, PreparedScene, Renderer, View};
+use inbetween::render::{PreparedScene, Renderer, View};
 use testkit::{TempDir, shared_data};
+
+#[path = "support/layer_count.rs"]
+mod layer_count;
+use layer_count::layers;
 
 fn auto() -> PrepareSettings {
     PrepareSettings {
@@ -40,17 +44,6 @@ fn draw(scene: &PreparedScene, s: f64) -> Pixmap {
     let mut out = Pixmap::new(scene.size.0, scene.size.1);
     Renderer::new().render(scene, &[s], &View::identity(scene.size), [0; 4], &mut out);
     out
-}
-
-fn layers(scene: &PreparedScene) -> usize {
-    scene
-        .actors
-        .iter()
-        .map(|a| match a {
-            PreparedActor::Character(c) => c.layers.len(),
-            PreparedActor::Prop(_) => 0,
-        })
-        .sum()
 }
 
 /// Share of opaque pixels whose colour is `rgb` within 40 per channel.

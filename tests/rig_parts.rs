@@ -6,8 +6,12 @@ use std::process::Command;
 
 use inbetween::prepare::PrepareSettings;
 use inbetween::raster::{Pixmap, load_picture};
-use inbetween::render::{PreparedActor, PreparedScene, Renderer, View};
+use inbetween::render::{PreparedScene, Renderer, View};
 use testkit::{TempDir, shared_data};
+
+#[path = "support/layer_count.rs"]
+mod layer_count;
+use layer_count::layers;
 
 fn rig() -> PrepareSettings {
     PrepareSettings {
@@ -23,17 +27,6 @@ fn prepare(a: &Pixmap, b: &Pixmap) -> PreparedScene {
         &rig(),
     )
     .expect("prepares")
-}
-
-fn layers(scene: &PreparedScene) -> usize {
-    scene
-        .actors
-        .iter()
-        .map(|a| match a {
-            PreparedActor::Character(c) => c.layers.len(),
-            PreparedActor::Prop(_) => 0,
-        })
-        .sum()
 }
 
 /// Opaque pixels (alpha >= 128) of the in-between at each of eleven phases.
