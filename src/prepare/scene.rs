@@ -107,7 +107,7 @@ impl PreparedScene {
             ((size.0 - a.1.width()) / 2) as f32,
             (size.1 - a.1.height()) as f32,
         );
-        let origin_b = bottom_centre_origin(&a.1, &b.1);
+        let origin_b = a.1.bottom_centre_origin_of(&b.1);
         let pair = PosePair {
             paths: [a.0, b.0],
             pictures: [a.1, b.1],
@@ -175,7 +175,7 @@ fn prepare_character(
     // Where each pose's picture origin sits in the first pose's picture.
     let origins: Vec<Vec2> = pictures
         .iter()
-        .map(|p| bottom_centre_origin(&pictures[0], p))
+        .map(|p| pictures[0].bottom_centre_origin_of(p))
         .collect();
     let mut steps = Vec::new();
     let mut changes = Vec::new();
@@ -233,13 +233,4 @@ fn prepare_character(
         },
         step_pace: step_pace(&changes),
     })
-}
-
-/// Where picture `b` sits on picture `a` when their bottom centres meet (whole pixels).
-fn bottom_centre_origin(a: &Pixmap, b: &Pixmap) -> Vec2 {
-    Vec2::new(
-        (a.width() as f32 - b.width() as f32) * 0.5,
-        a.height() as f32 - b.height() as f32,
-    )
-    .floor()
 }

@@ -37,6 +37,17 @@ impl PartialEq for Pixmap {
 impl Eq for Pixmap {}
 
 impl Pixmap {
+    /// Where picture `other` sits on this one when their bottom centres meet, floored to
+    /// whole pixels: how every pose of a character stands on its first (preparation, the
+    /// rig `new` writes and the rig the editor's J shows all place pose B this one way).
+    pub fn bottom_centre_origin_of(&self, other: &Pixmap) -> glam::Vec2 {
+        glam::Vec2::new(
+            (self.width() as f32 - other.width() as f32) * 0.5,
+            self.height() as f32 - other.height() as f32,
+        )
+        .floor()
+    }
+
     /// A fully transparent picture of the given size.
     pub fn new(width: u32, height: u32) -> Self {
         Pixmap {

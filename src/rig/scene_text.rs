@@ -14,11 +14,7 @@ use super::find_rig;
 /// the scene file gives them; `attach` is left out, since it names label components.
 pub fn skeleton_comment(poses: [&Pixmap; 2]) -> Option<String> {
     let [a, b] = poses;
-    let origin_b = Vec2::new(
-        (a.width() as f32 - b.width() as f32) * 0.5,
-        a.height() as f32 - b.height() as f32,
-    )
-    .floor();
+    let origin_b = a.bottom_centre_origin_of(b);
     let rig = match find_rig(poses, origin_b) {
         Ok(rig) => rig,
         Err(e) => {

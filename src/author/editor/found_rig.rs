@@ -13,7 +13,7 @@ use std::path::PathBuf;
 
 use glam::Vec2;
 
-use crate::raster::{Pixmap, load_cut_out};
+use crate::raster::load_cut_out;
 use crate::render::PreparedActor;
 use crate::rig::find_rig;
 use crate::scene::{ActorKind, Character, SkeletonSpec};
@@ -29,16 +29,6 @@ pub(super) struct FoundRig {
     pub poses: Vec<PathBuf>,
     /// Its skeleton (joints in each pose's picture pixels), or why none was found.
     pub rig: Result<SkeletonSpec, String>,
-}
-
-/// Where picture `b` stands on picture `a`, bottom centres together (as preparation puts a
-/// character's pose B on its pose A).
-fn bottom_centre_origin(a: &Pixmap, b: &Pixmap) -> Vec2 {
-    Vec2::new(
-        (a.width() as f32 - b.width() as f32) * 0.5,
-        a.height() as f32 - b.height() as f32,
-    )
-    .floor()
 }
 
 /// The rig of character `c`'s first two poses, as `render --parts rig` reads it, or why
@@ -60,7 +50,7 @@ fn find_for(c: &Character) -> Result<SkeletonSpec, String> {
     }
     let read = |k: usize| load_cut_out(&c.poses[k]).map_err(|e| e.to_string());
     let (a, b) = (read(0)?, read(1)?);
-    find_rig([&a, &b], bottom_centre_origin(&a, &b)).map(|rig| rig.skeleton)
+    find_rig([&a, &b], a.bottom_centre_origin_of(&b)).map(|rig| rig.skeleton)
 }
 
 impl Editor {
